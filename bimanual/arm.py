@@ -1,0 +1,303 @@
+"""One arm: a URDF chain placed in the world, its palm frame, its kinematics and dynamics terms.
+
+The arm's model is Pinocchio's, with the chain's root moved to its base placement
+``[x, y, yaw]`` (shoulder height is the world's z = 0). Every quantity is in world axes:
+
+- palm pose ``c = [x, y, yaw]`` (palm frame origin and the heading of its x axis, the normal
+  into the object);
+- planar palm Jacobian ``J`` (3 x n): rows ``v_x, v_y, omega_z`` of the ``LOCAL_WORLD_ALIGNED``
+  frame Jacobian;
+- joint-space inertia ``M`` and nonlinear effects ``h = C qd + g``;
+- palm acceleration drift ``Jdot qd`` (the classical palm acceleration at ``qdd = 0``).
+
+Inverse kinematics maps a palm pose to joint angles: in closed form for planar chains of three
+revolute joints about the vertical (the anatomical elbow branch is the one whose elbow angle
+lies inside the URDF limits), and by Newton's method (a CasADi rootfinder) for other chains.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from .errors import ModelError, UnreachablePoseError
+from .symbolic import joint_kinds, symbolic_model
+
+PLANARITY_TOLERANCE = 1e-9
+
+
+def load_urdf_model(urdf: str | Path, label: str) -> pin.Model:
+    """A Pinocchio model from a URDF file; a missing or malformed file names ``label``."""
+    urdf = Path(urdf)
+    if not urdf.is_file():
+        raise ModelError(f"{label}: URDF file {urdf} not found")
+    try:
+        return pin.buildModelFromUrdf(str(urdf))
+    except Exception as error:  # Pinocchio raises ValueError/RuntimeError on bad XML
+        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise ModelError(f"{label}: cannot read URDF {urdf}: {first}") from None
+
+
+def place_model(model: pin.Model, base: tuple[float, float, float]) -> pin.Model:
+    """Copy of ``model`` whose root joints (and root frames) are moved to ``base`` in the world."""
+    x, y, yaw = base
+    world_from_base = pin.SE3(pin.utils.rotate("z", yaw), np.array([x, y, 0.0]))
+    placed = pin.Model(model)
+    for j in range(1, placed.njoints):
+        if placed.parents[j] == 0:
+            placed.jointPlacements[j] = world_from_base * placed.jointPlacements[j]
+    for frame in placed.frames:
+        if frame.parentJoint == 0 and frame.name != "universe":
+            frame.placement = world_from_base * frame.placement
+    return placed
+
+
+def _yaw(rotation) -> ca.SX:
+    return ca.atan2(rotation[1, 0], rotation[0, 0])
+
+
+def _wrap(angle):
+    return ca.atan2(ca.sin(angle), ca.cos(angle))
+
+
+def _rotate(angle, vector2) -> ca.SX:
+    c, s = ca.cos(angle), ca.sin(angle)
+    return ca.vertcat(c * vector2[0] - s * vector2[1], s * vector2[0] + c * vector2[1])
+
+
+def _cross2(a, b):
+    return a[0] * b[1] - a[1] * b[0]
+
+
+class Arm:
+    """An arm of the bimanual system.
+
+    Args:
+        name: ``"left"`` or ``"right"`` (used in messages).
+        urdf: path of the arm's URDF file.
+        base: placement ``[x, y, yaw]`` of the chain's root in the world [m, m, rad].
+        palm_frame: name of the frame welded to the object.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        urdf: str | Path,
+        base: tuple[float, float, float],
+        palm_frame: str = "palm",
+    ):
+        self.name = name
+        self.urdf = Path(urdf)
+        base = tuple(float(b) for b in base)
+        if len(base) != 3 or not all(math.isfinite(b) for b in base):
+            raise ModelError(f"arms.{name}.base must be three finite numbers [x, y, yaw]")
+        self.base = base
+        self.palm_frame = palm_frame
+        self.model = place_model(load_urdf_model(urdf, f"arms.{name}.urdf"), base)
+        self.kinds = joint_kinds(self.model)
+        self.symbolic = symbolic_model(self.model)
+        self.palm_id = self.symbolic.frame_id(palm_frame)
+        self.nq = self.model.nv
+        if self.nq != 3:
+            raise ModelError(
+                f"arms.{name}: {self.urdf.name} has {self.nq} joints; the closed chain needs exactly "
+                "3 (the object's x, y, phi) so that the palm Jacobian is square"
+            )
+        self.lower = np.array(self.model.lowerPositionLimit, dtype=float)
+        self.upper = np.array(self.model.upperPositionLimit, dtype=float)
+        self._build_terms()
+        self._check_planar()
+        self._build_ik()
+
+    # -- per-arm CasADi functions ------------------------------------------------------------
+
+    def _build_terms(self) -> None:
+        q = ca.SX.sym("q", self.nq)
+        qd = ca.SX.sym("qd", self.nq)
+        rotation, position = self.symbolic.frame_placement(q, self.palm_id)
+        jacobian6 = self.symbolic.frame_jacobian(q, self.palm_id)
+        rows = [0, 1, 5]
+        pose = ca.vertcat(position[0], position[1], _yaw(rotation))
+        self.kinematics = ca.Function(
+            f"{self.name}_kinematics",
+            [q],
+            [pose, jacobian6[rows, :], position[2], rotation[2, 2], jacobian6[[2, 3, 4], :]],
+            ["q"],
+            ["palm_pose", "jacobian", "palm_z", "palm_zz", "out_of_plane"],
+        )
+        drift = self.symbolic.frame_classical_acceleration(q, qd, ca.SX.zeros(self.nq), self.palm_id)
+        self.dynamics = ca.Function(
+            f"{self.name}_dynamics",
+            [q, qd],
+            [self.symbolic.mass_matrix(q), self.symbolic.nonlinear_effects(q, qd), drift[rows]],
+            ["q", "qd"],
+            ["mass_matrix", "nonlinear_effects", "palm_drift"],
+        )
+
+    def _reference_configuration(self) -> np.ndarray:
+        """Mid-range joint angles (0 for an unlimited joint)."""
+        finite = np.isfinite(self.lower) & np.isfinite(self.upper) & (self.upper - self.lower < 1e3)
+        return np.where(finite, 0.5 * (self.lower + self.upper), 0.0)
+
+    def _check_planar(self) -> None:
+        rng = np.random.default_rng(0)
+        reference = self._reference_configuration()
+        for _ in range(5):
+            q = reference + rng.uniform(-0.5, 0.5, self.nq)
+            _, _, palm_z, palm_zz, out_of_plane = self.kinematics(q)
+            bad = abs(float(palm_z)) > 1e-6 or abs(float(palm_zz) - 1) > PLANARITY_TOLERANCE
+            if bad or np.abs(np.array(out_of_plane)).max() > PLANARITY_TOLERANCE:
+                raise ModelError(
+                    f"arms.{self.name}: palm frame {self.palm_frame!r} of {self.urdf.name} does not "
+                    "move in the horizontal plane z = 0 with its z axis up (joint axes must be "
+                    "vertical for revolute joints and horizontal for prismatic ones)"
+                )
+
+    # -- inverse kinematics --------------------------------------------------------------------
+
+    def _is_planar_3r(self) -> bool:
+        if self.kinds != ["revolute"] * 3 or list(self.model.parents[1:]) != [0, 1, 2]:
+            return False
+        return self.model.frames[self.palm_id].parentJoint == 3
+
+    def _build_ik(self) -> None:
+        pose = ca.SX.sym("palm_pose", 3)
+        if self._is_planar_3r():
+            self.ik_method = "closed-form planar 3R"
+            candidates = [self._closed_form_ik(pose, branch) for branch in (1.0, -1.0)]
+            reference = self._reference_configuration()
+            palm = np.array(self.kinematics(reference)[0]).ravel()
+            errors = [
+                np.abs(np.array(ca.Function("c", [pose], [c])(palm)).ravel() - reference).max()
+                for c in candidates
+            ]
+            self.elbow_branch = 1.0 if errors[0] <= errors[1] else -1.0
+            q = candidates[0] if self.elbow_branch > 0 else candidates[1]
+        else:
+            self.ik_method = "Newton (CasADi rootfinder)"
+            self.elbow_branch = 0.0
+            q_guess = ca.SX.sym("q", self.nq)
+            palm_pose, *_ = self.kinematics(q_guess)
+            residual = ca.vertcat(palm_pose[:2] - pose[:2], _wrap(palm_pose[2] - pose[2]))
+            residual_fun = ca.Function("ik_residual", [q_guess, pose], [residual])
+            solver = ca.rootfinder(
+                f"{self.name}_ik_newton", "newton", residual_fun, {"abstol": 1e-13, "max_iter": 50}
+            )
+            q = solver(self._reference_configuration(), pose)
+        self.ik_function = ca.Function(f"{self.name}_ik", [pose], [q], ["palm_pose"], ["q"])
+
+    @functools.cached_property
+    def _zero_geometry(self):
+        """Joint centres, palm position and yaw at ``q = 0``; the sign of each axis along +z."""
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, np.zeros(self.nq))
+        origins = [np.array(data.oMi[j].translation[:2]) for j in (1, 2, 3)]
+        palm = data.oMf[self.palm_id]
+        yaw0 = math.atan2(palm.rotation[1, 0], palm.rotation[0, 0])
+        signs = []
+        for j in (1, 2, 3):
+            axis_local = np.asarray(data.joints[j].S).reshape(6)[3:]
+            signs.append(float(np.sign((data.oMi[j].rotation @ axis_local)[2])))
+        return origins, np.array(palm.translation[:2]), yaw0, signs
+
+    def _closed_form_ik(self, pose, branch: float):
+        """Joint angles of a planar 3R arm for a palm pose, on one elbow ``branch`` (+1 or -1).
+
+        With ``o1, o2, o3`` the shoulder, elbow and wrist joint centres, the wrist centre follows
+        from the palm pose, the elbow from the triangle ``|o2 - o1| = L1``, ``|o3 - o2| = L2``
+        (law of cosines), and each joint angle from the turn of its link relative to ``q = 0``.
+        """
+        (o1, o2_0, o3_0), palm_0, yaw0, signs = self._zero_geometry
+        length_1 = float(np.linalg.norm(o2_0 - o1))
+        length_2 = float(np.linalg.norm(o3_0 - o2_0))
+        turn = pose[2] - yaw0
+        o3 = pose[:2] + _rotate(turn, ca.DM(o3_0 - palm_0))
+        reach = o3 - ca.DM(o1)
+        distance = ca.norm_2(reach)
+        cos_angle = (length_1**2 + distance**2 - length_2**2) / (2 * length_1 * distance)
+        direction = ca.atan2(reach[1], reach[0]) + branch * ca.acos(cos_angle)
+        o2 = ca.DM(o1) + length_1 * ca.vertcat(ca.cos(direction), ca.sin(direction))
+        u0, u = ca.DM(o2_0 - o1), o2 - ca.DM(o1)
+        v0, v = ca.DM(o3_0 - o2_0), o3 - o2
+        turn_1 = ca.atan2(_cross2(u0, u), ca.dot(u0, u))
+        turn_2 = ca.atan2(_cross2(v0, v), ca.dot(v0, v))
+        return ca.vertcat(
+            signs[0] * turn_1, signs[1] * _wrap(turn_2 - turn_1), signs[2] * _wrap(turn - turn_2)
+        )
+
+    def reach_limits(self) -> tuple[np.ndarray, float, float]:
+        """Shoulder centre and the min/max distance from it to the wrist centre (planar 3R)."""
+        (o1, o2_0, o3_0), _, _, _ = self._zero_geometry
+        length_1, length_2 = np.linalg.norm(o2_0 - o1), np.linalg.norm(o3_0 - o2_0)
+        return o1, abs(length_1 - length_2), length_1 + length_2
+
+    def wrist_centre(self, palm_pose: np.ndarray) -> np.ndarray:
+        (_, _, o3_0), palm_0, yaw0, _ = self._zero_geometry
+        turn = palm_pose[2] - yaw0
+        rotation = np.array([[math.cos(turn), -math.sin(turn)], [math.sin(turn), math.cos(turn)]])
+        return np.asarray(palm_pose[:2]) + rotation @ (o3_0 - palm_0)
+
+    def ik(self, palm_pose, what: str = "pose", check_limits: bool = True) -> np.ndarray:
+        """Joint angles [rad or m] that put the palm at ``palm_pose``, checked.
+
+        Raises :class:`UnreachablePoseError` naming the arm, and by how much the pose is out of
+        reach or which joint limit it passes.
+        """
+        palm_pose = np.asarray(palm_pose, dtype=float).ravel()
+        if self.ik_method.startswith("closed"):
+            shoulder, inner, outer = self.reach_limits()
+            distance = float(np.linalg.norm(self.wrist_centre(palm_pose) - shoulder))
+            if distance > outer:
+                raise UnreachablePoseError(
+                    f"{what} is out of reach of the {self.name} arm: its wrist would be "
+                    f"{distance:.3f} m from the shoulder, {distance - outer:.3f} m beyond the "
+                    f"{outer:.3f} m reach",
+                    self.name,
+                    distance - outer,
+                )
+            if distance < inner:
+                raise UnreachablePoseError(
+                    f"{what} is too close to the {self.name} shoulder: wrist "
+                    f"{distance:.3f} m away, {inner - distance:.3f} m inside the {inner:.3f} m "
+                    "minimum",
+                    self.name,
+                    inner - distance,
+                )
+        q = np.array(self.ik_function(palm_pose)).ravel()
+        achieved = np.array(self.kinematics(q)[0]).ravel() if np.all(np.isfinite(q)) else None
+        if achieved is None or np.abs(achieved[:2] - palm_pose[:2]).max() > 1e-7 or abs(
+            math.remainder(achieved[2] - palm_pose[2], 2 * math.pi)
+        ) > 1e-7:
+            raise UnreachablePoseError(
+                f"{what} is out of reach of the {self.name} arm ({self.ik_method} IK found no "
+                "joint angles that place the palm there)",
+                self.name,
+            )
+        if check_limits:
+            self.check_limits(q, what)
+        return q
+
+    def check_limits(self, q: np.ndarray, what: str = "pose", tolerance: float = 1e-9) -> None:
+        """Raise :class:`UnreachablePoseError` if ``q`` passes a joint limit of the URDF."""
+        for i in range(self.nq):
+            name = self.model.names[i + 1]
+            if q[i] < self.lower[i] - tolerance or q[i] > self.upper[i] + tolerance:
+                excess = self.lower[i] - q[i] if q[i] < self.lower[i] else q[i] - self.upper[i]
+                unit = "deg" if self.kinds[i] == "revolute" else "m"
+                scale = 180 / math.pi if unit == "deg" else 1.0
+                raise UnreachablePoseError(
+                    f"{what} needs {self.name} joint {name!r} at {q[i] * scale:.1f} {unit}, "
+                    f"{excess * scale:.1f} {unit} beyond its limits "
+                    f"[{self.lower[i] * scale:.1f}, {self.upper[i] * scale:.1f}] {unit}",
+                    self.name,
+                    float(excess),
+                )
+
+    def limit_margin(self, q: np.ndarray) -> np.ndarray:
+        """Distance of each joint to its nearest limit (negative when outside)."""
+        return np.minimum(q - self.lower, self.upper - q)

@@ -1,0 +1,159 @@
+"""The palm contact model: palm force components, friction cones and centre-of-pressure limits.
+
+Each arm ``i`` exerts on the object a generalised force ``F_i = [f_x, f_y, m]`` (world axes,
+moment about the handle centre ``P``). In the palm's terms (DESIGN.md conventions):
+
+- ``fn = f . n_i``, normal, positive when pushing into the object (``n_left = e_x(phi)``,
+  ``n_right = -e_x(phi)``);
+- ``ft = f . e_y(phi)``, tangential in the plane, along the object's y axis for both palms;
+- ``fz``, vertical, the palm's share of the weight (``fz_left = s m g``,
+  ``fz_right = (1 - s) m g``);
+- ``mz = m - (r_i x f)_z``, moment about the vertical through the contact centre, where
+  ``r_i = -+ (w/2) e_x(phi)`` is the contact centre relative to ``P``.
+
+The interaction force is ``fint = fn_left + fn_right``. The internal components are
+``fint`` (squeeze), ``shear = ft_left - ft_right`` and ``twist = mz_left - mz_right``.
+
+Coulomb friction (exact cone): ``sqrt(ft^2 + fz^2) <= mu fn``; centre of pressure on the palm:
+``|mz| <= a fn``. Margins are ``mu fn - sqrt(ft^2 + fz^2)`` [N] and ``a fn - |mz|`` [N m].
+The functions here accept NumPy arrays and CasADi expressions alike.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import casadi as ca
+import numpy as np
+
+PALM_COLUMNS = (
+    "fn_left",
+    "ft_left",
+    "fz_left",
+    "mz_left",
+    "fn_right",
+    "ft_right",
+    "fz_right",
+    "mz_right",
+    "fint",
+)
+
+
+def palm_components(wrench_left, wrench_right, phi, width, fz_left, fz_right):
+    """The 9 palm columns ``fn, ft, fz, mz`` (left, right) and ``fint`` from the two wrenches.
+
+    Args:
+        wrench_left, wrench_right: ``[f_x, f_y, m_P]`` exerted by each arm on the object [N, N m].
+        phi: object orientation [rad]. width: palm distance ``w`` [m].
+        fz_left, fz_right: vertical forces carried by each palm [N].
+    """
+    ex = ca.vertcat(ca.cos(phi), ca.sin(phi))
+    ey = ca.vertcat(-ca.sin(phi), ca.cos(phi))
+    out = []
+    for wrench, sign, fz in ((wrench_left, 1.0, fz_left), (wrench_right, -1.0, fz_right)):
+        force = wrench[:2]
+        lever = -sign * (width / 2) * ex  # contact centre relative to P
+        moment_of_force = lever[0] * force[1] - lever[1] * force[0]
+        out += [sign * ca.dot(force, ex), ca.dot(force, ey), fz, wrench[2] - moment_of_force]
+    out.append(out[0] + out[4])
+    return ca.vertcat(*out)
+
+
+def wrench_from_palm(fn, ft, mz, phi, width, side: str) -> np.ndarray:
+    """Generalised force ``[f_x, f_y, m_P]`` of a palm from its components (inverse map)."""
+    sign = 1.0 if side == "left" else -1.0
+    ex = np.array([np.cos(phi), np.sin(phi)])
+    ey = np.array([-np.sin(phi), np.cos(phi)])
+    force = sign * fn * ex + ft * ey
+    lever = -sign * (width / 2) * ex
+    return np.array([force[0], force[1], mz + lever[0] * force[1] - lever[1] * force[0]])
+
+
+def internal_palm_components(fint: float, shear: float, twist: float, width: float):
+    """Palm components ``(fn, ft, mz)`` of each palm for a purely internal (zero net) force.
+
+    With zero net force and moment about ``P``: ``fn_l = fn_r = fint / 2``,
+    ``ft_l = -ft_r = shear / 2`` and ``mz_l + mz_r = (w / 2) shear``, ``mz_l - mz_r = twist``.
+    """
+    moment_sum = width / 2 * shear
+    left = (fint / 2, shear / 2, (moment_sum + twist) / 2)
+    right = (fint / 2, -shear / 2, (moment_sum - twist) / 2)
+    return left, right
+
+
+def friction_margin(fn, ft, fz, mu):
+    """``mu fn - sqrt(ft^2 + fz^2)`` [N]: positive inside the exact Coulomb cone."""
+    return mu * fn - (ft**2 + fz**2) ** 0.5
+
+
+def cop_margin(fn, mz, half_width):
+    """``a fn - |mz|`` [N m]: positive when the centre of pressure lies on the palm."""
+    return half_width * fn - abs(mz)
+
+
+@dataclass
+class ContactForces:
+    """Palm forces along a trajectory (or at one instant), named as the ``solution.csv`` columns.
+
+    Each field is a NumPy array of the same shape (one value per instant). ``mu`` and
+    ``palm_half_width`` give the friction and centre-of-pressure margins.
+    """
+
+    fn_left: np.ndarray
+    ft_left: np.ndarray
+    fz_left: np.ndarray
+    mz_left: np.ndarray
+    fn_right: np.ndarray
+    ft_right: np.ndarray
+    fz_right: np.ndarray
+    mz_right: np.ndarray
+    fint: np.ndarray
+    mu: float = 1.0
+    palm_half_width: float = 0.04
+
+    @classmethod
+    def from_columns(cls, matrix, mu: float, palm_half_width: float) -> ContactForces:
+        """From an array whose last axis holds the 9 :data:`PALM_COLUMNS` in order."""
+        matrix = np.asarray(matrix, dtype=float)
+        columns = {name: matrix[..., i] for i, name in enumerate(PALM_COLUMNS)}
+        return cls(**columns, mu=mu, palm_half_width=palm_half_width)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name in PALM_COLUMNS}
+
+    @property
+    def friction_margin_left(self) -> np.ndarray:
+        return friction_margin(self.fn_left, self.ft_left, self.fz_left, self.mu)
+
+    @property
+    def friction_margin_right(self) -> np.ndarray:
+        return friction_margin(self.fn_right, self.ft_right, self.fz_right, self.mu)
+
+    @property
+    def cop_margin_left(self) -> np.ndarray:
+        return cop_margin(self.fn_left, self.mz_left, self.palm_half_width)
+
+    @property
+    def cop_margin_right(self) -> np.ndarray:
+        return cop_margin(self.fn_right, self.mz_right, self.palm_half_width)
+
+    @property
+    def min_friction_margin(self) -> float:
+        """Smallest friction margin of both palms over all instants [N]."""
+        return float(min(np.min(self.friction_margin_left), np.min(self.friction_margin_right)))
+
+    @property
+    def min_normal_force(self) -> float:
+        return float(min(np.min(self.fn_left), np.min(self.fn_right)))
+
+    @property
+    def min_cop_margin(self) -> float:
+        return float(min(np.min(self.cop_margin_left), np.min(self.cop_margin_right)))
+
+    @property
+    def shear(self) -> np.ndarray:
+        return self.ft_left - self.ft_right
+
+    @property
+    def twist(self) -> np.ndarray:
+        return self.mz_left - self.mz_right

@@ -1,0 +1,72 @@
+"""The hand-held object: a handle with two parallel side plates, one for each palm.
+
+Object frame: origin at the handle centre ``P``, x axis from the left palm to the right palm,
+y axis forward when ``phi = 0``, z up. The left palm touches the handle at ``P - (w/2) e_x``,
+the right palm at ``P + (w/2) e_x``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from .errors import InputError
+from .resources import model_path, read_toml
+
+
+@dataclass(frozen=True)
+class Handle:
+    """Inertia and geometry of the handle.
+
+    Attributes:
+        mass: [kg]; its weight ``mass * g`` is carried by friction at the palms.
+        inertia_zz: inertia about the vertical axis through ``P`` [kg m^2].
+        width: distance ``w`` between the two contact planes [m].
+        palm_half_width: half-width ``a`` of a palm's contact patch [m]; the centre of pressure
+            stays on the palm, ``|mz| <= a fn``.
+        sensor_left, sensor_right: origins of the F/T sensor frames in the object frame [m].
+        name: label.
+    """
+
+    mass: float = 0.85
+    inertia_zz: float = 0.0068
+    width: float = 0.30
+    palm_half_width: float = 0.04
+    sensor_left: tuple[float, float] = (-0.15, 0.0)
+    sensor_right: tuple[float, float] = (0.15, 0.0)
+    name: str = "light"
+
+    def __post_init__(self) -> None:
+        for key in ("mass", "inertia_zz", "width", "palm_half_width"):
+            value = getattr(self, key)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise InputError(f"object.{key} must be a positive number, got {value!r}")
+
+    @classmethod
+    def named(cls, name: str = "light") -> Handle:
+        """A handle of ``models/handles.toml`` (``"light"``: 0.85 kg, ``"heavy"``: 1.95 kg)."""
+        table = read_toml(model_path("handles.toml"))
+        if name not in table:
+            raise InputError(f"handle {name!r} not in models/handles.toml; known: {sorted(table)}")
+        row = table[name]
+        return cls(
+            mass=row["mass_kg"],
+            inertia_zz=row["inertia_zz_kgm2"],
+            width=row["width_m"],
+            palm_half_width=row["palm_half_width_m"],
+            sensor_left=tuple(row["sensor_left_m"]),
+            sensor_right=tuple(row["sensor_right_m"]),
+            name=name,
+        )
+
+    def with_mass(self, mass: float) -> Handle:
+        """The same handle with another mass; the inertia scales with it."""
+        values = asdict(self)
+        values.update(mass=mass, inertia_zz=self.inertia_zz * mass / self.mass)
+        return Handle(**values)
+
+    def to_dict(self) -> dict:
+        data = asdict(self)
+        data["sensor_left"] = list(self.sensor_left)
+        data["sensor_right"] = list(self.sensor_right)
+        return data

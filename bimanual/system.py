@@ -1,0 +1,401 @@
+"""The bimanual system: two arms welded to a handle through their palms.
+
+With both palms holding, the closed chain has the object's three degrees of freedom
+``p = [x, y, phi]``. For each arm ``i`` (DESIGN.md, paper eq. 6-8, 14):
+
+- closure: ``q_i = IK_i(p)``, ``pd = Gamma_i qd_i``, ``pdd = Gamma_i qdd_i + a_i``, where
+  ``Gamma_i = T_i J_i`` maps joint rates to the object's velocity (``T_i`` shifts the palm
+  twist to ``P``) and ``a_i = Gammadot_i qd_i`` is the acceleration drift;
+- arm: ``M_i qdd_i + h_i = tau_i - Gamma_i^T F_i``;
+- object: ``M_obj pdd = F_left + F_right``.
+
+Eliminating ``q`` and ``F`` with ``Lambda_i = Gamma_i^-T M_i Gamma_i^-1``:
+
+``(M_obj + sum Lambda_i) pdd = sum Gamma_i^-T (tau_i - h_i) + Lambda_i a_i``  (``pdd = A + B tau``)
+
+``F_i = Gamma_i^-T (tau_i - h_i) - Lambda_i (pdd - a_i)``.
+
+The same expressions serve as numeric functions and as CasADi functions for the optimiser.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import tempfile
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .anthropometry import Subject
+from .arm import Arm
+from .contact import ContactForces, internal_palm_components, palm_components, wrench_from_palm
+from .errors import InputError, ModelError
+from .handle import Handle
+from .resources import model_path, urdf_path
+
+SIDES = ("left", "right")
+CONTACT_OFFSETS = {"left": -1.0, "right": 1.0}  # contact centre at P + sign (w/2) e_x(phi)
+PALM_YAW_IN_OBJECT = {"left": 0.0, "right": math.pi}  # palm normal into the object
+
+
+def _finite_vector(values, size: int, name: str) -> np.ndarray:
+    array = np.asarray(values, dtype=float).ravel()
+    if array.size != size:
+        raise InputError(f"{name} must have {size} components, got {array.size}")
+    if not np.all(np.isfinite(array)):
+        raise InputError(f"{name} contains NaN or infinity: {array.tolist()}")
+    return array
+
+
+@dataclass(frozen=True)
+class SystemFunctions:
+    """CasADi functions of the system (SX inside, callable on SX, MX or numbers)."""
+
+    ik: ca.Function  # p -> q_left, q_right
+    motion: ca.Function  # p, pd, tau -> pdd, palm (9), wrench_left, wrench_right
+    inverse_dynamics: ca.Function  # p, pd, pdd -> tau_free (6), GammaT_left, GammaT_right, ...
+    joint_motion: ca.Function  # p, pd, pdd -> q, qd, qdd of both arms
+
+
+class BimanualSystem:
+    """Two arms, a handle, friction and gravity.
+
+    Args:
+        left, right: the arms (see :class:`~bimanual.arm.Arm`).
+        handle: the object.
+        mu: friction coefficient between palm and handle (>= 0).
+        gravity: magnitude of the (vertical) gravity [m/s^2].
+        weight_share: fraction of the weight carried by the left palm, in [0, 1].
+        subject: the anthropometric subject the arms were made for, if any (for the record).
+    """
+
+    def __init__(
+        self,
+        left: Arm,
+        right: Arm,
+        handle: Handle,
+        mu: float = 1.0,
+        gravity: float = 9.81,
+        weight_share: float = 0.5,
+        subject: Subject | None = None,
+    ):
+        if not (isinstance(mu, (int, float)) and math.isfinite(mu) and mu >= 0):
+            raise InputError(f"mu must be a finite number >= 0, got {mu!r}")
+        if not (math.isfinite(gravity) and gravity >= 0):
+            raise InputError(f"gravity must be a finite number >= 0, got {gravity!r}")
+        if not (0.0 <= weight_share <= 1.0):
+            raise InputError(f"weight_share must lie in [0, 1], got {weight_share!r}")
+        self.arms = {"left": left, "right": right}
+        self.handle = handle
+        self.mu = float(mu)
+        self.gravity = float(gravity)
+        self.weight_share = float(weight_share)
+        self.subject = subject
+
+    # -- construction ----------------------------------------------------------------------------
+
+    @classmethod
+    def default(cls) -> BimanualSystem:
+        """The default subject's arms (shipped URDFs), the 0.85 kg handle, ``mu = 1``."""
+        return cls.from_json(model_path("default_system.json"))
+
+    @classmethod
+    def from_subject(
+        cls,
+        subject: Subject | str | Path | None = None,
+        handle: Handle | None = None,
+        mu: float = 1.0,
+        urdf_dir: str | Path | None = None,
+        **kwargs: Any,
+    ) -> BimanualSystem:
+        """Arms made for ``subject`` (a :class:`Subject` or a subject TOML file).
+
+        The URDFs are written to ``urdf_dir`` (a temporary folder when omitted; :meth:`save`
+        copies them next to ``system.json``). Shoulders sit at ``x = -+ d/2``, ``y = 0``, with
+        ``d`` the subject's shoulder distance, arms pointing forward at ``q = 0``.
+        """
+        from .urdf_writer import write_arm_urdfs
+
+        if subject is None:
+            subject = Subject.default()
+        elif not isinstance(subject, Subject):
+            subject = Subject.from_toml(subject)
+        urdf_dir = Path(urdf_dir or tempfile.mkdtemp(prefix="bimanual-urdf-"))
+        paths = write_arm_urdfs(subject, urdf_dir)
+        half = subject.shoulder_distance / 2
+        left = Arm("left", paths["left"], (-half, 0.0, math.pi / 2))
+        right = Arm("right", paths["right"], (half, 0.0, math.pi / 2))
+        return cls(left, right, handle or Handle.named("light"), mu=mu, subject=subject, **kwargs)
+
+    @classmethod
+    def from_json(cls, path: str | Path) -> BimanualSystem:
+        """Read a ``system.json`` (URDF paths relative to the file)."""
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(f"{path}: system file not found")
+        try:
+            description = json.loads(path.read_text())
+        except json.JSONDecodeError as error:
+            raise InputError(f"{path}: malformed JSON ({error})") from None
+        return cls.from_description(description, path.parent, str(path))
+
+    @classmethod
+    def from_description(
+        cls, description: dict, folder: Path, label: str = "system"
+    ) -> BimanualSystem:
+        """Build from the dictionary form of ``system.json``; relative paths from ``folder``."""
+        try:
+            arms = {}
+            for side in SIDES:
+                entry = description["arms"][side]
+                urdf = Path(entry["urdf"])
+                arms[side] = Arm(
+                    side,
+                    urdf if urdf.is_absolute() else folder / urdf,
+                    tuple(entry["base"]),
+                    entry.get("palm_frame", "palm"),
+                )
+            obj = description["object"]
+            handle = Handle(
+                mass=float(obj["mass"]),
+                inertia_zz=float(obj["inertia_zz"]),
+                width=float(obj["width"]),
+                palm_half_width=float(obj["palm_half_width"]),
+                sensor_left=tuple(obj.get("sensor_left", (-obj["width"] / 2, 0.0))),
+                sensor_right=tuple(obj.get("sensor_right", (obj["width"] / 2, 0.0))),
+                name=obj.get("name", "handle"),
+            )
+        except KeyError as error:
+            raise ModelError(f"{label}: missing key {error.args[0]!r}") from None
+        except (TypeError, ValueError) as error:
+            if isinstance(error, InputError):
+                raise
+            raise ModelError(f"{label}: malformed entry ({error})") from None
+        subject = description.get("subject")
+        return cls(
+            arms["left"],
+            arms["right"],
+            handle,
+            mu=float(description.get("mu", 1.0)),
+            gravity=float(description.get("gravity", 9.81)),
+            weight_share=float(description.get("weight_share", 0.5)),
+            subject=Subject(**subject) if subject else None,
+        )
+
+    def replace(self, **changes: Any) -> BimanualSystem:
+        """A copy with other ``mu``, ``gravity``, ``weight_share``, ``handle`` (arms shared)."""
+        values = dict(
+            handle=self.handle,
+            mu=self.mu,
+            gravity=self.gravity,
+            weight_share=self.weight_share,
+            subject=self.subject,
+        )
+        values.update(changes)
+        return BimanualSystem(self.arms["left"], self.arms["right"], **values)
+
+    def describe(self, urdf_names: dict[str, str] | None = None) -> dict[str, Any]:
+        """The ``system.json`` dictionary (URDF paths as given in ``urdf_names``)."""
+        urdf_names = urdf_names or {side: str(self.arms[side].urdf) for side in SIDES}
+        obj = self.handle.to_dict()
+        description = {
+            "arms": {
+                side: {
+                    "urdf": urdf_names[side],
+                    "base": list(self.arms[side].base),
+                    "palm_frame": self.arms[side].palm_frame,
+                }
+                for side in SIDES
+            },
+            "object": {
+                "name": obj["name"],
+                "mass": obj["mass"],
+                "inertia_zz": obj["inertia_zz"],
+                "width": obj["width"],
+                "palm_half_width": obj["palm_half_width"],
+                "sensor_left": obj["sensor_left"],
+                "sensor_right": obj["sensor_right"],
+            },
+            "mu": self.mu,
+            "gravity": self.gravity,
+            "weight_share": self.weight_share,
+        }
+        if self.subject is not None:
+            description["subject"] = self.subject.to_dict()
+        return description
+
+    def save(self, out_dir: str | Path) -> Path:
+        """Write ``out_dir/system.json`` and copies of both URDF files next to it."""
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        names = {}
+        for side in SIDES:
+            names[side] = f"{side}_arm.urdf"
+            source = self.arms[side].urdf.resolve()
+            target = (out_dir / names[side]).resolve()
+            if source != target:
+                shutil.copyfile(source, target)
+        path = out_dir / "system.json"
+        path.write_text(json.dumps(self.describe(names), indent=2) + "\n")
+        return path
+
+    # -- geometry --------------------------------------------------------------------------------
+
+    @property
+    def weight(self) -> float:
+        """Weight of the handle [N]."""
+        return self.handle.mass * self.gravity
+
+    @property
+    def fz(self) -> tuple[float, float]:
+        """Vertical force carried by the left and right palm [N]."""
+        return self.weight_share * self.weight, (1 - self.weight_share) * self.weight
+
+    def palm_pose(self, p, side: str):
+        """Pose ``[x, y, yaw]`` of a palm frame for object pose ``p`` (SX or numbers)."""
+        x, y, phi = p[0], p[1], p[2]
+        offset = CONTACT_OFFSETS[side] * self.handle.width / 2
+        return ca.vertcat(
+            x + offset * ca.cos(phi), y + offset * ca.sin(phi), phi + PALM_YAW_IN_OBJECT[side]
+        )
+
+    # -- CasADi functions ----------------------------------------------------------------------
+
+    def _arm_terms(self, side: str, p, pd):
+        """Closure quantities of one arm as SX expressions of ``p`` and ``pd``."""
+        arm = self.arms[side]
+        q = arm.ik_function(self.palm_pose(p, side))
+        _, jacobian, *_ = arm.kinematics(q)
+        lever = CONTACT_OFFSETS[side] * self.handle.width / 2
+        rx, ry = lever * ca.cos(p[2]), lever * ca.sin(p[2])
+        # object twist from palm twist: Pd = cd + omega (ry, -rx)
+        shift = ca.vertcat(ca.horzcat(1, 0, ry), ca.horzcat(0, 1, -rx), ca.horzcat(0, 0, 1))
+        gamma = ca.mtimes(shift, jacobian)
+        gamma_inv = ca.inv(gamma)
+        qd = ca.mtimes(gamma_inv, pd)
+        mass_matrix, bias, palm_drift = arm.dynamics(q, qd)
+        omega = pd[2]
+        drift = ca.mtimes(shift, palm_drift) + ca.vertcat(omega**2 * rx, omega**2 * ry, 0)
+        return q, qd, gamma, gamma_inv, mass_matrix, bias, drift
+
+    @cached_property
+    def functions(self) -> SystemFunctions:
+        """The CasADi functions, built once per system."""
+        p, pd, pdd = ca.SX.sym("p", 3), ca.SX.sym("pd", 3), ca.SX.sym("pdd", 3)
+        tau = ca.SX.sym("tau", 6)
+        mass_object = ca.diag(ca.vertcat(self.handle.mass, self.handle.mass, self.handle.inertia_zz))
+        terms = {side: self._arm_terms(side, p, pd) for side in SIDES}
+        total_inertia = mass_object
+        rhs = ca.SX.zeros(3)
+        parts = {}
+        for k, side in enumerate(SIDES):
+            q, qd, gamma, gamma_inv, mass_matrix, bias, drift = terms[side]
+            lam = ca.mtimes([gamma_inv.T, mass_matrix, gamma_inv])
+            free_wrench = ca.mtimes(gamma_inv.T, tau[3 * k : 3 * k + 3] - bias)
+            parts[side] = (free_wrench, lam, drift)
+            total_inertia = total_inertia + lam
+            rhs = rhs + free_wrench + ca.mtimes(lam, drift)
+        acceleration = ca.solve(total_inertia, rhs)
+        wrenches = {
+            side: parts[side][0] - ca.mtimes(parts[side][1], acceleration - parts[side][2])
+            for side in SIDES
+        }
+        fz_left, fz_right = self.fz
+        palm = palm_components(
+            wrenches["left"], wrenches["right"], p[2], self.handle.width, fz_left, fz_right
+        )
+        motion = ca.Function(
+            "motion",
+            [p, pd, tau],
+            [acceleration, palm, wrenches["left"], wrenches["right"]],
+            ["p", "pd", "tau"],
+            ["pdd", "palm", "wrench_left", "wrench_right"],
+        )
+        # inverse dynamics: tau_i = M_i qdd_i + h_i + Gamma_i^T F_i
+        joint_outputs, tau_free, gamma_t = [], [], []
+        for side in SIDES:
+            q, qd, gamma, gamma_inv, mass_matrix, bias, drift = terms[side]
+            qdd = ca.mtimes(gamma_inv, pdd - drift)
+            joint_outputs += [q, qd, qdd]
+            tau_free.append(ca.mtimes(mass_matrix, qdd) + bias)
+            gamma_t.append(gamma.T)
+        inverse_dynamics = ca.Function(
+            "inverse_dynamics",
+            [p, pd, pdd],
+            [ca.vertcat(*tau_free), gamma_t[0], gamma_t[1]],
+            ["p", "pd", "pdd"],
+            ["tau_free", "gamma_t_left", "gamma_t_right"],
+        )
+        joint_motion = ca.Function(
+            "joint_motion",
+            [p, pd, pdd],
+            joint_outputs,
+            ["p", "pd", "pdd"],
+            ["q_left", "qd_left", "qdd_left", "q_right", "qd_right", "qdd_right"],
+        )
+        ik = ca.Function(
+            "ik", [p], [terms["left"][0], terms["right"][0]], ["p"], ["q_left", "q_right"]
+        )
+        return SystemFunctions(ik, motion, inverse_dynamics, joint_motion)
+
+    # -- numeric API -----------------------------------------------------------------------------
+
+    def ik(self, p, what: str = "pose") -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles of both arms for object pose ``p = [x, y, phi]``, checked.
+
+        Raises :class:`~bimanual.errors.UnreachablePoseError` naming the arm and the excess.
+        """
+        p = _finite_vector(p, 3, what)
+        poses = [np.array(self.palm_pose(p, side)).ravel() for side in SIDES]
+        return tuple(self.arms[side].ik(pose, what) for side, pose in zip(SIDES, poses))
+
+    def forward_dynamics(self, p, pd, tau) -> np.ndarray:
+        """Object acceleration ``pdd = A(p, pd) + B(p) tau`` [m/s^2, rad/s^2]."""
+        self.ik(p)
+        args = (_finite_vector(p, 3, "p"), _finite_vector(pd, 3, "pd"), _finite_vector(tau, 6, "tau"))
+        return np.array(self.functions.motion(*args)[0]).ravel()
+
+    def contact_forces(self, p, pd, tau) -> ContactForces:
+        """Palm forces (``fn, ft, fz, mz`` per palm, ``fint``) and margins at one instant."""
+        self.ik(p)
+        args = (_finite_vector(p, 3, "p"), _finite_vector(pd, 3, "pd"), _finite_vector(tau, 6, "tau"))
+        palm = np.array(self.functions.motion(*args)[1]).ravel()
+        return ContactForces.from_columns(palm, self.mu, self.handle.palm_half_width)
+
+    def static_grip(
+        self, p, fint: float = 10.0, shear: float = 0.0, twist: float = 0.0
+    ) -> np.ndarray:
+        """Joint torques (left 1..n, right 1..n) that hold the object still at ``p``.
+
+        The palms exert a purely internal force with squeeze ``fint`` [N], shear
+        ``ft_left - ft_right`` [N] and twist ``mz_left - mz_right`` [N m];
+        ``tau_i = g_i(q_i) + Gamma_i^T F_i``.
+        """
+        p = _finite_vector(p, 3, "p")
+        self.ik(p)
+        components = internal_palm_components(fint, shear, twist, self.handle.width)
+        tau_free, gamma_t_left, gamma_t_right = (
+            np.array(v) for v in self.functions.inverse_dynamics(p, np.zeros(3), np.zeros(3))
+        )
+        wrenches = [
+            wrench_from_palm(*components[k], p[2], self.handle.width, side)
+            for k, side in enumerate(SIDES)
+        ]
+        return tau_free.ravel() + np.concatenate(
+            [gamma_t_left @ wrenches[0], gamma_t_right @ wrenches[1]]
+        )
+
+    def minimum_interaction_force(self, shear: float = 0.0, twist: float = 0.0) -> float:
+        """Smallest ``fint`` [N] whose static grip keeps both palms inside their friction cones."""
+        if self.mu == 0:
+            return math.inf
+        needed = []
+        for fz, ft in zip(self.fz, (shear / 2, -shear / 2)):
+            needed.append(2 * math.hypot(ft, fz) / self.mu)
+        return max(needed)
