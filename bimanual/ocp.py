@@ -1,0 +1,515 @@
+"""Minimum torque-change optimal control by multiple shooting (paper eq. 6-14).
+
+State ``x = [p, pd, tau]`` (12), control ``u = taudot`` (6), piecewise constant on ``N``
+intervals of length ``h = T / N``. Each interval is integrated by fixed-step RK4 (``substeps``
+steps), the running cost ``integral of L dt`` together with the state. The problem:
+
+    min   sum_k  integral_{t_k}^{t_k+1} L(x, u_k) dt
+    s.t.  x_{k+1} = F(x_k, u_k)                        (continuity)
+          x_0 = [p_start, 0, tau_start],  x_N = [p_goal, 0, tau_goal]
+          mu fn_i - sqrt(ft_i^2 + fz_i^2) >= 0,  fn_i >= fn_min       (exact friction cones)
+          a fn_i -+ mz_i >= 0                            (centre of pressure on the palm)
+          q_lower <= IK(p) <= q_upper                    (URDF joint limits)
+          |tau| <= tau_max                                (optional)
+
+``tau_start`` and ``tau_goal`` are the static grips with the task's end values of squeeze,
+shear and twist; with zero velocity they also give zero acceleration at both ends.
+
+Following Crocoddyl, :class:`IntervalModel` holds one interval (dynamics, cost, constraints)
+and :class:`ShootingProblem` strings ``N`` of them together with ``Function.map``. The NLP of
+a given system, cost and ``N`` is built once and reused for other tasks (start, goal, duration
+and end forces enter as bounds and parameters). With ``compile=True`` the NLP's derivatives are
+generated as C code, compiled once and cached on disk.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import shutil
+import subprocess
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .costs import (
+    CONTROL_ONLY_COSTS,
+    COST_RESIDUALS,
+    NodeExpressions,
+    parse_cost,
+    with_regularization,
+)
+from .errors import InfeasibleProblemError, InputError, UnreachablePoseError
+from .solution import Solution
+from .system import BimanualSystem
+from .task import Task
+
+logger = logging.getLogger(__name__)
+
+NX, NU = 12, 6
+SOLVERS = ("ipopt", "fatrop")
+HESSIANS = ("gauss-newton", "exact", "limited-memory")
+
+
+@dataclass(frozen=True)
+class OcpOptions:
+    """Options of the optimal control problem.
+
+    Attributes:
+        nodes: number of shooting intervals ``N`` (>= 10).
+        solver: ``"ipopt"`` or ``"fatrop"``.
+        substeps: RK4 steps per interval.
+        fn_min: lower bound of each palm's normal force [N].
+        cop_limit: keep the centre of pressure on the palm, ``|mz| <= a fn``.
+        joint_limits: keep the URDF joint limits.
+        torque_limit: optional bound ``|tau_j| <= torque_limit`` [N m].
+        tolerance: IPOPT's convergence tolerance.
+        max_iterations: iteration limit of the solver.
+        hessian: ``"gauss-newton"`` (``J_r^T J_r`` of the least-squares cost residuals; the
+            constraints' curvature is left out), ``"exact"`` or ``"limited-memory"`` (L-BFGS).
+        compile: generate and compile C code for the NLP, cached on disk (``"auto"``: when a C
+            compiler is found). The first build of a problem then takes some 30 s; later ones
+            load the library in milliseconds.
+        print_level: IPOPT's print level (0 silent).
+    """
+
+    nodes: int = 100
+    solver: str = "ipopt"
+    substeps: int = 1
+    fn_min: float = 0.0
+    cop_limit: bool = True
+    joint_limits: bool = True
+    torque_limit: float | None = None
+    tolerance: float = 1e-8
+    max_iterations: int = 500
+    hessian: str = "gauss-newton"
+    compile: bool | str = "auto"
+    print_level: int = 0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.nodes, int) or self.nodes < 10:
+            raise InputError(f"nodes must be an integer >= 10, got {self.nodes!r}")
+        if self.solver not in SOLVERS:
+            raise InputError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
+        if not isinstance(self.substeps, int) or self.substeps < 1:
+            raise InputError(f"substeps must be a positive integer, got {self.substeps!r}")
+        if not np.isfinite(self.fn_min) or self.fn_min < 0:
+            raise InputError(f"fn_min must be >= 0 N, got {self.fn_min!r}")
+        if self.torque_limit is not None and not self.torque_limit > 0:
+            raise InputError(f"torque_limit must be positive, got {self.torque_limit!r}")
+        if self.hessian not in HESSIANS:
+            raise InputError(f"hessian must be one of {HESSIANS}, got {self.hessian!r}")
+
+
+class IntervalModel:
+    """Dynamics, running cost and path constraints of one shooting interval.
+
+    Functions:
+        ``step(x, u, h, w) -> (x_next, cost)``: RK4 over the interval of length ``h`` [s] with
+        cost weights ``w``;
+        ``path(x) -> g``: path constraint values at a node, bounded by :attr:`path_bounds`.
+    """
+
+    def __init__(self, system: BimanualSystem, weights: dict[str, float], options: OcpOptions):
+        x, u = ca.SX.sym("x", NX), ca.SX.sym("u", NU)
+        w = ca.SX.sym("w", len(weights))
+        h = ca.SX.sym("h")
+        pdd, palm = system.functions.motion(x[:3], x[3:6], x[6:])[:2]
+        xdot = ca.vertcat(x[3:6], pdd, u)
+        node = NodeExpressions(x=x, u=u, xdot=xdot, pdd=pdd, palm=palm)
+        dynamics = ca.Function("dynamics", [x, u], [xdot])
+        residual_terms = ca.vertcat(*[COST_RESIDUALS[name](node) for name in weights])
+        sizes = [COST_RESIDUALS[name](node).numel() for name in weights]
+        scale = ca.vertcat(*[ca.repmat(ca.sqrt(w[k]), n, 1) for k, n in enumerate(sizes)])
+        residual = ca.Function("residual", [x, u, w], [scale * residual_terms])
+        # RK4 stages; the cost 1/2 |r|^2 is integrated with the same weights (1, 2, 2, 1) / 6
+        stage_states, x_next, step = [], x, h / options.substeps
+        for _ in range(options.substeps):
+            k1 = dynamics(x_next, u)
+            k2 = dynamics(x_next + step / 2 * k1, u)
+            k3 = dynamics(x_next + step / 2 * k2, u)
+            k4 = dynamics(x_next + step * k3, u)
+            stage_states += [x_next, x_next + step / 2 * k1, x_next + step / 2 * k2, x_next + step * k3]
+            x_next = x_next + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        self.step = ca.Function("step", [x, u, h], [x_next], ["x", "u", "h"], ["x_next"])
+        if all(name in CONTROL_ONLY_COSTS for name in weights):
+            stage_residuals = [ca.sqrt(h) * residual(x, u, w)]  # exact: r is constant on the interval
+        else:
+            quadrature = [1.0, 2.0, 2.0, 1.0] * options.substeps
+            stage_residuals = [
+                ca.sqrt(step * q / 6) * residual(xs, u, w) for xs, q in zip(stage_states, quadrature)
+            ]
+        stacked = ca.vertcat(*stage_residuals)
+        self.cost_residual = ca.Function("cost_residual", [x, u, h, w], [stacked])
+        self.path, self.path_bounds = self._path_constraints(system, options, x, palm)
+
+    @staticmethod
+    def _path_constraints(system, options, x, palm):
+        mu, half_width = system.mu, system.handle.palm_half_width
+        fn = {"left": palm[0], "right": palm[4]}
+        ft = {"left": palm[1], "right": palm[5]}
+        fz = {"left": palm[2], "right": palm[6]}
+        mz = {"left": palm[3], "right": palm[7]}
+        values, lower, upper, names = [], [], [], []
+        for side in ("left", "right"):
+            values += [mu * fn[side] - ca.sqrt(ft[side] ** 2 + fz[side] ** 2 + 1e-12), fn[side]]
+            lower += [0.0, options.fn_min]
+            upper += [np.inf, np.inf]
+            names += [f"friction_{side}", f"normal_force_{side}"]
+            if options.cop_limit:
+                values += [half_width * fn[side] - mz[side], half_width * fn[side] + mz[side]]
+                lower += [0.0, 0.0]
+                upper += [np.inf, np.inf]
+                names += [f"centre_of_pressure_{side}"] * 2
+        if options.joint_limits:
+            q_left, q_right = system.functions.ik(x[:3])
+            for side, q in (("left", q_left), ("right", q_right)):
+                arm = system.arms[side]
+                values.append(q)
+                lower += list(np.maximum(arm.lower, -1e6))
+                upper += list(np.minimum(arm.upper, 1e6))
+                names += [f"joint_limit_{side}_{arm.model.names[j + 1]}" for j in range(arm.nq)]
+        path = ca.Function("path", [x], [ca.vertcat(*values)], ["x"], ["g"])
+        return path, (np.array(lower), np.array(upper), names)
+
+
+@dataclass
+class RawResult:
+    """What the NLP solver returned, before checks."""
+
+    w: np.ndarray  # (18, N + 1) states and controls by node
+    objective: float
+    success: bool
+    return_status: str
+    iterations: int
+    solve_time: float
+    constraint_multipliers: np.ndarray
+
+
+class ShootingProblem:
+    """The NLP of ``N`` intervals, built once and solved for many tasks."""
+
+    def __init__(self, system: BimanualSystem, weights: dict[str, float], options: OcpOptions):
+        started = time.perf_counter()
+        self.system, self.weights, self.options = system, dict(weights), options
+        self.interval = IntervalModel(system, self.weights, options)
+        n = options.nodes
+        w = ca.MX.sym("w", NX + NU, n + 1)
+        params = ca.MX.sym("params", 1 + len(self.weights))  # h, weights
+        states, controls = w[:NX, :], w[NX:, :n]
+        h, weights = params[0], params[1:]
+        x_next = self.interval.step.map(n, "thread", 2)(states[:, :n], controls, h)
+        residuals = ca.vec(self.interval.cost_residual.map(n)(states[:, :n], controls, h, weights))
+        path = self.interval.path.map(n - 1)(states[:, 1:n])
+        g = ca.vertcat(ca.vec(x_next - states[:, 1:]), ca.vec(path))
+        nlp = {"x": ca.vec(w), "p": params, "f": 0.5 * ca.sumsqr(residuals), "g": g}
+        self.solver = self._make_solver(nlp, residuals)
+        self.build_time = time.perf_counter() - started
+
+    def _solver_options(self) -> dict[str, Any]:
+        o = self.options
+        if o.solver == "ipopt":
+            return {
+                "print_time": False,
+                "ipopt.print_level": o.print_level,
+                "ipopt.sb": "yes",
+                "ipopt.tol": o.tolerance,
+                "ipopt.max_iter": o.max_iterations,
+                "ipopt.hessian_approximation": "limited-memory" if o.hessian == "limited-memory" else "exact",
+                "ipopt.mu_strategy": "adaptive",
+                "ipopt.linear_solver": "mumps",
+            }
+        return {
+            "print_time": False,
+            "fatrop.print_level": o.print_level,
+            "fatrop.tol": o.tolerance,
+            "fatrop.max_iter": o.max_iterations,
+            "structure_detection": "auto",
+            "equality": self._equality_flags(),
+        }
+
+    def _equality_flags(self) -> list[bool]:
+        lower, upper, _ = self.interval.path_bounds
+        n = self.options.nodes
+        return [True] * (NX * n) + list(np.tile(lower == upper, n - 1))
+
+    def _make_solver(self, nlp: dict, residuals: ca.MX) -> ca.Function:
+        options = self._solver_options()
+        if self.options.hessian == "gauss-newton":
+            options["hess_lag"] = gauss_newton_hessian(nlp, residuals)
+        if not self.options.compile:
+            return ca.nlpsol("ocp", self.options.solver, nlp, options)
+        return compiled_solver(nlp, self.options.solver, options, self.cache_key())
+
+    def cache_key(self) -> str:
+        description = {
+            "system": self.system.describe(),
+            "urdf": [self.system.arms[s].urdf.read_text() for s in ("left", "right")],
+            "weights": list(self.weights),
+            "options": asdict(self.options),
+            "casadi": ca.__version__,
+        }
+        return hashlib.sha256(json.dumps(description, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+    def bounds(self, x_start: np.ndarray, x_goal: np.ndarray):
+        """Variable bounds (ends fixed) and constraint bounds."""
+        n = self.options.nodes
+        lower = np.full((NX + NU, n + 1), -np.inf)
+        upper = np.full((NX + NU, n + 1), np.inf)
+        if self.options.torque_limit is not None:
+            lower[6:12, :], upper[6:12, :] = -self.options.torque_limit, self.options.torque_limit
+        lower[:NX, 0] = upper[:NX, 0] = x_start
+        lower[:NX, n] = upper[:NX, n] = x_goal
+        lower[NX:, n] = upper[NX:, n] = 0.0  # the last node carries no control
+        path_lower, path_upper, _ = self.interval.path_bounds
+        lbg = np.concatenate([np.zeros(NX * n), np.tile(path_lower, n - 1)])
+        ubg = np.concatenate([np.zeros(NX * n), np.tile(path_upper, n - 1)])
+        return lower, upper, lbg, ubg
+
+    def solve(self, x_start, x_goal, duration: float, guess: np.ndarray, weights: dict[str, float]) -> RawResult:
+        lower, upper, lbg, ubg = self.bounds(x_start, x_goal)
+        params = np.r_[duration / self.options.nodes, [weights[k] for k in self.weights]]
+        started = time.perf_counter()
+        result = self.solver(
+            x0=ca.vec(ca.DM(guess)), p=params, lbx=ca.vec(ca.DM(lower)), ubx=ca.vec(ca.DM(upper)),
+            lbg=lbg, ubg=ubg,
+        )
+        solve_time = time.perf_counter() - started
+        stats = self.solver.stats()
+        w = np.array(result["x"]).reshape((NX + NU, self.options.nodes + 1), order="F")
+        return RawResult(
+            w=w,
+            objective=float(result["f"]),
+            success=bool(stats.get("success", False)),
+            return_status=str(stats.get("return_status", "unknown")),
+            iterations=int(stats.get("iter_count", -1)),
+            solve_time=solve_time,
+            constraint_multipliers=np.array(result["lam_g"]).ravel(),
+        )
+
+    def path_constraint_names(self) -> list[str]:
+        return self.interval.path_bounds[2]
+
+
+def gauss_newton_hessian(nlp: dict, residuals: ca.MX) -> ca.Function:
+    """IPOPT's ``hess_lag`` as ``lam_f J_r^T J_r``: the cost is ``1/2 |r(w)|^2``.
+
+    The curvature of the constraints is dropped, so the Hessian is positive semi-definite and
+    cheap; where the multipliers of curved constraints are small the iterations converge to
+    the same optimum as with the exact Hessian.
+    """
+    jacobian = ca.jacobian(residuals, nlp["x"])
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", nlp["g"].shape[0])
+    hessian = lam_f * ca.triu(ca.mtimes(jacobian.T, jacobian))
+    return ca.Function(
+        "nlp_hess_l", [nlp["x"], nlp["p"], lam_f, lam_g], [hessian],
+        ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"],
+    )
+
+
+def _cache_dir() -> Path:
+    root = os.environ.get("BIMANUAL_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "bimanual"
+    )
+    return Path(root)
+
+
+def compiled_solver(nlp: dict, plugin: str, options: dict[str, Any], key: str) -> ca.Function:
+    """An NLP solver whose functions are compiled C code, cached as ``<cache>/<key>.so``.
+
+    Falls back to the uncompiled solver (with a warning in the log) when no C compiler exists.
+    """
+    library = _cache_dir() / f"nlp_{key}.so"
+    if not library.exists():
+        compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+        if compiler is None:
+            logger.warning("no C compiler found: solving without compiled derivatives")
+            return ca.nlpsol("ocp", plugin, nlp, options)
+        library.parent.mkdir(parents=True, exist_ok=True)
+        source = library.with_suffix(".c")
+        ca.nlpsol("ocp", plugin, nlp, options).generate_dependencies(source.name, {"with_header": False})
+        generated = Path(source.name)
+        shutil.move(str(generated), source)
+        partial = library.with_suffix(f".{os.getpid()}.so")
+        subprocess.run(
+            [compiler, "-fPIC", "-shared", "-O1", str(source), "-o", str(partial), "-lm"],
+            check=True,
+            capture_output=True,
+        )
+        partial.replace(library)
+        source.unlink(missing_ok=True)
+    return ca.nlpsol("ocp", plugin, str(library), options)
+
+
+# -- the main entry point ----------------------------------------------------------------------
+
+_PROBLEMS: dict[tuple, ShootingProblem] = {}
+
+
+def shooting_problem(
+    system: BimanualSystem, weights: dict[str, float], options: OcpOptions
+) -> tuple[ShootingProblem, bool]:
+    """The NLP for this system, cost terms and options, built once per process.
+
+    Returns the problem and whether it was already built (a warm build).
+    """
+    key = (id(system), tuple(weights), options)
+    if key in _PROBLEMS and _PROBLEMS[key].system is system:
+        return _PROBLEMS[key], True
+    problem = ShootingProblem(system, weights, options)
+    _PROBLEMS[key] = problem
+    return problem, False
+
+
+def end_states(system: BimanualSystem, task: Task) -> tuple[np.ndarray, np.ndarray]:
+    """States ``[p, 0, tau]`` at both ends, with the static grip of the task's end forces.
+
+    Raises :class:`InfeasibleProblemError` when an end grip is outside a friction cone or puts
+    the centre of pressure off the palm.
+    """
+    states = []
+    for k, (pose, where) in enumerate(((task.start, "start"), (task.goal, "goal"))):
+        tau = system.static_grip(pose, task.fint[k], task.shear[k], task.twist[k])
+        forces = system.contact_forces(pose, np.zeros(3), tau)
+        if forces.min_friction_margin < 0:
+            needed = system.minimum_interaction_force(task.shear[k], task.twist[k])
+            raise InfeasibleProblemError(
+                f"friction constraint: with mu = {system.mu:g} the palms cannot hold the "
+                f"{system.weight:.2f} N weight at the {where} with fint = {task.fint[k]:g} N; "
+                f"it needs fint >= {needed:.2f} N (or a larger mu)"
+            )
+        if forces.min_cop_margin < 0:
+            raise InfeasibleProblemError(
+                f"centre-of-pressure constraint: at the {where} the twist {task.twist[k]:g} N m "
+                f"and shear {task.shear[k]:g} N put the centre of pressure off the palm "
+                f"(half-width {system.handle.palm_half_width:g} m) with fint = {task.fint[k]:g} N"
+            )
+        states.append(np.r_[pose, np.zeros(3), tau])
+    return states[0], states[1]
+
+
+def initial_guess(system: BimanualSystem, task: Task, nodes: int) -> np.ndarray:
+    """Minimum-jerk path with static-grip torques (end forces interpolated), by node (18 x N+1)."""
+    times = np.linspace(0.0, task.duration, nodes + 1)
+    p, pd, _ = task.minimum_jerk(times)
+    s = times / task.duration
+    taus = []
+    for k in range(nodes + 1):
+        mix = lambda pair: (1 - s[k]) * pair[0] + s[k] * pair[1]  # noqa: E731
+        try:
+            taus.append(system.static_grip(p[k], mix(task.fint), mix(task.shear), mix(task.twist)))
+        except UnreachablePoseError as error:
+            raise UnreachablePoseError(
+                f"the straight path from start to goal leaves the workspace at t = {times[k]:.2f} s "
+                f"(initial guess): {error}",
+                error.arm,
+                error.distance_m,
+            ) from None
+    taus = np.array(taus)
+    rates = np.gradient(taus, times, axis=0)
+    return np.vstack([p.T, pd.T, taus.T, rates.T])
+
+
+def _resampled_guess(previous: Solution, nodes: int) -> np.ndarray:
+    """States and controls of a previous solution at ``nodes`` intervals (normalised time)."""
+    s_old = previous.t / previous.t[-1]
+    s_new = np.linspace(0.0, 1.0, nodes + 1)
+    states = np.hstack([previous.p, previous.pd, previous.tau])
+    resample = lambda values: np.column_stack(  # noqa: E731
+        [np.interp(s_new, s_old, values[:, j]) for j in range(values.shape[1])]
+    )
+    scale = previous.t[-1]
+    return np.vstack([resample(states).T, resample(previous.taudot * scale).T])
+
+
+def solve(
+    system: BimanualSystem,
+    task: Task,
+    cost: str | dict[str, float] = "torque_change",
+    nodes: int = 100,
+    solver: str = "ipopt",
+    warm_start: Solution | None = None,
+    options: OcpOptions | None = None,
+    **option_values: Any,
+) -> Solution:
+    """Predict the movement and palm forces of ``task`` with the optimal control model.
+
+    Args:
+        system: the two arms and the object.
+        task: start, goal, duration and the internal forces at both ends.
+        cost: a cost name, a weighted sum such as ``"torque_change+0.1*min_jerk"``, or a dict
+            (see :mod:`bimanual.costs`); default the paper's minimum torque-change.
+        nodes: number of shooting intervals ``N``.
+        solver: ``"ipopt"`` or ``"fatrop"``.
+        warm_start: a previous solution to start from (resampled to ``nodes``).
+        options: all options at once; ``option_values`` override single fields.
+
+    Returns:
+        A checked :class:`~bimanual.solution.Solution`; ``status`` is ``"solved"`` only when the
+        solver converged and every check of :data:`~bimanual.solution.TOLERANCES` holds.
+
+    Raises:
+        InputError: bad task or options, unreachable start or goal (before any solve).
+        InfeasibleProblemError: the end grips violate friction or centre-of-pressure limits.
+    """
+    base = options or OcpOptions()
+    values = {**asdict(base), "nodes": nodes if options is None else base.nodes, **option_values}
+    if options is None:
+        values["solver"] = solver
+    if values.get("compile") == "auto":
+        values["compile"] = shutil.which("gcc") is not None or shutil.which("cc") is not None
+    options = OcpOptions(**values)
+    weights = with_regularization(parse_cost(cost))
+    x_start, x_goal = end_states(system, task)
+    if warm_start is not None:
+        guess = _resampled_guess(warm_start, options.nodes)
+        guess[NX:] /= task.duration
+    else:
+        guess = initial_guess(system, task, options.nodes)
+    problem, warm = shooting_problem(system, weights, options)
+    raw = problem.solve(x_start, x_goal, task.duration, guess, weights)
+    states, controls = raw.w[:NX].T, raw.w[NX:, :-1].T
+    solution = Solution.from_nodes(
+        system,
+        task,
+        states,
+        controls,
+        cost=weights,
+        solver=options.solver,
+        objective=raw.objective,
+        iterations=raw.iterations,
+        build_time=0.0 if warm else problem.build_time,
+        solve_time=raw.solve_time,
+        solver_status=raw.return_status,
+        options={**asdict(options), "warm_build": warm, "cold_build_time_s": problem.build_time},
+    )
+    checks = solution.check(options.fn_min, options.cop_limit)
+    failed = [c for c in checks.values() if not c.passed]
+    if raw.success and not failed:
+        solution.status, solution.message = "solved", f"{options.solver}: {raw.return_status}"
+        return solution
+    solution.status = "infeasible" if "nfeasib" in raw.return_status else "failed"
+    worst = failed[0] if failed else None
+    binding = _binding_constraints(problem, raw)
+    detail = f"; failed check {worst.name} = {worst.value:.3g} (tolerance {worst.tolerance:g})" if worst else ""
+    solution.message = f"{options.solver}: {raw.return_status}{detail}; binding constraints: {binding}"
+    return solution
+
+
+def _binding_constraints(problem: ShootingProblem, raw: RawResult) -> str:
+    """Names of the path-constraint families with the largest multipliers."""
+    n, names = problem.options.nodes, problem.path_constraint_names()
+    multipliers = np.abs(raw.constraint_multipliers[NX * n :]).reshape(n - 1, len(names))
+    families: dict[str, float] = {}
+    for j, name in enumerate(names):
+        family = name.rsplit("_", 1)[0] if name.startswith("joint_limit") else name
+        families[family] = max(families.get(family, 0.0), float(multipliers[:, j].max()))
+    active = [k for k, v in sorted(families.items(), key=lambda kv: -kv[1]) if v > 1e-6]
+    return ", ".join(active[:3]) or "none"

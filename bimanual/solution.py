@@ -1,0 +1,375 @@
+"""A predicted movement: trajectory, torques, palm forces, the checks it passed, and its files.
+
+A :class:`Solution` is plain data with its own checks (in the manner of qpsolvers' ``Solution``):
+:meth:`Solution.check` re-integrates the piecewise-constant controls with SciPy's DOP853 and
+evaluates the exact friction cones, centre-of-pressure limits, joint limits and boundary
+conditions on the result. Files (contracts):
+
+- ``solution.csv``: one row per node, columns :data:`CSV_COLUMNS`;
+- ``summary.json``: status, timings and the measures of the movement;
+- ``system.json`` and the URDF copies, so that ``--system DIR/system.json`` reproduces it.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .contact import PALM_COLUMNS, ContactForces
+from .errors import InputError
+from .path_metrics import max_perpendicular_deviation, normalized_velocity, signed_radius_of_curvature
+from .system import BimanualSystem
+from .task import Task
+
+POSE = ("x", "y", "phi")
+CSV_COLUMNS = (
+    ["t"] + list(POSE) + ["vx", "vy", "vphi", "ax", "ay", "aphi"]
+    + [f"tau_{s}_{j}" for s in ("left", "right") for j in (1, 2, 3)]
+    + [f"dtau_{s}_{j}" for s in ("left", "right") for j in (1, 2, 3)]
+    + [f"q_{s}_{j}" for s in ("left", "right") for j in (1, 2, 3)]
+    + list(PALM_COLUMNS)
+)
+
+TOLERANCES = {
+    "dynamics_residual": 1e-6,  # max state defect after re-integration [m, m/s, N m]
+    "boundary_error": 1e-6,  # ends: pose, velocity, acceleration, torques, internal forces
+    "friction_margin": -1e-6,  # min over nodes of mu fn - |(ft, fz)| [N]
+    "normal_force": -1e-6,  # min of fn - fn_min [N]
+    "cop_margin": -1e-7,  # min of a fn - |mz| [N m]
+    "joint_limit_margin": -1e-8,  # min distance inside the joint limits [rad or m]
+}
+STATUSES = ("solved", "infeasible", "failed")
+
+
+@dataclass
+class Check:
+    """One check of a solution: its measured ``value`` against a ``tolerance``."""
+
+    name: str
+    value: float
+    tolerance: float
+    passed: bool
+    detail: str = ""
+
+
+@dataclass
+class Solution:
+    """A solved (or attempted) movement, sampled at the ``N + 1`` nodes.
+
+    Arrays (rows are nodes): ``t`` [s]; ``p, pd, pdd`` object pose, velocity, acceleration
+    (``[x, y, phi]``, SI); ``tau`` joint torques (left 1-3, right 1-3) [N m]; ``taudot`` their
+    rates, piecewise constant (the last node repeats the last interval) [N m/s]; ``q_left``,
+    ``q_right`` joint angles [rad]; ``forces`` the palm forces.
+    """
+
+    t: np.ndarray
+    p: np.ndarray
+    pd: np.ndarray
+    pdd: np.ndarray
+    tau: np.ndarray
+    taudot: np.ndarray
+    q_left: np.ndarray
+    q_right: np.ndarray
+    forces: ContactForces
+    system: BimanualSystem
+    task: Task
+    cost: dict[str, float]
+    solver: str = "ipopt"
+    objective: float = math.nan
+    iterations: int = -1
+    build_time: float = math.nan
+    solve_time: float = math.nan
+    status: str = "failed"
+    message: str = ""
+    solver_status: str = ""
+    options: dict[str, Any] = field(default_factory=dict)
+    checks: dict[str, Check] = field(default_factory=dict)
+
+    # -- construction --------------------------------------------------------------------------
+
+    @classmethod
+    def from_nodes(
+        cls, system: BimanualSystem, task: Task, states: np.ndarray, controls: np.ndarray, **info: Any
+    ) -> Solution:
+        """From node states ``(N + 1) x 12`` and interval controls ``N x 6``."""
+        n = controls.shape[0]
+        t = np.linspace(0.0, task.duration, n + 1)
+        p, pd, tau = states[:, :3], states[:, 3:6], states[:, 6:12]
+        taudot = np.vstack([controls, controls[-1:]])
+        mapped = system.functions.motion.map(n + 1)
+        pdd, palm = (np.array(v).T for v in mapped(p.T, pd.T, tau.T)[:2])
+        q_left, q_right = (np.array(v).T for v in system.functions.ik.map(n + 1)(p.T))
+        forces = ContactForces.from_columns(palm, system.mu, system.handle.palm_half_width)
+        return cls(t, p, pd, pdd, tau, taudot, q_left, q_right, forces, system, task, **info)
+
+    @property
+    def nodes(self) -> int:
+        return len(self.t) - 1
+
+    # -- checks ----------------------------------------------------------------------------
+
+    def dynamics_residual(self) -> float:
+        """Max defect ``|x(t_k+1) - x_k+1|`` when each interval is re-integrated by DOP853.
+
+        All intervals are integrated at once from their node states, with ``rtol = 1e-11``.
+        """
+        n = self.nodes
+        h = self.t[1] - self.t[0]
+        states = np.hstack([self.p, self.pd, self.tau])
+        motion = self.system.functions.motion.map(n)
+        controls = self.taudot[:n]
+
+        def rate(_t: float, flat: np.ndarray) -> np.ndarray:
+            x = flat.reshape(n, 12)
+            pdd = np.array(motion(x[:, :3].T, x[:, 3:6].T, x[:, 6:].T)[0]).T
+            return np.hstack([x[:, 3:6], pdd, controls]).ravel()
+
+        result = solve_ivp(rate, (0.0, h), states[:-1].ravel(), method="DOP853", rtol=1e-11, atol=1e-12)
+        end = result.y[:, -1].reshape(n, 12)
+        return float(np.abs(end - states[1:]).max())
+
+    def boundary_error(self) -> float:
+        """Largest error of the boundary conditions (pose, rest, acceleration, internal forces)."""
+        task, f = self.task, self.forces
+        errors = []
+        for k, pose, index in ((0, task.start, 0), (1, task.goal, -1)):
+            errors += list(np.abs(self.p[index] - np.array(pose)))
+            errors += list(np.abs(self.pd[index])) + list(np.abs(self.pdd[index]))
+            errors += [abs(f.fint[index] - task.fint[k]), abs(f.shear[index] - task.shear[k])]
+            errors.append(abs(f.twist[index] - task.twist[k]))
+        return float(max(errors))
+
+    def joint_limit_margin(self) -> float:
+        margins = [
+            self.system.arms[side].limit_margin(q).min()
+            for side, q in (("left", self.q_left), ("right", self.q_right))
+        ]
+        return float(min(margins))
+
+    def check(self, fn_min: float = 0.0, cop_limit: bool = True) -> dict[str, Check]:
+        """Evaluate every check of :data:`TOLERANCES`; returns them by name."""
+        f = self.forces
+        values = {
+            "dynamics_residual": self.dynamics_residual(),
+            "boundary_error": self.boundary_error(),
+            "friction_margin": f.min_friction_margin,
+            "normal_force": f.min_normal_force - fn_min,
+            "cop_margin": f.min_cop_margin if cop_limit else math.inf,
+            "joint_limit_margin": self.joint_limit_margin(),
+        }
+        checks = {}
+        for name, value in values.items():
+            tolerance = TOLERANCES[name]
+            upper_bound = name in ("dynamics_residual", "boundary_error")
+            passed = bool(value <= tolerance) if upper_bound else bool(value >= tolerance)
+            checks[name] = Check(name, float(value), tolerance, passed)
+        self.checks = checks
+        return checks
+
+    def failed_checks(self) -> list[Check]:
+        return [c for c in self.checks.values() if not c.passed]
+
+    # -- measures ------------------------------------------------------------------------------
+
+    def significant_components(self, threshold: float = 1e-3) -> list[int]:
+        """Pose components whose prescribed amplitude is non-zero (paper section 2)."""
+        amplitude = np.abs(np.array(self.task.goal) - np.array(self.task.start))
+        return [j for j in range(3) if amplitude[j] > threshold]
+
+    def normalized_velocities(self) -> dict[str, np.ndarray]:
+        """Paper eq. 5 for each significant component, over normalised time ``t / T``."""
+        amplitude = np.array(self.task.goal) - np.array(self.task.start)
+        return {
+            POSE[j]: normalized_velocity(self.pd[:, j], self.task.duration, amplitude[j])
+            for j in self.significant_components()
+        }
+
+    def summary(self) -> dict[str, Any]:
+        """The ``summary.json`` dictionary."""
+        f = self.forces
+        path = self.p[:, :2]
+        normalized = self.normalized_velocities()
+        radius = signed_radius_of_curvature(path)
+        checks = {name: vars(check) for name, check in self.checks.items()}
+        return {
+            "status": self.status,
+            "message": self.message,
+            "motion": self.task.name,
+            "cost": self.cost,
+            "solver": self.solver,
+            "solver_status": self.solver_status,
+            "nodes": self.nodes,
+            "duration_s": self.task.duration,
+            "objective": self.objective,
+            "iterations": self.iterations,
+            "build_time_s": self.build_time,
+            "solve_time_s": self.solve_time,
+            "max_dynamics_residual": _get(self.checks, "dynamics_residual"),
+            "max_boundary_error": _get(self.checks, "boundary_error"),
+            "min_friction_margin_N": f.min_friction_margin,
+            "min_normal_force_N": f.min_normal_force,
+            "min_cop_margin_Nm": f.min_cop_margin,
+            "min_joint_limit_margin": _get(self.checks, "joint_limit_margin"),
+            "path_deviation_max_m": max_perpendicular_deviation(path),
+            "peak_speed_mps": float(np.max(np.hypot(self.pd[:, 0], self.pd[:, 1]))),
+            "normalized_peak_velocity": max(
+                (float(np.max(np.abs(v))) for v in normalized.values()), default=None
+            ),
+            "normalized_peak_velocity_by_component": {
+                k: float(np.max(np.abs(v))) for k, v in normalized.items()
+            },
+            "radius_of_curvature_m": radius,
+            "fint_N": {
+                "start": float(f.fint[0]),
+                "end": float(f.fint[-1]),
+                "min": float(np.min(f.fint)),
+                "max": float(np.max(f.fint)),
+            },
+            "peak_torque_Nm": float(np.max(np.abs(self.tau))),
+            "task": self.task.to_dict(),
+            "options": self.options,
+            "checks": checks,
+        }
+
+    # -- files ---------------------------------------------------------------------------------
+
+    def table(self) -> np.ndarray:
+        """The ``solution.csv`` rows as an array (columns :data:`CSV_COLUMNS`)."""
+        palm = np.column_stack([c for c in self.forces.columns().values()])
+        return np.column_stack(
+            [self.t, self.p, self.pd, self.pdd, self.tau, self.taudot, self.q_left, self.q_right, palm]
+        )
+
+    def save(self, out_dir: str | Path, figures: bool = True) -> Path:
+        """Write ``solution.csv``, ``summary.json``, ``system.json`` with URDFs, and figures.
+
+        The files are written into a temporary folder that replaces ``out_dir`` at the end, so a
+        run that stops half-way leaves no half-written result.
+        """
+        out_dir = Path(out_dir)
+        partial = out_dir.with_name(f".{out_dir.name}.partial-{os.getpid()}")
+        shutil.rmtree(partial, ignore_errors=True)
+        partial.mkdir(parents=True)
+        write_csv(partial / "solution.csv", CSV_COLUMNS, self.table())
+        self.system.save(partial)
+        if figures:
+            from .plots import save_solution_figures
+
+            save_solution_figures(self, partial)
+        (partial / "summary.json").write_text(json.dumps(_jsonable(self.summary()), indent=2) + "\n")
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        partial.rename(out_dir)
+        return out_dir
+
+    def plot(self, out_dir: str | Path | None = None):
+        """Draw the paper-style figures; save them as PNG into ``out_dir`` when given."""
+        from .plots import plot_solution
+
+        return plot_solution(self, out_dir)
+
+    @classmethod
+    def load(cls, result_dir: str | Path) -> Solution:
+        """Read a result folder written by :meth:`save` (``solution.csv`` and ``system.json``)."""
+        result_dir = Path(result_dir)
+        for name in ("solution.csv", "system.json"):
+            if not (result_dir / name).is_file():
+                raise InputError(f"{result_dir}: {name} not found (not a result folder of bimanual solve)")
+        system = BimanualSystem.from_json(result_dir / "system.json")
+        columns = read_csv(result_dir / "solution.csv", CSV_COLUMNS)
+        summary = {}
+        if (result_dir / "summary.json").is_file():
+            summary = json.loads((result_dir / "summary.json").read_text())
+        t = columns["t"]
+        task_info = summary.get("task", {})
+        stack = lambda names: np.column_stack([columns[n] for n in names])  # noqa: E731
+        task = Task(
+            start=stack(POSE)[0],
+            goal=stack(POSE)[-1],
+            duration=float(t[-1] - t[0]),
+            fint=tuple(task_info.get("fint", (columns["fint"][0], columns["fint"][-1]))),
+            shear=tuple(task_info.get("shear", (0.0, 0.0))),
+            twist=tuple(task_info.get("twist", (0.0, 0.0))),
+            name=summary.get("motion", result_dir.name),
+        )
+        joints = lambda prefix, side: stack([f"{prefix}_{side}_{j}" for j in (1, 2, 3)])  # noqa: E731
+        palm = np.column_stack([columns[c] for c in PALM_COLUMNS])
+        return cls(
+            t=t - t[0],
+            p=stack(POSE),
+            pd=stack(("vx", "vy", "vphi")),
+            pdd=stack(("ax", "ay", "aphi")),
+            tau=np.hstack([joints("tau", "left"), joints("tau", "right")]),
+            taudot=np.hstack([joints("dtau", "left"), joints("dtau", "right")]),
+            q_left=joints("q", "left"),
+            q_right=joints("q", "right"),
+            forces=ContactForces.from_columns(palm, system.mu, system.handle.palm_half_width),
+            system=system,
+            task=task,
+            cost=summary.get("cost", {}),
+            solver=summary.get("solver", ""),
+            objective=summary.get("objective", math.nan),
+            status=summary.get("status", "failed"),
+            message=summary.get("message", ""),
+        )
+
+
+def _get(checks: dict[str, Check], name: str) -> float | None:
+    return checks[name].value if name in checks else None
+
+
+def _jsonable(value: Any) -> Any:
+    """Replace NaN and infinity (invalid JSON) by ``None``, NumPy scalars by floats."""
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def write_csv(path: Path, columns: list[str] | tuple[str, ...], rows: np.ndarray, extra=None) -> None:
+    """Write a numeric table with a header line (full double precision)."""
+    with path.open("w", newline="") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(list(columns) + list((extra or {}).keys()))
+        extra_values = list(zip(*(extra or {}).values())) if extra else None
+        for i, row in enumerate(np.asarray(rows)):
+            values = [repr(float(v)) for v in row]
+            writer.writerow(values + (list(extra_values[i]) if extra_values else []))
+
+
+def read_csv(path: Path, required: list[str] | tuple[str, ...]) -> dict[str, np.ndarray]:
+    """Read a numeric CSV with a header into columns; a missing column names the file."""
+    with path.open(newline="") as stream:
+        reader = csv.reader(stream)
+        header = next(reader, None)
+        if header is None:
+            raise InputError(f"{path}: empty file")
+        rows = list(reader)
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise InputError(f"{path}: missing column(s) {', '.join(missing)}")
+    columns = {}
+    for j, name in enumerate(header):
+        try:
+            columns[name] = np.array([float(row[j]) for row in rows])
+        except (ValueError, IndexError):
+            if name in required:
+                raise InputError(f"{path}: column {name!r} holds a value that is not a number") from None
+    return columns
+

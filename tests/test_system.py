@@ -1,0 +1,205 @@
+"""Reduced object dynamics and contact forces against a full-coordinate closed-chain solve."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from gantry import write_gantry_system
+
+from bimanual.contact import palm_components
+from bimanual.errors import InputError, ModelError, UnreachablePoseError
+from bimanual.system import SIDES, BimanualSystem
+
+TOLERANCE = 1e-8
+
+
+def random_states(count: int, seed: int = 1):
+    """Reachable poses around the targets, with velocities and torques."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        p = np.array([rng.uniform(-0.1, 0.1), rng.uniform(0.38, 0.53), rng.uniform(-0.08, 0.08)])
+        yield p, rng.normal(scale=[0.4, 0.4, 1.0]), rng.normal(scale=3.0, size=6)
+
+
+def full_coordinate_solve(system: BimanualSystem, p, pd, tau):
+    """Solve both arms plus the object with the palm closure as constraints (a KKT system).
+
+    Unknowns: ``qdd_left, qdd_right`` (3 each), ``pdd`` (3), and the planar palm wrenches
+    ``lambda_i = [f_x, f_y, m]`` exerted by each arm on the object at its palm (3 each):
+
+    - ``M_i qdd_i + h_i = tau_i - J_i^T lambda_i``       (Pinocchio crba, nonLinearEffects, J)
+    - ``M_obj pdd = sum_i X_i lambda_i``                   (wrench moved from the palm to P)
+    - ``J_i qdd_i + Jdot_i qd_i = palm acceleration of the rigid object``
+    """
+    q = system.ik(p)
+    phi, omega = p[2], pd[2]
+    width = system.handle.width
+    blocks = []
+    rows = [0, 1, 5]
+    unknowns = 15
+    matrix, rhs = np.zeros((15, unknowns)), np.zeros(15)
+    mass_object = np.diag([system.handle.mass, system.handle.mass, system.handle.inertia_zz])
+    matrix[6:9, 6:9] = mass_object
+    for k, side in enumerate(SIDES):
+        arm = system.arms[side]
+        model, data = arm.model, arm.model.createData()
+        sign = -1.0 if side == "left" else 1.0
+        r = sign * width / 2 * np.array([np.cos(phi), np.sin(phi)])  # palm relative to P
+        pin.framesForwardKinematics(model, data, q[k])
+        jac = pin.computeFrameJacobian(model, data, q[k], arm.palm_id, pin.LOCAL_WORLD_ALIGNED)[rows]
+        # palm velocity of the rigid object: c_dot = Pd + omega x r
+        palm_velocity = np.array([pd[0] - omega * r[1], pd[1] + omega * r[0], omega])
+        qd = np.linalg.solve(jac, palm_velocity)
+        mass = pin.crba(model, data, q[k])
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        bias = pin.nonLinearEffects(model, data, q[k], qd)
+        pin.forwardKinematics(model, data, q[k], qd, np.zeros(3))
+        drift = pin.getFrameClassicalAcceleration(
+            model, data, arm.palm_id, pin.LOCAL_WORLD_ALIGNED
+        ).vector[rows]
+        i_q, i_l = 3 * k, 9 + 3 * k
+        matrix[i_q : i_q + 3, i_q : i_q + 3] = mass
+        matrix[i_q : i_q + 3, i_l : i_l + 3] = jac.T
+        rhs[i_q : i_q + 3] = tau[3 * k : 3 * k + 3] - bias
+        # object: force moves unchanged, moment about P adds r x f
+        mover = np.array([[1, 0, 0], [0, 1, 0], [-r[1], r[0], 1]])
+        matrix[6:9, i_l : i_l + 3] -= mover
+        blocks.append((jac, drift, r, i_q))
+    # acceleration closure, rows 9..14: cdd = Pdd + alpha x r - omega^2 r
+    for k, (jac, drift, r, i_q) in enumerate(blocks):
+        row = 9 + 3 * k
+        matrix[row : row + 3, i_q : i_q + 3] = jac
+        matrix[row : row + 3, 6:9] = -np.array([[1, 0, -r[1]], [0, 1, r[0]], [0, 0, 1]])
+        rhs[row : row + 3] = -drift + np.array([-omega**2 * r[0], -omega**2 * r[1], 0.0])
+    solution = np.linalg.solve(matrix, rhs)
+    pdd = solution[6:9]
+    palm_wrenches = [solution[9:12], solution[12:15]]
+    wrenches_at_p = []
+    for k, side in enumerate(SIDES):
+        sign = -1.0 if side == "left" else 1.0
+        r = sign * width / 2 * np.array([np.cos(phi), np.sin(phi)])
+        f = palm_wrenches[k]
+        wrenches_at_p.append(np.array([f[0], f[1], f[2] + r[0] * f[1] - r[1] * f[0]]))
+    fz_left, fz_right = system.fz
+    palm = np.array(
+        palm_components(wrenches_at_p[0], wrenches_at_p[1], phi, width, fz_left, fz_right)
+    ).ravel()
+    return pdd, palm
+
+
+def test_reduced_dynamics_match_full_coordinates(system):
+    worst_pdd, worst_palm = 0.0, 0.0
+    for p, pd, tau in random_states(100):
+        pdd_full, palm_full = full_coordinate_solve(system, p, pd, tau)
+        pdd = system.forward_dynamics(p, pd, tau)
+        forces = system.contact_forces(p, pd, tau)
+        palm = np.array([forces.columns()[name] for name in forces.columns()])
+        worst_pdd = max(worst_pdd, np.abs(pdd - pdd_full).max())
+        worst_palm = max(worst_palm, np.abs(palm - palm_full).max())
+    assert worst_pdd <= TOLERANCE and worst_palm <= TOLERANCE, (worst_pdd, worst_palm)
+
+
+def test_ik_places_both_palms(system):
+    for p, _, _ in random_states(50, seed=3):
+        for side, q in zip(SIDES, system.ik(p)):
+            arm = system.arms[side]
+            data = arm.model.createData()
+            pin.framesForwardKinematics(arm.model, data, q)
+            palm = data.oMf[arm.palm_id]
+            expected = np.array(system.palm_pose(p, side)).ravel()
+            assert np.allclose(palm.translation[:2], expected[:2], atol=1e-12)
+            normal = palm.rotation[:2, 0]
+            assert np.allclose(normal, [np.cos(expected[2]), np.sin(expected[2])], atol=1e-12)
+
+
+def test_anatomical_elbow_branch(system):
+    q_left, q_right = system.ik([0.0, 0.45, 0.0])
+    assert q_left[1] < 0 < q_right[1]  # elbows flexed outwards
+    assert np.allclose(q_left, -q_right, atol=1e-12)  # mirror symmetry
+
+
+def test_static_grip_holds_still_with_requested_force(system):
+    for p, _, _ in random_states(20, seed=5):
+        for fint, shear, twist in [(10.0, 0.0, 0.0), (14.0, 1.5, -0.2)]:
+            tau = system.static_grip(p, fint, shear, twist)
+            assert np.abs(system.forward_dynamics(p, np.zeros(3), tau)).max() < 1e-10
+            forces = system.contact_forces(p, np.zeros(3), tau)
+            assert forces.fint == pytest.approx(fint, abs=1e-9)
+            assert forces.shear == pytest.approx(shear, abs=1e-9)
+            assert forces.twist == pytest.approx(twist, abs=1e-9)
+
+
+def test_massless_gantries_have_identity_gamma(tmp_path):
+    system = BimanualSystem.from_json(write_gantry_system(tmp_path))
+    assert system.arms["left"].ik_method.startswith("Newton")
+    p, pd = np.array([0.05, 0.4, 0.2]), np.array([0.3, -0.2, 0.5])
+    _, gamma_t_left, gamma_t_right = system.functions.inverse_dynamics(p, pd, np.zeros(3))
+    assert np.allclose(np.array(gamma_t_left), np.eye(3), atol=1e-12)
+    assert np.allclose(np.array(gamma_t_right), np.eye(3), atol=1e-12)
+    tau = np.array([1.0, 2.0, 0.1, 0.5, -1.0, 0.02])
+    pdd = system.forward_dynamics(p, pd, tau)
+    mass = np.array([0.85, 0.85, 0.0068])
+    assert np.allclose(pdd, (tau[:3] + tau[3:]) / mass, atol=1e-12)
+
+
+def test_system_json_round_trip(system, tmp_path):
+    path = system.save(tmp_path / "run")
+    again = BimanualSystem.from_json(path)
+    assert again.describe({"left": "l", "right": "r"}) == system.describe({"left": "l", "right": "r"})
+    p, pd, tau = next(random_states(1))
+    assert np.allclose(again.forward_dynamics(p, pd, tau), system.forward_dynamics(p, pd, tau))
+    description = json.loads(path.read_text())
+    assert description["arms"]["left"]["urdf"] == "left_arm.urdf"
+
+
+def test_unreachable_pose_names_arm_and_distance(system):
+    with pytest.raises(UnreachablePoseError, match=r"out of reach of the (left|right) arm.*m beyond"):
+        system.ik([0.0, 0.9, 0.0])
+
+
+def test_joint_limit_is_reported(system):
+    with pytest.raises(UnreachablePoseError, match="joint 'wrist'"):
+        system.ik([0.0, 0.45, 1.2])
+
+
+def test_nan_pose_is_rejected(system):
+    with pytest.raises(InputError, match="NaN"):
+        system.ik([np.nan, 0.45, 0.0])
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda d: d["arms"]["left"].update(palm_frame="thumb"), "frame 'thumb' not found"),
+        (lambda d: d["arms"]["left"].update(urdf="missing.urdf"), "not found"),
+        (lambda d: d["object"].update(mass=-1.0), "object.mass must be a positive"),
+        (lambda d: d["object"].update(width=0.0), "object.width must be a positive"),
+        (lambda d: d.update(mu=-0.5), "mu must be"),
+        (lambda d: d["arms"]["right"].pop("base"), "missing key 'base'"),
+    ],
+)
+def test_bad_system_files(system, tmp_path, change, message):
+    path = system.save(tmp_path)
+    description = json.loads(path.read_text())
+    change(description)
+    path.write_text(json.dumps(description))
+    with pytest.raises(InputError, match=message):
+        BimanualSystem.from_json(path)
+
+
+def test_malformed_urdf(system, tmp_path):
+    path = system.save(tmp_path)
+    (tmp_path / "left_arm.urdf").write_text("<robot name='x'><link name='a'>")
+    with pytest.raises(ModelError, match="cannot read URDF"):
+        BimanualSystem.from_json(path)
+
+
+def test_non_planar_chain_is_rejected(system, tmp_path):
+    path = system.save(tmp_path)
+    urdf = tmp_path / "left_arm.urdf"
+    urdf.write_text(urdf.read_text().replace('<axis xyz="0.0 0.0 1.0"/>', '<axis xyz="1.0 0.0 0.0"/>', 1))
+    with pytest.raises(ModelError, match="horizontal plane"):
+        BimanualSystem.from_json(path)
