@@ -301,3 +301,11 @@ class Arm:
     def limit_margin(self, q: np.ndarray) -> np.ndarray:
         """Distance of each joint to its nearest limit (negative when outside)."""
         return np.minimum(q - self.lower, self.upper - q)
+
+    def joint_positions(self, q: np.ndarray) -> np.ndarray:
+        """World ``(x, y)`` of every joint origin and of the palm, from the root outwards."""
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, np.asarray(q, dtype=float))
+        points = [data.oMi[j].translation[:2] for j in range(1, self.model.njoints)]
+        points.append(data.oMf[self.palm_id].translation[:2])
+        return np.array(points)

@@ -1,0 +1,281 @@
+"""The ``bimanual`` command line.
+
+Exit status: 0 on success, 2 for bad input (one line naming the input), 3 when the problem is
+infeasible or a solver fails (one line naming the solver status and the binding constraint).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .errors import InputError, ProblemError
+
+EXIT_OK, EXIT_INPUT, EXIT_PROBLEM = 0, 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse whose usage errors exit with status 2 and one line, as every input error."""
+
+    def error(self, message: str) -> None:  # noqa: D401
+        self.exit(EXIT_INPUT, f"bimanual: error: {message}\n")
+
+
+def _say(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def _float_list(text: str, count: tuple[int, ...], name: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise InputError(f"{name} must be comma-separated numbers, got {text!r}") from None
+    if len(values) not in count or not all(math.isfinite(v) for v in values):
+        raise InputError(f"{name} needs {' or '.join(map(str, count))} finite numbers, got {text!r}")
+    return values
+
+
+# -- shared options ----------------------------------------------------------------------------
+
+
+def _add_system_options(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("system")
+    group.add_argument("--system", metavar="FILE", help="system.json (arms, object, mu); default: the shipped system")
+    group.add_argument("--subject", metavar="FILE", help="subject TOML: arms made from its anthropometrics")
+    group.add_argument("--mass", type=float, help="handle mass [kg] (inertia scales with it)")
+    group.add_argument("--mu", type=float, help="friction coefficient palm-handle")
+
+
+def _system_from_args(args: argparse.Namespace):
+    from .system import BimanualSystem
+
+    if args.system and args.subject:
+        raise InputError("give --system or --subject, not both")
+    if args.system:
+        system = BimanualSystem.from_json(args.system)
+    elif args.subject:
+        system = BimanualSystem.from_subject(args.subject)
+    else:
+        system = BimanualSystem.default()
+    changes: dict[str, Any] = {}
+    if getattr(args, "mass", None) is not None:
+        if not (math.isfinite(args.mass) and args.mass > 0):
+            raise InputError(f"--mass must be a positive number of kg, got {args.mass}")
+        changes["handle"] = system.handle.with_mass(args.mass)
+    if getattr(args, "mu", None) is not None:
+        changes["mu"] = args.mu
+    return system.replace(**changes) if changes else system
+
+
+def _add_task_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("motion", nargs="?", help="START-GOAL between targets 1-4, e.g. 1-3")
+    group = parser.add_argument_group("task")
+    group.add_argument("--start", metavar="X,Y,PHI", help="start pose instead of a target")
+    group.add_argument("--goal", metavar="X,Y,PHI", help="goal pose instead of a target")
+    group.add_argument("--duration", type=float, help="movement time [s] (default 1.0)")
+    group.add_argument("--fint", metavar="START[,END]", help="interaction force at the ends [N] (default 10)")
+    group = parser.add_argument_group("optimal control")
+    group.add_argument("--nodes", type=int, default=100, help="shooting intervals N (default 100)")
+    group.add_argument("--cost", default="torque_change", help="cost, e.g. torque_change, min_jerk, torque, fint_change, or torque_change+0.1*min_jerk")
+    group.add_argument("--solver", default="ipopt", choices=("ipopt", "fatrop"))
+    group.add_argument("--hessian", default="gauss-newton", choices=("gauss-newton", "exact", "limited-memory"))
+    group.add_argument("--no-compile", action="store_true", help="do not compile the NLP to C")
+    group.add_argument("--fn-min", type=float, default=0.0, help="lower bound of each palm normal force [N]")
+    group.add_argument("--no-cop-limit", action="store_true", help="let the centre of pressure leave the palm")
+    group.add_argument("--torque-limit", type=float, help="bound on every joint torque [N m]")
+
+
+def _task_from_args(args: argparse.Namespace):
+    from .task import Task
+
+    extra: dict[str, Any] = {}
+    if args.duration is not None:
+        extra["duration"] = args.duration
+    if args.fint is not None:
+        values = _float_list(args.fint, (1, 2), "--fint")
+        extra["fint"] = (values[0], values[-1])
+    if args.start or args.goal:
+        if not (args.start and args.goal):
+            raise InputError("--start and --goal go together")
+        if args.motion:
+            raise InputError("give a motion START-GOAL or --start/--goal, not both")
+        start = _float_list(args.start, (3,), "--start")
+        goal = _float_list(args.goal, (3,), "--goal")
+        return Task(start=start, goal=goal, name="custom", **extra)
+    if not args.motion:
+        raise InputError("a motion (e.g. 1-3) or --start and --goal is required")
+    return Task.parse_motion(args.motion, **extra)
+
+
+def _ocp_values(args: argparse.Namespace) -> dict[str, Any]:
+    return {
+        "nodes": args.nodes,
+        "solver": args.solver,
+        "hessian": args.hessian,
+        "compile": False if args.no_compile else "auto",
+        "fn_min": args.fn_min,
+        "cop_limit": not args.no_cop_limit,
+        "torque_limit": args.torque_limit,
+    }
+
+
+def _write_json(path: str | None, data: dict[str, Any]) -> None:
+    if not path:
+        return
+    text = json.dumps(data, indent=2, default=str) + "\n"
+    if path == "-":
+        sys.stdout.write(text)
+    else:
+        Path(path).write_text(text)
+
+
+# -- sub-commands ------------------------------------------------------------------------------
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    """Print the system; with --out write system.json and the URDF copies."""
+    from .inspection import describe_system
+
+    system = _system_from_args(args)
+    print(describe_system(system))
+    if args.out:
+        path = system.save(args.out)
+        print(f"\nwrote {path} and the URDF files next to it")
+    return EXIT_OK
+
+
+def cmd_urdf(args: argparse.Namespace) -> int:
+    """Write the left and right arm URDFs of a subject."""
+    from .anthropometry import Subject
+    from .urdf_writer import write_arm_urdfs
+
+    if args.subject:
+        subject = Subject.from_toml(args.subject)
+    else:
+        if args.height is None or args.mass is None:
+            raise InputError("give --height and --mass, or --subject FILE")
+        subject = Subject(height_m=args.height, mass_kg=args.mass, sex=args.sex, name=args.name)
+    paths = write_arm_urdfs(subject, args.out)
+    for side, path in paths.items():
+        print(f"{side}: {path}")
+    return EXIT_OK
+
+
+def _progress_solve(system, task, args: argparse.Namespace, **extra):
+    """Solve with a progress line per stage on stderr."""
+    from .ocp import solve
+
+    _say(f"solving {task.name} ({args.cost}, N = {args.nodes}, {args.solver}) ...")
+    started = time.perf_counter()
+    solution = solve(system, task, cost=args.cost, **_ocp_values(args), **extra)
+    _say(
+        f"  build {solution.build_time:.2f} s, solve {solution.solve_time:.2f} s, "
+        f"{solution.iterations} iterations, total {time.perf_counter() - started:.2f} s"
+    )
+    return solution
+
+
+def _summary_table(summary: dict[str, Any]) -> str:
+    rows = [
+        ("status", summary["status"]),
+        ("objective", f"{summary['objective']:.6g}"),
+        ("iterations", summary["iterations"]),
+        ("solve time", f"{summary['solve_time_s']:.3f} s"),
+        ("dynamics residual", f"{summary['max_dynamics_residual']:.2e}"),
+        ("boundary error", f"{summary['max_boundary_error']:.2e}"),
+        ("min friction margin", f"{summary['min_friction_margin_N']:.3f} N"),
+        ("peak speed", f"{summary['peak_speed_mps']:.3f} m/s"),
+        ("normalised peak velocity", f"{summary['normalized_peak_velocity']:.3f}"),
+        ("path deviation", f"{1000 * summary['path_deviation_max_m']:.2f} mm"),
+        (
+            "radius of curvature",
+            "straight" if summary["radius_of_curvature_m"] is None else f"{summary['radius_of_curvature_m']:+.3f} m",
+        ),
+        ("fint start/min/max/end", "{start:.2f} / {min:.2f} / {max:.2f} / {end:.2f} N".format(**summary["fint_N"])),
+    ]
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    """Predict a movement with the optimal control model and write its files."""
+    system = _system_from_args(args)
+    task = _task_from_args(args)
+    solution = _progress_solve(system, task, args)
+    out = Path(args.out or Path("results") / task.name)
+    solution.save(out)
+    summary = solution.summary()
+    print(_summary_table(summary))
+    print(f"files in {out}/")
+    _write_json(args.json, summary)
+    if solution.status != "solved":
+        _say(f"bimanual: {solution.status}: {solution.message}")
+        return EXIT_PROBLEM
+    return EXIT_OK
+
+
+# -- parser ------------------------------------------------------------------------------------
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="bimanual",
+        description="Two arms moving an object held between their open palms: predict, "
+        "distribute forces, analyse experiments.",
+    )
+    parser.add_argument("--version", action="version", version=f"bimanual {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    def add(name: str, handler: Callable[[argparse.Namespace], int], help_text: str):
+        sub = commands.add_parser(name, help=help_text, description=help_text)
+        sub.set_defaults(handler=handler)
+        return sub
+
+    inspect = add("inspect", cmd_inspect, "print the system: segments, masses, shoulders, reach, targets")
+    _add_system_options(inspect)
+    inspect.add_argument("--out", metavar="DIR", help="also write DIR/system.json and the URDF copies")
+
+    urdf = add("urdf", cmd_urdf, "write left and right arm URDFs from anthropometrics (de Leva 1996)")
+    urdf.add_argument("--height", type=float, help="body height [m]")
+    urdf.add_argument("--mass", type=float, help="body mass [kg]")
+    urdf.add_argument("--sex", default="male", choices=("male", "female"))
+    urdf.add_argument("--name", default="subject", help="label of the subject")
+    urdf.add_argument("--subject", metavar="FILE", help="subject TOML instead of --height/--mass")
+    urdf.add_argument("--out", metavar="DIR", required=True, help="output folder")
+
+    solve = add("solve", cmd_solve, "predict a movement with the minimum torque-change model")
+    _add_task_options(solve)
+    _add_system_options(solve)
+    solve.add_argument("--out", metavar="DIR", help="output folder (default results/<motion>)")
+    solve.add_argument("--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s")
+    if not getattr(args, "handler", None):
+        parser.print_help()
+        return EXIT_INPUT
+    try:
+        return args.handler(args)
+    except InputError as error:
+        _say(f"bimanual: error: {error}")
+        return EXIT_INPUT
+    except ProblemError as error:
+        _say(f"bimanual: {error}")
+        return EXIT_PROBLEM
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
