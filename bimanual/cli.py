@@ -103,10 +103,10 @@ def _task_from_args(args: argparse.Namespace):
         values = _float_list(args.fint, (1, 2), "--fint")
         extra["fint"] = (values[0], values[-1])
     if args.start or args.goal:
-        if not (args.start and args.goal):
-            raise InputError("--start and --goal go together")
         if args.motion:
             raise InputError("give a motion START-GOAL or --start/--goal, not both")
+        if not (args.start and args.goal):
+            raise InputError("--start and --goal go together")
         start = _float_list(args.start, (3,), "--start")
         goal = _float_list(args.goal, (3,), "--goal")
         return Task(start=start, goal=goal, name="custom", **extra)

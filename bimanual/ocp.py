@@ -27,6 +27,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import math
 import os
 import shutil
 import subprocess
@@ -55,6 +56,7 @@ logger = logging.getLogger(__name__)
 NX, NU = 12, 6
 SOLVERS = ("ipopt", "fatrop")
 HESSIANS = ("gauss-newton", "exact", "limited-memory")
+MAX_STEP = 0.01  # s: longest RK4 step chosen automatically (dynamics residual ~1e-8 at 0.01 s)
 
 
 @dataclass(frozen=True)
@@ -64,7 +66,8 @@ class OcpOptions:
     Attributes:
         nodes: number of shooting intervals ``N`` (>= 10).
         solver: ``"ipopt"`` or ``"fatrop"``.
-        substeps: RK4 steps per interval.
+        substeps: RK4 steps per interval; ``None`` picks the fewest that keep each step at
+            most :data:`MAX_STEP` seconds long.
         fn_min: lower bound of each palm's normal force [N].
         cop_limit: keep the centre of pressure on the palm, ``|mz| <= a fn``.
         joint_limits: keep the URDF joint limits.
@@ -81,7 +84,7 @@ class OcpOptions:
 
     nodes: int = 100
     solver: str = "ipopt"
-    substeps: int = 1
+    substeps: int | None = None
     fn_min: float = 0.0
     cop_limit: bool = True
     joint_limits: bool = True
@@ -97,7 +100,7 @@ class OcpOptions:
             raise InputError(f"nodes must be an integer >= 10, got {self.nodes!r}")
         if self.solver not in SOLVERS:
             raise InputError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
-        if not isinstance(self.substeps, int) or self.substeps < 1:
+        if self.substeps is not None and (not isinstance(self.substeps, int) or self.substeps < 1):
             raise InputError(f"substeps must be a positive integer, got {self.substeps!r}")
         if not np.isfinite(self.fn_min) or self.fn_min < 0:
             raise InputError(f"fn_min must be >= 0 N, got {self.fn_min!r}")
@@ -140,11 +143,8 @@ class IntervalModel:
         self.step = ca.Function("step", [x, u, h], [x_next], ["x", "u", "h"], ["x_next"])
         if all(name in CONTROL_ONLY_COSTS for name in weights):
             stage_residuals = [ca.sqrt(h) * residual(x, u, w)]  # exact: r is constant on the interval
-        else:
-            quadrature = [1.0, 2.0, 2.0, 1.0] * options.substeps
-            stage_residuals = [
-                ca.sqrt(step * q / 6) * residual(xs, u, w) for xs, q in zip(stage_states, quadrature)
-            ]
+        else:  # midpoint rule on each substep, at RK4's midpoint state x + step/2 k2
+            stage_residuals = [ca.sqrt(step) * residual(xs, u, w) for xs in stage_states[2::4]]
         stacked = ca.vertcat(*stage_residuals)
         self.cost_residual = ca.Function("cost_residual", [x, u, h, w], [stacked])
         self.path, self.path_bounds = self._path_constraints(system, options, x, palm)
@@ -463,6 +463,8 @@ def solve(
     values = {**asdict(base), "nodes": nodes if options is None else base.nodes, **option_values}
     if options is None:
         values["solver"] = solver
+    if values.get("substeps") is None:
+        values["substeps"] = max(1, math.ceil(task.duration / values["nodes"] / MAX_STEP - 1e-9))
     if values.get("compile") == "auto":
         values["compile"] = shutil.which("gcc") is not None or shutil.which("cc") is not None
     options = OcpOptions(**values)

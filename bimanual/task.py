@@ -34,7 +34,7 @@ def target_pose(target: int | str) -> np.ndarray:
     targets = target_set()["targets"]
     key = str(target)
     if key not in targets:
-        raise InputError(f"unknown target {target!r}; known targets: {', '.join(sorted(targets))}")
+        raise InputError(f"unknown target {key!r}; known targets: {', '.join(sorted(targets))}")
     return np.array(targets[key])
 
 

@@ -1,0 +1,114 @@
+"""The optimal control problem against closed forms and its own refinement."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from gantry import write_gantry_system
+
+from bimanual.errors import InfeasibleProblemError, InputError, UnreachablePoseError
+from bimanual.ocp import solve
+from bimanual.system import BimanualSystem
+from bimanual.task import Task
+
+
+def minimum_jerk_shape(s):
+    return 10 * s**3 - 15 * s**4 + 6 * s**5
+
+
+@pytest.fixture(scope="module")
+def default_solution(system):
+    return solve(system, Task.between_targets(1, 3))
+
+
+def test_default_solution_is_solved_and_checked(default_solution):
+    sol = default_solution
+    assert sol.status == "solved", sol.message
+    assert sol.checks["dynamics_residual"].value < 1e-6
+    assert sol.checks["boundary_error"].value < 1e-6
+    assert sol.forces.min_friction_margin >= -1e-6
+    assert np.allclose(sol.forces.fint[[0, -1]], 10.0, atol=1e-6)
+    summary = sol.summary()
+    assert summary["status"] == "solved" and summary["nodes"] == 100
+    assert 1.7 < summary["normalized_peak_velocity"] < 2.1
+
+
+def test_min_jerk_cost_gives_the_polynomial(system):
+    task = Task.between_targets(2, 3)
+    sol = solve(system, task, cost="min_jerk", compile=False)
+    assert sol.status == "solved", sol.message
+    s = sol.t / task.duration
+    expected = task.start[0] + (task.goal[0] - task.start[0]) * minimum_jerk_shape(s)
+    assert np.abs(sol.p[:, 0] - expected).max() < 1e-3 * abs(task.goal[0] - task.start[0]) * 10
+    peak = sol.summary()["normalized_peak_velocity"]
+    assert peak == pytest.approx(1.875, rel=5e-3)
+
+
+def test_massless_gantries_turn_torque_change_into_min_jerk(tmp_path):
+    system = BimanualSystem.from_json(write_gantry_system(tmp_path))
+    task = Task(start=(-0.1, 0.40, 0.0), goal=(0.1, 0.50, 0.2), duration=1.0)
+    sol = solve(system, task, nodes=60, compile=False)
+    assert sol.status == "solved", sol.message
+    s = sol.t / task.duration
+    delta = np.array(task.goal) - np.array(task.start)
+    expected = np.array(task.start)[None, :2] + delta[None, :2] * minimum_jerk_shape(s)[:, None]
+    assert np.abs(sol.p[:, :2] - expected).max() < 1e-3
+
+
+def test_mesh_refinement_changes_the_objective_by_less_than_one_percent(system):
+    task = Task.between_targets(4, 1)
+    coarse = solve(system, task, nodes=100)
+    fine = solve(system, task, nodes=200)
+    assert coarse.status == fine.status == "solved"
+    assert fine.objective == pytest.approx(coarse.objective, rel=0.01)
+
+
+def test_warm_start_from_a_nearby_goal(system, default_solution):
+    moved = Task(start=(0.0, 0.55, 0.0), goal=(0.11, 0.45, 0.0), name="moved")
+    warm = solve(system, moved, warm_start=default_solution)
+    cold = solve(system, moved)
+    assert warm.status == cold.status == "solved"
+    assert warm.objective == pytest.approx(cold.objective, rel=1e-6)
+    assert warm.iterations <= cold.iterations
+
+
+def test_rotation_in_start_and_goal(system):
+    task = Task(start=(0.0, 0.45, -0.1), goal=(0.0, 0.45, 0.15), duration=1.0)
+    sol = solve(system, task, nodes=50, compile=False)
+    assert sol.status == "solved", sol.message
+    assert sol.p[-1, 2] == pytest.approx(0.15, abs=1e-8)
+
+
+def test_weighted_cost_is_accepted(system):
+    sol = solve(system, Task.between_targets(1, 4), cost="torque_change+0.01*min_jerk", nodes=40, compile=False)
+    assert sol.status == "solved"
+    assert set(sol.cost) == {"torque_change", "min_jerk"}
+
+
+def test_friction_that_cannot_hold_the_weight(system):
+    with pytest.raises(InfeasibleProblemError, match="friction constraint.*fint >= 27.8"):
+        solve(system.replace(mu=0.3), Task.between_targets(1, 3))
+
+
+def test_bad_tasks_fail_before_any_solve(system):
+    with pytest.raises(InputError, match="unknown target '7'"):
+        Task.between_targets(1, 7)
+    with pytest.raises(InputError, match="duration must be a positive"):
+        Task.between_targets(1, 3, duration=-1.0)
+    with pytest.raises(InputError, match="nodes must be an integer >= 10"):
+        solve(system, Task.between_targets(1, 3), nodes=3)
+    with pytest.raises(UnreachablePoseError, match="out of reach of the"):
+        solve(system, Task(start=(0.0, 0.45, 0.0), goal=(0.0, 0.80, 0.0)))
+    with pytest.raises(InputError, match="unknown cost"):
+        solve(system, Task.between_targets(1, 3), cost="min_snap")
+
+
+def test_all_twelve_motions_solve_at_the_defaults(system):
+    failures = []
+    for a in "1234":
+        for b in "1234":
+            if a != b:
+                sol = solve(system, Task.between_targets(a, b))
+                if sol.status != "solved":
+                    failures.append(f"{a}-{b}: {sol.message}")
+    assert not failures, failures
