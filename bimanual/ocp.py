@@ -200,15 +200,19 @@ class ShootingProblem:
         self.system, self.weights, self.options = system, dict(weights), options
         self.interval = IntervalModel(system, self.weights, options)
         n = options.nodes
-        w = ca.MX.sym("w", NX + NU, n + 1)
+        # variables stage by stage, [x_0, u_0, x_1, u_1, ..., x_N] (the layout fatrop needs)
+        stages, x_last = ca.MX.sym("stages", NX + NU, n), ca.MX.sym("x_last", NX)
         params = ca.MX.sym("params", 1 + len(self.weights))  # h, weights
-        states, controls = w[:NX, :], w[NX:, :n]
+        states = ca.horzcat(stages[:NX, :], x_last)
+        controls = stages[NX:, :]
         h, weights = params[0], params[1:]
         x_next = self.interval.step.map(n, "thread", 2)(states[:, :n], controls, h)
         residuals = ca.vec(self.interval.cost_residual.map(n)(states[:, :n], controls, h, weights))
         path = self.interval.path.map(n - 1)(states[:, 1:n])
-        g = ca.vertcat(ca.vec(x_next - states[:, 1:]), ca.vec(path))
-        nlp = {"x": ca.vec(w), "p": params, "f": 0.5 * ca.sumsqr(residuals), "g": g}
+        defects = states[:, 1:] - x_next  # fatrop wants x_{k+1} - F(x_k, u_k)
+        # constraints stage by stage too: stage k holds defect k, then the path constraints of node k
+        g = ca.vertcat(defects[:, 0], ca.vec(ca.vertcat(defects[:, 1:], path)))
+        nlp = {"x": ca.vertcat(ca.vec(stages), x_last), "p": params, "f": 0.5 * ca.sumsqr(residuals), "g": g}
         self.solver = self._make_solver(nlp, residuals)
         self.build_time = time.perf_counter() - started
 
@@ -230,18 +234,22 @@ class ShootingProblem:
             "fatrop.print_level": o.print_level,
             "fatrop.tol": o.tolerance,
             "fatrop.max_iter": o.max_iterations,
-            "structure_detection": "auto",
+            "structure_detection": "manual",
+            "N": o.nodes,
+            "nx": [NX] * (o.nodes + 1),
+            "nu": [NU] * o.nodes + [0],
+            "ng": [0] + [self.interval.path_bounds[0].size] * (o.nodes - 1) + [0],
             "equality": self._equality_flags(),
         }
 
     def _equality_flags(self) -> list[bool]:
         lower, upper, _ = self.interval.path_bounds
-        n = self.options.nodes
-        return [True] * (NX * n) + list(np.tile(lower == upper, n - 1))
+        stage = [True] * NX + list(lower == upper)
+        return [True] * NX + stage * (self.options.nodes - 1)
 
     def _make_solver(self, nlp: dict, residuals: ca.MX) -> ca.Function:
         options = self._solver_options()
-        if self.options.hessian == "gauss-newton":
+        if self.options.hessian == "gauss-newton" and self.options.solver == "ipopt":
             options["hess_lag"] = gauss_newton_hessian(nlp, residuals)
         if not self.options.compile:
             return ca.nlpsol("ocp", self.options.solver, nlp, options)
@@ -254,11 +262,12 @@ class ShootingProblem:
             "weights": list(self.weights),
             "options": asdict(self.options),
             "casadi": ca.__version__,
+            "code": _source_fingerprint(),
         }
         return hashlib.sha256(json.dumps(description, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
     def bounds(self, x_start: np.ndarray, x_goal: np.ndarray):
-        """Variable bounds (ends fixed) and constraint bounds."""
+        """Variable bounds (ends fixed) and constraint bounds, in the NLP's stage order."""
         n = self.options.nodes
         lower = np.full((NX + NU, n + 1), -np.inf)
         upper = np.full((NX + NU, n + 1), np.inf)
@@ -266,23 +275,35 @@ class ShootingProblem:
             lower[6:12, :], upper[6:12, :] = -self.options.torque_limit, self.options.torque_limit
         lower[:NX, 0] = upper[:NX, 0] = x_start
         lower[:NX, n] = upper[:NX, n] = x_goal
-        lower[NX:, n] = upper[NX:, n] = 0.0  # the last node carries no control
         path_lower, path_upper, _ = self.interval.path_bounds
-        lbg = np.concatenate([np.zeros(NX * n), np.tile(path_lower, n - 1)])
-        ubg = np.concatenate([np.zeros(NX * n), np.tile(path_upper, n - 1)])
-        return lower, upper, lbg, ubg
+        stage_lower = np.r_[np.zeros(NX), path_lower]
+        stage_upper = np.r_[np.zeros(NX), path_upper]
+        lbg = np.r_[np.zeros(NX), np.tile(stage_lower, n - 1)]
+        ubg = np.r_[np.zeros(NX), np.tile(stage_upper, n - 1)]
+        return self._flatten(lower), self._flatten(upper), lbg, ubg
+
+    def _flatten(self, by_node: np.ndarray) -> np.ndarray:
+        """``(18, N + 1)`` by node to the NLP vector ``[x_0, u_0, ..., x_N]``."""
+        n = self.options.nodes
+        return np.r_[by_node[:, :n].ravel(order="F"), by_node[:NX, n]]
+
+    def _unflatten(self, vector: np.ndarray) -> np.ndarray:
+        n = self.options.nodes
+        by_node = np.zeros((NX + NU, n + 1))
+        by_node[:, :n] = vector[: (NX + NU) * n].reshape((NX + NU, n), order="F")
+        by_node[:NX, n] = vector[(NX + NU) * n :]
+        return by_node
 
     def solve(self, x_start, x_goal, duration: float, guess: np.ndarray, weights: dict[str, float]) -> RawResult:
         lower, upper, lbg, ubg = self.bounds(x_start, x_goal)
         params = np.r_[duration / self.options.nodes, [weights[k] for k in self.weights]]
         started = time.perf_counter()
         result = self.solver(
-            x0=ca.vec(ca.DM(guess)), p=params, lbx=ca.vec(ca.DM(lower)), ubx=ca.vec(ca.DM(upper)),
-            lbg=lbg, ubg=ubg,
+            x0=self._flatten(guess), p=params, lbx=lower, ubx=upper, lbg=lbg, ubg=ubg,
         )
         solve_time = time.perf_counter() - started
         stats = self.solver.stats()
-        w = np.array(result["x"]).reshape((NX + NU, self.options.nodes + 1), order="F")
+        w = self._unflatten(np.array(result["x"]).ravel())
         return RawResult(
             w=w,
             objective=float(result["f"]),
@@ -312,6 +333,15 @@ def gauss_newton_hessian(nlp: dict, residuals: ca.MX) -> ca.Function:
         "nlp_hess_l", [nlp["x"], nlp["p"], lam_f, lam_g], [hessian],
         ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"],
     )
+
+
+def _source_fingerprint() -> str:
+    """Hash of the modules that define the NLP, so that a changed formulation is recompiled."""
+    package = Path(__file__).parent
+    digest = hashlib.sha256()
+    for name in ("ocp.py", "costs.py", "system.py", "arm.py", "symbolic.py", "contact.py"):
+        digest.update((package / name).read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def _cache_dir() -> Path:
@@ -463,6 +493,8 @@ def solve(
     values = {**asdict(base), "nodes": nodes if options is None else base.nodes, **option_values}
     if options is None:
         values["solver"] = solver
+    if values["solver"] == "fatrop" and values["hessian"] == "gauss-newton":
+        values["hessian"] = "exact"  # fatrop takes no custom Hessian; it uses the exact one
     if values.get("substeps") is None:
         values["substeps"] = max(1, math.ceil(task.duration / values["nodes"] / MAX_STEP - 1e-9))
     if values.get("compile") == "auto":
@@ -508,7 +540,8 @@ def solve(
 def _binding_constraints(problem: ShootingProblem, raw: RawResult) -> str:
     """Names of the path-constraint families with the largest multipliers."""
     n, names = problem.options.nodes, problem.path_constraint_names()
-    multipliers = np.abs(raw.constraint_multipliers[NX * n :]).reshape(n - 1, len(names))
+    stages = np.abs(raw.constraint_multipliers[NX:])
+    multipliers = stages.reshape(n - 1, NX + len(names))[:, NX:]
     families: dict[str, float] = {}
     for j, name in enumerate(names):
         family = name.rsplit("_", 1)[0] if name.startswith("joint_limit") else name

@@ -112,3 +112,20 @@ def test_all_twelve_motions_solve_at_the_defaults(system):
                 if sol.status != "solved":
                     failures.append(f"{a}-{b}: {sol.message}")
     assert not failures, failures
+
+
+def test_hessians_and_solvers_reach_the_same_optimum(system):
+    task = Task.between_targets(3, 2)
+    results = {
+        name: solve(system, task, nodes=25, compile=False, **kwargs)
+        for name, kwargs in {
+            "gauss-newton": {},
+            "exact": {"hessian": "exact"},
+            "fatrop": {"solver": "fatrop"},
+        }.items()
+    }
+    for name, sol in results.items():
+        assert sol.status == "solved", (name, sol.message)
+    reference = results["exact"].objective
+    for sol in results.values():
+        assert sol.objective == pytest.approx(reference, rel=1e-6)

@@ -1,0 +1,97 @@
+"""Build and solve times of the optimal control problem (motion 1-3, default system).
+
+For N = 50, 100, 200 and each solver configuration: the median build time cold (nothing
+cached: the CasADi graph, and with ``compile`` the C code generation and gcc) and warm (the
+compiled library loaded from the disk cache), the median solve time over repeated runs, and
+the iterations. Then the warm-started re-solve of a goal moved by 1 cm.
+
+    python benchmarks/solve.py [--nodes 50 100 200] [--repeats 5] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import tempfile
+import time
+
+import numpy as np
+
+from bimanual.costs import parse_cost, with_regularization
+from bimanual.ocp import OcpOptions, ShootingProblem, end_states, initial_guess, solve
+from bimanual.system import BimanualSystem
+from bimanual.task import Task
+
+CONFIGURATIONS = {
+    "ipopt gauss-newton compiled": dict(solver="ipopt", hessian="gauss-newton", compile=True),
+    "ipopt gauss-newton": dict(solver="ipopt", hessian="gauss-newton", compile=False),
+    "ipopt exact": dict(solver="ipopt", hessian="exact", compile=False),
+    "ipopt limited-memory": dict(solver="ipopt", hessian="limited-memory", compile=False),
+    "fatrop exact": dict(solver="fatrop", hessian="exact", compile=False),
+}
+
+
+def measure(system, task, nodes: int, config: dict, repeats: int) -> dict:
+    weights = with_regularization(parse_cost("torque_change"))
+    options = OcpOptions(nodes=nodes, substeps=1, **config)
+    x_start, x_goal = end_states(system, task)
+    guess = initial_guess(system, task, nodes)
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ["BIMANUAL_CACHE"] = cache
+        started = time.perf_counter()
+        problem = ShootingProblem(system, weights, options)
+        cold = time.perf_counter() - started
+        warm_builds = []
+        if config.get("compile"):
+            for _ in range(3):
+                started = time.perf_counter()
+                ShootingProblem(system, weights, options)
+                warm_builds.append(time.perf_counter() - started)
+        runs = [problem.solve(x_start, x_goal, task.duration, guess, weights) for _ in range(repeats)]
+    return {
+        "cold": cold,
+        "warm": statistics.median(warm_builds) if warm_builds else None,
+        "solve": statistics.median(r.solve_time for r in runs),
+        "iterations": runs[0].iterations,
+        "status": runs[0].return_status,
+        "objective": runs[0].objective,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--nodes", type=int, nargs="+", default=[50, 100, 200])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--configurations", nargs="+", default=list(CONFIGURATIONS))
+    args = parser.parse_args()
+    system = BimanualSystem.default()
+    task = Task.between_targets(1, 3)
+    print(f"{'configuration':<30} {'N':>4} {'cold build':>11} {'warm build':>11} {'solve':>8} {'iter':>5}  objective")
+    for name in args.configurations:
+        for nodes in args.nodes:
+            r = measure(system, task, nodes, CONFIGURATIONS[name], args.repeats)
+            warm = f"{r['warm']:.3f} s" if r["warm"] is not None else "-"
+            print(
+                f"{name:<30} {nodes:>4} {r['cold']:>9.2f} s {warm:>11} {r['solve']:>6.3f} s {r['iterations']:>5}"
+                f"  {r['objective']:.9f} ({r['status']})",
+                flush=True,
+            )
+    # warm start: re-solve with the goal moved by 1 cm, through the public API
+    base = solve(system, task)
+    moved = Task(start=task.start, goal=(task.goal[0] + 0.01, task.goal[1], 0.0), name="moved")
+    times, iterations = [], []
+    for _ in range(args.repeats):
+        sol = solve(system, moved, warm_start=base)
+        times.append(sol.solve_time)
+        iterations.append(sol.iterations)
+    cold = solve(system, moved)
+    print(
+        f"\nwarm-started re-solve, goal moved 1 cm (N = 100, default options): median "
+        f"{statistics.median(times):.3f} s, {int(np.median(iterations))} iterations "
+        f"(from the minimum-jerk guess: {cold.solve_time:.3f} s, {cold.iterations} iterations)"
+    )
+
+
+if __name__ == "__main__":
+    main()
