@@ -222,6 +222,74 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _add_distribution_options(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("per-instant QPs")
+    group.add_argument("--objective", default="min_torque", choices=("min_torque", "min_fint", "min_torque_fint"))
+    group.add_argument("--facets", type=int, default=16, help="facets of each friction polyhedron (default 16)")
+    group.add_argument("--fint-weight", type=float, default=0.01, help="weight of fint^2 in min_torque_fint")
+
+
+def _distribution_values(args: argparse.Namespace) -> dict[str, Any]:
+    return {"objective": args.objective, "facets": args.facets, "fint_weight": args.fint_weight}
+
+
+def _report_infeasible(distribution) -> int:
+    bad = distribution.infeasible_instants
+    if not bad:
+        return EXIT_OK
+    worst = max(bad, key=lambda item: item["missing_margin_N"])
+    _say(
+        f"bimanual: friction constraint: {len(bad)} of {len(distribution.t)} instants infeasible "
+        f"(first at t = {bad[0]['t']:.3f} s; largest missing margin {worst['missing_margin_N']:.3g} N "
+        f"at t = {worst['t']:.3f} s)"
+    )
+    return EXIT_PROBLEM
+
+
+def cmd_distribute(args: argparse.Namespace) -> int:
+    """Per-instant force distribution on the trajectory of a solve."""
+    from .distribution import distribute
+    from .solution import Solution
+
+    solution = Solution.load(args.result_dir)
+    distribution = distribute(solution.system, solution, fn_min=args.fn_min, **_distribution_values(args))
+    out = Path(args.out or args.result_dir)
+    distribution.save(out)
+    summary = distribution.summary()
+    print(
+        f"{summary['qps']} QPs ({summary['objective']}), {summary['infeasible']} infeasible, "
+        f"{summary['qps_per_s']:.0f} QPs/s, max equality residual {summary['max_equality_residual_N']:.1e} N, "
+        f"min friction margin {summary['min_friction_margin_N']:.3f} N; files in {out}/"
+    )
+    _write_json(args.json, summary)
+    return _report_infeasible(distribution)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Global optimal control against local QPs on the same trajectory."""
+    from .compare import compare
+
+    system = _system_from_args(args)
+    task = _task_from_args(args)
+    _say(f"solving {task.name} globally, then {args.objective} per instant ...")
+    comparison = compare(system, task, cost=args.cost, **_ocp_values(args), **{
+        "distribution_options": {k: v for k, v in _distribution_values(args).items() if k != "objective"}
+        | {"fn_min": args.fn_min},
+        "objective": args.objective,
+    })
+    out = Path(args.out or Path("results") / f"compare-{task.name}")
+    comparison.save(out)
+    summary = comparison.summary()
+    for key in ("fint_rmse_N", "fint_max_abs_diff_N", "torque_change_cost_local", "torque_change_cost_global"):
+        print(f"{key:<28} {summary[key]:.4g}")
+    print(f"files in {out}/")
+    _write_json(args.json, summary)
+    if comparison.global_solution.status != "solved":
+        _say(f"bimanual: {comparison.global_solution.status}: {comparison.global_solution.message}")
+        return EXIT_PROBLEM
+    return _report_infeasible(comparison.local)
+
+
 # -- parser ------------------------------------------------------------------------------------
 
 
@@ -257,6 +325,20 @@ def build_parser() -> argparse.ArgumentParser:
     _add_system_options(solve)
     solve.add_argument("--out", metavar="DIR", help="output folder (default results/<motion>)")
     solve.add_argument("--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)")
+
+    dist = add("distribute", cmd_distribute, "per-instant force distribution (ProxSuite QPs) on a solved trajectory")
+    dist.add_argument("result_dir", metavar="RESULT_DIR", help="folder written by bimanual solve")
+    _add_distribution_options(dist)
+    dist.add_argument("--fn-min", type=float, default=0.0, help="lower bound of each palm normal force [N]")
+    dist.add_argument("--out", metavar="DIR", help="output folder (default RESULT_DIR)")
+    dist.add_argument("--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)")
+
+    comp = add("compare", cmd_compare, "global optimal control against local per-instant QPs on its trajectory")
+    _add_task_options(comp)
+    _add_system_options(comp)
+    _add_distribution_options(comp)
+    comp.add_argument("--out", metavar="DIR", help="output folder (default results/compare-<motion>)")
+    comp.add_argument("--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)")
     return parser
 
 

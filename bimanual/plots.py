@@ -129,3 +129,32 @@ def plot_solution(solution: Solution, out_dir: str | Path | None = None) -> dict
         for name, fig in figures.items():
             fig.savefig(Path(out_dir) / name, dpi=110, bbox_inches="tight")
     return figures
+
+
+def comparison_figure(comparison):
+    """Global (optimal control) against local (per-instant QP) forces, as paper Fig. 8b."""
+    sol, local = comparison.global_solution, comparison.local
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+    axes[0].plot(sol.t, sol.forces.fint, "k-", lw=1.8, label="global (OCP)")
+    axes[0].plot(local.t, local.forces.fint, "k--", lw=1.5, label=f"local ({local.objective})")
+    axes[0].set(xlabel="t [s]", ylabel="fint [N]", title="Interaction force")
+    for name, colour in (("fn_left", LEFT), ("fn_right", RIGHT)):
+        axes[1].plot(sol.t, getattr(sol.forces, name), "-", color=colour, lw=1.8, label=f"{name} global")
+        axes[1].plot(local.t, getattr(local.forces, name), "--", color=colour, lw=1.5, label=f"{name} local")
+    axes[1].set(xlabel="t [s]", ylabel="normal force [N]", title="Palm normal forces")
+    bad = local.status_per_instant != "solved"
+    if bad.any():
+        axes[0].plot(local.t[bad], local.forces.fint[bad], "rx", label="infeasible instants")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"Motion {sol.task.name}: global versus local force distribution")
+    fig.tight_layout()
+    return fig
+
+
+def save_comparison_figure(comparison, path: str | Path) -> Path:
+    fig = comparison_figure(comparison)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return Path(path)

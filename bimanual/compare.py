@@ -1,0 +1,85 @@
+"""Local versus global: per-instant QPs on the trajectory of the optimal control solution.
+
+The global solution (:func:`bimanual.ocp.solve`) fixes the object's trajectory; the per-instant
+QPs (:func:`bimanual.distribution.distribute`) then pick the palm forces instant by instant on
+that same trajectory. Their difference in interaction force, and the torque-change cost
+``1/2 integral |taudot|^2 dt`` of the local torques (forward differences between instants)
+beside the global optimum, show what point-wise load sharing gives up.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .distribution import Distribution, distribute
+from .ocp import solve
+from .solution import Solution, _jsonable
+from .system import BimanualSystem
+from .task import Task
+
+
+def torque_change_cost(t: np.ndarray, tau: np.ndarray) -> float:
+    """``1/2 sum_k |(tau_k+1 - tau_k) / dt_k|^2 dt_k`` [(N m)^2 / s]."""
+    dt = np.diff(t)
+    rates = np.diff(tau, axis=0) / dt[:, None]
+    return float(0.5 * np.sum(np.sum(rates**2, axis=1) * dt))
+
+
+@dataclass
+class Comparison:
+    """The global optimal control solution and the local QP distribution on its trajectory."""
+
+    global_solution: Solution
+    local: Distribution
+
+    @property
+    def fint_difference(self) -> np.ndarray:
+        return self.local.forces.fint - self.global_solution.forces.fint
+
+    def summary(self) -> dict[str, Any]:
+        difference = self.fint_difference
+        sol = self.global_solution
+        return {
+            "motion": sol.task.name,
+            "global_status": sol.status,
+            "local_objective": self.local.objective,
+            "local_infeasible": int(np.sum(self.local.status_per_instant != "solved")),
+            "fint_rmse_N": float(np.sqrt(np.mean(difference**2))),
+            "fint_max_abs_diff_N": float(np.max(np.abs(difference))),
+            "torque_change_cost_local": torque_change_cost(self.local.t, self.local.tau),
+            "torque_change_cost_global": torque_change_cost(sol.t, sol.tau),
+            "global_objective": sol.objective,
+            "fn_left_max_abs_diff_N": float(np.max(np.abs(self.local.forces.fn_left - sol.forces.fn_left))),
+            "fn_right_max_abs_diff_N": float(np.max(np.abs(self.local.forces.fn_right - sol.forces.fn_right))),
+        }
+
+    def save(self, out_dir: str | Path) -> Path:
+        """``global/`` (solve files), ``local/`` (distribution files), ``compare.json``, figure."""
+        from .plots import save_comparison_figure
+
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        self.global_solution.save(out_dir / "global")
+        self.local.save(out_dir / "local")
+        self.global_solution.system.save(out_dir)
+        save_comparison_figure(self, out_dir / "compare.png")
+        (out_dir / "compare.json").write_text(json.dumps(_jsonable(self.summary()), indent=2) + "\n")
+        return out_dir
+
+
+def compare(
+    system: BimanualSystem,
+    task: Task,
+    objective: str = "min_torque",
+    distribution_options: dict[str, Any] | None = None,
+    **solve_options: Any,
+) -> Comparison:
+    """Solve ``task`` globally, then distribute the forces per instant on its trajectory."""
+    solution = solve(system, task, **solve_options)
+    local = distribute(system, solution, objective=objective, **(distribution_options or {}))
+    return Comparison(solution, local)

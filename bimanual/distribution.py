@@ -1,0 +1,368 @@
+"""Per-instant force distribution: a small QP at each instant of a given trajectory (ProxSuite).
+
+The point-wise load sharing that the paper's introduction contrasts with the global optimum. At
+each instant of a trajectory ``(t, p, pd, pdd)`` the unknowns are the palm components
+``z = [fn_l, ft_l, mz_l, fn_r, ft_r, mz_r]`` (``fz`` is the palm's share of the weight):
+
+- equality, the object's equation of motion: ``W_l z_l + W_r z_r = M_obj pdd``, where
+  ``W_i(phi)`` maps palm components to the generalised force at ``P``;
+- friction, a conservative polyhedron of ``k`` facets inscribed in the exact cone, one vertex on
+  the pure-weight direction (so a static hold meets the exact limit ``fn = fz / mu``):
+  ``ft cos(a_j) + fz sin(a_j) <= mu cos(pi / k) fn``, ``a_j = pi/2 + (2 j + 1) pi / k``;
+- ``fn >= fn_min`` and the centre of pressure on the palm, ``|mz| <= a fn``;
+- every joint torque within its URDF effort limit (optional, on by default).
+
+Joint torques follow affinely, ``tau_i = M_i qdd_i + h_i + Gamma_i^T W_i z_i``. Objectives:
+``min_torque`` ``1/2 |D tau|^2``, ``min_fint`` ``fint`` (with a tiny ``1/2 eps |z|^2``), and
+``min_torque_fint`` ``1/2 |D tau|^2 + 1/2 lambda fint^2``. Every instant is solved by
+ProxSuite's dense solver, warm started from the previous one, and accepted only after exact
+checks (equality residual, polyhedron, exact cone); an instant the cones cannot hold is reported
+with its time and the missing margin, found by a second QP with a slack on the friction facets.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import proxsuite
+
+from .contact import PALM_COLUMNS, ContactForces
+from .errors import InputError
+from .system import BimanualSystem
+
+OBJECTIVES = ("min_torque", "min_fint", "min_torque_fint")
+EQUALITY_TOLERANCE = 1e-8  # N, N m
+INEQUALITY_TOLERANCE = 1e-8
+REGULARIZATION = 1e-7
+BIG = 1e20
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Object kinematics at instants ``t`` [s]: pose, velocity, acceleration (n x 3 each)."""
+
+    t: np.ndarray
+    p: np.ndarray
+    pd: np.ndarray
+    pdd: np.ndarray
+
+    def __post_init__(self) -> None:
+        n = len(self.t)
+        for name in ("p", "pd", "pdd"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.shape != (n, 3):
+                raise InputError(f"trajectory.{name} must have shape ({n}, 3), got {value.shape}")
+            if not np.all(np.isfinite(value)):
+                raise InputError(f"trajectory.{name} contains NaN or infinity")
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "t", np.asarray(self.t, dtype=float))
+
+
+def as_trajectory(source: Any) -> Trajectory:
+    """A :class:`Trajectory` from a Solution, a trial's kinematics, a dict or a Trajectory."""
+    if isinstance(source, Trajectory):
+        return source
+    if isinstance(source, dict):
+        return Trajectory(*(source[k] for k in ("t", "p", "pd", "pdd")))
+    if all(hasattr(source, k) for k in ("t", "p", "pd", "pdd")):
+        return Trajectory(source.t, source.p, source.pd, source.pdd)
+    raise InputError("trajectory must be a Solution, a Trajectory or a dict with t, p, pd, pdd")
+
+
+def friction_facets(k: int) -> np.ndarray:
+    """Angles ``a_j`` of the facet normals in the ``(ft, fz)`` plane."""
+    return math.pi / 2 + (2 * np.arange(k) + 1) * math.pi / k
+
+
+@dataclass
+class QPData:
+    """The QPs of all instants: ``min 1/2 z'Hz + g'z, A z = b, l <= C z <= u``."""
+
+    H: np.ndarray  # (n, 6, 6)
+    g: np.ndarray  # (n, 6)
+    A: np.ndarray  # (n, 3, 6)
+    b: np.ndarray  # (n, 3)
+    C: np.ndarray  # (n, m, 6)
+    l: np.ndarray  # (n, m)
+    u: np.ndarray  # (n, m)
+    tau_free: np.ndarray  # (n, 6)
+    torque_map: np.ndarray  # (n, 6, 6): tau = tau_free + torque_map z
+    friction_rows: np.ndarray  # indices of the facet rows in C
+
+
+def wrench_maps(phi: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """``W_left``, ``W_right`` (n x 3 x 3): ``[fx, fy, m_P] = W_i [fn, ft, mz]``."""
+    c, s = np.cos(phi), np.sin(phi)
+    maps = []
+    for sign in (1.0, -1.0):
+        w = np.zeros((len(phi), 3, 3))
+        w[:, 0, 0], w[:, 0, 1] = sign * c, -s
+        w[:, 1, 0], w[:, 1, 1] = sign * s, c
+        w[:, 2, 1], w[:, 2, 2] = -sign * width / 2, 1.0
+        maps.append(w)
+    return maps[0], maps[1]
+
+
+def inequality_rows(system: BimanualSystem, facets: int, fn_min: float, cop_limit: bool):
+    """Rows ``l <= C z <= u`` of friction facets, normal force bound and centre of pressure."""
+    mu, a = system.mu, system.handle.palm_half_width
+    rows, lower, upper, friction = [], [], [], []
+    angles = friction_facets(facets)
+    for block, fz in zip((0, 3), system.fz):
+        for angle in angles:
+            row = np.zeros(6)
+            row[block], row[block + 1] = -mu * math.cos(math.pi / facets), math.cos(angle)
+            friction.append(len(rows))
+            rows.append(row), lower.append(-BIG), upper.append(-fz * math.sin(angle))
+        row = np.zeros(6)
+        row[block] = 1.0
+        rows.append(row), lower.append(fn_min), upper.append(BIG)
+        if cop_limit:
+            for sign in (1.0, -1.0):
+                row = np.zeros(6)
+                row[block], row[block + 2] = -a, sign
+                rows.append(row), lower.append(-BIG), upper.append(0.0)
+    return np.array(rows), np.array(lower), np.array(upper), np.array(friction)
+
+
+def build_qps(
+    system: BimanualSystem,
+    trajectory: Trajectory,
+    objective: str = "min_torque",
+    facets: int = 16,
+    fn_min: float = 0.0,
+    cop_limit: bool = True,
+    torque_weights: np.ndarray | None = None,
+    fint_weight: float = 0.01,
+    torque_limits: bool = True,
+) -> QPData:
+    """The QP data of every instant, built in a few vectorised operations."""
+    if objective not in OBJECTIVES:
+        raise InputError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    if facets < 4:
+        raise InputError(f"facets must be >= 4, got {facets}")
+    n = len(trajectory.t)
+    mapped = system.functions.inverse_dynamics.map(n)
+    tau_free, gamma_t_left, gamma_t_right = mapped(trajectory.p.T, trajectory.pd.T, trajectory.pdd.T)
+    tau_free = np.array(tau_free).T
+    gamma_t = [np.array(g).reshape(3, n, 3, order="F").transpose(1, 0, 2) for g in (gamma_t_left, gamma_t_right)]
+    w_left, w_right = wrench_maps(trajectory.p[:, 2], system.handle.width)
+    torque_map = np.zeros((n, 6, 6))
+    torque_map[:, :3, :3] = gamma_t[0] @ w_left
+    torque_map[:, 3:, 3:] = gamma_t[1] @ w_right
+    mass = np.array([system.handle.mass, system.handle.mass, system.handle.inertia_zz])
+    A = np.concatenate([w_left, w_right], axis=2)
+    b = trajectory.pdd * mass
+    weights = np.ones(6) if torque_weights is None else np.asarray(torque_weights, dtype=float)
+    if weights.shape != (6,) or np.any(weights <= 0):
+        raise InputError("torque_weights must be 6 positive numbers")
+    selector = np.array([1.0, 0, 0, 1.0, 0, 0])
+    if objective == "min_fint":
+        H = np.broadcast_to(REGULARIZATION * np.eye(6), (n, 6, 6)).copy()
+        g = np.broadcast_to(selector, (n, 6)).copy()
+    else:
+        weighted = torque_map * weights[None, :, None] ** 2
+        H = np.einsum("nji,njk->nik", torque_map, weighted)
+        g = np.einsum("nji,nj->ni", weighted, tau_free)
+        if objective == "min_torque_fint":
+            H = H + fint_weight * np.outer(selector, selector)
+    C, lower, upper, friction = inequality_rows(system, facets, fn_min, cop_limit)
+    C = np.broadcast_to(C, (n, *C.shape))
+    lower, upper = np.broadcast_to(lower, (n, lower.size)), np.broadcast_to(upper, (n, upper.size))
+    if torque_limits:
+        effort = np.concatenate([system.arms[side].model.effortLimit for side in ("left", "right")])
+        limited = np.flatnonzero((effort > 0) & np.isfinite(effort))
+        C = np.concatenate([C, torque_map[:, limited, :]], axis=1)
+        lower = np.concatenate([lower, -effort[limited] - tau_free[:, limited]], axis=1)
+        upper = np.concatenate([upper, effort[limited] - tau_free[:, limited]], axis=1)
+    return QPData(H, g, A, b, np.ascontiguousarray(C), np.ascontiguousarray(lower),
+                  np.ascontiguousarray(upper), tau_free, torque_map, friction)
+
+
+@dataclass
+class Distribution:
+    """Per-instant palm forces and joint torques along a trajectory.
+
+    ``status_per_instant`` is ``"solved"`` or ``"infeasible"``; ``missing_margin`` [N] is how much
+    the friction facets must be relaxed to hold the required forces (0 where solved).
+    """
+
+    t: np.ndarray
+    forces: ContactForces
+    tau: np.ndarray
+    status_per_instant: np.ndarray
+    missing_margin: np.ndarray
+    objective: str
+    facets: int
+    solve_time: float
+    build_time: float
+    equality_residual: np.ndarray
+    system: BimanualSystem
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def infeasible_instants(self) -> list[dict[str, float]]:
+        bad = np.flatnonzero(self.status_per_instant != "solved")
+        return [{"t": float(self.t[i]), "missing_margin_N": float(self.missing_margin[i])} for i in bad]
+
+    def summary(self) -> dict[str, Any]:
+        solved = self.status_per_instant == "solved"
+        forces = self.forces
+        margins = np.minimum(forces.friction_margin_left, forces.friction_margin_right)
+        qps = len(self.t)
+        total = self.solve_time + self.build_time
+        return {
+            "objective": self.objective,
+            "facets": self.facets,
+            "qps": qps,
+            "infeasible": int(np.sum(~solved)),
+            "infeasible_instants": self.infeasible_instants,
+            "build_time_s": self.build_time,
+            "solve_time_s": self.solve_time,
+            "qps_per_s": qps / total if total > 0 else None,
+            "max_equality_residual_N": float(np.max(self.equality_residual[solved], initial=0.0)),
+            "min_friction_margin_N": float(np.min(margins[solved])) if solved.any() else None,
+            "min_cop_margin_Nm": float(
+                np.min(np.minimum(forces.cop_margin_left, forces.cop_margin_right)[solved])
+            ) if solved.any() else None,
+            "fint_N": {"min": float(np.min(forces.fint)), "max": float(np.max(forces.fint))},
+            "settings": self.settings,
+        }
+
+    def save(self, out_dir: str | Path) -> Path:
+        """Write ``distribution.csv`` and ``dist_summary.json`` (and ``system.json`` if absent)."""
+        from .solution import write_csv
+
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        columns = ["t"] + list(PALM_COLUMNS) + [f"tau_{s}_{j}" for s in ("left", "right") for j in (1, 2, 3)]
+        columns.append("missing_margin_N")
+        palm = np.column_stack(list(self.forces.columns().values()))
+        table = np.column_stack([self.t, palm, self.tau, self.missing_margin])
+        write_csv(out_dir / "distribution.csv", columns, table, extra={"status": list(self.status_per_instant)})
+        (out_dir / "dist_summary.json").write_text(json.dumps(self.summary(), indent=2) + "\n")
+        if not (out_dir / "system.json").exists():
+            self.system.save(out_dir)
+        return out_dir
+
+
+def _configure(qp) -> None:
+    """Tight tolerances; a primal-infeasibility test strict enough not to reject feasible QPs.
+
+    With ProxSuite's default ``eps_primal_inf`` some feasible instants of the default 1-3
+    motion (cone and centre-of-pressure limits active together) came back as infeasible.
+    """
+    qp.settings.eps_abs, qp.settings.eps_rel = 1e-10, 0.0
+    qp.settings.eps_primal_inf = 1e-12
+
+
+def _accepts(z: np.ndarray, data: QPData, k: int) -> tuple[bool, float]:
+    residual = float(np.abs(data.A[k] @ z - data.b[k]).max())
+    values = data.C[k] @ z
+    violation = max(float(np.max(data.l[k] - values)), float(np.max(values - data.u[k])))
+    return residual <= EQUALITY_TOLERANCE and violation <= INEQUALITY_TOLERANCE, residual
+
+
+def _relaxed(data: QPData, k: int) -> tuple[float, np.ndarray]:
+    """Smallest slack ``s`` [N] on every friction facet that makes instant ``k`` feasible.
+
+    Returns ``s`` and the palm components of the relaxed problem.
+    """
+    n_in = data.C.shape[1]
+    C = np.hstack([data.C[k], np.zeros((n_in, 1))])
+    C[data.friction_rows, 6] = -1.0
+    H = REGULARIZATION * np.eye(7)
+    H[6, 6] = 1.0
+    qp = proxsuite.proxqp.dense.QP(7, 3, n_in + 1)
+    C_full = np.vstack([C, np.eye(7)[6]])
+    _configure(qp)
+    qp.init(H, np.zeros(7), np.hstack([data.A[k], np.zeros((3, 1))]), data.b[k], C_full,
+            np.r_[data.l[k], 0.0], np.r_[data.u[k], BIG])
+    qp.solve()
+    return float(max(qp.results.x[6], 0.0)), qp.results.x[:6].copy()
+
+
+def solve_qps(data: QPData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Solve every instant with one ProxSuite QP object, updated and warm started.
+
+    Returns ``z`` (n x 6), the status strings, the missing margins and the equality residuals.
+    """
+    n, n_in = data.H.shape[0], data.C.shape[1]
+    qp = proxsuite.proxqp.dense.QP(6, 3, n_in)
+    _configure(qp)
+    qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+    qp.init(data.H[0], data.g[0], data.A[0], data.b[0], data.C[0], data.l[0], data.u[0])
+    z = np.zeros((n, 6))
+    status = np.empty(n, dtype=object)
+    missing, residuals = np.zeros(n), np.zeros(n)
+    for k in range(n):
+        if k > 0:
+            qp.update(H=data.H[k], g=data.g[k], A=data.A[k], b=data.b[k], C=data.C[k], l=data.l[k], u=data.u[k])
+        qp.solve()
+        z[k] = qp.results.x
+        accepted, residuals[k] = _accepts(z[k], data, k)
+        if not accepted:  # infeasible, or the solver stopped short: ask the relaxed problem
+            slack, relaxed = _relaxed(data, k)
+            accepted, residuals[k] = _accepts(relaxed, data, k)
+            z[k] = relaxed
+            missing[k] = 0.0 if accepted else slack
+        status[k] = "solved" if accepted else "infeasible"
+    return z, status, missing, residuals
+
+
+def distribute(
+    system: BimanualSystem,
+    trajectory: Any,
+    objective: str = "min_torque",
+    facets: int = 16,
+    fn_min: float = 0.0,
+    cop_limit: bool = True,
+    torque_weights: np.ndarray | None = None,
+    fint_weight: float = 0.01,
+    torque_limits: bool = True,
+) -> Distribution:
+    """Palm forces and joint torques at every instant of ``trajectory``, by per-instant QPs.
+
+    Args:
+        system: the arms and the object.
+        trajectory: a :class:`~bimanual.solution.Solution`, a :class:`Trajectory`, a trial's
+            kinematics or a dict of ``t, p, pd, pdd``.
+        objective: ``"min_torque"``, ``"min_fint"`` or ``"min_torque_fint"``.
+        facets: number ``k`` of facets of each friction polyhedron (>= 4; default 16).
+        fn_min: lower bound of each normal force [N].
+        cop_limit: keep the centre of pressure on the palm.
+        torque_weights: weights ``D`` of the joint torques (6, default ones).
+        fint_weight: ``lambda`` of ``min_torque_fint`` [(N m / N)^2].
+        torque_limits: keep every joint torque within the URDF effort limit (where one is set);
+            without a bound on the forces a friction cone can always be met by squeezing harder.
+    """
+    trajectory = as_trajectory(trajectory)
+    started = time.perf_counter()
+    data = build_qps(
+        system, trajectory, objective, facets, fn_min, cop_limit, torque_weights, fint_weight, torque_limits
+    )
+    build_time = time.perf_counter() - started
+    started = time.perf_counter()
+    z, status, missing, residuals = solve_qps(data)
+    solve_time = time.perf_counter() - started
+    tau = data.tau_free + np.einsum("nij,nj->ni", data.torque_map, z)
+    fz_left, fz_right = system.fz
+    n = len(trajectory.t)
+    palm = np.column_stack([
+        z[:, 0], z[:, 1], np.full(n, fz_left), z[:, 2],
+        z[:, 3], z[:, 4], np.full(n, fz_right), z[:, 5], z[:, 0] + z[:, 3],
+    ])
+    forces = ContactForces.from_columns(palm, system.mu, system.handle.palm_half_width)
+    settings = {"fn_min": fn_min, "cop_limit": cop_limit, "fint_weight": fint_weight,
+                "torque_limits": torque_limits,
+                "torque_weights": None if torque_weights is None else list(map(float, torque_weights))}
+    return Distribution(
+        trajectory.t, forces, tau, status, missing, objective, facets, solve_time, build_time,
+        residuals, system, settings,
+    )
