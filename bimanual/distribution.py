@@ -151,7 +151,8 @@ def build_qps(
     mapped = system.functions.inverse_dynamics.map(n)
     tau_free, gamma_t_left, gamma_t_right = mapped(trajectory.p.T, trajectory.pd.T, trajectory.pdd.T)
     tau_free = np.array(tau_free).T
-    gamma_t = [np.array(g).reshape(3, n, 3, order="F").transpose(1, 0, 2) for g in (gamma_t_left, gamma_t_right)]
+    # a mapped 3 x 3 output comes as 3 x 3n, block k in columns 3k..3k+2
+    gamma_t = [np.array(g).reshape(3, 3, n, order="F").transpose(2, 0, 1) for g in (gamma_t_left, gamma_t_right)]
     w_left, w_right = wrench_maps(trajectory.p[:, 2], system.handle.width)
     torque_map = np.zeros((n, 6, 6))
     torque_map[:, :3, :3] = gamma_t[0] @ w_left
@@ -260,6 +261,7 @@ def _configure(qp) -> None:
     """
     qp.settings.eps_abs, qp.settings.eps_rel = 1e-10, 0.0
     qp.settings.eps_primal_inf = 1e-12
+    qp.settings.max_iter = 1000  # an infeasible instant otherwise runs through 10,000 iterations
 
 
 def _accepts(z: np.ndarray, data: QPData, k: int) -> tuple[bool, float]:
@@ -277,7 +279,7 @@ def _relaxed(data: QPData, k: int) -> tuple[float, np.ndarray]:
     n_in = data.C.shape[1]
     C = np.hstack([data.C[k], np.zeros((n_in, 1))])
     C[data.friction_rows, 6] = -1.0
-    H = REGULARIZATION * np.eye(7)
+    H = 1e-12 * np.eye(7)  # keeps z unique without biasing the slack
     H[6, 6] = 1.0
     qp = proxsuite.proxqp.dense.QP(7, 3, n_in + 1)
     C_full = np.vstack([C, np.eye(7)[6]])
@@ -307,7 +309,13 @@ def solve_qps(data: QPData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
         qp.solve()
         z[k] = qp.results.x
         accepted, residuals[k] = _accepts(z[k], data, k)
-        if not accepted:  # infeasible, or the solver stopped short: ask the relaxed problem
+        if not accepted:  # ProxSuite may stop short from a warm start: solve again cold
+            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
+            qp.solve()
+            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            z[k] = qp.results.x
+            accepted, residuals[k] = _accepts(z[k], data, k)
+        if not accepted:  # infeasible, or the solver failed: ask the relaxed problem
             slack, relaxed = _relaxed(data, k)
             accepted, residuals[k] = _accepts(relaxed, data, k)
             z[k] = relaxed

@@ -1,0 +1,123 @@
+"""Per-instant QPs against an independent QP solver, equilibrium and the friction limit."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import quadprog
+
+from bimanual.compare import compare, torque_change_cost
+from bimanual.distribution import Trajectory, build_qps, distribute
+from bimanual.errors import InputError
+from bimanual.ocp import solve
+from bimanual.task import Task
+
+
+@pytest.fixture(scope="module")
+def solution(system):
+    return solve(system, Task.between_targets(1, 3))
+
+
+def test_equality_and_exact_cones_hold_on_every_instant(system, solution):
+    for objective in ("min_torque", "min_fint", "min_torque_fint"):
+        dist = distribute(system, solution, objective=objective)
+        assert np.all(dist.status_per_instant == "solved"), objective
+        assert dist.equality_residual.max() <= 1e-8
+        assert dist.forces.min_friction_margin >= -1e-9
+        assert dist.forces.min_cop_margin >= -1e-9
+        # torques reproduce the object's motion through the reduced dynamics
+        for k in range(0, len(dist.t), 20):
+            pdd = system.forward_dynamics(solution.p[k], solution.pd[k], dist.tau[k])
+            assert np.allclose(pdd, solution.pdd[k], atol=1e-7)
+            palm = system.contact_forces(solution.p[k], solution.pd[k], dist.tau[k])
+            assert palm.fint == pytest.approx(dist.forces.fint[k], abs=1e-7)
+            assert palm.mz_left == pytest.approx(dist.forces.mz_left[k], abs=1e-7)
+
+
+def random_trajectory(count: int, seed: int = 0) -> Trajectory:
+    rng = np.random.default_rng(seed)
+    p = np.column_stack([rng.uniform(-0.08, 0.08, count), rng.uniform(0.4, 0.52, count), rng.uniform(-0.05, 0.05, count)])
+    pd = rng.normal(scale=0.3, size=(count, 3))
+    pdd = rng.normal(scale=1.5, size=(count, 3))
+    return Trajectory(np.arange(count) * 0.01, p, pd, pdd)
+
+
+def quadprog_solution(data, k):
+    """quadprog: min 1/2 x'Gx - a'x s.t. C'x >= b (first meq rows equalities)."""
+    finite_u, finite_l = data.u[k] < 1e19, data.l[k] > -1e19
+    constraints = np.vstack([data.A[k], -data.C[k][finite_u], data.C[k][finite_l]]).T
+    bounds = np.r_[data.b[k], -data.u[k][finite_u], data.l[k][finite_l]]
+    return quadprog.solve_qp(data.H[k], -data.g[k], constraints, bounds, 3)[0]
+
+
+@pytest.mark.parametrize("objective", ["min_torque", "min_torque_fint"])
+def test_optimum_agrees_with_quadprog_on_random_instants(system, objective):
+    trajectory = random_trajectory(40)
+    dist = distribute(system, trajectory, objective=objective)
+    data = build_qps(system, trajectory, objective)
+    for k in range(len(trajectory.t)):
+        assert dist.status_per_instant[k] == "solved"
+        z = np.array([dist.forces.fn_left[k], dist.forces.ft_left[k], dist.forces.mz_left[k],
+                      dist.forces.fn_right[k], dist.forces.ft_right[k], dist.forces.mz_right[k]])
+        reference = quadprog_solution(data, k)
+        cost = lambda x: 0.5 * x @ data.H[k] @ x + data.g[k] @ x  # noqa: E731
+        assert cost(z) == pytest.approx(cost(reference), rel=1e-6, abs=1e-9)
+        assert np.allclose(z, reference, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("mu", [1.0, 0.7])
+def test_static_hold_with_minimum_fint_sits_on_the_friction_limit(system, mu):
+    held = system.replace(mu=mu)
+    still = Trajectory(np.zeros(1), np.array([[0.0, 0.45, 0.0]]), np.zeros((1, 3)), np.zeros((1, 3)))
+    dist = distribute(held, still, objective="min_fint")
+    fz_left, fz_right = held.fz
+    assert dist.forces.fn_left[0] == pytest.approx(fz_left / mu, abs=1e-6)
+    assert dist.forces.fn_right[0] == pytest.approx(fz_right / mu, abs=1e-6)
+    assert dist.forces.min_friction_margin == pytest.approx(0.0, abs=1e-6)
+
+
+def test_tiny_mu_reports_infeasible_instants(system, solution):
+    dist = distribute(system.replace(mu=0.005), solution)
+    assert np.all(dist.status_per_instant == "infeasible")
+    assert all(item["missing_margin_N"] > 0 for item in dist.infeasible_instants)
+    assert dist.summary()["infeasible"] == len(dist.t)
+
+
+def test_bad_objective():
+    with pytest.raises(InputError, match="objective must be one of"):
+        distribute(None, random_trajectory(2), objective="min_energy")
+
+
+def test_compare_global_and_local(system, tmp_path):
+    comparison = compare(system, Task.between_targets(2, 3), nodes=40, compile=False)
+    summary = comparison.summary()
+    assert summary["global_status"] == "solved" and summary["local_infeasible"] == 0
+    assert summary["fint_rmse_N"] > 0
+    # the global optimum of torque change cannot be beaten by the local torques on the same path
+    assert summary["torque_change_cost_local"] >= summary["torque_change_cost_global"]
+    comparison.save(tmp_path)
+    assert json.loads((tmp_path / "compare.json").read_text())["fint_rmse_N"] == pytest.approx(summary["fint_rmse_N"])
+    assert (tmp_path / "compare.png").stat().st_size > 1000
+
+
+def test_torque_change_cost_of_a_ramp():
+    t = np.linspace(0, 2, 201)
+    tau = np.outer(t, [1.0, 2.0, 0, 0, 0, 0])
+    assert torque_change_cost(t, tau) == pytest.approx(0.5 * 5 * 2)
+
+
+def test_distribute_command(tmp_path):
+    run = lambda *a: subprocess.run([sys.executable, "-m", "bimanual.cli", *a], capture_output=True, text=True)  # noqa: E731
+    result = run("solve", "4-1", "--nodes", "30", "--no-compile", "--out", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    result = run("distribute", str(tmp_path), "--objective", "min_fint", "--json", str(tmp_path / "d.json"))
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((tmp_path / "dist_summary.json").read_text())
+    assert summary["qps"] == 31 and summary["infeasible"] == 0 and summary["max_equality_residual_N"] < 1e-8
+    header = (tmp_path / "distribution.csv").read_text().splitlines()[0].split(",")
+    assert header[0] == "t" and "status" in header and "fint" in header and "tau_right_3" in header
+    assert run("distribute", str(tmp_path / "nothing")).returncode == 2
