@@ -259,16 +259,21 @@ def _configure(qp) -> None:
     With ProxSuite's default ``eps_primal_inf`` some feasible instants of the default 1-3
     motion (cone and centre-of-pressure limits active together) came back as infeasible.
     """
-    qp.settings.eps_abs, qp.settings.eps_rel = 1e-10, 0.0
+    qp.settings.eps_abs, qp.settings.eps_rel = 1e-9, 0.0
     qp.settings.eps_primal_inf = 1e-12
     qp.settings.max_iter = 1000  # an infeasible instant otherwise runs through 10,000 iterations
 
 
-def _accepts(z: np.ndarray, data: QPData, k: int) -> tuple[bool, float]:
-    residual = float(np.abs(data.A[k] @ z - data.b[k]).max())
-    values = data.C[k] @ z
-    violation = max(float(np.max(data.l[k] - values)), float(np.max(values - data.u[k])))
-    return residual <= EQUALITY_TOLERANCE and violation <= INEQUALITY_TOLERANCE, residual
+def _violations(z: np.ndarray, data: QPData, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Equality residual and largest inequality violation of ``z[rows]``, vectorised."""
+    residual = np.abs(np.einsum("nij,nj->ni", data.A[rows], z[rows]) - data.b[rows]).max(axis=1)
+    values = np.einsum("nij,nj->ni", data.C[rows], z[rows])
+    violation = np.maximum(data.l[rows] - values, values - data.u[rows]).max(axis=1)
+    return residual, violation
+
+
+def _accepted(residual, violation):
+    return (residual <= EQUALITY_TOLERANCE) & (violation <= INEQUALITY_TOLERANCE)
 
 
 def _relaxed(data: QPData, k: int) -> tuple[float, np.ndarray]:
@@ -290,37 +295,60 @@ def _relaxed(data: QPData, k: int) -> tuple[float, np.ndarray]:
     return float(max(qp.results.x[6], 0.0)), qp.results.x[:6].copy()
 
 
+def _continues(data: QPData, k: int) -> bool:
+    """Whether instant ``k`` is close to ``k - 1`` (a trajectory), so that warm starting helps."""
+    return k > 0 and float(np.abs(data.b[k] - data.b[k - 1]).max()) < 0.5 and float(
+        np.abs(data.g[k] - data.g[k - 1]).max()
+    ) < 0.5 * (1.0 + float(np.abs(data.g[k - 1]).max()))
+
+
 def solve_qps(data: QPData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Solve every instant with one ProxSuite QP object, updated and warm started.
+
+    Consecutive instants of a trajectory start from the previous solution; an instant far from
+    the previous one starts from the equality-constrained guess. Every result is then checked
+    (equality residual, every inequality); one that fails is solved again cold, and if it still
+    fails, by the relaxed problem that measures the missing friction margin.
 
     Returns ``z`` (n x 6), the status strings, the missing margins and the equality residuals.
     """
     n, n_in = data.H.shape[0], data.C.shape[1]
+    guesses = proxsuite.proxqp.InitialGuess
     qp = proxsuite.proxqp.dense.QP(6, 3, n_in)
     _configure(qp)
-    qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
     qp.init(data.H[0], data.g[0], data.A[0], data.b[0], data.C[0], data.l[0], data.u[0])
     z = np.zeros((n, 6))
-    status = np.empty(n, dtype=object)
-    missing, residuals = np.zeros(n), np.zeros(n)
     for k in range(n):
         if k > 0:
             qp.update(H=data.H[k], g=data.g[k], A=data.A[k], b=data.b[k], C=data.C[k], l=data.l[k], u=data.u[k])
+        warm = _continues(data, k)
+        qp.settings.initial_guess = (
+            guesses.WARM_START_WITH_PREVIOUS_RESULT if warm else guesses.EQUALITY_CONSTRAINED_INITIAL_GUESS
+        )
         qp.solve()
         z[k] = qp.results.x
-        accepted, residuals[k] = _accepts(z[k], data, k)
-        if not accepted:  # ProxSuite may stop short from a warm start: solve again cold
-            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
-            qp.solve()
-            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            z[k] = qp.results.x
-            accepted, residuals[k] = _accepts(z[k], data, k)
-        if not accepted:  # infeasible, or the solver failed: ask the relaxed problem
-            slack, relaxed = _relaxed(data, k)
-            accepted, residuals[k] = _accepts(relaxed, data, k)
-            z[k] = relaxed
-            missing[k] = 0.0 if accepted else slack
-        status[k] = "solved" if accepted else "infeasible"
+    residuals, violations = _violations(z, data, np.arange(n))
+    missing = np.zeros(n)
+    for k in np.flatnonzero(~_accepted(residuals, violations)):
+        cold = proxsuite.proxqp.dense.QP(6, 3, n_in)
+        _configure(cold)
+        cold.init(data.H[k], data.g[k], data.A[k], data.b[k], data.C[k], data.l[k], data.u[k])
+        cold.solve()
+        candidates = [cold.results.x]
+        slack, relaxed = _relaxed(data, k)
+        candidates.append(relaxed)
+        for candidate in candidates:
+            z_try = z.copy()
+            z_try[k] = candidate
+            residual, violation = _violations(z_try, data, np.array([k]))
+            if _accepted(residual, violation)[0]:
+                z[k], residuals[k], violations[k] = candidate, residual[0], violation[0]
+                break
+        else:
+            z[k], missing[k] = relaxed, slack
+            residual, violation = _violations(z, data, np.array([k]))
+            residuals[k], violations[k] = residual[0], violation[0]
+    status = np.where(_accepted(residuals, violations), "solved", "infeasible").astype(object)
     return z, status, missing, residuals
 
 

@@ -1,0 +1,191 @@
+"""QPs per second of the per-instant force distribution: ProxSuite against other QP solvers.
+
+The same QP data (the 101 instants of the default 1-3 solution, repeated, and random instants)
+are solved by ProxSuite as the toolkit does (one QP object, ``update`` and warm start), by
+ProxSuite rebuilt at every instant, by quadprog, OSQP, Clarabel, and by cvxpy compiled once with
+parameters (as a modelling-layer user would). Times are for the solves alone; the end-to-end line
+times :func:`bimanual.distribute` itself (building every instant's QP from the state included).
+
+    python benchmarks/distribution.py [--random 3000] [--repeats 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import proxsuite
+import scipy.sparse as sp
+
+from bimanual.distribution import Trajectory, _configure, build_qps, distribute, solve_qps
+from bimanual.ocp import solve
+from bimanual.system import BimanualSystem
+from bimanual.task import Task
+
+
+def finite_rows(data, k):
+    upper, lower = data.u[k] < 1e19, data.l[k] > -1e19
+    return upper, lower
+
+
+def proxsuite_updated(data):
+    qp = proxsuite.proxqp.dense.QP(6, 3, data.C.shape[1])
+    _configure(qp)
+    qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+    qp.init(data.H[0], data.g[0], data.A[0], data.b[0], data.C[0], data.l[0], data.u[0])
+    out = np.zeros((len(data.H), 6))
+    for k in range(len(data.H)):
+        qp.update(H=data.H[k], g=data.g[k], A=data.A[k], b=data.b[k], C=data.C[k], l=data.l[k], u=data.u[k])
+        qp.solve()
+        out[k] = qp.results.x
+    return out
+
+
+def proxsuite_rebuilt(data):
+    out = np.zeros((len(data.H), 6))
+    for k in range(len(data.H)):
+        qp = proxsuite.proxqp.dense.QP(6, 3, data.C.shape[1])
+        _configure(qp)
+        qp.init(data.H[k], data.g[k], data.A[k], data.b[k], data.C[k], data.l[k], data.u[k])
+        qp.solve()
+        out[k] = qp.results.x
+    return out
+
+
+def quadprog_solve(data):
+    import quadprog
+
+    out = np.zeros((len(data.H), 6))
+    for k in range(len(data.H)):
+        upper, lower = finite_rows(data, k)
+        constraints = np.vstack([data.A[k], -data.C[k][upper], data.C[k][lower]]).T
+        bounds = np.r_[data.b[k], -data.u[k][upper], data.l[k][lower]]
+        out[k] = quadprog.solve_qp(data.H[k], -data.g[k], constraints, bounds, 3)[0]
+    return out
+
+
+def osqp_solve(data):
+    import osqp
+
+    out = np.zeros((len(data.H), 6))
+    solver = None
+    for k in range(len(data.H)):
+        P = sp.csc_matrix(np.triu(data.H[k]))
+        A = sp.csc_matrix(np.vstack([data.A[k], data.C[k]]))
+        lower = np.r_[data.b[k], np.maximum(data.l[k], -1e30)]
+        upper = np.r_[data.b[k], np.minimum(data.u[k], 1e30)]
+        if solver is None:
+            solver = osqp.OSQP()
+            solver.setup(P, data.g[k], A, lower, upper, verbose=False, eps_abs=1e-9, eps_rel=1e-9,
+                         polishing=True, max_iter=20000)
+        else:
+            solver.update(q=data.g[k], l=lower, u=upper, Px=sp.triu(P).data, Ax=A.data)
+        out[k] = solver.solve().x
+    return out
+
+
+def clarabel_solve(data):
+    import clarabel
+
+    out = np.zeros((len(data.H), 6))
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    for k in range(len(data.H)):
+        upper, lower = finite_rows(data, k)
+        A = sp.csc_matrix(np.vstack([data.A[k], data.C[k][upper], -data.C[k][lower]]))
+        b = np.r_[data.b[k], data.u[k][upper], -data.l[k][lower]]
+        cones = [clarabel.ZeroConeT(3), clarabel.NonnegativeConeT(int(upper.sum() + lower.sum()))]
+        out[k] = np.array(clarabel.DefaultSolver(sp.csc_matrix(np.triu(data.H[k])), data.g[k], A, b, cones, settings).solve().x)
+    return out
+
+
+def cvxpy_solve(data):
+    import cvxpy as cp
+
+    z = cp.Variable(6)
+    root = cp.Parameter((6, 6))
+    g, A, b = cp.Parameter(6), cp.Parameter((3, 6)), cp.Parameter(3)
+    C, upper = cp.Parameter(data.C.shape[1:]), cp.Parameter(data.C.shape[1])
+    lower = cp.Parameter(data.C.shape[1])
+    finite_u, finite_l = data.u[0] < 1e19, data.l[0] > -1e19
+    problem = cp.Problem(
+        cp.Minimize(0.5 * cp.sum_squares(root @ z) + g @ z),
+        [A @ z == b, C[finite_u] @ z <= upper[finite_u], C[finite_l] @ z >= lower[finite_l]],
+    )
+    out = np.zeros((len(data.H), 6))
+    for k in range(len(data.H)):
+        root.value = np.linalg.cholesky(data.H[k] + 1e-12 * np.eye(6)).T
+        g.value, A.value, b.value, C.value = data.g[k], data.A[k], data.b[k], data.C[k]
+        upper.value, lower.value = np.minimum(data.u[k], 1e6), np.maximum(data.l[k], -1e6)
+        problem.solve(solver=cp.CLARABEL)
+        out[k] = z.value
+    return out
+
+
+def proxsuite_as_bimanual(data):
+    """What bimanual.distribute runs: warm start along a trajectory, checks, cold retries."""
+    return solve_qps(data)[0]
+
+
+SOLVERS = {
+    "proxsuite as in bimanual": proxsuite_as_bimanual,
+    "proxsuite (update, always warm)": proxsuite_updated,
+    "proxsuite (rebuilt each instant)": proxsuite_rebuilt,
+    "quadprog": quadprog_solve,
+    "osqp": osqp_solve,
+    "clarabel": clarabel_solve,
+    "cvxpy (compiled once, clarabel)": cvxpy_solve,
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--random", type=int, default=3000, help="random instants")
+    parser.add_argument("--repeats", type=int, default=20, help="repeats of the 101 instants of 1-3")
+    args = parser.parse_args()
+    system = BimanualSystem.default()
+    solution = solve(system, Task.between_targets(1, 3))
+    repeated = Trajectory(
+        np.arange(101 * args.repeats) * 0.01,
+        np.tile(solution.p, (args.repeats, 1)), np.tile(solution.pd, (args.repeats, 1)),
+        np.tile(solution.pdd, (args.repeats, 1)),
+    )
+    rng = np.random.default_rng(0)
+    n = args.random
+    random = Trajectory(
+        np.arange(n) * 0.01,
+        np.column_stack([rng.uniform(-0.08, 0.08, n), rng.uniform(0.4, 0.52, n), rng.uniform(-0.05, 0.05, n)]),
+        rng.normal(scale=0.3, size=(n, 3)), rng.normal(scale=1.5, size=(n, 3)),
+    )
+    for label, trajectory in (("1-3 instants, repeated", repeated), ("random instants", random)):
+        data = build_qps(system, trajectory)
+        count = len(trajectory.t)
+        print(f"\n{label}: {count} QPs, 6 variables, 3 equalities, {data.C.shape[1]} inequalities")
+        reference, rate_proxsuite = None, None
+        for name, method in SOLVERS.items():
+            subset = data if "cvxpy" not in name and "clarabel" not in name and "osqp" not in name else _head(data, 500)
+            started = time.perf_counter()
+            z = method(subset)
+            rate = len(subset.H) / (time.perf_counter() - started)
+            if reference is None:
+                reference, rate_proxsuite = z, rate
+            error = np.abs(z - reference[: len(z)]).max()
+            print(f"  {name:<34} {rate:>9.0f} QPs/s  {1e6 / rate:7.1f} us/QP  ratio to proxsuite "
+                  f"{rate / rate_proxsuite:5.2f}  max |z - z_proxsuite| {error:.1e}")
+        started = time.perf_counter()
+        result = distribute(system, trajectory)
+        total = time.perf_counter() - started
+        print(f"  end to end bimanual.distribute: {count / total:.0f} QPs/s "
+              f"({result.summary()['infeasible']} infeasible), with building and the exact checks")
+
+
+def _head(data, count):
+    from dataclasses import replace
+
+    return replace(data, H=data.H[:count], g=data.g[:count], A=data.A[:count], b=data.b[:count],
+                   C=data.C[:count], l=data.l[:count], u=data.u[:count])
+
+
+if __name__ == "__main__":
+    main()
