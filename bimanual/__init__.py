@@ -18,13 +18,29 @@ from .errors import (
     SolverError,
     UnreachablePoseError,
 )
+from . import experiment
+from .compare import Comparison, compare
+from .distribution import Distribution, Trajectory, distribute
 from .handle import Handle
+from .ocp import OcpOptions, solve
+from .solution import Solution
 from .system import BimanualSystem
+from .task import Task
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Arm",
+    "Comparison",
+    "Distribution",
+    "OcpOptions",
+    "Solution",
+    "Task",
+    "Trajectory",
+    "compare",
+    "distribute",
+    "experiment",
+    "solve",
     "BimanualError",
     "BimanualSystem",
     "ContactForces",

@@ -290,6 +290,48 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return _report_infeasible(comparison.local)
 
 
+def cmd_analyze(args: argparse.Namespace) -> int:
+    """Analyse recorded trials as in the paper."""
+    from .experiment import AnalysisOptions, analyze, load_trials
+    from .handle import Handle
+
+    trials = load_trials(*args.files)
+    handle = Handle.named(args.handle)
+    options = AnalysisOptions(cutoff_hz=args.cutoff, zero_phase=not args.causal, handle=handle)
+    result = analyze(trials, motion=args.motion, options=options)
+    out = Path(args.out or Path("results") / f"analysis-{args.motion or 'trials'}")
+    result.save(out)
+    summary = result.summary()
+    radius = summary["radius_of_curvature_m"]
+    print(f"{summary['trials']} trials analysed, {len(summary['rejected'])} rejected")
+    if radius["mean"] is not None:
+        print(f"radius of curvature {radius['mean']:+.3f} m (SD {radius['sd']:.3f}); "
+              f"duration {summary['duration_s']['mean']:.3f} s; normalised peak velocity "
+              f"{summary['normalized_peak_velocity']['mean']:.3f}")
+    for item in summary["rejected"]:
+        _say(f"  rejected {item['error']}")
+    print(f"files in {out}/")
+    _write_json(args.json, summary)
+    if not result.trials:
+        raise InputError("no trial could be analysed")
+    return EXIT_OK
+
+
+def cmd_simulate_trials(args: argparse.Namespace) -> int:
+    """Synthetic recordings made from a model prediction."""
+    from .experiment import simulate_trials
+
+    system = _system_from_args(args)
+    task = _task_from_args(args)
+    solution = _progress_solve(system, task, args)
+    if solution.status != "solved":
+        _say(f"bimanual: {solution.status}: {solution.message}")
+        return EXIT_PROBLEM
+    paths = simulate_trials(solution, args.out, trials=args.trials, seed=args.seed, kinematics=args.kinematics)
+    print(f"wrote {len(paths)} trials ({args.kinematics}) and truth.json into {args.out}/")
+    return EXIT_OK
+
+
 # -- parser ------------------------------------------------------------------------------------
 
 
@@ -339,6 +381,23 @@ def build_parser() -> argparse.ArgumentParser:
     _add_distribution_options(comp)
     comp.add_argument("--out", metavar="DIR", help="output folder (default results/compare-<motion>)")
     comp.add_argument("--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)")
+
+    analyze = add("analyze", cmd_analyze, "analyse recorded trials as in the paper (section 2)")
+    analyze.add_argument("files", nargs="+", metavar="FILES", help="trial CSV files or glob patterns")
+    analyze.add_argument("--motion", metavar="A-B", help="the motion, for its significant components")
+    analyze.add_argument("--handle", default="light", help="handle of models/handles.toml (sensor placement)")
+    analyze.add_argument("--cutoff", type=float, default=7.5, help="low-pass design cutoff [Hz] (default 7.5)")
+    analyze.add_argument("--causal", action="store_true", help="causal filter instead of zero-phase")
+    analyze.add_argument("--out", metavar="DIR", help="output folder (default results/analysis-<motion>)")
+    analyze.add_argument("--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)")
+
+    simulate = add("simulate-trials", cmd_simulate_trials, "write synthetic trials made from a model prediction")
+    _add_task_options(simulate)
+    _add_system_options(simulate)
+    simulate.add_argument("--trials", type=int, default=10, help="number of trials (default 10)")
+    simulate.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    simulate.add_argument("--kinematics", default="encoders", choices=("encoders", "pose"))
+    simulate.add_argument("--out", metavar="DIR", required=True, help="output folder")
     return parser
 
 

@@ -1,0 +1,320 @@
+"""The paper's analysis of recorded trials (section 2), one call for a batch.
+
+Per trial: low-pass filter (encoder angles, or the pose, and the sensor readings), the handle
+pose by forward kinematics, velocities by the five-point stencil, the significant components
+(non-zero prescribed amplitude, from the motion's targets; or, without a motion, a measured
+amplitude above a threshold), onset and offset of each at 5 % of its peak speed (linear
+interpolation between samples; the motion's onset is the earliest, its offset the latest),
+normalised time and amplitude (eq. 1-5) resampled to a fixed number of points, the signed radius
+of curvature and the maximum perpendicular deviation of the path from onset to offset, the
+normalised peak velocity, and the interaction force. Across trials: means and standard
+deviations, and a per-subject table in the shape of the paper's Table 1.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..handle import Handle
+from ..path_metrics import max_perpendicular_deviation, signed_radius_of_curvature
+from ..task import target_pose
+from .signals import CUTOFF_HZ, FILTER_ORDER, five_point_derivative, low_pass
+from .trials import Manipulandum, Trial, TrialError, Trials, palm_forces
+
+COMPONENTS = ("x", "y", "phi")
+
+
+@dataclass(frozen=True)
+class AnalysisOptions:
+    """Choices of the pipeline; the defaults are the paper's.
+
+    Attributes:
+        cutoff_hz, order, zero_phase: the Butterworth low-pass (see :mod:`.signals`).
+        threshold: onset and offset at this fraction of each component's peak speed.
+        points: samples of the normalised profiles.
+        amplitude_threshold: without a motion, a component is significant when its measured
+            amplitude exceeds this ``(x [m], y [m], phi [rad])``.
+        handle: the handle model (sensor placement, palm distance).
+    """
+
+    cutoff_hz: float = CUTOFF_HZ
+    order: int = FILTER_ORDER
+    zero_phase: bool = True
+    threshold: float = 0.05
+    points: int = 101
+    amplitude_threshold: tuple[float, float, float] = (0.02, 0.02, 0.10)
+    handle: Handle = field(default_factory=Handle)
+
+
+@dataclass
+class TrialResult:
+    """The measures of one trial (times in s, lengths in m)."""
+
+    file: str
+    subject: str
+    significant: list[str]
+    onsets: dict[str, float]
+    offsets: dict[str, float]
+    onset: float
+    offset: float
+    radius_of_curvature: float | None
+    path_deviation_max: float
+    normalized_peak_velocity: float
+    fint_peak: float | None
+    normalized_time: np.ndarray
+    normalized_path: np.ndarray  # (points, 2): x, y resampled on normalised time
+    normalized_velocity: dict[str, np.ndarray]
+    normalized_forces: dict[str, np.ndarray]
+    t: np.ndarray
+    pose: np.ndarray
+    velocity: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        return self.offset - self.onset
+
+    def row(self) -> dict[str, Any]:
+        return {
+            "file": self.file,
+            "subject": self.subject,
+            "onset_s": self.onset,
+            "offset_s": self.offset,
+            "duration_s": self.duration,
+            "significant": "+".join(self.significant),
+            "radius_of_curvature_m": self.radius_of_curvature,
+            "path_deviation_max_m": self.path_deviation_max,
+            "normalized_peak_velocity": self.normalized_peak_velocity,
+            "fint_peak_N": self.fint_peak,
+        }
+
+
+def crossing_times(t: np.ndarray, speed: np.ndarray, threshold: float) -> tuple[float, float]:
+    """Times where ``speed`` rises above and falls below ``threshold * peak`` around its peak."""
+    peak = int(np.argmax(speed))
+    level = threshold * speed[peak]
+    below = np.flatnonzero(speed[:peak] < level)
+    if below.size:
+        i = below[-1]
+        onset = t[i] + (level - speed[i]) / (speed[i + 1] - speed[i]) * (t[i + 1] - t[i])
+    else:
+        onset = t[0]
+    after = np.flatnonzero(speed[peak:] < level)
+    if after.size:
+        i = peak + after[0]
+        offset = t[i - 1] + (speed[i - 1] - level) / (speed[i - 1] - speed[i]) * (t[i] - t[i - 1])
+    else:
+        offset = t[-1]
+    return float(onset), float(offset)
+
+
+def significant_components(trial: Trial, pose: np.ndarray, motion: str | None, options: AnalysisOptions) -> list[int]:
+    """Components with a non-zero prescribed amplitude (or a large measured one)."""
+    if motion:
+        start, goal = (target_pose(k) for k in motion.split("-"))
+        chosen = [j for j in range(3) if abs(goal[j] - start[j]) > 1e-3]
+    else:
+        amplitude = np.abs(pose[-1] - pose[0])
+        chosen = [j for j in range(3) if amplitude[j] > options.amplitude_threshold[j]]
+    if not chosen:
+        raise TrialError(f"{trial.file}: no significant motion (no component moves beyond its threshold)")
+    return chosen
+
+
+def analyze_trial(trial: Trial, motion: str | None = None, options: AnalysisOptions | None = None) -> TrialResult:
+    """Every measure of one trial (see the module docstring)."""
+    options = options or AnalysisOptions()
+    rate = trial.rate_hz
+    dt = 1.0 / rate
+    filtering = dict(rate_hz=rate, cutoff_hz=options.cutoff_hz, order=options.order, zero_phase=options.zero_phase)
+    if trial.encoders is not None:
+        pose = Manipulandum().pose(low_pass(trial.encoders, **filtering))
+    else:
+        pose = low_pass(trial.pose, **filtering)
+    velocity = five_point_derivative(pose, dt)
+    chosen = significant_components(trial, pose, motion, options)
+    onsets, offsets = {}, {}
+    for j in chosen:
+        onsets[COMPONENTS[j]], offsets[COMPONENTS[j]] = crossing_times(trial.t, np.abs(velocity[:, j]), options.threshold)
+    t0, tf = min(onsets.values()), max(offsets.values())
+    tau = np.linspace(0.0, 1.0, options.points)
+    times = t0 + tau * (tf - t0)
+    at = lambda values: np.interp(times, trial.t, values)  # noqa: E731
+    start, end = np.array([at(pose[:, j])[0] for j in range(3)]), np.array([at(pose[:, j])[-1] for j in range(3)])
+    normalized_velocity = {}
+    for j in chosen:
+        amplitude = end[j] - start[j]
+        if abs(amplitude) < 1e-9:
+            raise TrialError(f"{trial.file}: component {COMPONENTS[j]} does not move between onset and offset")
+        normalized_velocity[COMPONENTS[j]] = at(velocity[:, j]) * (tf - t0) / amplitude
+    inside = (trial.t >= t0) & (trial.t <= tf)
+    path = np.vstack([start[:2], pose[inside, :2], end[:2]])
+    forces, fint_peak = {}, None
+    if trial.sensors is not None:
+        filtered = {side: low_pass(values, **filtering) for side, values in trial.sensors.items()}
+        palm = palm_forces(filtered, pose, options.handle)
+        forces = {name: at(values) for name, values in palm.items()}
+        fint_peak = float(np.max(palm["fint"][inside])) if inside.any() else None
+    return TrialResult(
+        file=trial.file,
+        subject=trial.subject,
+        significant=[COMPONENTS[j] for j in chosen],
+        onsets=onsets,
+        offsets=offsets,
+        onset=t0,
+        offset=tf,
+        radius_of_curvature=signed_radius_of_curvature(path),
+        path_deviation_max=max_perpendicular_deviation(path),
+        normalized_peak_velocity=max(float(np.max(np.abs(v))) for v in normalized_velocity.values()),
+        fint_peak=fint_peak,
+        normalized_time=tau,
+        normalized_path=np.column_stack([at(pose[:, 0]), at(pose[:, 1])]),
+        normalized_velocity=normalized_velocity,
+        normalized_forces=forces,
+        t=trial.t,
+        pose=pose,
+        velocity=velocity,
+    )
+
+
+def _mean_sd(values: list[float | None]) -> dict[str, float | None]:
+    numbers = np.array([v for v in values if v is not None], dtype=float)
+    if numbers.size == 0:
+        return {"mean": None, "sd": None, "n": 0}
+    sd = float(np.std(numbers, ddof=1)) if numbers.size > 1 else 0.0
+    return {"mean": float(np.mean(numbers)), "sd": sd, "n": int(numbers.size)}
+
+
+@dataclass
+class AnalysisResult:
+    """Per-trial and across-trial results of a batch."""
+
+    trials: list[TrialResult]
+    rejected: list[dict[str, str]]
+    motion: str | None
+    options: AnalysisOptions
+
+    @property
+    def table(self) -> list[dict[str, Any]]:
+        """One row per trial (the columns of ``trials.csv``)."""
+        return [trial.row() for trial in self.trials]
+
+    @property
+    def normalized_time(self) -> np.ndarray:
+        return np.linspace(0.0, 1.0, self.options.points)
+
+    def _stack(self, get) -> np.ndarray:
+        return np.array([get(trial) for trial in self.trials])
+
+    @property
+    def mean_path(self) -> np.ndarray:
+        return self._stack(lambda r: r.normalized_path).mean(axis=0)
+
+    @property
+    def sd_path(self) -> np.ndarray:
+        return self._stack(lambda r: r.normalized_path).std(axis=0, ddof=1) if len(self.trials) > 1 else np.zeros_like(self.mean_path)
+
+    @property
+    def normalized_velocity(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Mean and SD of each significant component's normalised velocity profile."""
+        names = self.trials[0].significant if self.trials else []
+        out = {}
+        for name in names:
+            stack = self._stack(lambda r, name=name: r.normalized_velocity[name])
+            out[name] = (stack.mean(axis=0), stack.std(axis=0, ddof=1) if len(stack) > 1 else np.zeros(stack.shape[1]))
+        return out
+
+    def force_profiles(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        with_forces = [r for r in self.trials if r.normalized_forces]
+        out = {}
+        for name in ("fint", "fn_left", "fn_right"):
+            if with_forces:
+                stack = np.array([r.normalized_forces[name] for r in with_forces])
+                out[name] = (stack.mean(axis=0), stack.std(axis=0, ddof=1) if len(stack) > 1 else np.zeros(stack.shape[1]))
+        return out
+
+    def curvature_table(self) -> dict[str, dict[str, dict[str, float | None]]]:
+        """Radius of curvature by subject and motion, mean and SD (the shape of Table 1)."""
+        table: dict[str, dict[str, list]] = {}
+        for r in self.trials:
+            table.setdefault(self.motion or "all", {}).setdefault(r.subject, []).append(r.radius_of_curvature)
+        return {m: {s: _mean_sd(v) for s, v in row.items()} for m, row in table.items()}
+
+    def summary(self) -> dict[str, Any]:
+        measures = {
+            key: _mean_sd([row[key] for row in self.table])
+            for key in ("radius_of_curvature_m", "duration_s", "normalized_peak_velocity", "path_deviation_max_m", "fint_peak_N")
+        }
+        options = asdict(self.options)
+        options["handle"] = self.options.handle.to_dict()
+        return {
+            "trials": len(self.trials),
+            "rejected": self.rejected,
+            "motion": self.motion,
+            **measures,
+            "curvature_table": self.curvature_table(),
+            "options": options,
+        }
+
+    def save(self, out_dir: str | Path) -> Path:
+        """``trials.csv``, ``summary.json`` and the figures."""
+        import csv
+
+        from .figures import save_analysis_figures
+
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        columns = list(self.table[0]) if self.table else ["file"]
+        with (out_dir / "trials.csv").open("w", newline="") as stream:
+            writer = csv.DictWriter(stream, fieldnames=columns)
+            writer.writeheader()
+            for row in self.table:
+                writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
+        (out_dir / "summary.json").write_text(json.dumps(self.summary(), indent=2, default=_json) + "\n")
+        if self.trials:
+            save_analysis_figures(self, out_dir)
+        return out_dir
+
+    def plot(self, out_dir: str | Path | None = None):
+        from .figures import analysis_figures
+
+        return analysis_figures(self, out_dir)
+
+
+def _json(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, np.generic):
+        return value.item()
+    return str(value)
+
+
+def analyze(
+    trials: Trials | list[Trial], motion: str | None = None, options: AnalysisOptions | None = None, **option_values: Any
+) -> AnalysisResult:
+    """Analyse a batch of trials of one motion (``"A-B"`` between targets, or ``None``).
+
+    Trials that cannot be analysed are listed in ``rejected`` with the reason; the others are
+    still analysed. Keyword arguments override fields of :class:`AnalysisOptions`.
+    """
+    if motion is not None:
+        parts = motion.split("-")
+        if len(parts) != 2:
+            raise InputError(f"motion must look like START-GOAL (e.g. 1-3), got {motion!r}")
+        for part in parts:
+            target_pose(part)
+    options = options or AnalysisOptions(**option_values)
+    rejected = list(getattr(trials, "rejected", []))
+    results = []
+    for trial in trials:
+        try:
+            results.append(analyze_trial(trial, motion, options))
+        except (TrialError, ValueError) as error:
+            rejected.append({"file": trial.file, "error": str(error)})
+    return AnalysisResult(results, rejected, motion, options)

@@ -1,0 +1,235 @@
+"""Recorded trials: reading and checking trial files, handle pose and palm forces.
+
+A trial file is a CSV with one row per sample and a time column ``t`` [s]. Kinematics come as
+either manipulandum encoder angles ``q1, q2, q3`` [rad] (turned into the handle pose by the
+manipulandum URDF with Pinocchio) or the pose ``x, y, phi`` directly. Optional forces are the
+readings of the two 6-axis sensors in their own frames: ``fl_x, fl_y, fl_z, ml_x, ml_y, ml_z``
+and ``fr_x ... mr_z`` [N, N m]. A sensor frame has its x axis along the palm normal into the
+handle, z up (the palm frame's axes); its origin is placed by the handle model
+(``sensor_left``, ``sensor_right`` in the object frame).
+"""
+
+from __future__ import annotations
+
+import csv
+import glob
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InputError
+from ..handle import Handle
+from ..resources import urdf_path
+
+SENSOR_COLUMNS = {
+    side: [f"f{side[0]}_{a}" for a in "xyz"] + [f"m{side[0]}_{a}" for a in "xyz"] for side in ("left", "right")
+}
+# the manipulandum stands in front of the subject, its first link pointing at the subject
+MANIPULANDUM_BASE = (0.0, 0.95, -math.pi / 2)
+SAMPLING_TOLERANCE = 0.01  # relative spread of the sample interval accepted as one rate
+
+
+class TrialError(InputError):
+    """A trial file that cannot be analysed; the message names the file, column and row."""
+
+
+@dataclass
+class Manipulandum:
+    """The passive 3-link manipulandum: encoder angles to handle pose.
+
+    ``phi`` is measured from the handle's heading at zero encoder angles, so that
+    ``phi = q1 + q2 + q3``.
+    """
+
+    urdf: Path = field(default_factory=lambda: urdf_path("manipulandum.urdf"))
+    base: tuple[float, float, float] = MANIPULANDUM_BASE
+    handle_frame: str = "handle"
+
+    def __post_init__(self) -> None:
+        from ..arm import load_urdf_model, place_model
+
+        self.model = place_model(load_urdf_model(self.urdf, "manipulandum"), self.base)
+        if not self.model.existFrame(self.handle_frame):
+            raise InputError(f"manipulandum URDF {self.urdf} has no frame {self.handle_frame!r}")
+        self.frame_id = self.model.getFrameId(self.handle_frame)
+        self._data = self.model.createData()
+
+    def pose(self, encoders: np.ndarray) -> np.ndarray:
+        """Handle poses ``[x, y, phi]`` (n x 3) for encoder angles (n x 3)."""
+        poses = np.empty((len(encoders), 3))
+        for k, q in enumerate(encoders):
+            pin.framesForwardKinematics(self.model, self._data, q)
+            placement = self._data.oMf[self.frame_id]
+            yaw = math.atan2(placement.rotation[1, 0], placement.rotation[0, 0])
+            poses[k] = [placement.translation[0], placement.translation[1], yaw - self.base[2]]
+        poses[:, 2] = np.unwrap(np.mod(poses[:, 2] + math.pi, 2 * math.pi) - math.pi)
+        return poses
+
+    def encoders(self, poses: np.ndarray) -> np.ndarray:
+        """Encoder angles for handle poses (closed-form IK of the planar 3R chain)."""
+        from ..arm import Arm
+
+        arm = Arm("manipulandum", self.urdf, self.base, self.handle_frame)
+        out = np.empty((len(poses), 3))
+        for k, (x, y, phi) in enumerate(poses):
+            out[k] = arm.ik([x, y, phi + self.base[2]], f"handle pose {k}", check_limits=False)
+        return np.unwrap(out, axis=0)
+
+
+@dataclass
+class Trial:
+    """One recorded movement, raw (unfiltered) samples.
+
+    Attributes:
+        file: where it came from. subject: the subject's label (the folder name by default).
+        t: sample times [s]. pose: handle pose ``[x, y, phi]`` (n x 3).
+        encoders: the raw encoder angles when the file had them (n x 3), else ``None``.
+        sensors: raw sensor readings per side (n x 6: force xyz, moment xyz), or ``None``.
+    """
+
+    file: str
+    subject: str
+    t: np.ndarray
+    pose: np.ndarray
+    encoders: np.ndarray | None = None
+    sensors: dict[str, np.ndarray] | None = None
+
+    @property
+    def rate_hz(self) -> float:
+        return 1.0 / float(np.median(np.diff(self.t)))
+
+
+class Trials(list):
+    """A list of :class:`Trial` with the files that could not be read in ``rejected``."""
+
+    def __init__(self, trials=(), rejected=()):
+        super().__init__(trials)
+        self.rejected: list[dict[str, str]] = list(rejected)
+
+
+def _read_columns(path: Path) -> dict[str, np.ndarray]:
+    with path.open(newline="") as stream:
+        rows = list(csv.reader(stream))
+    if not rows:
+        raise TrialError(f"{path}: empty file")
+    header = [h.strip() for h in rows[0]]
+    columns = {name: np.empty(len(rows) - 1) for name in header}
+    for r, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise TrialError(f"{path}: row {r} has {len(row)} fields, the header {len(header)}")
+        for name, text in zip(header, row):
+            try:
+                columns[name][r - 2] = float(text) if text.strip() else math.nan
+            except ValueError:
+                raise TrialError(f"{path}: column {name!r}, row {r}: {text!r} is not a number") from None
+    return columns
+
+
+def _check_numbers(path: Path, columns: dict[str, np.ndarray], names: list[str]) -> None:
+    for name in names:
+        bad = np.flatnonzero(~np.isfinite(columns[name]))
+        if bad.size:
+            raise TrialError(f"{path}: column {name!r} has a gap (NaN) at row {bad[0] + 2}")
+
+
+def _check_time(path: Path, t: np.ndarray, minimum: int) -> None:
+    if t.size < minimum:
+        raise TrialError(f"{path}: {t.size} samples, too short for the filter (needs at least {minimum})")
+    steps = np.diff(t)
+    bad = np.flatnonzero(steps <= 0)
+    if bad.size:
+        raise TrialError(f"{path}: column 't' is not increasing at row {bad[0] + 3}")
+    typical = np.median(steps[:10])  # the rate the recording starts with
+    off = np.flatnonzero(np.abs(steps - typical) > SAMPLING_TOLERANCE * typical)
+    if off.size:
+        raise TrialError(
+            f"{path}: column 't' changes its sampling rate at row {off[0] + 3} "
+            f"(step {steps[off[0]]:.4g} s, {typical:.4g} s before)"
+        )
+
+
+def read_trial(path: str | Path, subject: str | None = None, manipulandum: Manipulandum | None = None) -> Trial:
+    """Read and check one trial file; a bad file raises :class:`TrialError` naming it."""
+    from .signals import minimum_samples
+
+    path = Path(path)
+    if not path.is_file():
+        raise TrialError(f"{path}: file not found")
+    columns = _read_columns(path)
+    if "t" not in columns:
+        raise TrialError(f"{path}: missing column 't'")
+    if all(c in columns for c in ("q1", "q2", "q3")):
+        kinematics = ["q1", "q2", "q3"]
+    elif all(c in columns for c in ("x", "y", "phi")):
+        kinematics = ["x", "y", "phi"]
+    else:
+        raise TrialError(f"{path}: missing kinematic columns: need q1, q2, q3 or x, y, phi")
+    sides = [s for s in SENSOR_COLUMNS if any(c in columns for c in SENSOR_COLUMNS[s])]
+    for side in sides:
+        missing = [c for c in SENSOR_COLUMNS[side] if c not in columns]
+        if missing:
+            raise TrialError(f"{path}: missing column(s) {', '.join(missing)} of the {side} sensor")
+    if len(sides) == 1:
+        raise TrialError(f"{path}: forces of the {sides[0]} sensor only; both sensors are needed")
+    _check_numbers(path, columns, ["t"] + kinematics + [c for s in sides for c in SENSOR_COLUMNS[s]])
+    _check_time(path, columns["t"], minimum_samples() + 10)
+    values = np.column_stack([columns[c] for c in kinematics])
+    if kinematics[0] == "q1":
+        encoders = values
+        pose = (manipulandum or Manipulandum()).pose(values)
+    else:
+        encoders, pose = None, values
+    sensors = {s: np.column_stack([columns[c] for c in SENSOR_COLUMNS[s]]) for s in sides} or None
+    return Trial(str(path), subject or path.parent.name, columns["t"], pose, encoders, sensors)
+
+
+def load_trials(*patterns: str | Path, strict: bool = False) -> Trials:
+    """Read the trial files matching glob ``patterns`` (sorted); bad files go to ``.rejected``.
+
+    With ``strict=True`` the first bad file raises instead.
+    """
+    paths: list[Path] = []
+    for pattern in patterns:
+        matches = sorted(glob.glob(str(pattern)))
+        if not matches and Path(pattern).exists():
+            matches = [str(pattern)]
+        if not matches:
+            raise InputError(f"no trial file matches {str(pattern)!r}")
+        paths += [Path(m) for m in matches]
+    manipulandum = Manipulandum()
+    trials = Trials()
+    for path in paths:
+        try:
+            trials.append(read_trial(path, manipulandum=manipulandum))
+        except TrialError as error:
+            if strict:
+                raise
+            trials.rejected.append({"file": str(path), "error": str(error)})
+    return trials
+
+
+def palm_forces(sensors: dict[str, np.ndarray], pose: np.ndarray, handle: Handle) -> dict[str, np.ndarray]:
+    """Palm components ``fn, ft, fz, mz`` per palm and ``fint`` from the sensor readings.
+
+    The sensor frame shares the palm frame's axes: ``fn = f_x``; ``ft`` is along the object's
+    y axis (``f_y`` for the left, ``-f_y`` for the right sensor); ``mz`` is moved from the
+    sensor origin ``s`` to the contact centre ``c``: ``mz = m_z + ((s - c) x f)_z``.
+    """
+    out = {}
+    for side, sensor_origin, sign in (
+        ("left", handle.sensor_left, 1.0), ("right", handle.sensor_right, -1.0)
+    ):
+        reading = sensors[side]
+        contact = np.array([-sign * handle.width / 2, 0.0])
+        offset = np.asarray(sensor_origin) - contact  # object frame
+        force_x_obj, force_y_obj = sign * reading[:, 0], sign * reading[:, 1]
+        moment = reading[:, 5] + offset[0] * force_y_obj - offset[1] * force_x_obj
+        out[f"fn_{side}"] = reading[:, 0]
+        out[f"ft_{side}"] = sign * reading[:, 1]
+        out[f"fz_{side}"] = reading[:, 2]
+        out[f"mz_{side}"] = moment
+    out["fint"] = out["fn_left"] + out["fn_right"]
+    return out
