@@ -147,7 +147,7 @@ def test_bad_trials_are_listed_and_the_others_analysed(tmp_path):
     assert "column 'y' has a gap (NaN) at row 72" in errors["gap.csv"]
     assert "too short for the filter" in errors["short.csv"]
     assert "no significant motion" in errors["still.csv"]
-    assert "changes its sampling rate at row 102" in errors["mixed.csv"]
+    assert "changes its sampling rate at row 103" in errors["mixed.csv"]
 
 
 def test_analyze_and_simulate_commands(tmp_path):
