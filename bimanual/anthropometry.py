@@ -31,8 +31,10 @@ class Segment:
         length: joint-to-joint length [m] (wrist to 3rd metacarpale for the hand).
         mass: [kg].
         com: distance of the centre of mass from the proximal joint centre [m].
-        inertia_sagittal, inertia_transverse, inertia_longitudinal: principal moments of
-            inertia about the centre of mass [kg m^2].
+        inertia_sagittal: moment of inertia about the sagittal axis through the centre of
+            mass [kg m^2].
+        inertia_transverse: about the transverse axis (the vertical axis in this posture).
+        inertia_longitudinal: about the segment's long axis.
     """
 
     name: str

@@ -43,9 +43,12 @@ def palm_components(wrench_left, wrench_right, phi, width, fz_left, fz_right):
     """The 9 palm columns ``fn, ft, fz, mz`` (left, right) and ``fint`` from the two wrenches.
 
     Args:
-        wrench_left, wrench_right: ``[f_x, f_y, m_P]`` exerted by each arm on the object [N, N m].
-        phi: object orientation [rad]. width: palm distance ``w`` [m].
-        fz_left, fz_right: vertical forces carried by each palm [N].
+        wrench_left: ``[f_x, f_y, m_P]`` exerted by the left arm on the object [N, N m].
+        wrench_right: the same for the right arm.
+        phi: object orientation [rad].
+        width: palm distance ``w`` [m].
+        fz_left: vertical force carried by the left palm [N].
+        fz_right: vertical force carried by the right palm [N].
     """
     ex = ca.vertcat(ca.cos(phi), ca.sin(phi))
     ey = ca.vertcat(-ca.sin(phi), ca.cos(phi))

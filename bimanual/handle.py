@@ -24,7 +24,8 @@ class Handle:
         width: distance ``w`` between the two contact planes [m].
         palm_half_width: half-width ``a`` of a palm's contact patch [m]; the centre of pressure
             stays on the palm, ``|mz| <= a fn``.
-        sensor_left, sensor_right: origins of the F/T sensor frames in the object frame [m].
+        sensor_left: origin of the left F/T sensor frame in the object frame [m].
+        sensor_right: origin of the right F/T sensor frame in the object frame [m].
         name: label.
     """
 

@@ -158,3 +158,14 @@ def save_comparison_figure(comparison, path: str | Path) -> Path:
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return Path(path)
+
+
+def figure_html(fig, dpi: int = 90) -> str:
+    """A figure as an inline ``<img>`` (base64 PNG), for notebooks and the documentation."""
+    import base64
+    import io
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+    return f'<img alt="figure" src="data:image/png;base64,{base64.b64encode(buffer.getvalue()).decode()}"/>'

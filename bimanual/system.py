@@ -67,7 +67,8 @@ class BimanualSystem:
     """Two arms, a handle, friction and gravity.
 
     Args:
-        left, right: the arms (see :class:`~bimanual.arm.Arm`).
+        left: the left arm (see :class:`~bimanual.arm.Arm`).
+        right: the right arm.
         handle: the object.
         mu: friction coefficient between palm and handle (>= 0).
         gravity: magnitude of the (vertical) gravity [m/s^2].

@@ -50,7 +50,8 @@ class Task:
     """Move the object from ``start`` to ``goal`` in ``duration`` seconds.
 
     Attributes:
-        start, goal: poses ``[x, y, phi]`` [m, m, rad].
+        start: pose ``[x, y, phi]`` at the start [m, m, rad].
+        goal: pose at the end.
         duration: movement time [s].
         fint: interaction force ``fn_left + fn_right`` at the start and at the end [N].
         shear: internal shear ``ft_left - ft_right`` at the start and end [N].

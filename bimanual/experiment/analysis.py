@@ -36,7 +36,9 @@ class AnalysisOptions:
     """Choices of the pipeline; the defaults are the paper's.
 
     Attributes:
-        cutoff_hz, order, zero_phase: the Butterworth low-pass (see :mod:`.signals`).
+        cutoff_hz: design cutoff of the Butterworth low-pass [Hz] (see :mod:`.signals`).
+        order: its order.
+        zero_phase: forward and backward (``filtfilt``) instead of causal.
         threshold: onset and offset at this fraction of each component's peak speed.
         points: samples of the normalised profiles.
         amplitude_threshold: without a motion, a component is significant when its measured

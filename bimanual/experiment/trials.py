@@ -84,8 +84,10 @@ class Trial:
     """One recorded movement, raw (unfiltered) samples.
 
     Attributes:
-        file: where it came from. subject: the subject's label (the folder name by default).
-        t: sample times [s]. pose: handle pose ``[x, y, phi]`` (n x 3).
+        file: where it came from.
+        subject: the subject's label (the folder name by default).
+        t: sample times [s].
+        pose: handle pose ``[x, y, phi]`` (n x 3).
         encoders: the raw encoder angles when the file had them (n x 3), else ``None``.
         sensors: raw sensor readings per side (n x 6: force xyz, moment xyz), or ``None``.
     """

@@ -1,0 +1,45 @@
+site_name: bimanual
+site_description: Two arms moving an object held between their open palms
+repo_name: bimanual
+docs_dir: docs
+site_dir: site
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.highlight
+plugins:
+  - search
+  - markdown-exec
+  - mkdocstrings:
+      handlers:
+        python:
+          options:
+            show_source: false
+            docstring_style: google
+            show_root_heading: true
+            members_order: source
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - Tutorials:
+      - 1. The paper's prediction for 1→3: tutorials/paper-prediction.md
+      - 2. Swap arms: tutorials/swap-arms.md
+      - 3. Local versus global: tutorials/local-versus-global.md
+      - 4. Analyse an experiment: tutorials/analyse-experiment.md
+      - 5. Costs: tutorials/costs.md
+  - Concepts:
+      - The model: concepts/model.md
+      - Friction and the palm: concepts/contact.md
+      - Checks a solution passes: concepts/checks.md
+  - Reference:
+      - Python API: reference/api.md
+      - Command line: reference/cli.md
