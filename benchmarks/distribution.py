@@ -36,7 +36,15 @@ def proxsuite_updated(data):
     qp.init(data.H[0], data.g[0], data.A[0], data.b[0], data.C[0], data.l[0], data.u[0])
     out = np.zeros((len(data.H), 6))
     for k in range(len(data.H)):
-        qp.update(H=data.H[k], g=data.g[k], A=data.A[k], b=data.b[k], C=data.C[k], l=data.l[k], u=data.u[k])
+        qp.update(
+            H=data.H[k],
+            g=data.g[k],
+            A=data.A[k],
+            b=data.b[k],
+            C=data.C[k],
+            l=data.l[k],
+            u=data.u[k],
+        )
         qp.solve()
         out[k] = qp.results.x
     return out
@@ -77,8 +85,18 @@ def osqp_solve(data):
         upper = np.r_[data.b[k], np.minimum(data.u[k], 1e30)]
         if solver is None:
             solver = osqp.OSQP()
-            solver.setup(P, data.g[k], A, lower, upper, verbose=False, eps_abs=1e-9, eps_rel=1e-9,
-                         polishing=True, max_iter=20000)
+            solver.setup(
+                P,
+                data.g[k],
+                A,
+                lower,
+                upper,
+                verbose=False,
+                eps_abs=1e-9,
+                eps_rel=1e-9,
+                polishing=True,
+                max_iter=20000,
+            )
         else:
             solver.update(q=data.g[k], l=lower, u=upper, Px=sp.triu(P).data, Ax=A.data)
         out[k] = solver.solve().x
@@ -96,7 +114,13 @@ def clarabel_solve(data):
         A = sp.csc_matrix(np.vstack([data.A[k], data.C[k][upper], -data.C[k][lower]]))
         b = np.r_[data.b[k], data.u[k][upper], -data.l[k][lower]]
         cones = [clarabel.ZeroConeT(3), clarabel.NonnegativeConeT(int(upper.sum() + lower.sum()))]
-        out[k] = np.array(clarabel.DefaultSolver(sp.csc_matrix(np.triu(data.H[k])), data.g[k], A, b, cones, settings).solve().x)
+        out[k] = np.array(
+            clarabel.DefaultSolver(
+                sp.csc_matrix(np.triu(data.H[k])), data.g[k], A, b, cones, settings
+            )
+            .solve()
+            .x
+        )
     return out
 
 
@@ -142,21 +166,27 @@ SOLVERS = {
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--random", type=int, default=3000, help="random instants")
-    parser.add_argument("--repeats", type=int, default=20, help="repeats of the 101 instants of 1-3")
+    parser.add_argument(
+        "--repeats", type=int, default=20, help="repeats of the 101 instants of 1-3"
+    )
     args = parser.parse_args()
     system = BimanualSystem.default()
     solution = solve(system, Task.between_targets(1, 3))
     repeated = Trajectory(
         np.arange(101 * args.repeats) * 0.01,
-        np.tile(solution.p, (args.repeats, 1)), np.tile(solution.pd, (args.repeats, 1)),
+        np.tile(solution.p, (args.repeats, 1)),
+        np.tile(solution.pd, (args.repeats, 1)),
         np.tile(solution.pdd, (args.repeats, 1)),
     )
     rng = np.random.default_rng(0)
     n = args.random
     random = Trajectory(
         np.arange(n) * 0.01,
-        np.column_stack([rng.uniform(-0.08, 0.08, n), rng.uniform(0.4, 0.52, n), rng.uniform(-0.05, 0.05, n)]),
-        rng.normal(scale=0.3, size=(n, 3)), rng.normal(scale=1.5, size=(n, 3)),
+        np.column_stack(
+            [rng.uniform(-0.08, 0.08, n), rng.uniform(0.4, 0.52, n), rng.uniform(-0.05, 0.05, n)]
+        ),
+        rng.normal(scale=0.3, size=(n, 3)),
+        rng.normal(scale=1.5, size=(n, 3)),
     )
     for label, trajectory in (("1-3 instants, repeated", repeated), ("random instants", random)):
         data = build_qps(system, trajectory)
@@ -164,27 +194,43 @@ def main() -> None:
         print(f"\n{label}: {count} QPs, 6 variables, 3 equalities, {data.C.shape[1]} inequalities")
         reference, rate_proxsuite = None, None
         for name, method in SOLVERS.items():
-            subset = data if "cvxpy" not in name and "clarabel" not in name and "osqp" not in name else _head(data, 500)
+            subset = (
+                data
+                if "cvxpy" not in name and "clarabel" not in name and "osqp" not in name
+                else _head(data, 500)
+            )
             started = time.perf_counter()
             z = method(subset)
             rate = len(subset.H) / (time.perf_counter() - started)
             if reference is None:
                 reference, rate_proxsuite = z, rate
             error = np.abs(z - reference[: len(z)]).max()
-            print(f"  {name:<34} {rate:>9.0f} QPs/s  {1e6 / rate:7.1f} us/QP  ratio to proxsuite "
-                  f"{rate / rate_proxsuite:5.2f}  max |z - z_proxsuite| {error:.1e}")
+            print(
+                f"  {name:<34} {rate:>9.0f} QPs/s  {1e6 / rate:7.1f} us/QP  ratio to proxsuite "
+                f"{rate / rate_proxsuite:5.2f}  max |z - z_proxsuite| {error:.1e}"
+            )
         started = time.perf_counter()
         result = distribute(system, trajectory)
         total = time.perf_counter() - started
-        print(f"  end to end bimanual.distribute: {count / total:.0f} QPs/s "
-              f"({result.summary()['infeasible']} infeasible), with building and the exact checks")
+        print(
+            f"  end to end bimanual.distribute: {count / total:.0f} QPs/s "
+            f"({result.summary()['infeasible']} infeasible), with building and the exact checks"
+        )
 
 
 def _head(data, count):
     from dataclasses import replace
 
-    return replace(data, H=data.H[:count], g=data.g[:count], A=data.A[:count], b=data.b[:count],
-                   C=data.C[:count], l=data.l[:count], u=data.u[:count])
+    return replace(
+        data,
+        H=data.H[:count],
+        g=data.g[:count],
+        A=data.A[:count],
+        b=data.b[:count],
+        C=data.C[:count],
+        l=data.l[:count],
+        u=data.u[:count],
+    )
 
 
 if __name__ == "__main__":

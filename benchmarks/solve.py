@@ -48,7 +48,9 @@ def measure(system, task, nodes: int, config: dict, repeats: int) -> dict:
                 started = time.perf_counter()
                 ShootingProblem(system, weights, options)
                 warm_builds.append(time.perf_counter() - started)
-        runs = [problem.solve(x_start, x_goal, task.duration, guess, weights) for _ in range(repeats)]
+        runs = [
+            problem.solve(x_start, x_goal, task.duration, guess, weights) for _ in range(repeats)
+        ]
     return {
         "cold": cold,
         "warm": statistics.median(warm_builds) if warm_builds else None,
@@ -67,13 +69,17 @@ def main() -> None:
     args = parser.parse_args()
     system = BimanualSystem.default()
     task = Task.between_targets(1, 3)
-    print(f"{'configuration':<30} {'N':>4} {'cold build':>11} {'warm build':>11} {'solve':>8} {'iter':>5}  objective")
+    print(
+        f"{'configuration':<30} {'N':>4} {'cold build':>11} {'warm build':>11} {'solve':>8} "
+        f"{'iter':>5}  objective"
+    )
     for name in args.configurations:
         for nodes in args.nodes:
             r = measure(system, task, nodes, CONFIGURATIONS[name], args.repeats)
             warm = f"{r['warm']:.3f} s" if r["warm"] is not None else "-"
             print(
-                f"{name:<30} {nodes:>4} {r['cold']:>9.2f} s {warm:>11} {r['solve']:>6.3f} s {r['iterations']:>5}"
+                f"{name:<30} {nodes:>4} {r['cold']:>9.2f} s {warm:>11} {r['solve']:>6.3f} s "
+                f"{r['iterations']:>5}"
                 f"  {r['objective']:.9f} ({r['status']})",
                 flush=True,
             )

@@ -5,9 +5,12 @@ per-instant force distribution (:func:`distribute`) or experiment analysis
 (:mod:`bimanual.experiment`) -> solutions -> files and figures.
 """
 
+from . import experiment
 from .anthropometry import Subject
 from .arm import Arm
+from .compare import Comparison, compare
 from .contact import ContactForces
+from .distribution import Distribution, Trajectory, distribute
 from .errors import (
     BimanualError,
     FrameNotFound,
@@ -18,9 +21,6 @@ from .errors import (
     SolverError,
     UnreachablePoseError,
 )
-from . import experiment
-from .compare import Comparison, compare
-from .distribution import Distribution, Trajectory, distribute
 from .handle import Handle
 from .ocp import OcpOptions, solve
 from .solution import Solution

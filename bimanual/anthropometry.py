@@ -73,11 +73,17 @@ class Subject:
         for key in ("height_m", "mass_kg", "shoulder_distance_fraction", "palm_fraction"):
             value = getattr(self, key)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise InputError(f"subject {self.name!r}: {key} must be a positive number, got {value!r}")
+                raise InputError(
+                    f"subject {self.name!r}: {key} must be a positive number, got {value!r}"
+                )
         if not (0.5 <= self.height_m <= 2.5):
-            raise InputError(f"subject {self.name!r}: height_m={self.height_m} is not a human stature")
+            raise InputError(
+                f"subject {self.name!r}: height_m={self.height_m} is not a human stature"
+            )
         if self.sex not in ("male", "female"):
-            raise InputError(f"subject {self.name!r}: sex must be 'male' or 'female', got {self.sex!r}")
+            raise InputError(
+                f"subject {self.name!r}: sex must be 'male' or 'female', got {self.sex!r}"
+            )
         if not (0.0 < self.palm_fraction <= 1.5):
             raise InputError(f"subject {self.name!r}: palm_fraction must be in (0, 1.5]")
         if not math.isfinite(self.palm_offset_m) or self.palm_offset_m < 0:

@@ -130,7 +130,9 @@ class Arm:
             ["q"],
             ["palm_pose", "jacobian", "palm_z", "palm_zz", "out_of_plane"],
         )
-        drift = self.symbolic.frame_classical_acceleration(q, qd, ca.SX.zeros(self.nq), self.palm_id)
+        drift = self.symbolic.frame_classical_acceleration(
+            q, qd, ca.SX.zeros(self.nq), self.palm_id
+        )
         self.dynamics = ca.Function(
             f"{self.name}_dynamics",
             [q, qd],
@@ -270,9 +272,11 @@ class Arm:
                 )
         q = np.array(self.ik_function(palm_pose)).ravel()
         achieved = np.array(self.kinematics(q)[0]).ravel() if np.all(np.isfinite(q)) else None
-        if achieved is None or np.abs(achieved[:2] - palm_pose[:2]).max() > 1e-7 or abs(
-            math.remainder(achieved[2] - palm_pose[2], 2 * math.pi)
-        ) > 1e-7:
+        if (
+            achieved is None
+            or np.abs(achieved[:2] - palm_pose[:2]).max() > 1e-7
+            or abs(math.remainder(achieved[2] - palm_pose[2], 2 * math.pi)) > 1e-7
+        ):
             raise UnreachablePoseError(
                 f"{what} is out of reach of the {self.name} arm ({self.ik_method} IK found no "
                 "joint angles that place the palm there)",

@@ -39,7 +39,9 @@ def _float_list(text: str, count: tuple[int, ...], name: str) -> list[float]:
     except ValueError:
         raise InputError(f"{name} must be comma-separated numbers, got {text!r}") from None
     if len(values) not in count or not all(math.isfinite(v) for v in values):
-        raise InputError(f"{name} needs {' or '.join(map(str, count))} finite numbers, got {text!r}")
+        raise InputError(
+            f"{name} needs {' or '.join(map(str, count))} finite numbers, got {text!r}"
+        )
     return values
 
 
@@ -48,8 +50,14 @@ def _float_list(text: str, count: tuple[int, ...], name: str) -> list[float]:
 
 def _add_system_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("system")
-    group.add_argument("--system", metavar="FILE", help="system.json (arms, object, mu); default: the shipped system")
-    group.add_argument("--subject", metavar="FILE", help="subject TOML: arms made from its anthropometrics")
+    group.add_argument(
+        "--system",
+        metavar="FILE",
+        help="system.json (arms, object, mu); default: the shipped system",
+    )
+    group.add_argument(
+        "--subject", metavar="FILE", help="subject TOML: arms made from its anthropometrics"
+    )
     group.add_argument("--mass", type=float, help="handle mass [kg] (inertia scales with it)")
     group.add_argument("--mu", type=float, help="friction coefficient palm-handle")
 
@@ -81,15 +89,27 @@ def _add_task_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--start", metavar="X,Y,PHI", help="start pose instead of a target")
     group.add_argument("--goal", metavar="X,Y,PHI", help="goal pose instead of a target")
     group.add_argument("--duration", type=float, help="movement time [s] (default 1.0)")
-    group.add_argument("--fint", metavar="START[,END]", help="interaction force at the ends [N] (default 10)")
+    group.add_argument(
+        "--fint", metavar="START[,END]", help="interaction force at the ends [N] (default 10)"
+    )
     group = parser.add_argument_group("optimal control")
     group.add_argument("--nodes", type=int, default=100, help="shooting intervals N (default 100)")
-    group.add_argument("--cost", default="torque_change", help="cost, e.g. torque_change, min_jerk, torque, fint_change, or torque_change+0.1*min_jerk")
+    group.add_argument(
+        "--cost",
+        default="torque_change",
+        help="cost, e.g. torque_change, min_jerk, torque, fint_change, or torque_change+0.1*min_jerk",
+    )
     group.add_argument("--solver", default="ipopt", choices=("ipopt", "fatrop"))
-    group.add_argument("--hessian", default="gauss-newton", choices=("gauss-newton", "exact", "limited-memory"))
+    group.add_argument(
+        "--hessian", default="gauss-newton", choices=("gauss-newton", "exact", "limited-memory")
+    )
     group.add_argument("--no-compile", action="store_true", help="do not compile the NLP to C")
-    group.add_argument("--fn-min", type=float, default=0.0, help="lower bound of each palm normal force [N]")
-    group.add_argument("--no-cop-limit", action="store_true", help="let the centre of pressure leave the palm")
+    group.add_argument(
+        "--fn-min", type=float, default=0.0, help="lower bound of each palm normal force [N]"
+    )
+    group.add_argument(
+        "--no-cop-limit", action="store_true", help="let the centre of pressure leave the palm"
+    )
     group.add_argument("--torque-limit", type=float, help="bound on every joint torque [N m]")
 
 
@@ -197,9 +217,14 @@ def _summary_table(summary: dict[str, Any]) -> str:
         ("path deviation", f"{1000 * summary['path_deviation_max_m']:.2f} mm"),
         (
             "radius of curvature",
-            "straight" if summary["radius_of_curvature_m"] is None else f"{summary['radius_of_curvature_m']:+.3f} m",
+            "straight"
+            if summary["radius_of_curvature_m"] is None
+            else f"{summary['radius_of_curvature_m']:+.3f} m",
         ),
-        ("fint start/min/max/end", "{start:.2f} / {min:.2f} / {max:.2f} / {end:.2f} N".format(**summary["fint_N"])),
+        (
+            "fint start/min/max/end",
+            "{start:.2f} / {min:.2f} / {max:.2f} / {end:.2f} N".format(**summary["fint_N"]),
+        ),
     ]
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
@@ -224,9 +249,15 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def _add_distribution_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("per-instant QPs")
-    group.add_argument("--objective", default="min_torque", choices=("min_torque", "min_fint", "min_torque_fint"))
-    group.add_argument("--facets", type=int, default=16, help="facets of each friction polyhedron (default 16)")
-    group.add_argument("--fint-weight", type=float, default=0.01, help="weight of fint^2 in min_torque_fint")
+    group.add_argument(
+        "--objective", default="min_torque", choices=("min_torque", "min_fint", "min_torque_fint")
+    )
+    group.add_argument(
+        "--facets", type=int, default=16, help="facets of each friction polyhedron (default 16)"
+    )
+    group.add_argument(
+        "--fint-weight", type=float, default=0.01, help="weight of fint^2 in min_torque_fint"
+    )
 
 
 def _distribution_values(args: argparse.Namespace) -> dict[str, Any]:
@@ -252,13 +283,16 @@ def cmd_distribute(args: argparse.Namespace) -> int:
     from .solution import Solution
 
     solution = Solution.load(args.result_dir)
-    distribution = distribute(solution.system, solution, fn_min=args.fn_min, **_distribution_values(args))
+    distribution = distribute(
+        solution.system, solution, fn_min=args.fn_min, **_distribution_values(args)
+    )
     out = Path(args.out or args.result_dir)
     distribution.save(out)
     summary = distribution.summary()
     print(
         f"{summary['qps']} QPs ({summary['objective']}), {summary['infeasible']} infeasible, "
-        f"{summary['qps_per_s']:.0f} QPs/s, max equality residual {summary['max_equality_residual_N']:.1e} N, "
+        f"{summary['qps_per_s']:.0f} QPs/s, "
+        f"max equality residual {summary['max_equality_residual_N']:.1e} N, "
         f"min friction margin {summary['min_friction_margin_N']:.3f} N; files in {out}/"
     )
     _write_json(args.json, summary)
@@ -272,15 +306,28 @@ def cmd_compare(args: argparse.Namespace) -> int:
     system = _system_from_args(args)
     task = _task_from_args(args)
     _say(f"solving {task.name} globally, then {args.objective} per instant ...")
-    comparison = compare(system, task, cost=args.cost, **_ocp_values(args), **{
-        "distribution_options": {k: v for k, v in _distribution_values(args).items() if k != "objective"}
-        | {"fn_min": args.fn_min},
-        "objective": args.objective,
-    })
+    comparison = compare(
+        system,
+        task,
+        cost=args.cost,
+        **_ocp_values(args),
+        **{
+            "distribution_options": {
+                k: v for k, v in _distribution_values(args).items() if k != "objective"
+            }
+            | {"fn_min": args.fn_min},
+            "objective": args.objective,
+        },
+    )
     out = Path(args.out or Path("results") / f"compare-{task.name}")
     comparison.save(out)
     summary = comparison.summary()
-    for key in ("fint_rmse_N", "fint_max_abs_diff_N", "torque_change_cost_local", "torque_change_cost_global"):
+    for key in (
+        "fint_rmse_N",
+        "fint_max_abs_diff_N",
+        "torque_change_cost_local",
+        "torque_change_cost_global",
+    ):
         print(f"{key:<28} {summary[key]:.4g}")
     print(f"files in {out}/")
     _write_json(args.json, summary)
@@ -305,9 +352,11 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     radius = summary["radius_of_curvature_m"]
     print(f"{summary['trials']} trials analysed, {len(summary['rejected'])} rejected")
     if radius["mean"] is not None:
-        print(f"radius of curvature {radius['mean']:+.3f} m (SD {radius['sd']:.3f}); "
-              f"duration {summary['duration_s']['mean']:.3f} s; normalised peak velocity "
-              f"{summary['normalized_peak_velocity']['mean']:.3f}")
+        print(
+            f"radius of curvature {radius['mean']:+.3f} m (SD {radius['sd']:.3f}); "
+            f"duration {summary['duration_s']['mean']:.3f} s; normalised peak velocity "
+            f"{summary['normalized_peak_velocity']['mean']:.3f}"
+        )
     for item in summary["rejected"]:
         _say(f"  rejected {item['error']}")
     print(f"files in {out}/")
@@ -327,7 +376,9 @@ def cmd_simulate_trials(args: argparse.Namespace) -> int:
     if solution.status != "solved":
         _say(f"bimanual: {solution.status}: {solution.message}")
         return EXIT_PROBLEM
-    paths = simulate_trials(solution, args.out, trials=args.trials, seed=args.seed, kinematics=args.kinematics)
+    paths = simulate_trials(
+        solution, args.out, trials=args.trials, seed=args.seed, kinematics=args.kinematics
+    )
     print(f"wrote {len(paths)} trials ({args.kinematics}) and truth.json into {args.out}/")
     return EXIT_OK
 
@@ -350,11 +401,17 @@ def build_parser() -> argparse.ArgumentParser:
         sub.set_defaults(handler=handler)
         return sub
 
-    inspect = add("inspect", cmd_inspect, "print the system: segments, masses, shoulders, reach, targets")
+    inspect = add(
+        "inspect", cmd_inspect, "print the system: segments, masses, shoulders, reach, targets"
+    )
     _add_system_options(inspect)
-    inspect.add_argument("--out", metavar="DIR", help="also write DIR/system.json and the URDF copies")
+    inspect.add_argument(
+        "--out", metavar="DIR", help="also write DIR/system.json and the URDF copies"
+    )
 
-    urdf = add("urdf", cmd_urdf, "write left and right arm URDFs from anthropometrics (de Leva 1996)")
+    urdf = add(
+        "urdf", cmd_urdf, "write left and right arm URDFs from anthropometrics (de Leva 1996)"
+    )
     urdf.add_argument("--height", type=float, help="body height [m]")
     urdf.add_argument("--mass", type=float, help="body mass [kg]")
     urdf.add_argument("--sex", default="male", choices=("male", "female"))
@@ -366,32 +423,68 @@ def build_parser() -> argparse.ArgumentParser:
     _add_task_options(solve)
     _add_system_options(solve)
     solve.add_argument("--out", metavar="DIR", help="output folder (default results/<motion>)")
-    solve.add_argument("--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)")
+    solve.add_argument(
+        "--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)"
+    )
 
-    dist = add("distribute", cmd_distribute, "per-instant force distribution (ProxSuite QPs) on a solved trajectory")
+    dist = add(
+        "distribute",
+        cmd_distribute,
+        "per-instant force distribution (ProxSuite QPs) on a solved trajectory",
+    )
     dist.add_argument("result_dir", metavar="RESULT_DIR", help="folder written by bimanual solve")
     _add_distribution_options(dist)
-    dist.add_argument("--fn-min", type=float, default=0.0, help="lower bound of each palm normal force [N]")
+    dist.add_argument(
+        "--fn-min", type=float, default=0.0, help="lower bound of each palm normal force [N]"
+    )
     dist.add_argument("--out", metavar="DIR", help="output folder (default RESULT_DIR)")
-    dist.add_argument("--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)")
+    dist.add_argument(
+        "--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)"
+    )
 
-    comp = add("compare", cmd_compare, "global optimal control against local per-instant QPs on its trajectory")
+    comp = add(
+        "compare",
+        cmd_compare,
+        "global optimal control against local per-instant QPs on its trajectory",
+    )
     _add_task_options(comp)
     _add_system_options(comp)
     _add_distribution_options(comp)
-    comp.add_argument("--out", metavar="DIR", help="output folder (default results/compare-<motion>)")
-    comp.add_argument("--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)")
+    comp.add_argument(
+        "--out", metavar="DIR", help="output folder (default results/compare-<motion>)"
+    )
+    comp.add_argument(
+        "--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)"
+    )
 
     analyze = add("analyze", cmd_analyze, "analyse recorded trials as in the paper (section 2)")
-    analyze.add_argument("files", nargs="+", metavar="FILES", help="trial CSV files or glob patterns")
-    analyze.add_argument("--motion", metavar="A-B", help="the motion, for its significant components")
-    analyze.add_argument("--handle", default="light", help="handle of models/handles.toml (sensor placement)")
-    analyze.add_argument("--cutoff", type=float, default=7.5, help="low-pass design cutoff [Hz] (default 7.5)")
-    analyze.add_argument("--causal", action="store_true", help="causal filter instead of zero-phase")
-    analyze.add_argument("--out", metavar="DIR", help="output folder (default results/analysis-<motion>)")
-    analyze.add_argument("--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)")
+    analyze.add_argument(
+        "files", nargs="+", metavar="FILES", help="trial CSV files or glob patterns"
+    )
+    analyze.add_argument(
+        "--motion", metavar="A-B", help="the motion, for its significant components"
+    )
+    analyze.add_argument(
+        "--handle", default="light", help="handle of models/handles.toml (sensor placement)"
+    )
+    analyze.add_argument(
+        "--cutoff", type=float, default=7.5, help="low-pass design cutoff [Hz] (default 7.5)"
+    )
+    analyze.add_argument(
+        "--causal", action="store_true", help="causal filter instead of zero-phase"
+    )
+    analyze.add_argument(
+        "--out", metavar="DIR", help="output folder (default results/analysis-<motion>)"
+    )
+    analyze.add_argument(
+        "--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)"
+    )
 
-    simulate = add("simulate-trials", cmd_simulate_trials, "write synthetic trials made from a model prediction")
+    simulate = add(
+        "simulate-trials",
+        cmd_simulate_trials,
+        "write synthetic trials made from a model prediction",
+    )
     _add_task_options(simulate)
     _add_system_options(simulate)
     simulate.add_argument("--trials", type=int, default=10, help="number of trials (default 10)")
@@ -404,7 +497,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s")
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s"
+    )
     if not getattr(args, "handler", None):
         parser.print_help()
         return EXIT_INPUT

@@ -54,8 +54,12 @@ class Comparison:
             "torque_change_cost_local": torque_change_cost(self.local.t, self.local.tau),
             "torque_change_cost_global": torque_change_cost(sol.t, sol.tau),
             "global_objective": sol.objective,
-            "fn_left_max_abs_diff_N": float(np.max(np.abs(self.local.forces.fn_left - sol.forces.fn_left))),
-            "fn_right_max_abs_diff_N": float(np.max(np.abs(self.local.forces.fn_right - sol.forces.fn_right))),
+            "fn_left_max_abs_diff_N": float(
+                np.max(np.abs(self.local.forces.fn_left - sol.forces.fn_left))
+            ),
+            "fn_right_max_abs_diff_N": float(
+                np.max(np.abs(self.local.forces.fn_right - sol.forces.fn_right))
+            ),
         }
 
     def save(self, out_dir: str | Path) -> Path:
@@ -68,7 +72,9 @@ class Comparison:
         self.local.save(out_dir / "local")
         self.global_solution.system.save(out_dir)
         save_comparison_figure(self, out_dir / "compare.png")
-        (out_dir / "compare.json").write_text(json.dumps(_jsonable(self.summary()), indent=2) + "\n")
+        (out_dir / "compare.json").write_text(
+            json.dumps(_jsonable(self.summary()), indent=2) + "\n"
+        )
         return out_dir
 
 

@@ -65,8 +65,12 @@ COST_RESIDUALS: dict[str, Callable[[NodeExpressions], ca.SX]] = {
     "fint_change": _fint_change,
 }
 CONTROL_ONLY_COSTS = {"torque_change"}
-ALIASES = {"min_torque_change": "torque_change", "jerk": "min_jerk", "min_torque": "torque",
-           "min_fint_change": "fint_change"}
+ALIASES = {
+    "min_torque_change": "torque_change",
+    "jerk": "min_jerk",
+    "min_torque": "torque",
+    "min_fint_change": "fint_change",
+}
 INTERNAL_FORCE_DETERMINED = {"torque_change", "torque"}
 
 
@@ -104,5 +108,3 @@ def with_regularization(weights: dict[str, float]) -> dict[str, float]:
 def cost_label(weights: Mapping[str, float]) -> str:
     """``{"torque_change": 1, "min_jerk": 0.1}`` to ``"torque_change+0.1*min_jerk"``."""
     return "+".join(name if w == 1.0 else f"{w:g}*{name}" for name, w in weights.items())
-
-

@@ -89,7 +89,7 @@ class QPData:
     A: np.ndarray  # (n, 3, 6)
     b: np.ndarray  # (n, 3)
     C: np.ndarray  # (n, m, 6)
-    l: np.ndarray  # (n, m)
+    l: np.ndarray  # (n, m)  # noqa: E741 (ProxSuite's name)
     u: np.ndarray  # (n, m)
     tau_free: np.ndarray  # (n, 6)
     torque_map: np.ndarray  # (n, 6, 6): tau = tau_free + torque_map z
@@ -149,10 +149,15 @@ def build_qps(
         raise InputError(f"facets must be >= 4, got {facets}")
     n = len(trajectory.t)
     mapped = system.functions.inverse_dynamics.map(n)
-    tau_free, gamma_t_left, gamma_t_right = mapped(trajectory.p.T, trajectory.pd.T, trajectory.pdd.T)
+    tau_free, gamma_t_left, gamma_t_right = mapped(
+        trajectory.p.T, trajectory.pd.T, trajectory.pdd.T
+    )
     tau_free = np.array(tau_free).T
     # a mapped 3 x 3 output comes as 3 x 3n, block k in columns 3k..3k+2
-    gamma_t = [np.array(g).reshape(3, 3, n, order="F").transpose(2, 0, 1) for g in (gamma_t_left, gamma_t_right)]
+    gamma_t = [
+        np.array(g).reshape(3, 3, n, order="F").transpose(2, 0, 1)
+        for g in (gamma_t_left, gamma_t_right)
+    ]
     w_left, w_right = wrench_maps(trajectory.p[:, 2], system.handle.width)
     torque_map = np.zeros((n, 6, 6))
     torque_map[:, :3, :3] = gamma_t[0] @ w_left
@@ -182,8 +187,18 @@ def build_qps(
         C = np.concatenate([C, torque_map[:, limited, :]], axis=1)
         lower = np.concatenate([lower, -effort[limited] - tau_free[:, limited]], axis=1)
         upper = np.concatenate([upper, effort[limited] - tau_free[:, limited]], axis=1)
-    return QPData(H, g, A, b, np.ascontiguousarray(C), np.ascontiguousarray(lower),
-                  np.ascontiguousarray(upper), tau_free, torque_map, friction)
+    return QPData(
+        H,
+        g,
+        A,
+        b,
+        np.ascontiguousarray(C),
+        np.ascontiguousarray(lower),
+        np.ascontiguousarray(upper),
+        tau_free,
+        torque_map,
+        friction,
+    )
 
 
 @dataclass
@@ -210,7 +225,9 @@ class Distribution:
     @property
     def infeasible_instants(self) -> list[dict[str, float]]:
         bad = np.flatnonzero(self.status_per_instant != "solved")
-        return [{"t": float(self.t[i]), "missing_margin_N": float(self.missing_margin[i])} for i in bad]
+        return [
+            {"t": float(self.t[i]), "missing_margin_N": float(self.missing_margin[i])} for i in bad
+        ]
 
     def summary(self) -> dict[str, Any]:
         solved = self.status_per_instant == "solved"
@@ -231,7 +248,9 @@ class Distribution:
             "min_friction_margin_N": float(np.min(margins[solved])) if solved.any() else None,
             "min_cop_margin_Nm": float(
                 np.min(np.minimum(forces.cop_margin_left, forces.cop_margin_right)[solved])
-            ) if solved.any() else None,
+            )
+            if solved.any()
+            else None,
             "fint_N": {"min": float(np.min(forces.fint)), "max": float(np.max(forces.fint))},
             "settings": self.settings,
         }
@@ -242,11 +261,20 @@ class Distribution:
 
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
-        columns = ["t"] + list(PALM_COLUMNS) + [f"tau_{s}_{j}" for s in ("left", "right") for j in (1, 2, 3)]
+        columns = (
+            ["t"]
+            + list(PALM_COLUMNS)
+            + [f"tau_{s}_{j}" for s in ("left", "right") for j in (1, 2, 3)]
+        )
         columns.append("missing_margin_N")
         palm = np.column_stack(list(self.forces.columns().values()))
         table = np.column_stack([self.t, palm, self.tau, self.missing_margin])
-        write_csv(out_dir / "distribution.csv", columns, table, extra={"status": list(self.status_per_instant)})
+        write_csv(
+            out_dir / "distribution.csv",
+            columns,
+            table,
+            extra={"status": list(self.status_per_instant)},
+        )
         (out_dir / "dist_summary.json").write_text(json.dumps(self.summary(), indent=2) + "\n")
         if not (out_dir / "system.json").exists():
             self.system.save(out_dir)
@@ -289,17 +317,27 @@ def _relaxed(data: QPData, k: int) -> tuple[float, np.ndarray]:
     qp = proxsuite.proxqp.dense.QP(7, 3, n_in + 1)
     C_full = np.vstack([C, np.eye(7)[6]])
     _configure(qp)
-    qp.init(H, np.zeros(7), np.hstack([data.A[k], np.zeros((3, 1))]), data.b[k], C_full,
-            np.r_[data.l[k], 0.0], np.r_[data.u[k], BIG])
+    qp.init(
+        H,
+        np.zeros(7),
+        np.hstack([data.A[k], np.zeros((3, 1))]),
+        data.b[k],
+        C_full,
+        np.r_[data.l[k], 0.0],
+        np.r_[data.u[k], BIG],
+    )
     qp.solve()
     return float(max(qp.results.x[6], 0.0)), qp.results.x[:6].copy()
 
 
 def _continues(data: QPData, k: int) -> bool:
     """Whether instant ``k`` is close to ``k - 1`` (a trajectory), so that warm starting helps."""
-    return k > 0 and float(np.abs(data.b[k] - data.b[k - 1]).max()) < 0.5 and float(
-        np.abs(data.g[k] - data.g[k - 1]).max()
-    ) < 0.5 * (1.0 + float(np.abs(data.g[k - 1]).max()))
+    return (
+        k > 0
+        and float(np.abs(data.b[k] - data.b[k - 1]).max()) < 0.5
+        and float(np.abs(data.g[k] - data.g[k - 1]).max())
+        < 0.5 * (1.0 + float(np.abs(data.g[k - 1]).max()))
+    )
 
 
 def solve_qps(data: QPData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -320,10 +358,20 @@ def solve_qps(data: QPData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     z = np.zeros((n, 6))
     for k in range(n):
         if k > 0:
-            qp.update(H=data.H[k], g=data.g[k], A=data.A[k], b=data.b[k], C=data.C[k], l=data.l[k], u=data.u[k])
+            qp.update(
+                H=data.H[k],
+                g=data.g[k],
+                A=data.A[k],
+                b=data.b[k],
+                C=data.C[k],
+                l=data.l[k],
+                u=data.u[k],
+            )
         warm = _continues(data, k)
         qp.settings.initial_guess = (
-            guesses.WARM_START_WITH_PREVIOUS_RESULT if warm else guesses.EQUALITY_CONSTRAINED_INITIAL_GUESS
+            guesses.WARM_START_WITH_PREVIOUS_RESULT
+            if warm
+            else guesses.EQUALITY_CONSTRAINED_INITIAL_GUESS
         )
         qp.solve()
         z[k] = qp.results.x
@@ -381,7 +429,15 @@ def distribute(
     trajectory = as_trajectory(trajectory)
     started = time.perf_counter()
     data = build_qps(
-        system, trajectory, objective, facets, fn_min, cop_limit, torque_weights, fint_weight, torque_limits
+        system,
+        trajectory,
+        objective,
+        facets,
+        fn_min,
+        cop_limit,
+        torque_weights,
+        fint_weight,
+        torque_limits,
     )
     build_time = time.perf_counter() - started
     started = time.perf_counter()
@@ -390,15 +446,38 @@ def distribute(
     tau = data.tau_free + np.einsum("nij,nj->ni", data.torque_map, z)
     fz_left, fz_right = system.fz
     n = len(trajectory.t)
-    palm = np.column_stack([
-        z[:, 0], z[:, 1], np.full(n, fz_left), z[:, 2],
-        z[:, 3], z[:, 4], np.full(n, fz_right), z[:, 5], z[:, 0] + z[:, 3],
-    ])
+    palm = np.column_stack(
+        [
+            z[:, 0],
+            z[:, 1],
+            np.full(n, fz_left),
+            z[:, 2],
+            z[:, 3],
+            z[:, 4],
+            np.full(n, fz_right),
+            z[:, 5],
+            z[:, 0] + z[:, 3],
+        ]
+    )
     forces = ContactForces.from_columns(palm, system.mu, system.handle.palm_half_width)
-    settings = {"fn_min": fn_min, "cop_limit": cop_limit, "fint_weight": fint_weight,
-                "torque_limits": torque_limits,
-                "torque_weights": None if torque_weights is None else list(map(float, torque_weights))}
+    settings = {
+        "fn_min": fn_min,
+        "cop_limit": cop_limit,
+        "fint_weight": fint_weight,
+        "torque_limits": torque_limits,
+        "torque_weights": None if torque_weights is None else list(map(float, torque_weights)),
+    }
     return Distribution(
-        trajectory.t, forces, tau, status, missing, objective, facets, solve_time, build_time,
-        residuals, system, settings,
+        trajectory.t,
+        forces,
+        tau,
+        status,
+        missing,
+        objective,
+        facets,
+        solve_time,
+        build_time,
+        residuals,
+        system,
+        settings,
     )

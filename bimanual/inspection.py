@@ -64,7 +64,9 @@ def describe_system(system: BimanualSystem) -> str:
         if arm.ik_method.startswith("closed"):
             _, inner, outer = arm.reach_limits()
             lines.append(f"  wrist reach from the shoulder: {inner:.3f} to {outer:.3f} m")
-    lines.append("\ntargets (joint angles in deg; reach margin = reach - shoulder-to-wrist distance):")
+    lines.append(
+        "\ntargets (joint angles in deg; reach margin = reach - shoulder-to-wrist distance):"
+    )
     for name, pose in target_set()["targets"].items():
         lines.append(f"  target {name} {tuple(round(v, 3) for v in pose)}")
         for side in SIDES:
@@ -80,7 +82,8 @@ def _target_line(system: BimanualSystem, side: str, pose: np.ndarray) -> str:
     except UnreachablePoseError as error:
         return f"{side:<5}: unreachable: {error}"
     angles = ", ".join(
-        f"{math.degrees(v):7.1f}" if kind == "revolute" else f"{v:7.3f}" for v, kind in zip(q, arm.kinds)
+        f"{math.degrees(v):7.1f}" if kind == "revolute" else f"{v:7.3f}"
+        for v, kind in zip(q, arm.kinds)
     )
     text = f"{side:<5}: q = [{angles}]  joint-limit margin {math.degrees(arm.limit_margin(q).min()):5.1f} deg"
     if arm.ik_method.startswith("closed"):

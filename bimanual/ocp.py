@@ -138,11 +138,18 @@ class IntervalModel:
             k2 = dynamics(x_next + step / 2 * k1, u)
             k3 = dynamics(x_next + step / 2 * k2, u)
             k4 = dynamics(x_next + step * k3, u)
-            stage_states += [x_next, x_next + step / 2 * k1, x_next + step / 2 * k2, x_next + step * k3]
+            stage_states += [
+                x_next,
+                x_next + step / 2 * k1,
+                x_next + step / 2 * k2,
+                x_next + step * k3,
+            ]
             x_next = x_next + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         self.step = ca.Function("step", [x, u, h], [x_next], ["x", "u", "h"], ["x_next"])
         if all(name in CONTROL_ONLY_COSTS for name in weights):
-            stage_residuals = [ca.sqrt(h) * residual(x, u, w)]  # exact: r is constant on the interval
+            stage_residuals = [
+                ca.sqrt(h) * residual(x, u, w)
+            ]  # exact: r is constant on the interval
         else:  # midpoint rule on each substep, at RK4's midpoint state x + step/2 k2
             stage_residuals = [ca.sqrt(step) * residual(xs, u, w) for xs in stage_states[2::4]]
         stacked = ca.vertcat(*stage_residuals)
@@ -212,7 +219,12 @@ class ShootingProblem:
         defects = states[:, 1:] - x_next  # fatrop wants x_{k+1} - F(x_k, u_k)
         # constraints stage by stage too: stage k holds defect k, then the path constraints of node k
         g = ca.vertcat(defects[:, 0], ca.vec(ca.vertcat(defects[:, 1:], path)))
-        nlp = {"x": ca.vertcat(ca.vec(stages), x_last), "p": params, "f": 0.5 * ca.sumsqr(residuals), "g": g}
+        nlp = {
+            "x": ca.vertcat(ca.vec(stages), x_last),
+            "p": params,
+            "f": 0.5 * ca.sumsqr(residuals),
+            "g": g,
+        }
         self.solver = self._make_solver(nlp, residuals)
         self.build_time = time.perf_counter() - started
 
@@ -225,7 +237,9 @@ class ShootingProblem:
                 "ipopt.sb": "yes",
                 "ipopt.tol": o.tolerance,
                 "ipopt.max_iter": o.max_iterations,
-                "ipopt.hessian_approximation": "limited-memory" if o.hessian == "limited-memory" else "exact",
+                "ipopt.hessian_approximation": "limited-memory"
+                if o.hessian == "limited-memory"
+                else "exact",
                 "ipopt.mu_strategy": "adaptive",
                 "ipopt.linear_solver": "mumps",
             }
@@ -264,7 +278,9 @@ class ShootingProblem:
             "casadi": ca.__version__,
             "code": _source_fingerprint(),
         }
-        return hashlib.sha256(json.dumps(description, sort_keys=True, default=str).encode()).hexdigest()[:16]
+        return hashlib.sha256(
+            json.dumps(description, sort_keys=True, default=str).encode()
+        ).hexdigest()[:16]
 
     def bounds(self, x_start: np.ndarray, x_goal: np.ndarray):
         """Variable bounds (ends fixed) and constraint bounds, in the NLP's stage order."""
@@ -294,12 +310,19 @@ class ShootingProblem:
         by_node[:NX, n] = vector[(NX + NU) * n :]
         return by_node
 
-    def solve(self, x_start, x_goal, duration: float, guess: np.ndarray, weights: dict[str, float]) -> RawResult:
+    def solve(
+        self, x_start, x_goal, duration: float, guess: np.ndarray, weights: dict[str, float]
+    ) -> RawResult:
         lower, upper, lbg, ubg = self.bounds(x_start, x_goal)
         params = np.r_[duration / self.options.nodes, [weights[k] for k in self.weights]]
         started = time.perf_counter()
         result = self.solver(
-            x0=self._flatten(guess), p=params, lbx=lower, ubx=upper, lbg=lbg, ubg=ubg,
+            x0=self._flatten(guess),
+            p=params,
+            lbx=lower,
+            ubx=upper,
+            lbg=lbg,
+            ubg=ubg,
         )
         solve_time = time.perf_counter() - started
         stats = self.solver.stats()
@@ -330,8 +353,11 @@ def gauss_newton_hessian(nlp: dict, residuals: ca.MX) -> ca.Function:
     lam_g = ca.MX.sym("lam_g", nlp["g"].shape[0])
     hessian = lam_f * ca.triu(ca.mtimes(jacobian.T, jacobian))
     return ca.Function(
-        "nlp_hess_l", [nlp["x"], nlp["p"], lam_f, lam_g], [hessian],
-        ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"],
+        "nlp_hess_l",
+        [nlp["x"], nlp["p"], lam_f, lam_g],
+        [hessian],
+        ["x", "p", "lam_f", "lam_g"],
+        ["hess_gamma_x_x"],
     )
 
 
@@ -364,7 +390,9 @@ def compiled_solver(nlp: dict, plugin: str, options: dict[str, Any], key: str) -
             return ca.nlpsol("ocp", plugin, nlp, options)
         library.parent.mkdir(parents=True, exist_ok=True)
         source = library.with_suffix(".c")
-        ca.nlpsol("ocp", plugin, nlp, options).generate_dependencies(source.name, {"with_header": False})
+        ca.nlpsol("ocp", plugin, nlp, options).generate_dependencies(
+            source.name, {"with_header": False}
+        )
         generated = Path(source.name)
         shutil.move(str(generated), source)
         partial = library.with_suffix(f".{os.getpid()}.so")
@@ -432,9 +460,11 @@ def initial_guess(system: BimanualSystem, task: Task, nodes: int) -> np.ndarray:
     s = times / task.duration
     taus = []
     for k in range(nodes + 1):
-        mix = lambda pair: (1 - s[k]) * pair[0] + s[k] * pair[1]  # noqa: E731
+        fint, shear, twist = (
+            (1 - s[k]) * a + s[k] * b for a, b in (task.fint, task.shear, task.twist)
+        )
         try:
-            taus.append(system.static_grip(p[k], mix(task.fint), mix(task.shear), mix(task.twist)))
+            taus.append(system.static_grip(p[k], fint, shear, twist))
         except UnreachablePoseError as error:
             raise UnreachablePoseError(
                 f"the straight path from start to goal leaves the workspace at t = {times[k]:.2f} s "
@@ -532,8 +562,14 @@ def solve(
     solution.status = "infeasible" if "nfeasib" in raw.return_status else "failed"
     worst = failed[0] if failed else None
     binding = _binding_constraints(problem, raw)
-    detail = f"; failed check {worst.name} = {worst.value:.3g} (tolerance {worst.tolerance:g})" if worst else ""
-    solution.message = f"{options.solver}: {raw.return_status}{detail}; binding constraints: {binding}"
+    detail = (
+        f"; failed check {worst.name} = {worst.value:.3g} (tolerance {worst.tolerance:g})"
+        if worst
+        else ""
+    )
+    solution.message = (
+        f"{options.solver}: {raw.return_status}{detail}; binding constraints: {binding}"
+    )
     return solution
 
 

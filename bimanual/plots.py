@@ -30,7 +30,9 @@ def draw_arms(ax, solution: Solution, index: int, style: str = "-", alpha: float
     """Both arms and the handle at node ``index``."""
     for side, q, colour in (("left", solution.q_left, LEFT), ("right", solution.q_right, RIGHT)):
         points = solution.system.arms[side].joint_positions(q[index])
-        ax.plot(points[:, 0], points[:, 1], style, color=colour, alpha=alpha, lw=2, marker="o", ms=3)
+        ax.plot(
+            points[:, 0], points[:, 1], style, color=colour, alpha=alpha, lw=2, marker="o", ms=3
+        )
     p, w = solution.p[index], solution.system.handle.width
     ends = p[:2] + np.outer([-w / 2, w / 2], [np.cos(p[2]), np.sin(p[2])])
     ax.plot(ends[:, 0], ends[:, 1], "k-", lw=4, alpha=alpha, solid_capstyle="butt")
@@ -42,11 +44,20 @@ def path_figure(solution: Solution, label: str = "model"):
     draw_arms(ax, solution, 0, alpha=0.35)
     draw_arms(ax, solution, -1, alpha=0.9)
     ax.plot(solution.p[:, 0], solution.p[:, 1], "k-", lw=1.5, label=f"path ({label})")
-    ax.plot(*np.array([solution.task.start[:2], solution.task.goal[:2]]).T, "k:", lw=1, label="straight line")
+    ax.plot(
+        *np.array([solution.task.start[:2], solution.task.goal[:2]]).T,
+        "k:",
+        lw=1,
+        label="straight line",
+    )
     for name, pose in target_set()["targets"].items():
         ax.plot(pose[0], pose[1], "s", color="tab:orange", ms=7)
         ax.annotate(name, pose[:2], textcoords="offset points", xytext=(6, 4))
-    ax.set(xlabel="x [m] (to the right)", ylabel="y [m] (forward)", title=f"Motion {solution.task.name}")
+    ax.set(
+        xlabel="x [m] (to the right)",
+        ylabel="y [m] (forward)",
+        title=f"Motion {solution.task.name}",
+    )
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)
@@ -139,8 +150,12 @@ def comparison_figure(comparison):
     axes[0].plot(local.t, local.forces.fint, "k--", lw=1.5, label=f"local ({local.objective})")
     axes[0].set(xlabel="t [s]", ylabel="fint [N]", title="Interaction force")
     for name, colour in (("fn_left", LEFT), ("fn_right", RIGHT)):
-        axes[1].plot(sol.t, getattr(sol.forces, name), "-", color=colour, lw=1.8, label=f"{name} global")
-        axes[1].plot(local.t, getattr(local.forces, name), "--", color=colour, lw=1.5, label=f"{name} local")
+        axes[1].plot(
+            sol.t, getattr(sol.forces, name), "-", color=colour, lw=1.8, label=f"{name} global"
+        )
+        axes[1].plot(
+            local.t, getattr(local.forces, name), "--", color=colour, lw=1.5, label=f"{name} local"
+        )
     axes[1].set(xlabel="t [s]", ylabel="normal force [N]", title="Palm normal forces")
     bad = local.status_per_instant != "solved"
     if bad.any():

@@ -26,13 +26,19 @@ from scipy.integrate import solve_ivp
 
 from .contact import PALM_COLUMNS, ContactForces
 from .errors import InputError
-from .path_metrics import max_perpendicular_deviation, normalized_velocity, signed_radius_of_curvature
+from .path_metrics import (
+    max_perpendicular_deviation,
+    normalized_velocity,
+    signed_radius_of_curvature,
+)
 from .system import BimanualSystem
 from .task import Task
 
 POSE = ("x", "y", "phi")
 CSV_COLUMNS = (
-    ["t"] + list(POSE) + ["vx", "vy", "vphi", "ax", "ay", "aphi"]
+    ["t"]
+    + list(POSE)
+    + ["vx", "vy", "vphi", "ax", "ay", "aphi"]
     + [f"tau_{s}_{j}" for s in ("left", "right") for j in (1, 2, 3)]
     + [f"dtau_{s}_{j}" for s in ("left", "right") for j in (1, 2, 3)]
     + [f"q_{s}_{j}" for s in ("left", "right") for j in (1, 2, 3)]
@@ -98,7 +104,12 @@ class Solution:
 
     @classmethod
     def from_nodes(
-        cls, system: BimanualSystem, task: Task, states: np.ndarray, controls: np.ndarray, **info: Any
+        cls,
+        system: BimanualSystem,
+        task: Task,
+        states: np.ndarray,
+        controls: np.ndarray,
+        **info: Any,
     ) -> Solution:
         """From node states ``(N + 1) x 12`` and interval controls ``N x 6``."""
         n = controls.shape[0]
@@ -133,7 +144,9 @@ class Solution:
             pdd = np.array(motion(x[:, :3].T, x[:, 3:6].T, x[:, 6:].T)[0]).T
             return np.hstack([x[:, 3:6], pdd, controls]).ravel()
 
-        result = solve_ivp(rate, (0.0, h), states[:-1].ravel(), method="DOP853", rtol=1e-11, atol=1e-12)
+        result = solve_ivp(
+            rate, (0.0, h), states[:-1].ravel(), method="DOP853", rtol=1e-11, atol=1e-12
+        )
         end = result.y[:, -1].reshape(n, 12)
         return float(np.abs(end - states[1:]).max())
 
@@ -246,7 +259,17 @@ class Solution:
         """The ``solution.csv`` rows as an array (columns :data:`CSV_COLUMNS`)."""
         palm = np.column_stack([c for c in self.forces.columns().values()])
         return np.column_stack(
-            [self.t, self.p, self.pd, self.pdd, self.tau, self.taudot, self.q_left, self.q_right, palm]
+            [
+                self.t,
+                self.p,
+                self.pd,
+                self.pdd,
+                self.tau,
+                self.taudot,
+                self.q_left,
+                self.q_right,
+                palm,
+            ]
         )
 
     def save(self, out_dir: str | Path, figures: bool = True) -> Path:
@@ -265,7 +288,9 @@ class Solution:
             from .plots import save_solution_figures
 
             save_solution_figures(self, partial)
-        (partial / "summary.json").write_text(json.dumps(_jsonable(self.summary()), indent=2) + "\n")
+        (partial / "summary.json").write_text(
+            json.dumps(_jsonable(self.summary()), indent=2) + "\n"
+        )
         if out_dir.exists():
             shutil.rmtree(out_dir)
         partial.rename(out_dir)
@@ -283,7 +308,9 @@ class Solution:
         result_dir = Path(result_dir)
         for name in ("solution.csv", "system.json"):
             if not (result_dir / name).is_file():
-                raise InputError(f"{result_dir}: {name} not found (not a result folder of bimanual solve)")
+                raise InputError(
+                    f"{result_dir}: {name} not found (not a result folder of bimanual solve)"
+                )
         system = BimanualSystem.from_json(result_dir / "system.json")
         columns = read_csv(result_dir / "solution.csv", CSV_COLUMNS)
         summary = {}
@@ -342,7 +369,9 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-def write_csv(path: Path, columns: list[str] | tuple[str, ...], rows: np.ndarray, extra=None) -> None:
+def write_csv(
+    path: Path, columns: list[str] | tuple[str, ...], rows: np.ndarray, extra=None
+) -> None:
     """Write a numeric table with a header line (full double precision)."""
     with path.open("w", newline="") as stream:
         writer = csv.writer(stream)
@@ -370,6 +399,7 @@ def read_csv(path: Path, required: list[str] | tuple[str, ...]) -> dict[str, np.
             columns[name] = np.array([float(row[j]) for row in rows])
         except (ValueError, IndexError):
             if name in required:
-                raise InputError(f"{path}: column {name!r} holds a value that is not a number") from None
+                raise InputError(
+                    f"{path}: column {name!r} holds a value that is not a number"
+                ) from None
     return columns
-

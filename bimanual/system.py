@@ -37,7 +37,7 @@ from .arm import Arm
 from .contact import ContactForces, internal_palm_components, palm_components, wrench_from_palm
 from .errors import InputError, ModelError
 from .handle import Handle
-from .resources import model_path, urdf_path
+from .resources import model_path
 
 SIDES = ("left", "right")
 CONTACT_OFFSETS = {"left": -1.0, "right": 1.0}  # contact centre at P + sign (w/2) e_x(phi)
@@ -290,7 +290,9 @@ class BimanualSystem:
         """The CasADi functions, built once per system."""
         p, pd, pdd = ca.SX.sym("p", 3), ca.SX.sym("pd", 3), ca.SX.sym("pdd", 3)
         tau = ca.SX.sym("tau", 6)
-        mass_object = ca.diag(ca.vertcat(self.handle.mass, self.handle.mass, self.handle.inertia_zz))
+        mass_object = ca.diag(
+            ca.vertcat(self.handle.mass, self.handle.mass, self.handle.inertia_zz)
+        )
         terms = {side: self._arm_terms(side, p, pd) for side in SIDES}
         total_inertia = mass_object
         rhs = ca.SX.zeros(3)
@@ -359,13 +361,21 @@ class BimanualSystem:
     def forward_dynamics(self, p, pd, tau) -> np.ndarray:
         """Object acceleration ``pdd = A(p, pd) + B(p) tau`` [m/s^2, rad/s^2]."""
         self.ik(p)
-        args = (_finite_vector(p, 3, "p"), _finite_vector(pd, 3, "pd"), _finite_vector(tau, 6, "tau"))
+        args = (
+            _finite_vector(p, 3, "p"),
+            _finite_vector(pd, 3, "pd"),
+            _finite_vector(tau, 6, "tau"),
+        )
         return np.array(self.functions.motion(*args)[0]).ravel()
 
     def contact_forces(self, p, pd, tau) -> ContactForces:
         """Palm forces (``fn, ft, fz, mz`` per palm, ``fint``) and margins at one instant."""
         self.ik(p)
-        args = (_finite_vector(p, 3, "p"), _finite_vector(pd, 3, "pd"), _finite_vector(tau, 6, "tau"))
+        args = (
+            _finite_vector(p, 3, "p"),
+            _finite_vector(pd, 3, "pd"),
+            _finite_vector(tau, 6, "tau"),
+        )
         palm = np.array(self.functions.motion(*args)[1]).ravel()
         return ContactForces.from_columns(palm, self.mu, self.handle.palm_half_width)
 

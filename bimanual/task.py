@@ -21,7 +21,9 @@ from .resources import model_path, read_toml
 def target_set() -> dict[str, Any]:
     """The shipped target set: ``{"targets": {id: pose}, "duration_s": ..., ...}``."""
     table = read_toml(model_path("targets.toml"))
-    targets = {str(k): tuple(float(v) for v in entry["pose"]) for k, entry in table["targets"].items()}
+    targets = {
+        str(k): tuple(float(v) for v in entry["pose"]) for k, entry in table["targets"].items()
+    }
     return {
         "targets": targets,
         "duration_s": float(table["duration_s"]),
@@ -41,7 +43,9 @@ def target_pose(target: int | str) -> np.ndarray:
 def _pose(values, name: str) -> tuple[float, float, float]:
     array = np.asarray(values, dtype=float).ravel()
     if array.size != 3 or not np.all(np.isfinite(array)):
-        raise InputError(f"{name} must be three finite numbers x, y, phi; got {list(np.ravel(values))}")
+        raise InputError(
+            f"{name} must be three finite numbers x, y, phi; got {list(np.ravel(values))}"
+        )
     return tuple(float(v) for v in array)
 
 
@@ -70,15 +74,23 @@ class Task:
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _pose(self.start, "start"))
         object.__setattr__(self, "goal", _pose(self.goal, "goal"))
-        if not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration) and self.duration > 0):
-            raise InputError(f"duration must be a positive number of seconds, got {self.duration!r}")
+        if not (
+            isinstance(self.duration, (int, float))
+            and math.isfinite(self.duration)
+            and self.duration > 0
+        ):
+            raise InputError(
+                f"duration must be a positive number of seconds, got {self.duration!r}"
+            )
         for key in ("fint", "shear", "twist"):
             pair = getattr(self, key)
             if isinstance(pair, (int, float)):
                 pair = (float(pair), float(pair))
             pair = tuple(float(v) for v in pair)
             if len(pair) != 2 or not all(math.isfinite(v) for v in pair):
-                raise InputError(f"{key} must be one or two finite numbers (start, end), got {pair!r}")
+                raise InputError(
+                    f"{key} must be one or two finite numbers (start, end), got {pair!r}"
+                )
             object.__setattr__(self, key, pair)
         if min(self.fint) < 0:
             raise InputError(f"fint must be >= 0 N (the palms can only push), got {self.fint}")
@@ -105,7 +117,9 @@ class Task:
         """``"1-3"`` to the task between targets 1 and 3."""
         parts = motion.split("-")
         if len(parts) != 2 or not all(parts):
-            raise InputError(f"motion must look like START-GOAL with target ids (e.g. 1-3), got {motion!r}")
+            raise InputError(
+                f"motion must look like START-GOAL with target ids (e.g. 1-3), got {motion!r}"
+            )
         return cls.between_targets(parts[0], parts[1], **kwargs)
 
     def minimum_jerk(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

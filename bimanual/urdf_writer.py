@@ -132,7 +132,9 @@ def manipulandum_robot(
         ),
         yourdfpy.Link(
             name="handlebar",
-            inertial=yourdfpy.Inertial(origin=_origin(), mass=0.3, inertia=np.diag([1e-4, 2e-3, 2e-3])),
+            inertial=yourdfpy.Inertial(
+                origin=_origin(), mass=0.3, inertia=np.diag([1e-4, 2e-3, 2e-3])
+            ),
         ),
         yourdfpy.Link(name="handle"),
     ]

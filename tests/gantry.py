@@ -34,11 +34,32 @@ def gantry_robot(side: str, width: float, mass: float = 0.0) -> yourdfpy.Robot:
     links.append(yourdfpy.Link(name="palm"))
     limit = yourdfpy.Limit(effort=100.0, velocity=10.0, lower=-2.0, upper=2.0)
     joints = [
-        yourdfpy.Joint("slide_x", "prismatic", "base", "carriage_x", _origin(), np.array([1.0, 0, 0]), limit=limit),
-        yourdfpy.Joint("slide_y", "prismatic", "carriage_x", "carriage_y", _origin(), np.array([0, 1.0, 0]), limit=limit),
-        yourdfpy.Joint("turn", "revolute", "carriage_y", "tool", _origin(), np.array([0, 0, 1.0]), limit=limit),
         yourdfpy.Joint(
-            "palm_joint", "fixed", "tool", "palm",
+            "slide_x",
+            "prismatic",
+            "base",
+            "carriage_x",
+            _origin(),
+            np.array([1.0, 0, 0]),
+            limit=limit,
+        ),
+        yourdfpy.Joint(
+            "slide_y",
+            "prismatic",
+            "carriage_x",
+            "carriage_y",
+            _origin(),
+            np.array([0, 1.0, 0]),
+            limit=limit,
+        ),
+        yourdfpy.Joint(
+            "turn", "revolute", "carriage_y", "tool", _origin(), np.array([0, 0, 1.0]), limit=limit
+        ),
+        yourdfpy.Joint(
+            "palm_joint",
+            "fixed",
+            "tool",
+            "palm",
             _origin(sign * width / 2, 0.0, 0.0 if side == "left" else math.pi),
         ),
     ]

@@ -11,7 +11,11 @@ import pytest
 
 def run(*args, cwd=None):
     return subprocess.run(
-        [sys.executable, "-m", "bimanual.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=600
+        [sys.executable, "-m", "bimanual.cli", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=600,
     )
 
 
@@ -33,7 +37,9 @@ def test_inspect_prints_and_writes_the_system(tmp_path):
 
 
 def test_urdf_command_writes_both_arms(tmp_path):
-    result = run("urdf", "--height", "1.62", "--mass", "58", "--sex", "female", "--out", str(tmp_path))
+    result = run(
+        "urdf", "--height", "1.62", "--mass", "58", "--sex", "female", "--out", str(tmp_path)
+    )
     assert result.returncode == 0, result.stderr
     assert "de Leva" in (tmp_path / "left_arm.urdf").read_text()
     assert (tmp_path / "right_arm.urdf").is_file()
@@ -41,22 +47,55 @@ def test_urdf_command_writes_both_arms(tmp_path):
 
 def test_solve_writes_the_contract_files(tmp_path):
     out = tmp_path / "run"
-    result = run("solve", "1-3", "--nodes", "30", "--no-compile", "--out", str(out), "--json", str(tmp_path / "s.json"))
+    result = run(
+        "solve",
+        "1-3",
+        "--nodes",
+        "30",
+        "--no-compile",
+        "--out",
+        str(out),
+        "--json",
+        str(tmp_path / "s.json"),
+    )
     assert result.returncode == 0, result.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "solved" and summary["nodes"] == 30
-    for key in ("max_dynamics_residual", "min_friction_margin_N", "radius_of_curvature_m", "fint_N"):
+    for key in (
+        "max_dynamics_residual",
+        "min_friction_margin_N",
+        "radius_of_curvature_m",
+        "fint_N",
+    ):
         assert key in summary
     header = (out / "solution.csv").read_text().splitlines()[0].split(",")
     assert header[:4] == ["t", "x", "y", "phi"] and header[-1] == "fint"
     assert len((out / "solution.csv").read_text().splitlines()) == 32
-    for figure in ("path.png", "velocity.png", "interaction_force.png", "palm_forces.png", "torques.png"):
+    for figure in (
+        "path.png",
+        "velocity.png",
+        "interaction_force.png",
+        "palm_forces.png",
+        "torques.png",
+    ):
         assert (out / figure).stat().st_size > 1000
     assert json.loads((tmp_path / "s.json").read_text())["status"] == "solved"
     # the saved system reproduces the run
-    again = run("solve", "1-3", "--nodes", "30", "--no-compile", "--system", str(out / "system.json"), "--out", str(tmp_path / "again"))
+    again = run(
+        "solve",
+        "1-3",
+        "--nodes",
+        "30",
+        "--no-compile",
+        "--system",
+        str(out / "system.json"),
+        "--out",
+        str(tmp_path / "again"),
+    )
     assert again.returncode == 0, again.stderr
-    assert json.loads((tmp_path / "again" / "summary.json").read_text())["objective"] == pytest.approx(summary["objective"])
+    assert json.loads((tmp_path / "again" / "summary.json").read_text())[
+        "objective"
+    ] == pytest.approx(summary["objective"])
 
 
 @pytest.mark.parametrize(

@@ -40,7 +40,13 @@ def test_equality_and_exact_cones_hold_on_every_instant(system, solution):
 
 def random_trajectory(count: int, seed: int = 0) -> Trajectory:
     rng = np.random.default_rng(seed)
-    p = np.column_stack([rng.uniform(-0.08, 0.08, count), rng.uniform(0.4, 0.52, count), rng.uniform(-0.05, 0.05, count)])
+    p = np.column_stack(
+        [
+            rng.uniform(-0.08, 0.08, count),
+            rng.uniform(0.4, 0.52, count),
+            rng.uniform(-0.05, 0.05, count),
+        ]
+    )
     pd = rng.normal(scale=0.3, size=(count, 3))
     pdd = rng.normal(scale=1.5, size=(count, 3))
     return Trajectory(np.arange(count) * 0.01, p, pd, pdd)
@@ -61,18 +67,29 @@ def test_optimum_agrees_with_quadprog_on_random_instants(system, objective):
     data = build_qps(system, trajectory, objective)
     for k in range(len(trajectory.t)):
         assert dist.status_per_instant[k] == "solved"
-        z = np.array([dist.forces.fn_left[k], dist.forces.ft_left[k], dist.forces.mz_left[k],
-                      dist.forces.fn_right[k], dist.forces.ft_right[k], dist.forces.mz_right[k]])
+        z = np.array(
+            [
+                dist.forces.fn_left[k],
+                dist.forces.ft_left[k],
+                dist.forces.mz_left[k],
+                dist.forces.fn_right[k],
+                dist.forces.ft_right[k],
+                dist.forces.mz_right[k],
+            ]
+        )
         reference = quadprog_solution(data, k)
-        cost = lambda x: 0.5 * x @ data.H[k] @ x + data.g[k] @ x  # noqa: E731
-        assert cost(z) == pytest.approx(cost(reference), rel=1e-6, abs=1e-9)
+        H, g = data.H[k], data.g[k]
+        cost_z, cost_reference = (0.5 * x @ H @ x + g @ x for x in (z, reference))
+        assert cost_z == pytest.approx(cost_reference, rel=1e-6, abs=1e-9)
         assert np.allclose(z, reference, rtol=1e-5, atol=1e-6)
 
 
 @pytest.mark.parametrize("mu", [1.0, 0.7])
 def test_static_hold_with_minimum_fint_sits_on_the_friction_limit(system, mu):
     held = system.replace(mu=mu)
-    still = Trajectory(np.zeros(1), np.array([[0.0, 0.45, 0.0]]), np.zeros((1, 3)), np.zeros((1, 3)))
+    still = Trajectory(
+        np.zeros(1), np.array([[0.0, 0.45, 0.0]]), np.zeros((1, 3)), np.zeros((1, 3))
+    )
     dist = distribute(held, still, objective="min_fint")
     fz_left, fz_right = held.fz
     assert dist.forces.fn_left[0] == pytest.approx(fz_left / mu, abs=1e-6)
@@ -100,7 +117,9 @@ def test_compare_global_and_local(system, tmp_path):
     # the global optimum of torque change cannot be beaten by the local torques on the same path
     assert summary["torque_change_cost_local"] >= summary["torque_change_cost_global"]
     comparison.save(tmp_path)
-    assert json.loads((tmp_path / "compare.json").read_text())["fint_rmse_N"] == pytest.approx(summary["fint_rmse_N"])
+    assert json.loads((tmp_path / "compare.json").read_text())["fint_rmse_N"] == pytest.approx(
+        summary["fint_rmse_N"]
+    )
     assert (tmp_path / "compare.png").stat().st_size > 1000
 
 
@@ -111,13 +130,23 @@ def test_torque_change_cost_of_a_ramp():
 
 
 def test_distribute_command(tmp_path):
-    run = lambda *a: subprocess.run([sys.executable, "-m", "bimanual.cli", *a], capture_output=True, text=True)  # noqa: E731
+    def run(*args):
+        return subprocess.run(
+            [sys.executable, "-m", "bimanual.cli", *args], capture_output=True, text=True
+        )
+
     result = run("solve", "4-1", "--nodes", "30", "--no-compile", "--out", str(tmp_path))
     assert result.returncode == 0, result.stderr
-    result = run("distribute", str(tmp_path), "--objective", "min_fint", "--json", str(tmp_path / "d.json"))
+    result = run(
+        "distribute", str(tmp_path), "--objective", "min_fint", "--json", str(tmp_path / "d.json")
+    )
     assert result.returncode == 0, result.stderr
     summary = json.loads((tmp_path / "dist_summary.json").read_text())
-    assert summary["qps"] == 31 and summary["infeasible"] == 0 and summary["max_equality_residual_N"] < 1e-8
+    assert (
+        summary["qps"] == 31
+        and summary["infeasible"] == 0
+        and summary["max_equality_residual_N"] < 1e-8
+    )
     header = (tmp_path / "distribution.csv").read_text().splitlines()[0].split(",")
     assert header[0] == "t" and "status" in header and "fint" in header and "tau_right_3" in header
     assert run("distribute", str(tmp_path / "nothing")).returncode == 2

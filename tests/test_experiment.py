@@ -40,7 +40,9 @@ def arc_trial(radius: float, sweep: float, duration: float = 1.0, rest: float = 
     start = -math.pi / 2 if sweep > 0 else math.pi / 2
     centre = np.array([-0.1 - radius * math.cos(start), 0.45 - radius * math.sin(start)])
     angle = start + sweep * minimum_jerk(s)
-    pose = np.column_stack([centre[0] + radius * np.cos(angle), centre[1] + radius * np.sin(angle), np.zeros_like(t)])
+    pose = np.column_stack(
+        [centre[0] + radius * np.cos(angle), centre[1] + radius * np.sin(angle), np.zeros_like(t)]
+    )
     return t, pose
 
 
@@ -103,19 +105,28 @@ def test_filter_leaves_a_slow_clean_signal_unchanged():
 
 def test_simulate_then_analyze_recovers_the_model_profile(system, tmp_path):
     solution = bm.solve(system, bm.Task.between_targets(1, 3))
-    quiet = NoiseModel(duration_sd=0, amplitude_sd=0, endpoint_bias_m=(0, 0), endpoint_sd_m=0,
-                       encoder_resolution_rad=1e-12, force_noise_N=0, moment_noise_Nm=0)
+    quiet = NoiseModel(
+        duration_sd=0,
+        amplitude_sd=0,
+        endpoint_bias_m=(0, 0),
+        endpoint_sd_m=0,
+        encoder_resolution_rad=1e-12,
+        force_noise_N=0,
+        moment_noise_Nm=0,
+    )
     simulate_trials(solution, tmp_path / "clean", trials=1, noise=quiet)
     simulate_trials(solution, tmp_path / "S1", trials=12, seed=3)
     clean = analyze(load_trials(tmp_path / "clean" / "*.csv"), motion="1-3")
     noisy = analyze(load_trials(tmp_path / "S1" / "*.csv"), motion="1-3")
     assert len(noisy.trials) == 12 and not noisy.rejected
-    for name, (mean, sd) in noisy.normalized_velocity.items():
+    for name, (mean, _sd) in noisy.normalized_velocity.items():
         reference = clean.trials[0].normalized_velocity[name]
         assert np.abs(mean - reference).max() < 0.05 * reference.max()
     # the clean synthetic trial reproduces the model's path measures
     model = solution.summary()
-    assert clean.trials[0].path_deviation_max == pytest.approx(model["path_deviation_max_m"], rel=0.05)
+    assert clean.trials[0].path_deviation_max == pytest.approx(
+        model["path_deviation_max_m"], rel=0.05
+    )
     assert np.sign(clean.trials[0].radius_of_curvature) == np.sign(model["radius_of_curvature_m"])
     assert clean.trials[0].fint_peak == pytest.approx(model["fint_N"]["max"], rel=0.01)
 
@@ -123,7 +134,9 @@ def test_simulate_then_analyze_recovers_the_model_profile(system, tmp_path):
 def _bad_files(folder):
     t, pose = arc_trial(0.5, 0.4)
     good = write_trial(folder / "good.csv", t, pose)
-    (folder / "no_y.csv").write_text("t,x,phi\n" + "\n".join(f"{a},{b},0" for a, b in zip(t, pose[:, 0])))
+    (folder / "no_y.csv").write_text(
+        "t,x,phi\n" + "\n".join(f"{a},{b},0" for a, b in zip(t, pose[:, 0]))
+    )
     back = t.copy()
     back[50] = back[48]
     write_trial(folder / "backwards.csv", back, pose)
@@ -151,18 +164,51 @@ def test_bad_trials_are_listed_and_the_others_analysed(tmp_path):
 
 
 def test_analyze_and_simulate_commands(tmp_path):
-    run = lambda *a: subprocess.run([sys.executable, "-m", "bimanual.cli", *a], capture_output=True, text=True)  # noqa: E731
-    result = run("simulate-trials", "4-1", "--trials", "4", "--seed", "2", "--kinematics", "pose", "--out", str(tmp_path / "S4"))
+    def run(*args):
+        return subprocess.run(
+            [sys.executable, "-m", "bimanual.cli", *args], capture_output=True, text=True
+        )
+
+    result = run(
+        "simulate-trials",
+        "4-1",
+        "--trials",
+        "4",
+        "--seed",
+        "2",
+        "--kinematics",
+        "pose",
+        "--out",
+        str(tmp_path / "S4"),
+    )
     assert result.returncode == 0, result.stderr
     _bad_files(tmp_path / "S4")
-    result = run("analyze", str(tmp_path / "S4" / "*.csv"), "--motion", "4-1", "--out", str(tmp_path / "out"), "--json", str(tmp_path / "a.json"))
+    result = run(
+        "analyze",
+        str(tmp_path / "S4" / "*.csv"),
+        "--motion",
+        "4-1",
+        "--out",
+        str(tmp_path / "out"),
+        "--json",
+        str(tmp_path / "a.json"),
+    )
     assert result.returncode == 0, result.stderr
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["trials"] == 5 and len(summary["rejected"]) == 6
     assert summary["radius_of_curvature_m"]["mean"] is not None and "sd" in summary["duration_s"]
     header = (tmp_path / "out" / "trials.csv").read_text().splitlines()[0].split(",")
-    for column in ("file", "onset_s", "offset_s", "duration_s", "significant", "radius_of_curvature_m",
-                   "path_deviation_max_m", "normalized_peak_velocity", "fint_peak_N"):
+    for column in (
+        "file",
+        "onset_s",
+        "offset_s",
+        "duration_s",
+        "significant",
+        "radius_of_curvature_m",
+        "path_deviation_max_m",
+        "normalized_peak_velocity",
+        "fint_peak_N",
+    ):
         assert column in header
     for figure in ("paths.png", "velocity.png", "forces.png"):
         assert (tmp_path / "out" / figure).stat().st_size > 1000

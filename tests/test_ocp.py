@@ -80,7 +80,13 @@ def test_rotation_in_start_and_goal(system):
 
 
 def test_weighted_cost_is_accepted(system):
-    sol = solve(system, Task.between_targets(1, 4), cost="torque_change+0.01*min_jerk", nodes=40, compile=False)
+    sol = solve(
+        system,
+        Task.between_targets(1, 4),
+        cost="torque_change+0.01*min_jerk",
+        nodes=40,
+        compile=False,
+    )
     assert sol.status == "solved"
     assert set(sol.cost) == {"torque_change", "min_jerk"}
 

@@ -67,14 +67,19 @@ def max_errors(model: pin.Model, frame: str, states: int = 100, seed: int = 0) -
             "nle": (nle.ravel(), pin.nonLinearEffects(model, data, qn, vn)),
             "jacobian": (jac, reference_jac),
             "acceleration": (acc.ravel(), reference_acc),
-            "placement": (np.hstack([rot, trans]), np.hstack([placement.rotation, placement.translation[:, None]])),
+            "placement": (
+                np.hstack([rot, trans]),
+                np.hstack([placement.rotation, placement.translation[:, None]]),
+            ),
         }
         for key, (mine, reference) in pairs.items():
             errors[key] = max(errors[key], float(np.abs(mine - reference).max()))
     return errors
 
 
-@pytest.mark.parametrize("name, model", list(_models()), ids=lambda x: x if isinstance(x, str) else "")
+@pytest.mark.parametrize(
+    "name, model", list(_models()), ids=lambda x: x if isinstance(x, str) else ""
+)
 def test_symbolic_matches_pinocchio(name, model):
     frame = {"left_arm": "palm", "right_arm": "palm", "manipulandum": "handle"}.get(
         name, model.frames[model.nframes - 1].name

@@ -49,7 +49,9 @@ def full_coordinate_solve(system: BimanualSystem, p, pd, tau):
         sign = -1.0 if side == "left" else 1.0
         r = sign * width / 2 * np.array([np.cos(phi), np.sin(phi)])  # palm relative to P
         pin.framesForwardKinematics(model, data, q[k])
-        jac = pin.computeFrameJacobian(model, data, q[k], arm.palm_id, pin.LOCAL_WORLD_ALIGNED)[rows]
+        jac = pin.computeFrameJacobian(model, data, q[k], arm.palm_id, pin.LOCAL_WORLD_ALIGNED)[
+            rows
+        ]
         # palm velocity of the rigid object: c_dot = Pd + omega x r
         palm_velocity = np.array([pd[0] - omega * r[1], pd[1] + omega * r[0], omega])
         qd = np.linalg.solve(jac, palm_velocity)
@@ -73,7 +75,7 @@ def full_coordinate_solve(system: BimanualSystem, p, pd, tau):
         row = 9 + 3 * k
         matrix[row : row + 3, i_q : i_q + 3] = jac
         matrix[row : row + 3, 6:9] = -np.array([[1, 0, -r[1]], [0, 1, r[0]], [0, 0, 1]])
-        rhs[row : row + 3] = -drift + np.array([-omega**2 * r[0], -omega**2 * r[1], 0.0])
+        rhs[row : row + 3] = -drift + np.array([-(omega**2) * r[0], -(omega**2) * r[1], 0.0])
     solution = np.linalg.solve(matrix, rhs)
     pdd = solution[6:9]
     palm_wrenches = [solution[9:12], solution[12:15]]
@@ -148,7 +150,9 @@ def test_massless_gantries_have_identity_gamma(tmp_path):
 def test_system_json_round_trip(system, tmp_path):
     path = system.save(tmp_path / "run")
     again = BimanualSystem.from_json(path)
-    assert again.describe({"left": "l", "right": "r"}) == system.describe({"left": "l", "right": "r"})
+    assert again.describe({"left": "l", "right": "r"}) == system.describe(
+        {"left": "l", "right": "r"}
+    )
     p, pd, tau = next(random_states(1))
     assert np.allclose(again.forward_dynamics(p, pd, tau), system.forward_dynamics(p, pd, tau))
     description = json.loads(path.read_text())
@@ -156,7 +160,9 @@ def test_system_json_round_trip(system, tmp_path):
 
 
 def test_unreachable_pose_names_arm_and_distance(system):
-    with pytest.raises(UnreachablePoseError, match=r"out of reach of the (left|right) arm.*m beyond"):
+    with pytest.raises(
+        UnreachablePoseError, match=r"out of reach of the (left|right) arm.*m beyond"
+    ):
         system.ik([0.0, 0.9, 0.0])
 
 
@@ -200,6 +206,8 @@ def test_malformed_urdf(system, tmp_path):
 def test_non_planar_chain_is_rejected(system, tmp_path):
     path = system.save(tmp_path)
     urdf = tmp_path / "left_arm.urdf"
-    urdf.write_text(urdf.read_text().replace('<axis xyz="0.0 0.0 1.0"/>', '<axis xyz="1.0 0.0 0.0"/>', 1))
+    urdf.write_text(
+        urdf.read_text().replace('<axis xyz="0.0 0.0 1.0"/>', '<axis xyz="1.0 0.0 0.0"/>', 1)
+    )
     with pytest.raises(ModelError, match="horizontal plane"):
         BimanualSystem.from_json(path)

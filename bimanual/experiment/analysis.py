@@ -116,7 +116,9 @@ def crossing_times(t: np.ndarray, speed: np.ndarray, threshold: float) -> tuple[
     return float(onset), float(offset)
 
 
-def significant_components(trial: Trial, pose: np.ndarray, motion: str | None, options: AnalysisOptions) -> list[int]:
+def significant_components(
+    trial: Trial, pose: np.ndarray, motion: str | None, options: AnalysisOptions
+) -> list[int]:
     """Components with a non-zero prescribed amplitude (or a large measured one)."""
     if motion:
         start, goal = (target_pose(k) for k in motion.split("-"))
@@ -125,16 +127,25 @@ def significant_components(trial: Trial, pose: np.ndarray, motion: str | None, o
         amplitude = np.abs(pose[-1] - pose[0])
         chosen = [j for j in range(3) if amplitude[j] > options.amplitude_threshold[j]]
     if not chosen:
-        raise TrialError(f"{trial.file}: no significant motion (no component moves beyond its threshold)")
+        raise TrialError(
+            f"{trial.file}: no significant motion (no component moves beyond its threshold)"
+        )
     return chosen
 
 
-def analyze_trial(trial: Trial, motion: str | None = None, options: AnalysisOptions | None = None) -> TrialResult:
+def analyze_trial(
+    trial: Trial, motion: str | None = None, options: AnalysisOptions | None = None
+) -> TrialResult:
     """Every measure of one trial (see the module docstring)."""
     options = options or AnalysisOptions()
     rate = trial.rate_hz
     dt = 1.0 / rate
-    filtering = dict(rate_hz=rate, cutoff_hz=options.cutoff_hz, order=options.order, zero_phase=options.zero_phase)
+    filtering = dict(
+        rate_hz=rate,
+        cutoff_hz=options.cutoff_hz,
+        order=options.order,
+        zero_phase=options.zero_phase,
+    )
     if trial.encoders is not None:
         pose = Manipulandum().pose(low_pass(trial.encoders, **filtering))
     else:
@@ -143,17 +154,24 @@ def analyze_trial(trial: Trial, motion: str | None = None, options: AnalysisOpti
     chosen = significant_components(trial, pose, motion, options)
     onsets, offsets = {}, {}
     for j in chosen:
-        onsets[COMPONENTS[j]], offsets[COMPONENTS[j]] = crossing_times(trial.t, np.abs(velocity[:, j]), options.threshold)
+        onsets[COMPONENTS[j]], offsets[COMPONENTS[j]] = crossing_times(
+            trial.t, np.abs(velocity[:, j]), options.threshold
+        )
     t0, tf = min(onsets.values()), max(offsets.values())
     tau = np.linspace(0.0, 1.0, options.points)
     times = t0 + tau * (tf - t0)
     at = lambda values: np.interp(times, trial.t, values)  # noqa: E731
-    start, end = np.array([at(pose[:, j])[0] for j in range(3)]), np.array([at(pose[:, j])[-1] for j in range(3)])
+    start, end = (
+        np.array([at(pose[:, j])[0] for j in range(3)]),
+        np.array([at(pose[:, j])[-1] for j in range(3)]),
+    )
     normalized_velocity = {}
     for j in chosen:
         amplitude = end[j] - start[j]
         if abs(amplitude) < 1e-9:
-            raise TrialError(f"{trial.file}: component {COMPONENTS[j]} does not move between onset and offset")
+            raise TrialError(
+                f"{trial.file}: component {COMPONENTS[j]} does not move between onset and offset"
+            )
         normalized_velocity[COMPONENTS[j]] = at(velocity[:, j]) * (tf - t0) / amplitude
     inside = (trial.t >= t0) & (trial.t <= tf)
     path = np.vstack([start[:2], pose[inside, :2], end[:2]])
@@ -173,7 +191,9 @@ def analyze_trial(trial: Trial, motion: str | None = None, options: AnalysisOpti
         offset=tf,
         radius_of_curvature=signed_radius_of_curvature(path),
         path_deviation_max=max_perpendicular_deviation(path),
-        normalized_peak_velocity=max(float(np.max(np.abs(v))) for v in normalized_velocity.values()),
+        normalized_peak_velocity=max(
+            float(np.max(np.abs(v))) for v in normalized_velocity.values()
+        ),
         fint_peak=fint_peak,
         normalized_time=tau,
         normalized_path=np.column_stack([at(pose[:, 0]), at(pose[:, 1])]),
@@ -220,7 +240,11 @@ class AnalysisResult:
 
     @property
     def sd_path(self) -> np.ndarray:
-        return self._stack(lambda r: r.normalized_path).std(axis=0, ddof=1) if len(self.trials) > 1 else np.zeros_like(self.mean_path)
+        return (
+            self._stack(lambda r: r.normalized_path).std(axis=0, ddof=1)
+            if len(self.trials) > 1
+            else np.zeros_like(self.mean_path)
+        )
 
     @property
     def normalized_velocity(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -229,7 +253,10 @@ class AnalysisResult:
         out = {}
         for name in names:
             stack = self._stack(lambda r, name=name: r.normalized_velocity[name])
-            out[name] = (stack.mean(axis=0), stack.std(axis=0, ddof=1) if len(stack) > 1 else np.zeros(stack.shape[1]))
+            out[name] = (
+                stack.mean(axis=0),
+                stack.std(axis=0, ddof=1) if len(stack) > 1 else np.zeros(stack.shape[1]),
+            )
         return out
 
     def force_profiles(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -238,20 +265,31 @@ class AnalysisResult:
         for name in ("fint", "fn_left", "fn_right"):
             if with_forces:
                 stack = np.array([r.normalized_forces[name] for r in with_forces])
-                out[name] = (stack.mean(axis=0), stack.std(axis=0, ddof=1) if len(stack) > 1 else np.zeros(stack.shape[1]))
+                out[name] = (
+                    stack.mean(axis=0),
+                    stack.std(axis=0, ddof=1) if len(stack) > 1 else np.zeros(stack.shape[1]),
+                )
         return out
 
     def curvature_table(self) -> dict[str, dict[str, dict[str, float | None]]]:
         """Radius of curvature by subject and motion, mean and SD (the shape of Table 1)."""
         table: dict[str, dict[str, list]] = {}
         for r in self.trials:
-            table.setdefault(self.motion or "all", {}).setdefault(r.subject, []).append(r.radius_of_curvature)
+            table.setdefault(self.motion or "all", {}).setdefault(r.subject, []).append(
+                r.radius_of_curvature
+            )
         return {m: {s: _mean_sd(v) for s, v in row.items()} for m, row in table.items()}
 
     def summary(self) -> dict[str, Any]:
         measures = {
             key: _mean_sd([row[key] for row in self.table])
-            for key in ("radius_of_curvature_m", "duration_s", "normalized_peak_velocity", "path_deviation_max_m", "fint_peak_N")
+            for key in (
+                "radius_of_curvature_m",
+                "duration_s",
+                "normalized_peak_velocity",
+                "path_deviation_max_m",
+                "fint_peak_N",
+            )
         }
         options = asdict(self.options)
         options["handle"] = self.options.handle.to_dict()
@@ -278,7 +316,9 @@ class AnalysisResult:
             writer.writeheader()
             for row in self.table:
                 writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
-        (out_dir / "summary.json").write_text(json.dumps(self.summary(), indent=2, default=_json) + "\n")
+        (out_dir / "summary.json").write_text(
+            json.dumps(self.summary(), indent=2, default=_json) + "\n"
+        )
         if self.trials:
             save_analysis_figures(self, out_dir)
         return out_dir
@@ -298,7 +338,10 @@ def _json(value: Any) -> Any:
 
 
 def analyze(
-    trials: Trials | list[Trial], motion: str | None = None, options: AnalysisOptions | None = None, **option_values: Any
+    trials: Trials | list[Trial],
+    motion: str | None = None,
+    options: AnalysisOptions | None = None,
+    **option_values: Any,
 ) -> AnalysisResult:
     """Analyse a batch of trials of one motion (``"A-B"`` between targets, or ``None``).
 

@@ -19,9 +19,23 @@ def paths_figure(result):
     ax.plot(mean[:, 0], mean[:, 1], "k-", lw=2, label=f"mean of {len(result.trials)} trials")
     chord = mean[-1] - mean[0]
     if abs(chord[0]) >= abs(chord[1]):  # band across the direction of travel
-        ax.fill_between(mean[:, 0], mean[:, 1] - sd[:, 1], mean[:, 1] + sd[:, 1], color="tab:blue", alpha=0.25, label="± SD (y)")
+        ax.fill_between(
+            mean[:, 0],
+            mean[:, 1] - sd[:, 1],
+            mean[:, 1] + sd[:, 1],
+            color="tab:blue",
+            alpha=0.25,
+            label="± SD (y)",
+        )
     else:
-        ax.fill_betweenx(mean[:, 1], mean[:, 0] - sd[:, 0], mean[:, 0] + sd[:, 0], color="tab:blue", alpha=0.25, label="± SD (x)")
+        ax.fill_betweenx(
+            mean[:, 1],
+            mean[:, 0] - sd[:, 0],
+            mean[:, 0] + sd[:, 0],
+            color="tab:blue",
+            alpha=0.25,
+            label="± SD (x)",
+        )
     ax.set(xlabel="x [m]", ylabel="y [m]", title=f"Paths {result.motion or ''}".strip())
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
@@ -38,10 +52,16 @@ def velocity_figure(result):
     """Normalised velocity profiles (eq. 5), mean ± SD, against minimum jerk."""
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     tau = result.normalized_time
-    for (name, (mean, sd)), colour in zip(result.normalized_velocity.items(), ("tab:blue", "tab:red", "tab:green")):
+    for (name, (mean, sd)), colour in zip(
+        result.normalized_velocity.items(), ("tab:blue", "tab:red", "tab:green")
+    ):
         _band(ax, tau, mean, sd, f"d{name}/dtau", colour)
     ax.plot(tau, 30 * tau**2 - 60 * tau**3 + 30 * tau**4, "k--", lw=1, label="minimum jerk")
-    ax.set(xlabel="normalised time", ylabel="normalised velocity", title="Velocity profiles (mean ± SD)")
+    ax.set(
+        xlabel="normalised time",
+        ylabel="normalised velocity",
+        title="Velocity profiles (mean ± SD)",
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return fig
@@ -68,7 +88,11 @@ def forces_figure(result):
     return fig
 
 
-ANALYSIS_FIGURES = {"paths.png": paths_figure, "velocity.png": velocity_figure, "forces.png": forces_figure}
+ANALYSIS_FIGURES = {
+    "paths.png": paths_figure,
+    "velocity.png": velocity_figure,
+    "forces.png": forces_figure,
+}
 
 
 def analysis_figures(result, out_dir: str | Path | None = None) -> dict[str, object]:

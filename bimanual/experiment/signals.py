@@ -33,7 +33,9 @@ def low_pass(
 ) -> np.ndarray:
     """Butterworth low-pass along axis 0 (samples)."""
     if not 0 < cutoff_hz < rate_hz / 2:
-        raise ValueError(f"cutoff {cutoff_hz} Hz must lie between 0 and the Nyquist frequency {rate_hz / 2} Hz")
+        raise ValueError(
+            f"cutoff {cutoff_hz} Hz must lie between 0 and the Nyquist frequency {rate_hz / 2} Hz"
+        )
     b, a = butter(order, cutoff_hz / (rate_hz / 2))
     if zero_phase:
         return filtfilt(b, a, signal, axis=0)

@@ -53,7 +53,10 @@ def _minimum_jerk(s: np.ndarray) -> np.ndarray:
 def _sensor_readings(forces: dict[str, np.ndarray], handle) -> dict[str, np.ndarray]:
     """Sensor-frame readings that :func:`~bimanual.experiment.trials.palm_forces` inverts."""
     out = {}
-    for side, origin, sign in (("left", handle.sensor_left, 1.0), ("right", handle.sensor_right, -1.0)):
+    for side, origin, sign in (
+        ("left", handle.sensor_left, 1.0),
+        ("right", handle.sensor_right, -1.0),
+    ):
         contact = np.array([-sign * handle.width / 2, 0.0])
         offset = np.asarray(origin) - contact
         fn, ft, fz, mz = (forces[f"{k}_{side}"] for k in ("fn", "ft", "fz", "mz"))
@@ -90,9 +93,13 @@ def simulate_trials(
     palm = solution.forces.columns()
     truth, paths = [], []
     for k in range(trials):
-        duration = solution.task.duration * float(np.clip(1 + rng.normal(0, noise.duration_sd), 0.7, 1.3))
+        duration = solution.task.duration * float(
+            np.clip(1 + rng.normal(0, noise.duration_sd), 0.7, 1.3)
+        )
         amplitude = float(rng.normal(1.0, noise.amplitude_sd))
-        endpoint = np.r_[np.asarray(noise.endpoint_bias_m) + rng.normal(0, noise.endpoint_sd_m, 2), 0.0]
+        endpoint = np.r_[
+            np.asarray(noise.endpoint_bias_m) + rng.normal(0, noise.endpoint_sd_m, 2), 0.0
+        ]
         rest_before, rest_after = rng.uniform(*noise.rest_s, size=2)
         t = np.arange(0.0, rest_before + duration + rest_after, 1.0 / noise.rate_hz)
         s = np.clip((t - rest_before) / duration, 0.0, 1.0)
@@ -103,7 +110,9 @@ def simulate_trials(
         columns = {"t": t}
         if kinematics == "encoders":
             encoders = manipulandum.encoders(pose)
-            encoders = np.round(encoders / noise.encoder_resolution_rad) * noise.encoder_resolution_rad
+            encoders = (
+                np.round(encoders / noise.encoder_resolution_rad) * noise.encoder_resolution_rad
+            )
             columns.update({f"q{j + 1}": encoders[:, j] for j in range(3)})
         else:
             noisy = pose + rng.normal(0, 1, pose.shape) * np.asarray(noise.pose_noise)
@@ -117,13 +126,27 @@ def simulate_trials(
         table = np.column_stack([columns[c] for c in header])
         np.savetxt(path, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
         paths.append(path)
-        truth.append({
-            "file": path.name, "duration_s": duration, "amplitude": amplitude,
-            "endpoint_offset_m": endpoint[:2].tolist(), "movement_onset_s": float(rest_before),
-            "movement_offset_s": float(rest_before + duration),
-        })
-    (out_dir / "truth.json").write_text(json.dumps({
-        "motion": solution.task.name, "seed": seed, "kinematics": kinematics, "noise": asdict(noise),
-        "trials": truth,
-    }, indent=2) + "\n")
+        truth.append(
+            {
+                "file": path.name,
+                "duration_s": duration,
+                "amplitude": amplitude,
+                "endpoint_offset_m": endpoint[:2].tolist(),
+                "movement_onset_s": float(rest_before),
+                "movement_offset_s": float(rest_before + duration),
+            }
+        )
+    (out_dir / "truth.json").write_text(
+        json.dumps(
+            {
+                "motion": solution.task.name,
+                "seed": seed,
+                "kinematics": kinematics,
+                "noise": asdict(noise),
+                "trials": truth,
+            },
+            indent=2,
+        )
+        + "\n"
+    )
     return paths

@@ -25,7 +25,8 @@ from ..handle import Handle
 from ..resources import urdf_path
 
 SENSOR_COLUMNS = {
-    side: [f"f{side[0]}_{a}" for a in "xyz"] + [f"m{side[0]}_{a}" for a in "xyz"] for side in ("left", "right")
+    side: [f"f{side[0]}_{a}" for a in "xyz"] + [f"m{side[0]}_{a}" for a in "xyz"]
+    for side in ("left", "right")
 }
 # the manipulandum stands in front of the subject, its first link pointing at the subject
 MANIPULANDUM_BASE = (0.0, 0.95, -math.pi / 2)
@@ -126,7 +127,9 @@ def _read_columns(path: Path) -> dict[str, np.ndarray]:
             try:
                 columns[name][r - 2] = float(text) if text.strip() else math.nan
             except ValueError:
-                raise TrialError(f"{path}: column {name!r}, row {r}: {text!r} is not a number") from None
+                raise TrialError(
+                    f"{path}: column {name!r}, row {r}: {text!r} is not a number"
+                ) from None
     return columns
 
 
@@ -139,7 +142,9 @@ def _check_numbers(path: Path, columns: dict[str, np.ndarray], names: list[str])
 
 def _check_time(path: Path, t: np.ndarray, minimum: int) -> None:
     if t.size < minimum:
-        raise TrialError(f"{path}: {t.size} samples, too short for the filter (needs at least {minimum})")
+        raise TrialError(
+            f"{path}: {t.size} samples, too short for the filter (needs at least {minimum})"
+        )
     steps = np.diff(t)
     bad = np.flatnonzero(steps <= 0)
     if bad.size:
@@ -153,7 +158,9 @@ def _check_time(path: Path, t: np.ndarray, minimum: int) -> None:
         )
 
 
-def read_trial(path: str | Path, subject: str | None = None, manipulandum: Manipulandum | None = None) -> Trial:
+def read_trial(
+    path: str | Path, subject: str | None = None, manipulandum: Manipulandum | None = None
+) -> Trial:
     """Read and check one trial file; a bad file raises :class:`TrialError` naming it."""
     from .signals import minimum_samples
 
@@ -176,7 +183,9 @@ def read_trial(path: str | Path, subject: str | None = None, manipulandum: Manip
             raise TrialError(f"{path}: missing column(s) {', '.join(missing)} of the {side} sensor")
     if len(sides) == 1:
         raise TrialError(f"{path}: forces of the {sides[0]} sensor only; both sensors are needed")
-    _check_numbers(path, columns, ["t"] + kinematics + [c for s in sides for c in SENSOR_COLUMNS[s]])
+    _check_numbers(
+        path, columns, ["t"] + kinematics + [c for s in sides for c in SENSOR_COLUMNS[s]]
+    )
     _check_time(path, columns["t"], minimum_samples() + 10)
     values = np.column_stack([columns[c] for c in kinematics])
     if kinematics[0] == "q1":
@@ -213,7 +222,9 @@ def load_trials(*patterns: str | Path, strict: bool = False) -> Trials:
     return trials
 
 
-def palm_forces(sensors: dict[str, np.ndarray], pose: np.ndarray, handle: Handle) -> dict[str, np.ndarray]:
+def palm_forces(
+    sensors: dict[str, np.ndarray], pose: np.ndarray, handle: Handle
+) -> dict[str, np.ndarray]:
     """Palm components ``fn, ft, fz, mz`` per palm and ``fint`` from the sensor readings.
 
     The sensor frame shares the palm frame's axes: ``fn = f_x``; ``ft`` is along the object's
@@ -222,7 +233,8 @@ def palm_forces(sensors: dict[str, np.ndarray], pose: np.ndarray, handle: Handle
     """
     out = {}
     for side, sensor_origin, sign in (
-        ("left", handle.sensor_left, 1.0), ("right", handle.sensor_right, -1.0)
+        ("left", handle.sensor_left, 1.0),
+        ("right", handle.sensor_right, -1.0),
     ):
         reading = sensors[side]
         contact = np.array([-sign * handle.width / 2, 0.0])
