@@ -1,8 +1,8 @@
 """bimanual: two arms moving an object held between their open palms.
 
-Data flow: URDF/TOML models -> :class:`BimanualSystem` -> optimal control (:func:`solve`),
-per-instant force distribution (:func:`distribute`) or experiment analysis
-(:mod:`bimanual.experiment`) -> solutions -> files and figures.
+Data flow: URDF/TOML models -> `BimanualSystem` -> optimal control (`solve`),
+per-instant force distribution (`distribute`) or experiment analysis
+(`bimanual.experiment`) -> solutions -> files and figures.
 """
 
 from . import experiment

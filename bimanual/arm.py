@@ -247,7 +247,7 @@ class Arm:
     def ik(self, palm_pose, what: str = "pose", check_limits: bool = True) -> np.ndarray:
         """Joint angles [rad or m] that put the palm at ``palm_pose``, checked.
 
-        Raises :class:`UnreachablePoseError` naming the arm, and by how much the pose is out of
+        Raises `UnreachablePoseError` naming the arm, and by how much the pose is out of
         reach or which joint limit it passes.
         """
         palm_pose = np.asarray(palm_pose, dtype=float).ravel()
@@ -287,7 +287,7 @@ class Arm:
         return q
 
     def check_limits(self, q: np.ndarray, what: str = "pose", tolerance: float = 1e-9) -> None:
-        """Raise :class:`UnreachablePoseError` if ``q`` passes a joint limit of the URDF."""
+        """Raise `UnreachablePoseError` if ``q`` passes a joint limit of the URDF."""
         for i in range(self.nq):
             name = self.model.names[i + 1]
             if q[i] < self.lower[i] - tolerance or q[i] > self.upper[i] + tolerance:

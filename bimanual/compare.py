@@ -1,7 +1,7 @@
 """Local versus global: per-instant QPs on the trajectory of the optimal control solution.
 
-The global solution (:func:`bimanual.ocp.solve`) fixes the object's trajectory; the per-instant
-QPs (:func:`bimanual.distribution.distribute`) then pick the palm forces instant by instant on
+The global solution (`bimanual.ocp.solve`) fixes the object's trajectory; the per-instant
+QPs (`bimanual.distribution.distribute`) then pick the palm forces instant by instant on
 that same trajectory. Their difference in interaction force, and the torque-change cost
 ``1/2 integral |taudot|^2 dt`` of the local torques (forward differences between instants)
 beside the global optimum, show what point-wise load sharing gives up.

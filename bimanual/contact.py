@@ -116,7 +116,7 @@ class ContactForces:
 
     @classmethod
     def from_columns(cls, matrix, mu: float, palm_half_width: float) -> ContactForces:
-        """From an array whose last axis holds the 9 :data:`PALM_COLUMNS` in order."""
+        """From an array whose last axis holds the 9 `PALM_COLUMNS` in order."""
         matrix = np.asarray(matrix, dtype=float)
         columns = {name: matrix[..., i] for i, name in enumerate(PALM_COLUMNS)}
         return cls(**columns, mu=mu, palm_half_width=palm_half_width)

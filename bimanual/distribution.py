@@ -65,7 +65,7 @@ class Trajectory:
 
 
 def as_trajectory(source: Any) -> Trajectory:
-    """A :class:`Trajectory` from a Solution, a trial's kinematics, a dict or a Trajectory."""
+    """A `Trajectory` from a Solution, a trial's kinematics, a dict or a Trajectory."""
     if isinstance(source, Trajectory):
         return source
     if isinstance(source, dict):
@@ -415,7 +415,7 @@ def distribute(
 
     Args:
         system: the arms and the object.
-        trajectory: a :class:`~bimanual.solution.Solution`, a :class:`Trajectory`, a trial's
+        trajectory: a `Solution`, a `Trajectory`, a trial's
             kinematics or a dict of ``t, p, pd, pdd``.
         objective: ``"min_torque"``, ``"min_fint"`` or ``"min_torque_fint"``.
         facets: number ``k`` of facets of each friction polyhedron (>= 4; default 16).

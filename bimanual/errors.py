@@ -1,7 +1,7 @@
 """The toolkit's errors: one base class and a few children whose messages name the input.
 
-The command line turns :class:`InputError` (and its children) into exit status 2 and
-:class:`ProblemError` (and its children) into exit status 3, printing only the message.
+The command line turns `InputError` (and its children) into exit status 2 and
+`ProblemError` (and its children) into exit status 3, printing only the message.
 """
 
 from __future__ import annotations

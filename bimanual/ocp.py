@@ -15,8 +15,8 @@ steps), the running cost ``integral of L dt`` together with the state. The probl
 ``tau_start`` and ``tau_goal`` are the static grips with the task's end values of squeeze,
 shear and twist; with zero velocity they also give zero acceleration at both ends.
 
-Following Crocoddyl, :class:`IntervalModel` holds one interval (dynamics, cost, constraints)
-and :class:`ShootingProblem` strings ``N`` of them together with ``Function.map``. The NLP of
+Following Crocoddyl, `IntervalModel` holds one interval (dynamics, cost, constraints)
+and `ShootingProblem` strings ``N`` of them together with ``Function.map``. The NLP of
 a given system, cost and ``N`` is built once and reused for other tasks (start, goal, duration
 and end forces enter as bounds and parameters). With ``compile=True`` the NLP's derivatives are
 generated as C code, compiled once and cached on disk.
@@ -67,7 +67,7 @@ class OcpOptions:
         nodes: number of shooting intervals ``N`` (>= 10).
         solver: ``"ipopt"`` or ``"fatrop"``.
         substeps: RK4 steps per interval; ``None`` picks the fewest that keep each step at
-            most :data:`MAX_STEP` seconds long.
+            most `MAX_STEP` seconds long.
         fn_min: lower bound of each palm's normal force [N].
         cop_limit: keep the centre of pressure on the palm, ``|mz| <= a fn``.
         joint_limits: keep the URDF joint limits.
@@ -116,7 +116,7 @@ class IntervalModel:
     Functions:
         ``step(x, u, h, w) -> (x_next, cost)``: RK4 over the interval of length ``h`` [s] with
         cost weights ``w``;
-        ``path(x) -> g``: path constraint values at a node, bounded by :attr:`path_bounds`.
+        ``path(x) -> g``: path constraint values at a node, bounded by `path_bounds`.
     """
 
     def __init__(self, system: BimanualSystem, weights: dict[str, float], options: OcpOptions):
@@ -429,7 +429,7 @@ def shooting_problem(
 def end_states(system: BimanualSystem, task: Task) -> tuple[np.ndarray, np.ndarray]:
     """States ``[p, 0, tau]`` at both ends, with the static grip of the task's end forces.
 
-    Raises :class:`InfeasibleProblemError` when an end grip is outside a friction cone or puts
+    Raises `InfeasibleProblemError` when an end grip is outside a friction cone or puts
     the centre of pressure off the palm.
     """
     states = []
@@ -505,15 +505,15 @@ def solve(
         system: the two arms and the object.
         task: start, goal, duration and the internal forces at both ends.
         cost: a cost name, a weighted sum such as ``"torque_change+0.1*min_jerk"``, or a dict
-            (see :mod:`bimanual.costs`); default the paper's minimum torque-change.
+            (see `bimanual.costs`); default the paper's minimum torque-change.
         nodes: number of shooting intervals ``N``.
         solver: ``"ipopt"`` or ``"fatrop"``.
         warm_start: a previous solution to start from (resampled to ``nodes``).
         options: all options at once; ``option_values`` override single fields.
 
     Returns:
-        A checked :class:`~bimanual.solution.Solution`; ``status`` is ``"solved"`` only when the
-        solver converged and every check of :data:`~bimanual.solution.TOLERANCES` holds.
+        A checked `Solution`; ``status`` is ``"solved"`` only when the
+        solver converged and every check of `TOLERANCES` holds.
 
     Raises:
         InputError: bad task or options, unreachable start or goal (before any solve).

@@ -1,6 +1,6 @@
 """Paper-style figures of solutions (Fig. 8, 12, 13, 14 of the paper), written as PNG files.
 
-Every function returns the matplotlib figure; :func:`save_solution_figures` writes them all.
+Every function returns the matplotlib figure; `save_solution_figures` writes them all.
 """
 
 from __future__ import annotations
@@ -125,7 +125,7 @@ SOLUTION_FIGURES = {
 
 
 def save_solution_figures(solution: Solution, out_dir: str | Path) -> list[Path]:
-    """Write every figure of :data:`SOLUTION_FIGURES` into ``out_dir``."""
+    """Write every figure of `SOLUTION_FIGURES` into ``out_dir``."""
     figures = plot_solution(solution, out_dir)
     for fig in figures.values():
         plt.close(fig)

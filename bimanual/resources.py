@@ -1,7 +1,7 @@
 """Where the shipped data live, and how TOML files are read.
 
 The repository keeps ``urdf/`` and ``models/`` at its top level; a wheel installs them as
-``bimanual/data/urdf`` and ``bimanual/data/models``. :func:`data_dir` finds either.
+``bimanual/data/urdf`` and ``bimanual/data/models``. `data_dir` finds either.
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ def model_path(name: str) -> Path:
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file; a missing or malformed file is an :class:`InputError` naming it."""
+    """Read a TOML file; a missing or malformed file is an `InputError` naming it."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: file not found")

@@ -1,11 +1,11 @@
 """A predicted movement: trajectory, torques, palm forces, the checks it passed, and its files.
 
-A :class:`Solution` is plain data with its own checks (in the manner of qpsolvers' ``Solution``):
-:meth:`Solution.check` re-integrates the piecewise-constant controls with SciPy's DOP853 and
+A `Solution` is plain data with its own checks (in the manner of qpsolvers' ``Solution``):
+`Solution.check` re-integrates the piecewise-constant controls with SciPy's DOP853 and
 evaluates the exact friction cones, centre-of-pressure limits, joint limits and boundary
 conditions on the result. Files (contracts):
 
-- ``solution.csv``: one row per node, columns :data:`CSV_COLUMNS`;
+- ``solution.csv``: one row per node, columns `CSV_COLUMNS`;
 - ``summary.json``: status, timings and the measures of the movement;
 - ``system.json`` and the URDF copies, so that ``--system DIR/system.json`` reproduces it.
 """
@@ -169,7 +169,7 @@ class Solution:
         return float(min(margins))
 
     def check(self, fn_min: float = 0.0, cop_limit: bool = True) -> dict[str, Check]:
-        """Evaluate every check of :data:`TOLERANCES`; returns them by name."""
+        """Evaluate every check of `TOLERANCES`; returns them by name."""
         f = self.forces
         values = {
             "dynamics_residual": self.dynamics_residual(),
@@ -256,7 +256,7 @@ class Solution:
     # -- files ---------------------------------------------------------------------------------
 
     def table(self) -> np.ndarray:
-        """The ``solution.csv`` rows as an array (columns :data:`CSV_COLUMNS`)."""
+        """The ``solution.csv`` rows as an array (columns `CSV_COLUMNS`)."""
         palm = np.column_stack([c for c in self.forces.columns().values()])
         return np.column_stack(
             [
@@ -304,7 +304,7 @@ class Solution:
 
     @classmethod
     def load(cls, result_dir: str | Path) -> Solution:
-        """Read a result folder written by :meth:`save` (``solution.csv`` and ``system.json``)."""
+        """Read a result folder written by `save` (``solution.csv`` and ``system.json``)."""
         result_dir = Path(result_dir)
         for name in ("solution.csv", "system.json"):
             if not (result_dir / name).is_file():

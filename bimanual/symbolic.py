@@ -1,7 +1,7 @@
 """Pinocchio models evaluated with CasADi symbols.
 
 The ``pin`` wheel on PyPI has no ``pinocchio.casadi``. This module evaluates a
-:class:`pinocchio.Model` with CasADi ``SX`` symbols by spatial algebra over the model's own
+`pinocchio.Model` with CasADi ``SX`` symbols by spatial algebra over the model's own
 joints, placements and inertias (Featherstone's recursive Newton-Euler algorithm), in
 Pinocchio's conventions:
 
@@ -12,9 +12,9 @@ Pinocchio's conventions:
 
 Supported joints: every 1-DoF revolute (``RX``, ``RY``, ``RZ``, ``RevoluteUnaligned``) and
 prismatic (``PX``, ``PY``, ``PZ``, ``PrismaticUnaligned``) joint; fixed joints are frames.
-Any other joint is a :class:`~bimanual.errors.ModelError` naming it.
+Any other joint is a `ModelError` naming it.
 
-When ``pinocchio.casadi`` imports (a conda-forge install), :func:`symbolic_model` returns
+When ``pinocchio.casadi`` imports (a conda-forge install), `symbolic_model` returns
 a wrapper around it instead; both expose the same methods.
 """
 
@@ -97,7 +97,7 @@ def _force_act(rotation, translation, force, torque):
 
 
 class SymbolicModel:
-    """A :class:`pinocchio.Model` whose algorithms take and return CasADi ``SX`` expressions.
+    """A `pinocchio.Model` whose algorithms take and return CasADi ``SX`` expressions.
 
     Only serial and tree models of 1-DoF joints are supported (see module docstring).
     ``nq == nv`` for them, so ``q``, ``v`` and ``a`` are all ``(nv, 1)`` column vectors.
@@ -133,7 +133,7 @@ class SymbolicModel:
     # -- kinematics ----------------------------------------------------------------------------
 
     def frame_id(self, name: str) -> int:
-        """Index of frame ``name``; :class:`FrameNotFound` lists the frames that exist."""
+        """Index of frame ``name``; `FrameNotFound` lists the frames that exist."""
         if not self.model.existFrame(name):
             raise FrameNotFound(name, self.model.name, [f.name for f in self.model.frames])
         return self.model.getFrameId(name)
@@ -320,7 +320,7 @@ class _PinocchioCasadiModel(SymbolicModel):
 
 
 def symbolic_model(model: pin.Model, prefer_pinocchio_casadi: bool = True) -> SymbolicModel:
-    """A :class:`SymbolicModel` of ``model``, backed by ``pinocchio.casadi`` where available."""
+    """A `SymbolicModel` of ``model``, backed by ``pinocchio.casadi`` where available."""
     if prefer_pinocchio_casadi:
         try:
             import pinocchio.casadi as cpin  # type: ignore[import-not-found]

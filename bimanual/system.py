@@ -67,7 +67,7 @@ class BimanualSystem:
     """Two arms, a handle, friction and gravity.
 
     Args:
-        left: the left arm (see :class:`~bimanual.arm.Arm`).
+        left: the left arm (see `Arm`).
         right: the right arm.
         handle: the object.
         mu: friction coefficient between palm and handle (>= 0).
@@ -115,9 +115,9 @@ class BimanualSystem:
         urdf_dir: str | Path | None = None,
         **kwargs: Any,
     ) -> BimanualSystem:
-        """Arms made for ``subject`` (a :class:`Subject` or a subject TOML file).
+        """Arms made for ``subject`` (a `Subject` or a subject TOML file).
 
-        The URDFs are written to ``urdf_dir`` (a temporary folder when omitted; :meth:`save`
+        The URDFs are written to ``urdf_dir`` (a temporary folder when omitted; `save`
         copies them next to ``system.json``). Shoulders sit at ``x = -+ d/2``, ``y = 0``, with
         ``d`` the subject's shoulder distance, arms pointing forward at ``q = 0``.
         """
@@ -352,7 +352,7 @@ class BimanualSystem:
     def ik(self, p, what: str = "pose") -> tuple[np.ndarray, np.ndarray]:
         """Joint angles of both arms for object pose ``p = [x, y, phi]``, checked.
 
-        Raises :class:`~bimanual.errors.UnreachablePoseError` naming the arm and the excess.
+        Raises `UnreachablePoseError` naming the arm and the excess.
         """
         p = _finite_vector(p, 3, what)
         poses = [np.array(self.palm_pose(p, side)).ravel() for side in SIDES]

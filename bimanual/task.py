@@ -32,7 +32,7 @@ def target_set() -> dict[str, Any]:
 
 
 def target_pose(target: int | str) -> np.ndarray:
-    """Pose ``[x, y, phi]`` of a shipped target; an unknown id is an :class:`InputError`."""
+    """Pose ``[x, y, phi]`` of a shipped target; an unknown id is an `InputError`."""
     targets = target_set()["targets"]
     key = str(target)
     if key not in targets:

@@ -36,7 +36,7 @@ class AnalysisOptions:
     """Choices of the pipeline; the defaults are the paper's.
 
     Attributes:
-        cutoff_hz: design cutoff of the Butterworth low-pass [Hz] (see :mod:`.signals`).
+        cutoff_hz: design cutoff of the Butterworth low-pass [Hz] (see `.signals`).
         order: its order.
         zero_phase: forward and backward (``filtfilt``) instead of causal.
         threshold: onset and offset at this fraction of each component's peak speed.
@@ -346,7 +346,7 @@ def analyze(
     """Analyse a batch of trials of one motion (``"A-B"`` between targets, or ``None``).
 
     Trials that cannot be analysed are listed in ``rejected`` with the reason; the others are
-    still analysed. Keyword arguments override fields of :class:`AnalysisOptions`.
+    still analysed. Keyword arguments override fields of `AnalysisOptions`.
     """
     if motion is not None:
         parts = motion.split("-")

@@ -51,7 +51,7 @@ def _minimum_jerk(s: np.ndarray) -> np.ndarray:
 
 
 def _sensor_readings(forces: dict[str, np.ndarray], handle) -> dict[str, np.ndarray]:
-    """Sensor-frame readings that :func:`~bimanual.experiment.trials.palm_forces` inverts."""
+    """Sensor-frame readings that `palm_forces` inverts."""
     out = {}
     for side, origin, sign in (
         ("left", handle.sensor_left, 1.0),
@@ -75,7 +75,7 @@ def simulate_trials(
     noise: NoiseModel | None = None,
     kinematics: str = "encoders",
 ) -> list[Path]:
-    """Write ``trials`` CSV files made from a model :class:`~bimanual.solution.Solution`.
+    """Write ``trials`` CSV files made from a model `Solution`.
 
     Files are ``out_dir/trial_001.csv`` ...; ``out_dir/truth.json`` records every draw.
     """

@@ -106,7 +106,7 @@ class Trial:
 
 
 class Trials(list):
-    """A list of :class:`Trial` with the files that could not be read in ``rejected``."""
+    """A list of `Trial` with the files that could not be read in ``rejected``."""
 
     def __init__(self, trials=(), rejected=()):
         super().__init__(trials)
@@ -161,7 +161,7 @@ def _check_time(path: Path, t: np.ndarray, minimum: int) -> None:
 def read_trial(
     path: str | Path, subject: str | None = None, manipulandum: Manipulandum | None = None
 ) -> Trial:
-    """Read and check one trial file; a bad file raises :class:`TrialError` naming it."""
+    """Read and check one trial file; a bad file raises `TrialError` naming it."""
     from .signals import minimum_samples
 
     path = Path(path)
