@@ -94,6 +94,7 @@ class QPData:
     tau_free: np.ndarray  # (n, 6)
     torque_map: np.ndarray  # (n, 6, 6): tau = tau_free + torque_map z
     friction_rows: np.ndarray  # indices of the facet rows in C
+    constant_rows: int  # the first rows of C, l, u are the same at every instant
 
 
 def wrench_maps(phi: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
@@ -179,6 +180,7 @@ def build_qps(
         if objective == "min_torque_fint":
             H = H + fint_weight * np.outer(selector, selector)
     C, lower, upper, friction = inequality_rows(system, facets, fn_min, cop_limit)
+    constant_rows = C.shape[0]
     C = np.broadcast_to(C, (n, *C.shape))
     lower, upper = np.broadcast_to(lower, (n, lower.size)), np.broadcast_to(upper, (n, upper.size))
     if torque_limits:
@@ -198,6 +200,7 @@ def build_qps(
         tau_free,
         torque_map,
         friction,
+        constant_rows,
     )
 
 
@@ -287,7 +290,7 @@ def _configure(qp) -> None:
     With ProxSuite's default ``eps_primal_inf`` some feasible instants of the default 1-3
     motion (cone and centre-of-pressure limits active together) came back as infeasible.
     """
-    qp.settings.eps_abs, qp.settings.eps_rel = 1e-9, 0.0
+    qp.settings.eps_abs, qp.settings.eps_rel = 1e-9, 0.0  # the checks ask for 1e-8
     qp.settings.eps_primal_inf = 1e-12
     qp.settings.max_iter = 1000  # an infeasible instant otherwise runs through 10,000 iterations
 
@@ -344,29 +347,25 @@ def solve_qps(data: QPData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     """Solve every instant with one ProxSuite QP object, updated and warm started.
 
     Consecutive instants of a trajectory start from the previous solution; an instant far from
-    the previous one starts from the equality-constrained guess. Every result is then checked
-    (equality residual, every inequality); one that fails is solved again cold, and if it still
-    fails, by the relaxed problem that measures the missing friction margin.
+    the previous one starts from the equality-constrained guess. This pass leaves out the rows
+    that change from instant to instant (torque limits). Every result is then checked (equality
+    residual, every inequality, torque limits included); one that fails is solved again cold
+    with all rows, and if it still fails, by the relaxed problem that measures the missing
+    friction margin.
 
     Returns ``z`` (n x 6), the status strings, the missing margins and the equality residuals.
     """
-    n, n_in = data.H.shape[0], data.C.shape[1]
+    n, n_in, m = data.H.shape[0], data.C.shape[1], data.constant_rows
     guesses = proxsuite.proxqp.InitialGuess
-    qp = proxsuite.proxqp.dense.QP(6, 3, n_in)
+    # the fast pass keeps only the rows that are the same at every instant (friction, normal
+    # force, centre of pressure); the torque limits are checked afterwards with the others
+    qp = proxsuite.proxqp.dense.QP(6, 3, m)
     _configure(qp)
-    qp.init(data.H[0], data.g[0], data.A[0], data.b[0], data.C[0], data.l[0], data.u[0])
+    qp.init(data.H[0], data.g[0], data.A[0], data.b[0], data.C[0, :m], data.l[0, :m], data.u[0, :m])
     z = np.zeros((n, 6))
     for k in range(n):
         if k > 0:
-            qp.update(
-                H=data.H[k],
-                g=data.g[k],
-                A=data.A[k],
-                b=data.b[k],
-                C=data.C[k],
-                l=data.l[k],
-                u=data.u[k],
-            )
+            qp.update(H=data.H[k], g=data.g[k], A=data.A[k], b=data.b[k])
         warm = _continues(data, k)
         qp.settings.initial_guess = (
             guesses.WARM_START_WITH_PREVIOUS_RESULT
