@@ -31,6 +31,7 @@ import math
 import os
 import shutil
 import subprocess
+import tempfile
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -389,20 +390,34 @@ def compiled_solver(nlp: dict, plugin: str, options: dict[str, Any], key: str) -
             logger.warning("no C compiler found: solving without compiled derivatives")
             return ca.nlpsol("ocp", plugin, nlp, options)
         library.parent.mkdir(parents=True, exist_ok=True)
-        source = library.with_suffix(".c")
-        ca.nlpsol("ocp", plugin, nlp, options).generate_dependencies(
-            source.name, {"with_header": False}
+        logger.warning(
+            "compiling the NLP once for this system, cost and N (about 30 s) into %s", library
         )
-        generated = Path(source.name)
-        shutil.move(str(generated), source)
-        partial = library.with_suffix(f".{os.getpid()}.so")
-        subprocess.run(
-            [compiler, "-fPIC", "-shared", "-O1", str(source), "-o", str(partial), "-lm"],
-            check=True,
-            capture_output=True,
-        )
-        partial.replace(library)
-        source.unlink(missing_ok=True)
+        with tempfile.TemporaryDirectory(dir=library.parent) as build:
+            previous = os.getcwd()
+            os.chdir(build)  # CasADi writes generated code into the working directory
+            try:
+                ca.nlpsol("ocp", plugin, nlp, options).generate_dependencies(
+                    "nlp.c", {"with_header": False}
+                )
+            finally:
+                os.chdir(previous)
+            partial = Path(build) / "nlp.so"
+            subprocess.run(
+                [
+                    compiler,
+                    "-fPIC",
+                    "-shared",
+                    "-O1",
+                    str(Path(build) / "nlp.c"),
+                    "-o",
+                    str(partial),
+                    "-lm",
+                ],
+                check=True,
+                capture_output=True,
+            )
+            partial.replace(library)  # atomic: a concurrent build never sees a half-written file
     return ca.nlpsol("ocp", plugin, str(library), options)
 
 
