@@ -73,14 +73,31 @@ def quadprog_solve(data):
     return out
 
 
+def _dense_csc(matrix: np.ndarray) -> sp.csc_matrix:
+    """A CSC matrix that keeps every entry, so that OSQP's updates see a fixed pattern."""
+    rows, cols = matrix.shape
+    indptr = np.arange(0, rows * cols + 1, rows)
+    indices = np.tile(np.arange(rows), cols)
+    return sp.csc_matrix((matrix.ravel(order="F"), indices, indptr), shape=matrix.shape)
+
+
+def _upper_csc(matrix: np.ndarray) -> sp.csc_matrix:
+    """The upper triangle of a square matrix as CSC, every entry kept (fixed pattern)."""
+    n = matrix.shape[0]
+    indices = np.concatenate([np.arange(j + 1) for j in range(n)])
+    columns = np.concatenate([np.full(j + 1, j) for j in range(n)])
+    indptr = np.r_[0, np.cumsum(np.arange(1, n + 1))]
+    return sp.csc_matrix((matrix[indices, columns], indices, indptr), shape=matrix.shape)
+
+
 def osqp_solve(data):
     import osqp
 
     out = np.zeros((len(data.H), 6))
     solver = None
     for k in range(len(data.H)):
-        P = sp.csc_matrix(np.triu(data.H[k]))
-        A = sp.csc_matrix(np.vstack([data.A[k], data.C[k]]))
+        P = _upper_csc(data.H[k])
+        A = _dense_csc(np.vstack([data.A[k], data.C[k]]))
         lower = np.r_[data.b[k], np.maximum(data.l[k], -1e30)]
         upper = np.r_[data.b[k], np.minimum(data.u[k], 1e30)]
         if solver is None:
@@ -98,7 +115,7 @@ def osqp_solve(data):
                 max_iter=20000,
             )
         else:
-            solver.update(q=data.g[k], l=lower, u=upper, Px=sp.triu(P).data, Ax=A.data)
+            solver.update(q=data.g[k], l=lower, u=upper, Px=P.data, Ax=A.data)
         out[k] = solver.solve().x
     return out
 
