@@ -333,14 +333,14 @@ def _relaxed(data: QPData, k: int) -> tuple[float, np.ndarray]:
     return float(max(qp.results.x[6], 0.0)), qp.results.x[:6].copy()
 
 
-def _continues(data: QPData, k: int) -> bool:
-    """Whether instant ``k`` is close to ``k - 1`` (a trajectory), so that warm starting helps."""
-    return (
-        k > 0
-        and float(np.abs(data.b[k] - data.b[k - 1]).max()) < 0.5
-        and float(np.abs(data.g[k] - data.g[k - 1]).max())
-        < 0.5 * (1.0 + float(np.abs(data.g[k - 1]).max()))
-    )
+def _continuing(data: QPData) -> np.ndarray:
+    """Which instants are close to the one before (a trajectory), so that warm starting helps."""
+    continuing = np.zeros(len(data.b), dtype=bool)
+    if len(data.b) > 1:
+        db = np.abs(np.diff(data.b, axis=0)).max(axis=1)
+        dg = np.abs(np.diff(data.g, axis=0)).max(axis=1)
+        continuing[1:] = (db < 0.5) & (dg < 0.5 * (1.0 + np.abs(data.g[:-1]).max(axis=1)))
+    return continuing
 
 
 def solve_qps(data: QPData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -363,17 +363,14 @@ def solve_qps(data: QPData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     _configure(qp)
     qp.init(data.H[0], data.g[0], data.A[0], data.b[0], data.C[0, :m], data.l[0, :m], data.u[0, :m])
     z = np.zeros((n, 6))
-    for k in range(n):
+    warm, cold = guesses.WARM_START_WITH_PREVIOUS_RESULT, guesses.EQUALITY_CONSTRAINED_INITIAL_GUESS
+    settings, results = qp.settings, qp.results
+    for k, continuing in enumerate(_continuing(data)):
         if k > 0:
             qp.update(H=data.H[k], g=data.g[k], A=data.A[k], b=data.b[k])
-        warm = _continues(data, k)
-        qp.settings.initial_guess = (
-            guesses.WARM_START_WITH_PREVIOUS_RESULT
-            if warm
-            else guesses.EQUALITY_CONSTRAINED_INITIAL_GUESS
-        )
+        settings.initial_guess = warm if continuing else cold
         qp.solve()
-        z[k] = qp.results.x
+        z[k] = results.x
     residuals, violations = _violations(z, data, np.arange(n))
     missing = np.zeros(n)
     for k in np.flatnonzero(~_accepted(residuals, violations)):
