@@ -135,3 +135,12 @@ def test_hessians_and_solvers_reach_the_same_optimum(system):
     reference = results["exact"].objective
     for sol in results.values():
         assert sol.objective == pytest.approx(reference, rel=1e-6)
+
+
+def test_a_solver_that_stops_early_is_reported_as_failed(system, tmp_path):
+    sol = solve(system, Task.between_targets(1, 3), nodes=20, compile=False, max_iterations=2)
+    assert sol.status == "failed"
+    assert "Maximum_Iterations_Exceeded" in sol.message and "failed check" in sol.message
+    sol.save(tmp_path / "run", figures=False)
+    summary = (tmp_path / "run" / "summary.json").read_text()
+    assert '"status": "failed"' in summary
