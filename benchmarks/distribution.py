@@ -1,7 +1,8 @@
 """QPs per second of the per-instant force distribution: ProxSuite against other QP solvers.
 
 The same QP data (the 101 instants of the default 1-3 solution, repeated, and random instants)
-are solved by ProxSuite as the toolkit does (one QP object, ``update`` and warm start), by
+are solved by ProxSuite as the toolkit does (one QP object, ``update`` and warm start along a
+trajectory, then the exact checks), by its solver loop alone, by
 ProxSuite rebuilt at every instant, by quadprog, OSQP, Clarabel, and by cvxpy compiled once with
 parameters (as a modelling-layer user would). Times are for the solves alone; the end-to-end line
 times :func:`bimanual.distribute` itself (building every instant's QP from the state included).
@@ -45,6 +46,21 @@ def proxsuite_updated(data):
             l=data.l[k],
             u=data.u[k],
         )
+        qp.solve()
+        out[k] = qp.results.x
+    return out
+
+
+def proxsuite_fast_pass(data):
+    """The solver loop of bimanual alone: constant rows, H, g, A, b updated, warm started."""
+    m = data.constant_rows
+    qp = proxsuite.proxqp.dense.QP(6, 3, m)
+    _configure(qp)
+    qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+    qp.init(data.H[0], data.g[0], data.A[0], data.b[0], data.C[0, :m], data.l[0, :m], data.u[0, :m])
+    out = np.zeros((len(data.H), 6))
+    for k in range(len(data.H)):
+        qp.update(H=data.H[k], g=data.g[k], A=data.A[k], b=data.b[k])
         qp.solve()
         out[k] = qp.results.x
     return out
@@ -171,6 +187,7 @@ def proxsuite_as_bimanual(data):
 
 SOLVERS = {
     "proxsuite as in bimanual": proxsuite_as_bimanual,
+    "proxsuite (solver loop alone)": proxsuite_fast_pass,
     "proxsuite (update, always warm)": proxsuite_updated,
     "proxsuite (rebuilt each instant)": proxsuite_rebuilt,
     "quadprog": quadprog_solve,

@@ -8,7 +8,9 @@ each instant of a trajectory ``(t, p, pd, pdd)`` the unknowns are the palm compo
   ``W_i(phi)`` maps palm components to the generalised force at ``P``;
 - friction, a conservative polyhedron of ``k`` facets inscribed in the exact cone, one vertex on
   the pure-weight direction (so a static hold meets the exact limit ``fn = fz / mu``):
-  ``ft cos(a_j) + fz sin(a_j) <= mu cos(pi / k) fn``, ``a_j = pi/2 + (2 j + 1) pi / k``;
+  ``ft cos(a_j) + fz sin(a_j) <= mu cos(pi / k) fn``, ``a_j = pi/2 + (2 j + 1) pi / k``. With
+  ``fz >= 0`` fixed, the facets below the ft axis are implied by their mirror images and are left
+  out (``k / 2`` rows per palm);
 - ``fn >= fn_min`` and the centre of pressure on the palm, ``|mz| <= a fn``;
 - every joint torque within its URDF effort limit (optional, on by default).
 
@@ -117,6 +119,8 @@ def inequality_rows(system: BimanualSystem, facets: int, fn_min: float, cop_limi
     angles = friction_facets(facets)
     for block, fz in zip((0, 3), system.fz):
         for angle in angles:
+            if fz >= 0 and math.sin(angle) < -1e-12:
+                continue  # implied by its mirror image across the ft axis, since fz >= 0
             row = np.zeros(6)
             row[block], row[block + 1] = -mu * math.cos(math.pi / facets), math.cos(angle)
             friction.append(len(rows))
