@@ -28,13 +28,9 @@ import hashlib
 import json
 import logging
 import math
-import os
 import shutil
-import subprocess
-import tempfile
 import time
 from dataclasses import asdict, dataclass
-from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -48,6 +44,7 @@ from .costs import (
     with_regularization,
 )
 from .errors import InfeasibleProblemError, InputError, UnreachablePoseError
+from .nlp_cache import compiled_solver, source_fingerprint
 from .solution import Solution
 from .system import BimanualSystem
 from .task import Task
@@ -277,7 +274,7 @@ class ShootingProblem:
             "weights": list(self.weights),
             "options": asdict(self.options),
             "casadi": ca.__version__,
-            "code": _source_fingerprint(),
+            "code": source_fingerprint(),
         }
         return hashlib.sha256(
             json.dumps(description, sort_keys=True, default=str).encode()
@@ -360,65 +357,6 @@ def gauss_newton_hessian(nlp: dict, residuals: ca.MX) -> ca.Function:
         ["x", "p", "lam_f", "lam_g"],
         ["hess_gamma_x_x"],
     )
-
-
-def _source_fingerprint() -> str:
-    """Hash of the modules that define the NLP, so that a changed formulation is recompiled."""
-    package = Path(__file__).parent
-    digest = hashlib.sha256()
-    for name in ("ocp.py", "costs.py", "system.py", "arm.py", "symbolic.py", "contact.py"):
-        digest.update((package / name).read_bytes())
-    return digest.hexdigest()[:16]
-
-
-def _cache_dir() -> Path:
-    root = os.environ.get("BIMANUAL_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "bimanual"
-    )
-    return Path(root)
-
-
-def compiled_solver(nlp: dict, plugin: str, options: dict[str, Any], key: str) -> ca.Function:
-    """An NLP solver whose functions are compiled C code, cached as ``<cache>/<key>.so``.
-
-    Falls back to the uncompiled solver (with a warning in the log) when no C compiler exists.
-    """
-    library = _cache_dir() / f"nlp_{key}.so"
-    if not library.exists():
-        compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
-        if compiler is None:
-            logger.warning("no C compiler found: solving without compiled derivatives")
-            return ca.nlpsol("ocp", plugin, nlp, options)
-        library.parent.mkdir(parents=True, exist_ok=True)
-        logger.warning(
-            "compiling the NLP once for this system, cost and N (about 30 s) into %s", library
-        )
-        with tempfile.TemporaryDirectory(dir=library.parent) as build:
-            previous = os.getcwd()
-            os.chdir(build)  # CasADi writes generated code into the working directory
-            try:
-                ca.nlpsol("ocp", plugin, nlp, options).generate_dependencies(
-                    "nlp.c", {"with_header": False}
-                )
-            finally:
-                os.chdir(previous)
-            partial = Path(build) / "nlp.so"
-            subprocess.run(
-                [
-                    compiler,
-                    "-fPIC",
-                    "-shared",
-                    "-O1",
-                    str(Path(build) / "nlp.c"),
-                    "-o",
-                    str(partial),
-                    "-lm",
-                ],
-                check=True,
-                capture_output=True,
-            )
-            partial.replace(library)  # atomic: a concurrent build never sees a half-written file
-    return ca.nlpsol("ocp", plugin, str(library), options)
 
 
 # -- the main entry point ----------------------------------------------------------------------
