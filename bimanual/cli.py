@@ -511,6 +511,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ProblemError as error:
         _say(f"bimanual: {error}")
         return EXIT_PROBLEM
+    except BrokenPipeError:  # output piped into a reader that stopped (``| head``)
+        sys.stderr.close()
+        return EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -23,11 +23,12 @@ def arm_rows(system: BimanualSystem, side: str) -> list[str]:
     for j in range(1, model.njoints):
         inertia = model.inertias[j]
         length = float(np.linalg.norm(points[j] - points[j - 1]))
+        target = "to palm" if j == model.njoints - 1 else "to next"
         limits = (arm.lower[j - 1], arm.upper[j - 1])
         scale = 180 / math.pi if arm.kinds[j - 1] == "revolute" else 1.0
         unit = "deg" if scale != 1.0 else "m"
         rows.append(
-            f"  {model.names[j]:<10} {arm.kinds[j - 1]:<9} link {length:6.4f} m  "
+            f"  {model.names[j]:<10} {arm.kinds[j - 1]:<9} {target:<8} {length:6.4f} m  "
             f"mass {inertia.mass:6.3f} kg  Izz {inertia.inertia[2, 2]:.5f} kg m^2  "
             f"limits [{limits[0] * scale:7.1f}, {limits[1] * scale:7.1f}] {unit}"
         )
@@ -43,6 +44,12 @@ def describe_system(system: BimanualSystem) -> str:
             f"subject {s.name}: {s.height_m} m, {s.mass_kg} kg, {s.sex}; "
             f"shoulder distance {s.shoulder_distance:.3f} m (segments: de Leva 1996)"
         )
+        for segment in s.segments().values():
+            lines.append(
+                f"  {segment.name:<10} length {segment.length:.4f} m, mass {segment.mass:.3f} kg, "
+                f"centre of mass {segment.com:.4f} m from the proximal joint, "
+                f"I_transverse {segment.inertia_transverse:.5f} kg m^2"
+            )
     h = system.handle
     lines.append(
         f"object {h.name}: mass {h.mass} kg (weight {system.weight:.2f} N), Izz {h.inertia_zz} kg m^2, "
