@@ -125,9 +125,10 @@ def inequality_rows(system: BimanualSystem, facets: int, fn_min: float, cop_limi
             row[block], row[block + 1] = -mu * math.cos(math.pi / facets), math.cos(angle)
             friction.append(len(rows))
             rows.append(row), lower.append(-BIG), upper.append(-fz * math.sin(angle))
-        row = np.zeros(6)
-        row[block] = 1.0
-        rows.append(row), lower.append(fn_min), upper.append(BIG)
+        if not (fz > 0 and mu > 0 and fn_min <= fz / mu):  # else the facets imply fn >= fz / mu
+            row = np.zeros(6)
+            row[block] = 1.0
+            rows.append(row), lower.append(fn_min), upper.append(BIG)
         if cop_limit:
             for sign in (1.0, -1.0):
                 row = np.zeros(6)
