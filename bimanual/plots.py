@@ -132,14 +132,19 @@ def save_solution_figures(solution: Solution, out_dir: str | Path) -> list[Path]
     return [Path(out_dir) / name for name in figures]
 
 
-def plot_solution(solution: Solution, out_dir: str | Path | None = None) -> dict[str, object]:
-    """All figures of a solution; saved into ``out_dir`` when given."""
-    figures = {name: make(solution) for name, make in SOLUTION_FIGURES.items()}
+def draw_figures(makers: dict, subject, out_dir: str | Path | None = None) -> dict[str, object]:
+    """``{file name: maker(subject)}``; each figure saved as ``out_dir/<file name>`` when given."""
+    figures = {name: make(subject) for name, make in makers.items()}
     if out_dir is not None:
         Path(out_dir).mkdir(parents=True, exist_ok=True)
         for name, fig in figures.items():
             fig.savefig(Path(out_dir) / name, dpi=110, bbox_inches="tight")
     return figures
+
+
+def plot_solution(solution: Solution, out_dir: str | Path | None = None) -> dict[str, object]:
+    """All figures of a solution; saved into ``out_dir`` when given."""
+    return draw_figures(SOLUTION_FIGURES, solution, out_dir)
 
 
 def comparison_figure(comparison):

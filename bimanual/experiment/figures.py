@@ -9,6 +9,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from ..plots import draw_figures  # noqa: E402
+
 
 def paths_figure(result):
     """Every trial's path (thin) and the mean path with its SD (thick), in the plane."""
@@ -96,12 +98,8 @@ ANALYSIS_FIGURES = {
 
 
 def analysis_figures(result, out_dir: str | Path | None = None) -> dict[str, object]:
-    figures = {name: make(result) for name, make in ANALYSIS_FIGURES.items()}
-    if out_dir is not None:
-        Path(out_dir).mkdir(parents=True, exist_ok=True)
-        for name, fig in figures.items():
-            fig.savefig(Path(out_dir) / name, dpi=110, bbox_inches="tight")
-    return figures
+    """All figures of an analysed batch; saved into ``out_dir`` when given."""
+    return draw_figures(ANALYSIS_FIGURES, result, out_dir)
 
 
 def save_analysis_figures(result, out_dir: str | Path) -> None:
