@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -303,7 +304,8 @@ class AnalysisResult:
         }
 
     def save(self, out_dir: str | Path) -> Path:
-        """``trials.csv``, ``summary.json`` and the figures."""
+        """``trials.csv``, ``summary.json`` (options and handle included), the manipulandum URDF
+        that turned encoder angles into poses, and the figures."""
         import csv
 
         from .figures import save_analysis_figures
@@ -319,6 +321,7 @@ class AnalysisResult:
         (out_dir / "summary.json").write_text(
             json.dumps(self.summary(), indent=2, default=_json) + "\n"
         )
+        shutil.copyfile(Manipulandum().urdf, out_dir / "manipulandum.urdf")  # the kinematics used
         if self.trials:
             save_analysis_figures(self, out_dir)
         return out_dir

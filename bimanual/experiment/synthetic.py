@@ -77,7 +77,8 @@ def simulate_trials(
 ) -> list[Path]:
     """Write ``trials`` CSV files made from a model `Solution`.
 
-    Files are ``out_dir/trial_001.csv`` ...; ``out_dir/truth.json`` records every draw.
+    Files are ``out_dir/trial_001.csv`` ...; ``out_dir/truth.json`` records every draw, and
+    ``out_dir/system.json`` (with the URDF copies) the system that made the prediction.
     """
     if kinematics not in KINEMATICS:
         raise InputError(f"kinematics must be one of {KINEMATICS}, got {kinematics!r}")
@@ -136,6 +137,7 @@ def simulate_trials(
                 "movement_offset_s": float(rest_before + duration),
             }
         )
+    solution.system.save(out_dir)
     (out_dir / "truth.json").write_text(
         json.dumps(
             {
