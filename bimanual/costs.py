@@ -103,8 +103,3 @@ def with_regularization(weights: dict[str, float]) -> dict[str, float]:
     if INTERNAL_FORCE_DETERMINED & set(weights):
         return dict(weights)
     return {**weights, "torque_change": REGULARIZATION}
-
-
-def cost_label(weights: Mapping[str, float]) -> str:
-    """``{"torque_change": 1, "min_jerk": 0.1}`` to ``"torque_change+0.1*min_jerk"``."""
-    return "+".join(name if w == 1.0 else f"{w:g}*{name}" for name, w in weights.items())

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pinocchio as pin
 
 from .errors import UnreachablePoseError
 from .system import SIDES, BimanualSystem
@@ -16,8 +15,6 @@ def arm_rows(system: BimanualSystem, side: str) -> list[str]:
     """One line per joint: type, link length to the next joint, link mass and inertia."""
     arm = system.arms[side]
     model = arm.model
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, np.zeros(arm.nq))
     points = arm.joint_positions(np.zeros(arm.nq))
     rows = []
     for j in range(1, model.njoints):

@@ -60,7 +60,6 @@ class SystemFunctions:
     ik: ca.Function  # p -> q_left, q_right
     motion: ca.Function  # p, pd, tau -> pdd, palm (9), wrench_left, wrench_right
     inverse_dynamics: ca.Function  # p, pd, pdd -> tau_free (6), GammaT_left, GammaT_right, ...
-    joint_motion: ca.Function  # p, pd, pdd -> q, qd, qdd of both arms
 
 
 class BimanualSystem:
@@ -321,11 +320,10 @@ class BimanualSystem:
             ["pdd", "palm", "wrench_left", "wrench_right"],
         )
         # inverse dynamics: tau_i = M_i qdd_i + h_i + Gamma_i^T F_i
-        joint_outputs, tau_free, gamma_t = [], [], []
+        tau_free, gamma_t = [], []
         for side in SIDES:
-            q, qd, gamma, gamma_inv, mass_matrix, bias, drift = terms[side]
+            _, _, gamma, gamma_inv, mass_matrix, bias, drift = terms[side]
             qdd = ca.mtimes(gamma_inv, pdd - drift)
-            joint_outputs += [q, qd, qdd]
             tau_free.append(ca.mtimes(mass_matrix, qdd) + bias)
             gamma_t.append(gamma.T)
         inverse_dynamics = ca.Function(
@@ -335,17 +333,10 @@ class BimanualSystem:
             ["p", "pd", "pdd"],
             ["tau_free", "gamma_t_left", "gamma_t_right"],
         )
-        joint_motion = ca.Function(
-            "joint_motion",
-            [p, pd, pdd],
-            joint_outputs,
-            ["p", "pd", "pdd"],
-            ["q_left", "qd_left", "qdd_left", "q_right", "qd_right", "qdd_right"],
-        )
         ik = ca.Function(
             "ik", [p], [terms["left"][0], terms["right"][0]], ["p"], ["q_left", "q_right"]
         )
-        return SystemFunctions(ik, motion, inverse_dynamics, joint_motion)
+        return SystemFunctions(ik, motion, inverse_dynamics)
 
     # -- numeric API -----------------------------------------------------------------------------
 
@@ -358,25 +349,22 @@ class BimanualSystem:
         poses = [np.array(self.palm_pose(p, side)).ravel() for side in SIDES]
         return tuple(self.arms[side].ik(pose, what) for side, pose in zip(SIDES, poses))
 
+    def _checked_motion(self, p, pd, tau) -> tuple[np.ndarray, np.ndarray]:
+        """``pdd`` and the palm columns at one instant, after checking the inputs and the reach."""
+        p = _finite_vector(p, 3, "p")
+        self.ik(p)
+        pdd, palm, *_ = self.functions.motion(
+            p, _finite_vector(pd, 3, "pd"), _finite_vector(tau, 6, "tau")
+        )
+        return np.array(pdd).ravel(), np.array(palm).ravel()
+
     def forward_dynamics(self, p, pd, tau) -> np.ndarray:
         """Object acceleration ``pdd = A(p, pd) + B(p) tau`` [m/s^2, rad/s^2]."""
-        self.ik(p)
-        args = (
-            _finite_vector(p, 3, "p"),
-            _finite_vector(pd, 3, "pd"),
-            _finite_vector(tau, 6, "tau"),
-        )
-        return np.array(self.functions.motion(*args)[0]).ravel()
+        return self._checked_motion(p, pd, tau)[0]
 
     def contact_forces(self, p, pd, tau) -> ContactForces:
         """Palm forces (``fn, ft, fz, mz`` per palm, ``fint``) and margins at one instant."""
-        self.ik(p)
-        args = (
-            _finite_vector(p, 3, "p"),
-            _finite_vector(pd, 3, "pd"),
-            _finite_vector(tau, 6, "tau"),
-        )
-        palm = np.array(self.functions.motion(*args)[1]).ravel()
+        palm = self._checked_motion(p, pd, tau)[1]
         return ContactForces.from_columns(palm, self.mu, self.handle.palm_half_width)
 
     def static_grip(
@@ -389,7 +377,7 @@ class BimanualSystem:
         ``tau_i = g_i(q_i) + Gamma_i^T F_i``.
         """
         p = _finite_vector(p, 3, "p")
-        self.ik(p)
+        self.ik(p)  # a clear error when out of reach
         components = internal_palm_components(fint, shear, twist, self.handle.width)
         tau_free, gamma_t_left, gamma_t_right = (
             np.array(v) for v in self.functions.inverse_dynamics(p, np.zeros(3), np.zeros(3))
