@@ -3,9 +3,12 @@
 The same QP data (the 101 instants of the default 1-3 solution, repeated, and random instants)
 are solved by ProxSuite as the toolkit does (one QP object, ``update`` and warm start along a
 trajectory, then the exact checks), by its solver loop alone, by
-ProxSuite rebuilt at every instant, by quadprog, OSQP, Clarabel, and by cvxpy compiled once with
-parameters (as a modelling-layer user would). Times are for the solves alone; the end-to-end line
-times :func:`bimanual.distribute` itself (building every instant's QP from the state included).
+ProxSuite rebuilt at every instant, by ProxSuite's batch ``solve_in_parallel`` (one QP per
+instant, the loop in C++, on 1 and 2 threads), by quadprog, OSQP, Clarabel, and by cvxpy compiled
+once with parameters (as a modelling-layer user would). Times are for the solves alone; the
+end-to-end line times :func:`bimanual.distribute` itself (building every instant's QP from the
+state included). ProxSuite's mean iterations per QP are printed, warm started as bimanual does
+and cold.
 
     python benchmarks/distribution.py [--random 3000] [--repeats 20]
 """
@@ -13,13 +16,21 @@ times :func:`bimanual.distribute` itself (building every instant's QP from the s
 from __future__ import annotations
 
 import argparse
+import gc
 import time
 
 import numpy as np
 import proxsuite
 import scipy.sparse as sp
 
-from bimanual.distribution import Trajectory, _configure, build_qps, distribute, solve_qps
+from bimanual.distribution import (
+    Trajectory,
+    _configure,
+    _continuing,
+    build_qps,
+    distribute,
+    solve_qps,
+)
 from bimanual.ocp import solve
 from bimanual.system import BimanualSystem
 from bimanual.task import Task
@@ -31,6 +42,7 @@ def finite_rows(data, k):
 
 
 def proxsuite_updated(data):
+    """Every row updated, every instant warm started from the one before, related or not."""
     qp = proxsuite.proxqp.dense.QP(6, 3, data.C.shape[1])
     _configure(qp)
     qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
@@ -51,19 +63,30 @@ def proxsuite_updated(data):
     return out
 
 
-def proxsuite_fast_pass(data):
-    """The solver loop of bimanual alone: constant rows, H, g, A, b updated, warm started."""
+def proxsuite_fast_pass(data, warm: bool = True) -> tuple[np.ndarray, float]:
+    """The solver loop of bimanual alone (constant rows; H, g, A, b updated).
+
+    With ``warm`` an instant close to the one before starts from its result (bimanual's rule),
+    else every instant starts cold. Returns ``z`` and the mean ProxSuite iterations per QP.
+    """
     m = data.constant_rows
+    guesses = proxsuite.proxqp.InitialGuess
     qp = proxsuite.proxqp.dense.QP(6, 3, m)
     _configure(qp)
-    qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
     qp.init(data.H[0], data.g[0], data.A[0], data.b[0], data.C[0, :m], data.l[0, :m], data.u[0, :m])
-    out = np.zeros((len(data.H), 6))
+    continuing = _continuing(data) & warm
+    out, iterations = np.zeros((len(data.H), 6)), 0
     for k in range(len(data.H)):
         qp.update(H=data.H[k], g=data.g[k], A=data.A[k], b=data.b[k])
+        qp.settings.initial_guess = (
+            guesses.WARM_START_WITH_PREVIOUS_RESULT
+            if continuing[k]
+            else guesses.EQUALITY_CONSTRAINED_INITIAL_GUESS
+        )
         qp.solve()
         out[k] = qp.results.x
-    return out
+        iterations += qp.results.info.iter
+    return out, iterations / len(data.H)
 
 
 def proxsuite_rebuilt(data):
@@ -75,6 +98,31 @@ def proxsuite_rebuilt(data):
         qp.solve()
         out[k] = qp.results.x
     return out
+
+
+def proxsuite_batch(data, threads: int):
+    """Every instant its own QP (cold, no preconditioner), solved by ``solve_in_parallel``.
+
+    The solve loop runs in C++ (no Python per solve), so this line measures ProxSuite's own cost
+    per cold solve; initialising one QP object per instant is included.
+    """
+    m = data.constant_rows
+    batch = proxsuite.proxqp.dense.BatchQP(len(data.H))
+    for k in range(len(data.H)):
+        qp = batch.init_qp_in_place(6, 3, m)
+        _configure(qp)
+        qp.init(
+            data.H[k],
+            data.g[k],
+            data.A[k],
+            data.b[k],
+            data.C[k, :m],
+            data.l[k, :m],
+            data.u[k, :m],
+            compute_preconditioner=False,
+        )
+    proxsuite.proxqp.dense.solve_in_parallel(batch, num_threads=threads)
+    return np.array([batch.get(k).results.x for k in range(len(data.H))])
 
 
 def quadprog_solve(data):
@@ -182,18 +230,21 @@ def cvxpy_solve(data):
 
 def proxsuite_as_bimanual(data):
     """What bimanual.distribute runs: warm start along a trajectory, checks, cold retries."""
-    return solve_qps(data)[0]
+    return solve_qps(data).z
 
 
 SOLVERS = {
     "proxsuite as in bimanual": proxsuite_as_bimanual,
-    "proxsuite (solver loop alone)": proxsuite_fast_pass,
+    "proxsuite (solver loop alone)": lambda data: proxsuite_fast_pass(data)[0],
     "proxsuite (update, always warm)": proxsuite_updated,
     "proxsuite (rebuilt each instant)": proxsuite_rebuilt,
     "quadprog": quadprog_solve,
     "osqp": osqp_solve,
     "clarabel": clarabel_solve,
     "cvxpy (compiled once, clarabel)": cvxpy_solve,
+    # last: once OpenMP's threads have run, the single-threaded lines measured here were slower
+    "proxsuite batch, C++ loop, 1 thread": lambda data: proxsuite_batch(data, 1),
+    "proxsuite batch, C++ loop, 2 threads": lambda data: proxsuite_batch(data, 2),
 }
 
 
@@ -226,6 +277,17 @@ def main() -> None:
         data = build_qps(system, trajectory)
         count = len(trajectory.t)
         print(f"\n{label}: {count} QPs, 6 variables, 3 equalities, {data.C.shape[1]} inequalities")
+        rates = []
+        for _ in range(5):
+            gc.collect()
+            started = time.perf_counter()
+            result = distribute(system, trajectory)
+            rates.append(count / (time.perf_counter() - started))
+        print(
+            f"  end to end bimanual.distribute: {np.median(rates):.0f} QPs/s, median of 5 calls "
+            f"(min {min(rates):.0f}, max {max(rates):.0f}; "
+            f"{result.summary()['infeasible']} infeasible), with building and the exact checks"
+        )
         reference, rate_proxsuite = None, None
         for name, method in SOLVERS.items():
             subset = (
@@ -233,6 +295,7 @@ def main() -> None:
                 if "cvxpy" not in name and "clarabel" not in name and "osqp" not in name
                 else _head(data, 500)
             )
+            gc.collect()  # no method pays for the garbage of the one before
             started = time.perf_counter()
             z = method(subset)
             rate = len(subset.H) / (time.perf_counter() - started)
@@ -243,13 +306,8 @@ def main() -> None:
                 f"  {name:<34} {rate:>9.0f} QPs/s  {1e6 / rate:7.1f} us/QP  ratio to proxsuite "
                 f"{rate / rate_proxsuite:5.2f}  max |z - z_proxsuite| {error:.1e}"
             )
-        started = time.perf_counter()
-        result = distribute(system, trajectory)
-        total = time.perf_counter() - started
-        print(
-            f"  end to end bimanual.distribute: {count / total:.0f} QPs/s "
-            f"({result.summary()['infeasible']} infeasible), with building and the exact checks"
-        )
+        warm, cold = (proxsuite_fast_pass(data, warm)[1] for warm in (True, False))
+        print(f"  proxsuite iterations per QP: {warm:.1f} as bimanual starts them, {cold:.1f} cold")
 
 
 def _head(data, count):

@@ -291,7 +291,8 @@ def cmd_distribute(args: argparse.Namespace) -> int:
     summary = distribution.summary()
     print(
         f"{summary['qps']} QPs ({summary['objective']}), {summary['infeasible']} infeasible, "
-        f"{summary['qps_per_s']:.0f} QPs/s, "
+        f"{summary['qps_per_s']:.0f} QPs/s "
+        f"({summary['proxsuite_iterations']['mean']:.1f} ProxSuite iterations per QP), "
         f"max equality residual {summary['max_equality_residual_N']:.1e} N, "
         f"min friction margin {summary['min_friction_margin_N']:.3f} N; files in {out}/"
     )

@@ -214,7 +214,9 @@ class Distribution:
     """Per-instant palm forces and joint torques along a trajectory.
 
     ``status_per_instant`` is ``"solved"`` or ``"infeasible"``; ``missing_margin`` [N] is how much
-    the friction facets must be relaxed to hold the required forces (0 where solved).
+    the friction facets must be relaxed to hold the required forces (0 where solved);
+    ``iterations`` counts ProxSuite's iterations at each instant (retries included): about 3 for
+    an instant warm started from the one before, about 12 for one started cold.
     """
 
     t: np.ndarray
@@ -227,6 +229,7 @@ class Distribution:
     solve_time: float
     build_time: float
     equality_residual: np.ndarray
+    iterations: np.ndarray
     system: BimanualSystem
     settings: dict[str, Any] = field(default_factory=dict)
 
@@ -260,6 +263,10 @@ class Distribution:
             if solved.any()
             else None,
             "fint_N": {"min": float(np.min(forces.fint)), "max": float(np.max(forces.fint))},
+            "proxsuite_iterations": {
+                "mean": float(np.mean(self.iterations)),
+                "max": int(np.max(self.iterations)),
+            },
             "settings": self.settings,
         }
 
@@ -312,10 +319,10 @@ def _accepted(residual, violation):
     return (residual <= EQUALITY_TOLERANCE) & (violation <= INEQUALITY_TOLERANCE)
 
 
-def _relaxed(data: QPData, k: int) -> tuple[float, np.ndarray]:
+def _relaxed(data: QPData, k: int) -> tuple[float, np.ndarray, int]:
     """Smallest slack ``s`` [N] on every friction facet that makes instant ``k`` feasible.
 
-    Returns ``s`` and the palm components of the relaxed problem.
+    Returns ``s``, the palm components of the relaxed problem and ProxSuite's iterations.
     """
     n_in = data.C.shape[1]
     C = np.hstack([data.C[k], np.zeros((n_in, 1))])
@@ -335,7 +342,7 @@ def _relaxed(data: QPData, k: int) -> tuple[float, np.ndarray]:
         np.r_[data.u[k], BIG],
     )
     qp.solve()
-    return float(max(qp.results.x[6], 0.0)), qp.results.x[:6].copy()
+    return float(max(qp.results.x[6], 0.0)), qp.results.x[:6].copy(), qp.results.info.iter
 
 
 def _continuing(data: QPData) -> np.ndarray:
@@ -348,7 +355,18 @@ def _continuing(data: QPData) -> np.ndarray:
     return continuing
 
 
-def solve_qps(data: QPData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+@dataclass
+class InstantSolutions:
+    """What `solve_qps` found at each instant."""
+
+    z: np.ndarray  # (n, 6) palm components
+    status: np.ndarray  # "solved" or "infeasible"
+    missing_margin: np.ndarray  # [N], 0 where solved
+    equality_residual: np.ndarray  # [N, N m]
+    iterations: np.ndarray  # ProxSuite iterations, retries included
+
+
+def solve_qps(data: QPData) -> InstantSolutions:
     """Solve every instant with one ProxSuite QP object, updated and warm started.
 
     Consecutive instants of a trajectory start from the previous solution; an instant far from
@@ -358,7 +376,8 @@ def solve_qps(data: QPData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     with all rows, and if it still fails, by the relaxed problem that measures the missing
     friction margin.
 
-    Returns ``z`` (n x 6), the status strings, the missing margins and the equality residuals.
+    Instants are solved in the order given: pass a trajectory in time order, since an instant
+    started cold costs about four times as many iterations as one warm started.
     """
     n, n_in, m = data.H.shape[0], data.C.shape[1], data.constant_rows
     guesses = proxsuite.proxqp.InitialGuess
@@ -367,7 +386,7 @@ def solve_qps(data: QPData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     qp = proxsuite.proxqp.dense.QP(6, 3, m)
     _configure(qp)
     qp.init(data.H[0], data.g[0], data.A[0], data.b[0], data.C[0, :m], data.l[0, :m], data.u[0, :m])
-    z = np.zeros((n, 6))
+    z, iterations = np.zeros((n, 6)), np.zeros(n, dtype=int)
     warm, cold = guesses.WARM_START_WITH_PREVIOUS_RESULT, guesses.EQUALITY_CONSTRAINED_INITIAL_GUESS
     settings, results = qp.settings, qp.results
     for k, continuing in enumerate(_continuing(data)):
@@ -375,7 +394,7 @@ def solve_qps(data: QPData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
             qp.update(H=data.H[k], g=data.g[k], A=data.A[k], b=data.b[k])
         settings.initial_guess = warm if continuing else cold
         qp.solve()
-        z[k] = results.x
+        z[k], iterations[k] = results.x, results.info.iter
     residuals, violations = _violations(z, data, np.arange(n))
     missing = np.zeros(n)
     for k in np.flatnonzero(~_accepted(residuals, violations)):
@@ -384,7 +403,8 @@ def solve_qps(data: QPData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
         cold.init(data.H[k], data.g[k], data.A[k], data.b[k], data.C[k], data.l[k], data.u[k])
         cold.solve()
         candidates = [cold.results.x]
-        slack, relaxed = _relaxed(data, k)
+        slack, relaxed, relaxed_iterations = _relaxed(data, k)
+        iterations[k] += cold.results.info.iter + relaxed_iterations
         candidates.append(relaxed)
         for candidate in candidates:
             z_try = z.copy()
@@ -398,7 +418,7 @@ def solve_qps(data: QPData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
             residual, violation = _violations(z, data, np.array([k]))
             residuals[k], violations[k] = residual[0], violation[0]
     status = np.where(_accepted(residuals, violations), "solved", "infeasible").astype(object)
-    return z, status, missing, residuals
+    return InstantSolutions(z, status, missing, residuals, iterations)
 
 
 def distribute(
@@ -442,8 +462,9 @@ def distribute(
     )
     build_time = time.perf_counter() - started
     started = time.perf_counter()
-    z, status, missing, residuals = solve_qps(data)
+    solved = solve_qps(data)
     solve_time = time.perf_counter() - started
+    z = solved.z
     tau = data.tau_free + np.einsum("nij,nj->ni", data.torque_map, z)
     fz_left, fz_right = system.fz
     n = len(trajectory.t)
@@ -469,16 +490,17 @@ def distribute(
         "torque_weights": None if torque_weights is None else list(map(float, torque_weights)),
     }
     return Distribution(
-        trajectory.t,
-        forces,
-        tau,
-        status,
-        missing,
-        objective,
-        facets,
-        solve_time,
-        build_time,
-        residuals,
-        system,
-        settings,
+        t=trajectory.t,
+        forces=forces,
+        tau=tau,
+        status_per_instant=solved.status,
+        missing_margin=solved.missing_margin,
+        objective=objective,
+        facets=facets,
+        solve_time=solve_time,
+        build_time=build_time,
+        equality_residual=solved.equality_residual,
+        iterations=solved.iterations,
+        system=system,
+        settings=settings,
     )

@@ -84,6 +84,20 @@ def test_optimum_agrees_with_quadprog_on_random_instants(system, objective):
         assert np.allclose(z, reference, rtol=1e-5, atol=1e-6)
 
 
+def test_warm_start_along_a_trajectory_and_the_same_answer_in_any_order(system, solution):
+    ordered = distribute(system, solution)
+    order = np.random.default_rng(1).permutation(len(solution.t))
+    shuffled = distribute(
+        system,
+        Trajectory(solution.t[order], solution.p[order], solution.pd[order], solution.pdd[order]),
+    )
+    assert np.allclose(shuffled.tau, ordered.tau[order], atol=1e-6)
+    # every instant of the trajectory but the first starts from its predecessor's solution
+    assert ordered.iterations.mean() < 0.5 * shuffled.iterations.mean()
+    summary = ordered.summary()["proxsuite_iterations"]
+    assert summary["mean"] == pytest.approx(ordered.iterations.mean())
+
+
 @pytest.mark.parametrize("mu", [1.0, 0.7])
 def test_static_hold_with_minimum_fint_sits_on_the_friction_limit(system, mu):
     held = system.replace(mu=mu)
