@@ -319,6 +319,15 @@ def _accepted(residual, violation):
     return (residual <= EQUALITY_TOLERANCE) & (violation <= INEQUALITY_TOLERANCE)
 
 
+def _cold_with_all_rows(data: QPData, k: int) -> tuple[np.ndarray, int]:
+    """Instant ``k`` solved from scratch with every row: its palm components and iterations."""
+    qp = proxsuite.proxqp.dense.QP(6, 3, data.C.shape[1])
+    _configure(qp)
+    qp.init(data.H[k], data.g[k], data.A[k], data.b[k], data.C[k], data.l[k], data.u[k])
+    qp.solve()
+    return qp.results.x.copy(), qp.results.info.iter
+
+
 def _relaxed(data: QPData, k: int) -> tuple[float, np.ndarray, int]:
     """Smallest slack ``s`` [N] on every friction facet that makes instant ``k`` feasible.
 
@@ -379,7 +388,7 @@ def solve_qps(data: QPData) -> InstantSolutions:
     Instants are solved in the order given: pass a trajectory in time order, since an instant
     started cold costs about four times as many iterations as one warm started.
     """
-    n, n_in, m = data.H.shape[0], data.C.shape[1], data.constant_rows
+    n, m = data.H.shape[0], data.constant_rows
     guesses = proxsuite.proxqp.InitialGuess
     # the fast pass keeps only the rows that are the same at every instant (friction, normal
     # force, centre of pressure); the torque limits are checked afterwards with the others
@@ -398,25 +407,16 @@ def solve_qps(data: QPData) -> InstantSolutions:
     residuals, violations = _violations(z, data, np.arange(n))
     missing = np.zeros(n)
     for k in np.flatnonzero(~_accepted(residuals, violations)):
-        cold = proxsuite.proxqp.dense.QP(6, 3, n_in)
-        _configure(cold)
-        cold.init(data.H[k], data.g[k], data.A[k], data.b[k], data.C[k], data.l[k], data.u[k])
-        cold.solve()
-        candidates = [cold.results.x]
-        slack, relaxed, relaxed_iterations = _relaxed(data, k)
-        iterations[k] += cold.results.info.iter + relaxed_iterations
-        candidates.append(relaxed)
-        for candidate in candidates:
-            z_try = z.copy()
-            z_try[k] = candidate
-            residual, violation = _violations(z_try, data, np.array([k]))
-            if _accepted(residual, violation)[0]:
-                z[k], residuals[k], violations[k] = candidate, residual[0], violation[0]
-                break
-        else:
-            z[k], missing[k] = relaxed, slack
-            residual, violation = _violations(z, data, np.array([k]))
-            residuals[k], violations[k] = residual[0], violation[0]
+        z[k], cold_iterations = _cold_with_all_rows(data, k)
+        iterations[k] += cold_iterations
+        residuals[k], violations[k] = (v[0] for v in _violations(z, data, np.array([k])))
+        if _accepted(residuals[k], violations[k]):
+            continue
+        slack, z[k], relaxed_iterations = _relaxed(data, k)
+        iterations[k] += relaxed_iterations
+        residuals[k], violations[k] = (v[0] for v in _violations(z, data, np.array([k])))
+        if not _accepted(residuals[k], violations[k]):
+            missing[k] = slack
     status = np.where(_accepted(residuals, violations), "solved", "infeasible").astype(object)
     return InstantSolutions(z, status, missing, residuals, iterations)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -10,10 +11,12 @@ import numpy as np
 import pytest
 import quadprog
 
+from bimanual.arm import Arm
 from bimanual.compare import compare, torque_change_cost
-from bimanual.distribution import Trajectory, build_qps, distribute
+from bimanual.distribution import Trajectory, as_trajectory, build_qps, distribute
 from bimanual.errors import InputError
 from bimanual.ocp import solve
+from bimanual.system import BimanualSystem
 from bimanual.task import Task
 
 
@@ -109,6 +112,44 @@ def test_static_hold_with_minimum_fint_sits_on_the_friction_limit(system, mu):
     assert dist.forces.fn_left[0] == pytest.approx(fz_left / mu, abs=1e-6)
     assert dist.forces.fn_right[0] == pytest.approx(fz_right / mu, abs=1e-6)
     assert dist.forces.min_friction_margin == pytest.approx(0.0, abs=1e-6)
+
+
+def with_wrist_effort(system, effort: float, folder) -> BimanualSystem:
+    """The system with both wrists' URDF effort limit set to ``effort`` [N m]."""
+    arms = []
+    for side in ("left", "right"):
+        arm = system.arms[side]
+        text = re.sub(
+            r'(<joint name="wrist".*?effort=")[^"]*',
+            lambda match: f"{match.group(1)}{float(effort)!r}",
+            arm.urdf.read_text(),
+            flags=re.S,
+        )
+        path = folder / f"{side}_arm.urdf"
+        path.write_text(text)
+        arms.append(Arm(side, path, arm.base))
+    return BimanualSystem(*arms, handle=system.handle, mu=system.mu)
+
+
+@pytest.mark.parametrize("fraction", [0.99, 0.9])
+def test_binding_torque_limits_agree_with_quadprog(system, solution, tmp_path, fraction):
+    """Wrist limits below the unlimited optimum's peak: the instants that break them are solved
+    again with the torque rows (0.99), or found infeasible as quadprog finds them (0.9)."""
+    unlimited = distribute(system, solution)
+    effort = fraction * np.abs(unlimited.tau[:, [2, 5]]).max()
+    limited_system = with_wrist_effort(system, effort, tmp_path)
+    dist = distribute(limited_system, solution)
+    data = build_qps(limited_system, as_trajectory(solution))
+    solved = dist.status_per_instant == "solved"
+    assert np.abs(dist.tau[solved][:, [2, 5]]).max() <= effort + 1e-8
+    assert solved.all() if fraction == 0.99 else 0 < solved.sum() < len(solved)
+    for k in range(len(solved)):
+        if solved[k]:
+            tau = data.tau_free[k] + data.torque_map[k] @ quadprog_solution(data, k)
+            assert np.allclose(dist.tau[k], tau, atol=1e-6), k
+        else:
+            with pytest.raises(ValueError, match="inconsistent"):
+                quadprog_solution(data, k)
 
 
 def test_tiny_mu_reports_infeasible_instants(system, solution):
