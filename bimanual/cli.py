@@ -264,16 +264,31 @@ def _distribution_values(args: argparse.Namespace) -> dict[str, Any]:
     return {"objective": args.objective, "facets": args.facets, "fint_weight": args.fint_weight}
 
 
+def _number(value: float | None, spec: str) -> str:
+    """``value`` formatted, or ``-`` where there is none (no instant solved, say)."""
+    return "-" if value is None else format(value, spec)
+
+
 def _report_infeasible(distribution) -> int:
+    """Exit 0 if every instant is solved; else say which instants failed and why, exit 3."""
     bad = distribution.infeasible_instants
     if not bad:
         return EXIT_OK
-    worst = max(bad, key=lambda item: item["missing_margin_N"])
-    _say(
-        f"bimanual: friction constraint: {len(bad)} of {len(distribution.t)} instants infeasible "
-        f"(first at t = {bad[0]['t']:.3f} s; largest missing margin {worst['missing_margin_N']:.3g} N "
-        f"at t = {worst['t']:.3f} s)"
-    )
+    total = len(distribution.t)
+    friction = [item for item in bad if item["cause"] == "friction"]
+    if friction:
+        worst = max(friction, key=lambda item: item["missing_margin_N"])
+        _say(
+            f"bimanual: friction constraint: {len(friction)} of {total} instants infeasible "
+            f"(first at t = {friction[0]['t']:.3f} s; largest missing margin "
+            f"{worst['missing_margin_N']:.3g} N at t = {worst['t']:.3f} s)"
+        )
+    for cause in sorted({item["cause"] for item in bad} - {"friction"}):
+        times = [item["t"] for item in bad if item["cause"] == cause]
+        _say(
+            f"bimanual: {len(times)} of {total} instants not solved: {cause} "
+            f"(first at t = {times[0]:.3f} s)"
+        )
     return EXIT_PROBLEM
 
 
@@ -294,7 +309,8 @@ def cmd_distribute(args: argparse.Namespace) -> int:
         f"{summary['qps_per_s']:.0f} QPs/s "
         f"({summary['proxsuite_iterations']['mean']:.1f} ProxSuite iterations per QP), "
         f"max equality residual {summary['max_equality_residual_N']:.1e} N, "
-        f"min friction margin {summary['min_friction_margin_N']:.3f} N; files in {out}/"
+        f"min friction margin {_number(summary['min_friction_margin_N'], '.3f')} N; "
+        f"files in {out}/"
     )
     _write_json(args.json, summary)
     return _report_infeasible(distribution)
@@ -329,7 +345,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         "torque_change_cost_local",
         "torque_change_cost_global",
     ):
-        print(f"{key:<28} {summary[key]:.4g}")
+        print(f"{key:<28} {_number(summary[key], '.4g')}")
     print(f"files in {out}/")
     _write_json(args.json, summary)
     if comparison.global_solution.status != "solved":

@@ -42,24 +42,29 @@ class Comparison:
         return self.local.forces.fint - self.global_solution.forces.fint
 
     def summary(self) -> dict[str, Any]:
-        difference = self.fint_difference
-        sol = self.global_solution
+        """Differences over the instants the local QPs solved; the local torque-change cost only
+        if they solved every instant (None otherwise)."""
+        sol, local = self.global_solution, self.local
+        solved = local.status_per_instant == "solved"
+
+        def largest(difference: np.ndarray) -> float | None:
+            return float(np.max(np.abs(difference[solved]))) if solved.any() else None
+
+        difference = self.fint_difference[solved]
         return {
             "motion": sol.task.name,
             "global_status": sol.status,
-            "local_objective": self.local.objective,
-            "local_infeasible": int(np.sum(self.local.status_per_instant != "solved")),
-            "fint_rmse_N": float(np.sqrt(np.mean(difference**2))),
-            "fint_max_abs_diff_N": float(np.max(np.abs(difference))),
-            "torque_change_cost_local": torque_change_cost(self.local.t, self.local.tau),
+            "local_objective": local.objective,
+            "local_infeasible": int(np.sum(~solved)),
+            "fint_rmse_N": float(np.sqrt(np.mean(difference**2))) if solved.any() else None,
+            "fint_max_abs_diff_N": largest(self.fint_difference),
+            "torque_change_cost_local": torque_change_cost(local.t, local.tau)
+            if solved.all()
+            else None,
             "torque_change_cost_global": torque_change_cost(sol.t, sol.tau),
             "global_objective": sol.objective,
-            "fn_left_max_abs_diff_N": float(
-                np.max(np.abs(self.local.forces.fn_left - sol.forces.fn_left))
-            ),
-            "fn_right_max_abs_diff_N": float(
-                np.max(np.abs(self.local.forces.fn_right - sol.forces.fn_right))
-            ),
+            "fn_left_max_abs_diff_N": largest(local.forces.fn_left - sol.forces.fn_left),
+            "fn_right_max_abs_diff_N": largest(local.forces.fn_right - sol.forces.fn_right),
         }
 
     def save(self, out_dir: str | Path) -> Path:

@@ -43,6 +43,8 @@ EQUALITY_TOLERANCE = 1e-8  # N, N m
 INEQUALITY_TOLERANCE = 1e-8
 REGULARIZATION = 1e-7
 BIG = 1e20
+FAST_MAX_ITER = 50  # outer iterations of a fast-pass solve; a cold start needs about 10
+RETRY_MAX_ITER = 200
 
 
 @dataclass(frozen=True)
@@ -213,8 +215,11 @@ def build_qps(
 class Distribution:
     """Per-instant palm forces and joint torques along a trajectory.
 
-    ``status_per_instant`` is ``"solved"`` or ``"infeasible"``; ``missing_margin`` [N] is how much
-    the friction facets must be relaxed to hold the required forces (0 where solved);
+    ``status_per_instant`` is ``"solved"``, ``"infeasible"`` or ``"failed"`` (ProxSuite did not
+    converge on a feasible instant). ``missing_margin`` [N] is how much the friction facets must
+    be relaxed to hold the required forces: 0 where solved, NaN where no margin would do (the
+    torque limits, ``fn_min`` or the centre of pressure cannot be met). Forces and torques are
+    those of the relaxed problem at an instant missing friction margin, NaN where none exists.
     ``iterations`` counts ProxSuite's iterations at each instant (retries included): about 3 for
     an instant warm started from the one before, about 12 for one started cold.
     """
@@ -234,11 +239,26 @@ class Distribution:
     settings: dict[str, Any] = field(default_factory=dict)
 
     @property
-    def infeasible_instants(self) -> list[dict[str, float]]:
-        bad = np.flatnonzero(self.status_per_instant != "solved")
-        return [
-            {"t": float(self.t[i]), "missing_margin_N": float(self.missing_margin[i])} for i in bad
-        ]
+    def infeasible_instants(self) -> list[dict[str, Any]]:
+        """Every instant not solved: its time, status, missing margin (None if none) and cause."""
+        rows = []
+        for i in np.flatnonzero(self.status_per_instant != "solved"):
+            margin = float(self.missing_margin[i])
+            if self.status_per_instant[i] == "failed":
+                cause = "ProxSuite did not converge on a feasible QP"
+            elif math.isnan(margin):
+                cause = "torque limits, fn_min or centre of pressure cannot be met, whatever the friction"
+            else:
+                cause = "friction"
+            rows.append(
+                {
+                    "t": float(self.t[i]),
+                    "status": str(self.status_per_instant[i]),
+                    "missing_margin_N": None if math.isnan(margin) else margin,
+                    "cause": cause,
+                }
+            )
+        return rows
 
     def summary(self) -> dict[str, Any]:
         solved = self.status_per_instant == "solved"
@@ -250,7 +270,8 @@ class Distribution:
             "objective": self.objective,
             "facets": self.facets,
             "qps": qps,
-            "infeasible": int(np.sum(~solved)),
+            "infeasible": int(np.sum(self.status_per_instant == "infeasible")),
+            "failed": int(np.sum(self.status_per_instant == "failed")),
             "infeasible_instants": self.infeasible_instants,
             "build_time_s": self.build_time,
             "solve_time_s": self.solve_time,
@@ -262,7 +283,10 @@ class Distribution:
             )
             if solved.any()
             else None,
-            "fint_N": {"min": float(np.min(forces.fint)), "max": float(np.max(forces.fint))},
+            "fint_N": {  # over the solved instants
+                "min": float(np.min(forces.fint[solved])) if solved.any() else None,
+                "max": float(np.max(forces.fint[solved])) if solved.any() else None,
+            },
             "proxsuite_iterations": {
                 "mean": float(np.mean(self.iterations)),
                 "max": int(np.max(self.iterations)),
@@ -296,21 +320,22 @@ class Distribution:
         return out_dir
 
 
-def _configure(qp) -> None:
+def _configure(qp, max_iter: int = RETRY_MAX_ITER) -> None:
     """Tight tolerances; a primal-infeasibility test strict enough not to reject feasible QPs.
 
     With ProxSuite's default ``eps_primal_inf`` some feasible instants of the default 1-3
-    motion (cone and centre-of-pressure limits active together) came back as infeasible.
+    motion (cone and centre-of-pressure limits active together) came back as infeasible, so an
+    infeasible QP runs to ``max_iter`` outer iterations instead (about 25 inner ones each).
     """
     qp.settings.eps_abs, qp.settings.eps_rel = 1e-9, 0.0  # the checks ask for 1e-8
     qp.settings.eps_primal_inf = 1e-12
-    qp.settings.max_iter = 1000  # an infeasible instant otherwise runs through 10,000 iterations
+    qp.settings.max_iter = max_iter
 
 
-def _violations(z: np.ndarray, data: QPData, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Equality residual and largest inequality violation of ``z[rows]``, vectorised."""
-    residual = np.abs(np.einsum("nij,nj->ni", data.A[rows], z[rows]) - data.b[rows]).max(axis=1)
-    values = np.einsum("nij,nj->ni", data.C[rows], z[rows])
+def _violations(z: np.ndarray, data: QPData, rows) -> tuple[np.ndarray, np.ndarray]:
+    """Equality residual and largest inequality violation of ``z`` at instants ``rows``."""
+    residual = np.abs(np.einsum("nij,nj->ni", data.A[rows], z) - data.b[rows]).max(axis=1)
+    values = np.einsum("nij,nj->ni", data.C[rows], z)
     violation = np.maximum(data.l[rows] - values, values - data.u[rows]).max(axis=1)
     return residual, violation
 
@@ -331,7 +356,11 @@ def _cold_with_all_rows(data: QPData, k: int) -> tuple[np.ndarray, int]:
 def _relaxed(data: QPData, k: int) -> tuple[float, np.ndarray, int]:
     """Smallest slack ``s`` [N] on every friction facet that makes instant ``k`` feasible.
 
-    Returns ``s``, the palm components of the relaxed problem and ProxSuite's iterations.
+    ``min 1/2 s^2`` subject to the equality, every other row as it is, the facets relaxed to
+    ``... <= u + s`` and ``s >= 0``. Returns ``s``, the palm components and ProxSuite's
+    iterations; ``s`` is NaN when no slack makes the instant feasible (the torque limits,
+    ``fn_min`` or the centre of pressure cannot be met, whatever the friction), checked on the
+    result rather than taken from the solver's status.
     """
     n_in = data.C.shape[1]
     C = np.hstack([data.C[k], np.zeros((n_in, 1))])
@@ -339,19 +368,23 @@ def _relaxed(data: QPData, k: int) -> tuple[float, np.ndarray, int]:
     H = 1e-12 * np.eye(7)  # keeps z unique without biasing the slack
     H[6, 6] = 1.0
     qp = proxsuite.proxqp.dense.QP(7, 3, n_in + 1)
-    C_full = np.vstack([C, np.eye(7)[6]])
     _configure(qp)
     qp.init(
         H,
         np.zeros(7),
         np.hstack([data.A[k], np.zeros((3, 1))]),
         data.b[k],
-        C_full,
+        np.vstack([C, np.eye(7)[6]]),
         np.r_[data.l[k], 0.0],
         np.r_[data.u[k], BIG],
     )
     qp.solve()
-    return float(max(qp.results.x[6], 0.0)), qp.results.x[:6].copy(), qp.results.info.iter
+    x = qp.results.x
+    values = C @ x
+    violation = np.max(np.maximum(data.l[k] - values, values - data.u[k]))
+    residual = np.max(np.abs(data.A[k] @ x[:6] - data.b[k]))
+    holds = _accepted(residual, violation) and x[6] >= -INEQUALITY_TOLERANCE
+    return (max(x[6], 0.0) if holds else math.nan), x[:6].copy(), qp.results.info.iter
 
 
 def _continuing(data: QPData) -> np.ndarray:
@@ -379,46 +412,64 @@ def solve_qps(data: QPData) -> InstantSolutions:
     """Solve every instant with one ProxSuite QP object, updated and warm started.
 
     Consecutive instants of a trajectory start from the previous solution; an instant far from
-    the previous one starts from the equality-constrained guess. This pass leaves out the rows
-    that change from instant to instant (torque limits). Every result is then checked (equality
-    residual, every inequality, torque limits included); one that fails is solved again cold
-    with all rows, and if it still fails, by the relaxed problem that measures the missing
-    friction margin.
+    the previous one (or after one the solver did not finish) starts from the
+    equality-constrained guess. This fast pass leaves out the rows that change from instant to
+    instant (torque limits) and stops at `FAST_MAX_ITER`. Every result is then checked
+    (equality residual, every inequality, torque limits included); an instant that fails goes
+    to `_retry`.
 
     Instants are solved in the order given: pass a trajectory in time order, since an instant
     started cold costs about four times as many iterations as one warm started.
     """
     n, m = data.H.shape[0], data.constant_rows
     guesses = proxsuite.proxqp.InitialGuess
-    # the fast pass keeps only the rows that are the same at every instant (friction, normal
-    # force, centre of pressure); the torque limits are checked afterwards with the others
+    finished = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
     qp = proxsuite.proxqp.dense.QP(6, 3, m)
-    _configure(qp)
+    _configure(qp, FAST_MAX_ITER)
     qp.init(data.H[0], data.g[0], data.A[0], data.b[0], data.C[0, :m], data.l[0, :m], data.u[0, :m])
     z, iterations = np.zeros((n, 6)), np.zeros(n, dtype=int)
     warm, cold = guesses.WARM_START_WITH_PREVIOUS_RESULT, guesses.EQUALITY_CONSTRAINED_INITIAL_GUESS
     settings, results = qp.settings, qp.results
+    previous_finished = False
     for k, continuing in enumerate(_continuing(data)):
         if k > 0:
             qp.update(H=data.H[k], g=data.g[k], A=data.A[k], b=data.b[k])
-        settings.initial_guess = warm if continuing else cold
+        settings.initial_guess = warm if continuing and previous_finished else cold
         qp.solve()
         z[k], iterations[k] = results.x, results.info.iter
+        previous_finished = results.info.status == finished
     residuals, violations = _violations(z, data, np.arange(n))
+    status = np.full(n, "solved", dtype=object)
     missing = np.zeros(n)
     for k in np.flatnonzero(~_accepted(residuals, violations)):
-        z[k], cold_iterations = _cold_with_all_rows(data, k)
-        iterations[k] += cold_iterations
-        residuals[k], violations[k] = (v[0] for v in _violations(z, data, np.array([k])))
-        if _accepted(residuals[k], violations[k]):
-            continue
-        slack, z[k], relaxed_iterations = _relaxed(data, k)
-        iterations[k] += relaxed_iterations
-        residuals[k], violations[k] = (v[0] for v in _violations(z, data, np.array([k])))
-        if not _accepted(residuals[k], violations[k]):
-            missing[k] = slack
-    status = np.where(_accepted(residuals, violations), "solved", "infeasible").astype(object)
+        status[k], z[k], missing[k], extra = _retry(data, k)
+        iterations[k] += extra
+        residuals[k] = _violations(z[[k]], data, [k])[0][0]
     return InstantSolutions(z, status, missing, residuals, iterations)
+
+
+def _retry(data: QPData, k: int) -> tuple[str, np.ndarray, float, int]:
+    """An instant the fast pass did not solve: ``status, z, missing margin [N], iterations``.
+
+    The relaxed QP says first whether the friction facets can hold the instant at all:
+
+    - a positive slack: ``"infeasible"``, the slack is the missing margin and ``z`` the forces
+      that would hold with it;
+    - no slack makes it feasible: ``"infeasible"``, margin and ``z`` NaN (a limit other than
+      friction cannot be met);
+    - zero slack: the instant is solved again cold with every row; ``"solved"`` if the result
+      passes the checks, else ``"failed"`` (the solver did not converge on a feasible QP) with
+      ``z`` NaN.
+    """
+    slack, relaxed, iterations = _relaxed(data, k)
+    if math.isnan(slack):
+        return "infeasible", np.full(6, math.nan), math.nan, iterations
+    if slack > INEQUALITY_TOLERANCE:
+        return "infeasible", relaxed, slack, iterations
+    z, cold_iterations = _cold_with_all_rows(data, k)
+    if _accepted(*_violations(z[None], data, [k]))[0]:
+        return "solved", z, 0.0, iterations + cold_iterations
+    return "failed", np.full(6, math.nan), 0.0, iterations + cold_iterations
 
 
 def distribute(

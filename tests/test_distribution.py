@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import quadprog
 
+from bimanual import distribution
 from bimanual.arm import Arm
 from bimanual.compare import compare, torque_change_cost
 from bimanual.distribution import Trajectory, as_trajectory, build_qps, distribute
@@ -152,11 +153,46 @@ def test_binding_torque_limits_agree_with_quadprog(system, solution, tmp_path, f
                 quadprog_solution(data, k)
 
 
+def test_a_solver_result_that_fails_the_checks_is_never_reported_solved(
+    system, solution, tmp_path, monkeypatch
+):
+    """Instants rejected by the fast pass are solved again cold; a cold solve that returns a
+    point breaking the limits (simulated here) leaves the instant "failed" with NaN forces."""
+    unlimited = distribute(system, solution)
+    effort = 0.99 * np.abs(unlimited.tau[:, [2, 5]]).max()
+    limited_system = with_wrist_effort(system, effort, tmp_path)
+    monkeypatch.setattr(distribution, "_cold_with_all_rows", lambda data, k: (np.zeros(6), 0))
+    dist = distribute(limited_system, solution)
+    failed = dist.status_per_instant == "failed"
+    assert failed.any() and dist.summary()["failed"] == failed.sum()
+    assert np.all(np.isnan(dist.tau[failed]))
+    assert np.abs(dist.tau[~failed][:, [2, 5]]).max() <= effort + 1e-8
+    assert {item["cause"] for item in dist.infeasible_instants} == {
+        "ProxSuite did not converge on a feasible QP"
+    }
+
+
 def test_tiny_mu_reports_infeasible_instants(system, solution):
     dist = distribute(system.replace(mu=0.005), solution)
     assert np.all(dist.status_per_instant == "infeasible")
     assert all(item["missing_margin_N"] > 0 for item in dist.infeasible_instants)
     assert dist.summary()["infeasible"] == len(dist.t)
+
+
+def test_normal_force_beyond_the_torque_limits_is_infeasible_whatever_the_friction(
+    system, solution
+):
+    dist = distribute(system, solution, fn_min=500.0)  # a 500 N squeeze needs > 120 N m
+    assert np.all(dist.status_per_instant == "infeasible")
+    assert all(
+        item["missing_margin_N"] is None and item["cause"].startswith("torque limits")
+        for item in dist.infeasible_instants
+    )
+    assert np.all(np.isnan(dist.tau)) and dist.summary()["fint_N"]["min"] is None
+    data = build_qps(system, as_trajectory(solution), fn_min=500.0)
+    for k in (0, 50, 100):
+        with pytest.raises(ValueError, match="inconsistent"):
+            quadprog_solution(data, k)
 
 
 def test_bad_objective():
@@ -205,3 +241,6 @@ def test_distribute_command(tmp_path):
     header = (tmp_path / "distribution.csv").read_text().splitlines()[0].split(",")
     assert header[0] == "t" and "status" in header and "fint" in header and "tau_right_3" in header
     assert run("distribute", str(tmp_path / "nothing")).returncode == 2
+    result = run("distribute", str(tmp_path), "--fn-min", "500", "--out", str(tmp_path / "squeeze"))
+    assert result.returncode == 3
+    assert "31 of 31 instants not solved: torque limits, fn_min" in result.stderr
