@@ -2,13 +2,13 @@
 
 The same QP data (the 101 instants of the default 1-3 solution, repeated, and random instants)
 are solved by ProxSuite as the toolkit does (one QP object, ``update`` and warm start along a
-trajectory, then the exact checks), by its solver loop alone, by
-ProxSuite rebuilt at every instant, by ProxSuite's batch ``solve_in_parallel`` (one QP per
-instant, the loop in C++, on 1 and 2 threads), by quadprog, OSQP, Clarabel, and by cvxpy compiled
-once with parameters (as a modelling-layer user would). Times are for the solves alone; the
-end-to-end line times :func:`bimanual.distribute` itself (building every instant's QP from the
-state included). ProxSuite's mean iterations per QP are printed, warm started as bimanual does
-and cold.
+trajectory, then the exact checks), by its solver loop alone, by ProxSuite rebuilt at every
+instant, by ProxSuite's batch ``solve_in_parallel`` (one QP per instant, the loop in C++, on 1
+and 2 threads), by quadprog, OSQP, Clarabel, and by cvxpy compiled once with parameters (as a
+modelling-layer user would). Each rate is the median of five passes over the same QPs, for the
+solves alone; the end-to-end line times :func:`bimanual.distribute` itself (building every
+instant's QP from the state included). ProxSuite's mean iterations per QP are printed, warm
+started as bimanual does and cold.
 
     python benchmarks/distribution.py [--random 3000] [--repeats 20]
 """
@@ -233,6 +233,8 @@ def proxsuite_as_bimanual(data):
     return solve_qps(data).z
 
 
+REPEATS = 5  # every rate is the median of this many passes over the same QPs (the machine is noisy)
+
 SOLVERS = {
     "proxsuite as in bimanual": proxsuite_as_bimanual,
     "proxsuite (solver loop alone)": lambda data: proxsuite_fast_pass(data)[0],
@@ -278,13 +280,14 @@ def main() -> None:
         count = len(trajectory.t)
         print(f"\n{label}: {count} QPs, 6 variables, 3 equalities, {data.C.shape[1]} inequalities")
         rates = []
-        for _ in range(5):
+        for _ in range(REPEATS):
             gc.collect()
             started = time.perf_counter()
             result = distribute(system, trajectory)
             rates.append(count / (time.perf_counter() - started))
         print(
-            f"  end to end bimanual.distribute: {np.median(rates):.0f} QPs/s, median of 5 calls "
+            f"  end to end bimanual.distribute: {np.median(rates):.0f} QPs/s, median of {REPEATS} "
+            "calls "
             f"(min {min(rates):.0f}, max {max(rates):.0f}; "
             f"{result.summary()['infeasible']} infeasible), with building and the exact checks"
         )
@@ -295,10 +298,13 @@ def main() -> None:
                 if "cvxpy" not in name and "clarabel" not in name and "osqp" not in name
                 else _head(data, 500)
             )
-            gc.collect()  # no method pays for the garbage of the one before
-            started = time.perf_counter()
-            z = method(subset)
-            rate = len(subset.H) / (time.perf_counter() - started)
+            rates = []
+            for _ in range(REPEATS):
+                gc.collect()  # no method pays for the garbage of the one before
+                started = time.perf_counter()
+                z = method(subset)
+                rates.append(len(subset.H) / (time.perf_counter() - started))
+            rate = float(np.median(rates))
             if reference is None:
                 reference, rate_proxsuite = z, rate
             error = np.abs(z - reference[: len(z)]).max()

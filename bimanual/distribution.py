@@ -402,7 +402,7 @@ class InstantSolutions:
     """What `solve_qps` found at each instant."""
 
     z: np.ndarray  # (n, 6) palm components
-    status: np.ndarray  # "solved" or "infeasible"
+    status: np.ndarray  # "solved", "infeasible" or "failed"
     missing_margin: np.ndarray  # [N], 0 where solved
     equality_residual: np.ndarray  # [N, N m]
     iterations: np.ndarray  # ProxSuite iterations, retries included
@@ -436,8 +436,9 @@ def solve_qps(data: QPData) -> InstantSolutions:
             qp.update(H=data.H[k], g=data.g[k], A=data.A[k], b=data.b[k])
         settings.initial_guess = warm if continuing and previous_finished else cold
         qp.solve()
-        z[k], iterations[k] = results.x, results.info.iter
-        previous_finished = results.info.status == finished
+        info = results.info
+        z[k], iterations[k] = results.x, info.iter
+        previous_finished = info.status == finished
     residuals, violations = _violations(z, data, np.arange(n))
     status = np.full(n, "solved", dtype=object)
     missing = np.zeros(n)
