@@ -35,7 +35,7 @@ import numpy as np
 import proxsuite
 
 from .contact import PALM_COLUMNS, ContactForces
-from .errors import InputError
+from .errors import InputError, UnreachablePoseError
 from .system import BimanualSystem
 
 OBJECTIVES = ("min_torque", "min_fint", "min_torque_fint")
@@ -139,6 +139,27 @@ def inequality_rows(system: BimanualSystem, facets: int, fn_min: float, cop_limi
     return np.array(rows), np.array(lower), np.array(upper), np.array(friction)
 
 
+def check_reach(system: BimanualSystem, trajectory: Trajectory) -> None:
+    """Raise `UnreachablePoseError` for the first instant out of an arm's reach or joint limits.
+
+    The joint angles of every instant come from one mapped call of the system's IK; the first
+    instant that fails is checked again numerically, which names the arm and the excess.
+    """
+    n = len(trajectory.t)
+    angles = system.functions.ik.map(n)(trajectory.p.T)
+    bad = np.zeros(n, dtype=bool)
+    for side, q in zip(("left", "right"), angles):
+        arm, q = system.arms[side], np.array(q)
+        bad |= ~np.all(np.isfinite(q), axis=0)
+        with np.errstate(invalid="ignore"):
+            bad |= np.any((q < arm.lower[:, None] - 1e-9) | (q > arm.upper[:, None] + 1e-9), axis=0)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        what = f"trajectory pose at t = {trajectory.t[k]:.3f} s (instant {k})"
+        system.ik(trajectory.p[k], what)  # raises with the arm and the excess
+        raise UnreachablePoseError(f"{what} is out of reach of the arms", "both", math.nan)
+
+
 def build_qps(
     system: BimanualSystem,
     trajectory: Trajectory,
@@ -153,9 +174,13 @@ def build_qps(
     """The QP data of every instant, built in a few vectorised operations."""
     if objective not in OBJECTIVES:
         raise InputError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
-    if facets < 4:
-        raise InputError(f"facets must be >= 4, got {facets}")
+    if isinstance(facets, bool) or not isinstance(facets, int | np.integer) or facets < 4:
+        raise InputError(f"facets must be an integer >= 4, got {facets!r}")
+    for name, value in (("fn_min", fn_min), ("fint_weight", fint_weight)):
+        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+            raise InputError(f"{name} must be a finite number >= 0, got {value!r}")
     n = len(trajectory.t)
+    check_reach(system, trajectory)
     mapped = system.functions.inverse_dynamics.map(n)
     tau_free, gamma_t_left, gamma_t_right = mapped(
         trajectory.p.T, trajectory.pd.T, trajectory.pdd.T

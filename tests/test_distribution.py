@@ -15,7 +15,7 @@ from bimanual import distribution
 from bimanual.arm import Arm
 from bimanual.compare import compare, torque_change_cost
 from bimanual.distribution import Trajectory, as_trajectory, build_qps, distribute
-from bimanual.errors import InputError
+from bimanual.errors import InputError, UnreachablePoseError
 from bimanual.ocp import solve
 from bimanual.system import BimanualSystem
 from bimanual.task import Task
@@ -195,9 +195,28 @@ def test_normal_force_beyond_the_torque_limits_is_infeasible_whatever_the_fricti
             quadprog_solution(data, k)
 
 
-def test_bad_objective():
-    with pytest.raises(InputError, match="objective must be one of"):
-        distribute(None, random_trajectory(2), objective="min_energy")
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        ({"objective": "min_energy"}, "objective must be one of"),
+        ({"fn_min": -5.0}, "fn_min must be a finite number >= 0"),
+        ({"fn_min": float("nan")}, "fn_min must be a finite number >= 0"),
+        ({"objective": "min_torque_fint", "fint_weight": -1.0}, "fint_weight must be a finite"),
+        ({"facets": 4.5}, "facets must be an integer >= 4"),
+        ({"torque_weights": [1.0, 1.0, 1.0]}, "torque_weights must be 6 positive numbers"),
+    ],
+)
+def test_bad_options_name_the_option(system, options, message):
+    with pytest.raises(InputError, match=message):
+        distribute(system, random_trajectory(2), **options)
+
+
+def test_an_unreachable_instant_names_the_instant_and_the_arm(system):
+    trajectory = random_trajectory(5)
+    p = trajectory.p.copy()
+    p[3] = [0.0, 0.9, 0.0]
+    with pytest.raises(UnreachablePoseError, match=r"t = 0\.030 s \(instant 3\).*left arm"):
+        distribute(system, Trajectory(trajectory.t, p, trajectory.pd, trajectory.pdd))
 
 
 def test_compare_global_and_local(system, tmp_path):
