@@ -369,12 +369,22 @@ def _accepted(residual, violation):
     return (residual <= EQUALITY_TOLERANCE) & (violation <= INEQUALITY_TOLERANCE)
 
 
-def _cold_with_all_rows(data: QPData, k: int) -> tuple[np.ndarray, int]:
-    """Instant ``k`` solved from scratch with every row: its palm components and iterations."""
+def _from_feasible_point(data: QPData, k: int, start: np.ndarray) -> tuple[np.ndarray, int]:
+    """Instant ``k`` solved with every row, started at a feasible point: ``z`` and iterations.
+
+    The QP is known to be feasible (``start`` is the relaxed problem's point with zero slack),
+    so ProxSuite's primal-infeasibility test is off: on the static holds of a recorded trial
+    (accelerations of 1e-8 m/s^2 left by the filter, the optimum at the polyhedron's vertex
+    with the centre of pressure on its limit) it declared feasible QPs infeasible from any
+    cold start. Small initial penalties keep the start.
+    """
     qp = proxsuite.proxqp.dense.QP(6, 3, data.C.shape[1])
     _configure(qp)
+    qp.settings.eps_primal_inf = 0.0
+    qp.settings.default_mu_eq, qp.settings.default_mu_in = 1e-9, 1e-8
+    qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START
     qp.init(data.H[k], data.g[k], data.A[k], data.b[k], data.C[k], data.l[k], data.u[k])
-    qp.solve()
+    qp.solve(start, np.zeros(3), np.zeros(data.C.shape[1]))
     return qp.results.x.copy(), qp.results.info.iter
 
 
@@ -483,19 +493,19 @@ def _retry(data: QPData, k: int) -> tuple[str, np.ndarray, float, int]:
       that would hold with it;
     - no slack makes it feasible: ``"infeasible"``, margin and ``z`` NaN (a limit other than
       friction cannot be met);
-    - zero slack: the instant is solved again cold with every row; ``"solved"`` if the result
-      passes the checks, else ``"failed"`` (the solver did not converge on a feasible QP) with
-      ``z`` NaN.
+    - zero slack: the instant is solved again with every row from the relaxed point
+      (`_from_feasible_point`); ``"solved"`` if the result passes the checks, else ``"failed"``
+      (the solver did not converge on a feasible QP) with ``z`` NaN.
     """
     slack, relaxed, iterations = _relaxed(data, k)
     if math.isnan(slack):
         return "infeasible", np.full(6, math.nan), math.nan, iterations
     if slack > INEQUALITY_TOLERANCE:
         return "infeasible", relaxed, slack, iterations
-    z, cold_iterations = _cold_with_all_rows(data, k)
+    z, more = _from_feasible_point(data, k, relaxed)
     if _accepted(*_violations(z[None], data, [k]))[0]:
-        return "solved", z, 0.0, iterations + cold_iterations
-    return "failed", np.full(6, math.nan), 0.0, iterations + cold_iterations
+        return "solved", z, 0.0, iterations + more
+    return "failed", np.full(6, math.nan), 0.0, iterations + more
 
 
 def distribute(

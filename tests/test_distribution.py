@@ -156,12 +156,14 @@ def test_binding_torque_limits_agree_with_quadprog(system, solution, tmp_path, f
 def test_a_solver_result_that_fails_the_checks_is_never_reported_solved(
     system, solution, tmp_path, monkeypatch
 ):
-    """Instants rejected by the fast pass are solved again cold; a cold solve that returns a
-    point breaking the limits (simulated here) leaves the instant "failed" with NaN forces."""
+    """Instants rejected by the fast pass are solved again; a solve that returns a point
+    breaking the limits (simulated here) leaves the instant "failed" with NaN forces."""
     unlimited = distribute(system, solution)
     effort = 0.99 * np.abs(unlimited.tau[:, [2, 5]]).max()
     limited_system = with_wrist_effort(system, effort, tmp_path)
-    monkeypatch.setattr(distribution, "_cold_with_all_rows", lambda data, k: (np.zeros(6), 0))
+    monkeypatch.setattr(
+        distribution, "_from_feasible_point", lambda data, k, start: (np.zeros(6), 0)
+    )
     dist = distribute(limited_system, solution)
     failed = dist.status_per_instant == "failed"
     assert failed.any() and dist.summary()["failed"] == failed.sum()

@@ -131,6 +131,36 @@ def test_simulate_then_analyze_recovers_the_model_profile(system, tmp_path):
     assert clean.trials[0].fint_peak == pytest.approx(model["fint_N"]["max"], rel=0.01)
 
 
+def test_force_distribution_on_a_trial_matches_the_one_on_its_model(system, tmp_path):
+    """A clean synthetic trial, filtered and differentiated twice, against the model's exact
+    kinematics at the same instants; the rest periods (static holds) must solve too."""
+    solution = bm.solve(system, bm.Task.between_targets(1, 3))
+    quiet = NoiseModel(
+        duration_sd=0,
+        amplitude_sd=0,
+        endpoint_bias_m=(0, 0),
+        endpoint_sd_m=0,
+        encoder_resolution_rad=1e-12,
+        force_noise_N=0,
+        moment_noise_Nm=0,
+    )
+    simulate_trials(solution, tmp_path, trials=1, noise=quiet)
+    onset = json.loads((tmp_path / "truth.json").read_text())["trials"][0]["movement_onset_s"]
+    trial = analyze(load_trials(tmp_path / "*.csv"), motion="1-3").trials[0]
+    local = bm.distribute(system, trial)
+    assert np.all(local.status_per_instant == "solved")
+    s = trial.t - onset
+    moving = ((s >= 0) & (s <= solution.t[-1]))[:, None]
+    s = np.clip(s, 0, solution.t[-1])
+    at = lambda values: np.column_stack([np.interp(s, solution.t, v) for v in values.T])  # noqa: E731
+    model = bm.distribute(
+        system,
+        bm.Trajectory(trial.t, at(solution.p), at(solution.pd) * moving, at(solution.pdd) * moving),
+    )
+    assert np.abs(local.tau - model.tau).max() <= 0.03 * np.abs(model.tau).max()
+    assert np.abs(local.forces.fint - model.forces.fint).max() <= 0.1
+
+
 def _bad_files(folder):
     t, pose = arc_trial(0.5, 0.4)
     good = write_trial(folder / "good.csv", t, pose)

@@ -76,12 +76,27 @@ class TrialResult:
     normalized_velocity: dict[str, np.ndarray]
     normalized_forces: dict[str, np.ndarray]
     t: np.ndarray
-    pose: np.ndarray
-    velocity: np.ndarray
+    pose: np.ndarray  # filtered [m, m, rad]
+    velocity: np.ndarray  # five-point derivative of the filtered pose
+    acceleration: np.ndarray  # five-point derivative of the velocity
 
     @property
     def duration(self) -> float:
         return self.offset - self.onset
+
+    # the trial's kinematics under the names of a trajectory, so that
+    # ``bimanual.distribute(system, result)`` takes a trial as it takes a Solution
+    @property
+    def p(self) -> np.ndarray:
+        return self.pose
+
+    @property
+    def pd(self) -> np.ndarray:
+        return self.velocity
+
+    @property
+    def pdd(self) -> np.ndarray:
+        return self.acceleration
 
     def row(self) -> dict[str, Any]:
         return {
@@ -203,6 +218,7 @@ def analyze_trial(
         t=trial.t,
         pose=pose,
         velocity=velocity,
+        acceleration=five_point_derivative(velocity, dt),
     )
 
 
