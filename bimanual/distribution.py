@@ -45,6 +45,7 @@ REGULARIZATION = 1e-7
 BIG = 1e20
 FAST_MAX_ITER = 50  # outer iterations of a fast-pass solve; a cold start needs about 10
 RETRY_MAX_ITER = 200
+NEARLY_FEASIBLE = 1e-6  # N: a relaxed QP's slack below this is checked by a full solve
 
 
 @dataclass(frozen=True)
@@ -493,18 +494,22 @@ def _retry(data: QPData, k: int) -> tuple[str, np.ndarray, float, int]:
       that would hold with it;
     - no slack makes it feasible: ``"infeasible"``, margin and ``z`` NaN (a limit other than
       friction cannot be met);
-    - zero slack: the instant is solved again with every row from the relaxed point
-      (`_from_feasible_point`); ``"solved"`` if the result passes the checks, else ``"failed"``
-      (the solver did not converge on a feasible QP) with ``z`` NaN.
+    - zero slack, or one below `NEARLY_FEASIBLE` (the relaxed QP is not more accurate than
+      that where the feasible set shrinks to a point): the instant is solved again with every
+      row from the relaxed point (`_from_feasible_point`); ``"solved"`` if the result passes
+      the checks, else ``"infeasible"`` with the slack if it exceeds the tolerance, else
+      ``"failed"`` (the solver did not converge on a feasible QP) with ``z`` NaN.
     """
     slack, relaxed, iterations = _relaxed(data, k)
     if math.isnan(slack):
         return "infeasible", np.full(6, math.nan), math.nan, iterations
-    if slack > INEQUALITY_TOLERANCE:
+    if slack > NEARLY_FEASIBLE:
         return "infeasible", relaxed, slack, iterations
     z, more = _from_feasible_point(data, k, relaxed)
     if _accepted(*_violations(z[None], data, [k]))[0]:
         return "solved", z, 0.0, iterations + more
+    if slack > INEQUALITY_TOLERANCE:
+        return "infeasible", relaxed, slack, iterations + more
     return "failed", np.full(6, math.nan), 0.0, iterations + more
 
 

@@ -174,6 +174,41 @@ def test_a_solver_result_that_fails_the_checks_is_never_reported_solved(
     }
 
 
+def test_status_of_every_instant_agrees_with_quadprog_on_slippery_random_instants(system):
+    """mu = 0.03 and large accelerations: about 7 % of the instants are infeasible, and a few
+    are feasible only on the boundary (the relaxed QP leaves a slack of 3e-8 to 1e-7 N there;
+    they were reported infeasible before the `NEARLY_FEASIBLE` rule)."""
+    rng = np.random.default_rng(42)
+    count = 5000
+    pose = np.column_stack(
+        [
+            rng.uniform(-0.1, 0.1, count),
+            rng.uniform(0.4, 0.54, count),
+            rng.uniform(-0.1, 0.1, count),
+        ]
+    )
+    trajectory = Trajectory(
+        np.arange(count) * 0.01,
+        pose,
+        rng.normal(scale=0.5, size=(count, 3)),
+        rng.normal(scale=8, size=(count, 3)),
+    )
+    slippery = system.replace(mu=0.03)
+    dist = distribute(slippery, trajectory, objective="min_fint")
+    data = build_qps(slippery, trajectory, "min_fint")
+    infeasible = 0
+    for k in range(count):
+        try:
+            reference = quadprog_solution(data, k)
+        except ValueError:
+            infeasible += 1
+            assert dist.status_per_instant[k] == "infeasible", k
+            continue
+        assert dist.status_per_instant[k] == "solved", k
+        assert dist.forces.fint[k] == pytest.approx(reference[0] + reference[3], rel=1e-6)
+    assert 0.03 * count < infeasible < 0.15 * count
+
+
 def test_tiny_mu_reports_infeasible_instants(system, solution):
     dist = distribute(system.replace(mu=0.005), solution)
     assert np.all(dist.status_per_instant == "infeasible")
