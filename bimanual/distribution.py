@@ -373,10 +373,11 @@ def _accepted(residual, violation):
 def _from_feasible_point(data: QPData, k: int, start: np.ndarray) -> tuple[np.ndarray, int]:
     """Instant ``k`` solved with every row, started at a feasible point: ``z`` and iterations.
 
-    The QP is known to be feasible (``start`` is the relaxed problem's point with zero slack),
-    so ProxSuite's primal-infeasibility test is off: on the static holds of a recorded trial
-    (accelerations of 1e-8 m/s^2 left by the filter, the optimum at the polyhedron's vertex
-    with the centre of pressure on its limit) it declared feasible QPs infeasible from any
+    The relaxed problem has shown the QP feasible, or all but (``start`` is its point, slack
+    below `NEARLY_FEASIBLE`), so ProxSuite's primal-infeasibility test is off: on the static
+    holds of a recorded trial (accelerations of 1e-8 m/s^2 left by the filter, the optimum at
+    the polyhedron's vertex with the centre of pressure on its limit) it declared feasible QPs
+    infeasible from any
     cold start. Small initial penalties keep the start.
     """
     qp = proxsuite.proxqp.dense.QP(6, 3, data.C.shape[1])
@@ -439,7 +440,7 @@ class InstantSolutions:
 
     z: np.ndarray  # (n, 6) palm components
     status: np.ndarray  # "solved", "infeasible" or "failed"
-    missing_margin: np.ndarray  # [N], 0 where solved
+    missing_margin: np.ndarray  # [N], 0 where solved, NaN where no friction margin would do
     equality_residual: np.ndarray  # [N, N m]
     iterations: np.ndarray  # ProxSuite iterations, retries included
 
