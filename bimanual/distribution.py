@@ -377,8 +377,7 @@ def _from_feasible_point(data: QPData, k: int, start: np.ndarray) -> tuple[np.nd
     below `NEARLY_FEASIBLE`), so ProxSuite's primal-infeasibility test is off: on the static
     holds of a recorded trial (accelerations of 1e-8 m/s^2 left by the filter, the optimum at
     the polyhedron's vertex with the centre of pressure on its limit) it declared feasible QPs
-    infeasible from any
-    cold start. Small initial penalties keep the start.
+    infeasible from any cold start. Small initial penalties keep the start.
     """
     qp = proxsuite.proxqp.dense.QP(6, 3, data.C.shape[1])
     _configure(qp)
