@@ -247,6 +247,12 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _add_json_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)"
+    )
+
+
 def _add_distribution_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("per-instant QPs")
     group.add_argument(
@@ -440,9 +446,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_task_options(solve)
     _add_system_options(solve)
     solve.add_argument("--out", metavar="DIR", help="output folder (default results/<motion>)")
-    solve.add_argument(
-        "--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)"
-    )
+    _add_json_option(solve)
 
     dist = add(
         "distribute",
@@ -455,9 +459,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--fn-min", type=float, default=0.0, help="lower bound of each palm normal force [N]"
     )
     dist.add_argument("--out", metavar="DIR", help="output folder (default RESULT_DIR)")
-    dist.add_argument(
-        "--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)"
-    )
+    _add_json_option(dist)
 
     comp = add(
         "compare",
@@ -470,9 +472,7 @@ def build_parser() -> argparse.ArgumentParser:
     comp.add_argument(
         "--out", metavar="DIR", help="output folder (default results/compare-<motion>)"
     )
-    comp.add_argument(
-        "--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)"
-    )
+    _add_json_option(comp)
 
     analyze = add("analyze", cmd_analyze, "analyse recorded trials as in the paper (section 2)")
     analyze.add_argument(
@@ -493,9 +493,7 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument(
         "--out", metavar="DIR", help="output folder (default results/analysis-<motion>)"
     )
-    analyze.add_argument(
-        "--json", metavar="FILE", help="also write the summary as JSON to FILE (- for stdout)"
-    )
+    _add_json_option(analyze)
 
     simulate = add(
         "simulate-trials",

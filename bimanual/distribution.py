@@ -540,18 +540,15 @@ def distribute(
             without a bound on the forces a friction cone can always be met by squeezing harder.
     """
     trajectory = as_trajectory(trajectory)
+    settings = {
+        "fn_min": fn_min,
+        "cop_limit": cop_limit,
+        "fint_weight": fint_weight,
+        "torque_limits": torque_limits,
+        "torque_weights": torque_weights,
+    }
     started = time.perf_counter()
-    data = build_qps(
-        system,
-        trajectory,
-        objective,
-        facets,
-        fn_min,
-        cop_limit,
-        torque_weights,
-        fint_weight,
-        torque_limits,
-    )
+    data = build_qps(system, trajectory, objective, facets, **settings)
     build_time = time.perf_counter() - started
     started = time.perf_counter()
     solved = solve_qps(data)
@@ -574,13 +571,8 @@ def distribute(
         ]
     )
     forces = ContactForces.from_columns(palm, system.mu, system.handle.palm_half_width)
-    settings = {
-        "fn_min": fn_min,
-        "cop_limit": cop_limit,
-        "fint_weight": fint_weight,
-        "torque_limits": torque_limits,
-        "torque_weights": None if torque_weights is None else list(map(float, torque_weights)),
-    }
+    if torque_weights is not None:
+        settings["torque_weights"] = list(map(float, torque_weights))
     return Distribution(
         t=trajectory.t,
         forces=forces,

@@ -23,6 +23,15 @@ from bimanual.experiment import (
 from bimanual.experiment.analysis import crossing_times
 
 RATE = 200.0
+QUIET = NoiseModel(  # a synthetic trial that is the model's prediction, sampled
+    duration_sd=0,
+    amplitude_sd=0,
+    endpoint_bias_m=(0, 0),
+    endpoint_sd_m=0,
+    encoder_resolution_rad=1e-12,
+    force_noise_N=0,
+    moment_noise_Nm=0,
+)
 
 
 def minimum_jerk(s):
@@ -105,16 +114,7 @@ def test_filter_leaves_a_slow_clean_signal_unchanged():
 
 def test_simulate_then_analyze_recovers_the_model_profile(system, tmp_path):
     solution = bm.solve(system, bm.Task.between_targets(1, 3))
-    quiet = NoiseModel(
-        duration_sd=0,
-        amplitude_sd=0,
-        endpoint_bias_m=(0, 0),
-        endpoint_sd_m=0,
-        encoder_resolution_rad=1e-12,
-        force_noise_N=0,
-        moment_noise_Nm=0,
-    )
-    simulate_trials(solution, tmp_path / "clean", trials=1, noise=quiet)
+    simulate_trials(solution, tmp_path / "clean", trials=1, noise=QUIET)
     simulate_trials(solution, tmp_path / "S1", trials=12, seed=3)
     clean = analyze(load_trials(tmp_path / "clean" / "*.csv"), motion="1-3")
     noisy = analyze(load_trials(tmp_path / "S1" / "*.csv"), motion="1-3")
@@ -135,16 +135,7 @@ def test_force_distribution_on_a_trial_matches_the_one_on_its_model(system, tmp_
     """A clean synthetic trial, filtered and differentiated twice, against the model's exact
     kinematics at the same instants; the rest periods (static holds) must solve too."""
     solution = bm.solve(system, bm.Task.between_targets(1, 3))
-    quiet = NoiseModel(
-        duration_sd=0,
-        amplitude_sd=0,
-        endpoint_bias_m=(0, 0),
-        endpoint_sd_m=0,
-        encoder_resolution_rad=1e-12,
-        force_noise_N=0,
-        moment_noise_Nm=0,
-    )
-    simulate_trials(solution, tmp_path, trials=1, noise=quiet)
+    simulate_trials(solution, tmp_path, trials=1, noise=QUIET)
     onset = json.loads((tmp_path / "truth.json").read_text())["trials"][0]["movement_onset_s"]
     trial = analyze(load_trials(tmp_path / "*.csv"), motion="1-3").trials[0]
     local = bm.distribute(system, trial)
