@@ -64,7 +64,7 @@ def test_mesh_refinement_changes_the_objective_by_less_than_one_percent(system):
 
 
 def test_warm_start_from_a_nearby_goal(system, default_solution):
-    moved = Task(start=(0.0, 0.55, 0.0), goal=(0.11, 0.45, 0.0), name="moved")
+    moved = Task(start=(0.0, 0.35, 0.0), goal=(0.11, 0.45, 0.0), name="moved")
     warm = solve(system, moved, warm_start=default_solution)
     cold = solve(system, moved)
     assert warm.status == cold.status == "solved"
