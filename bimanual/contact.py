@@ -1,7 +1,7 @@
 """The palm contact model: palm force components, friction cones and centre-of-pressure limits.
 
 Each arm ``i`` exerts on the object a generalised force ``F_i = [f_x, f_y, m]`` (world axes,
-moment about the handle centre ``P``). In the palm's terms (DESIGN.md conventions):
+moment about the handle centre ``P``). In the palm's terms (conventions of the docs' concepts/contact page):
 
 - ``fn = f . n_i``, normal, positive when pushing into the object (``n_left = e_x(phi)``,
   ``n_right = -e_x(phi)``);
@@ -123,6 +123,16 @@ class ContactForces:
 
     def columns(self) -> dict[str, np.ndarray]:
         return {f.name: getattr(self, f.name) for f in fields(self) if f.name in PALM_COLUMNS}
+
+    @property
+    def slip_limit_left(self) -> np.ndarray:
+        """Normal force [N] below which the left palm slips: ``sqrt(ft^2 + fz^2) / mu``."""
+        return np.hypot(self.ft_left, self.fz_left) / self.mu
+
+    @property
+    def slip_limit_right(self) -> np.ndarray:
+        """Normal force [N] below which the right palm slips: ``sqrt(ft^2 + fz^2) / mu``."""
+        return np.hypot(self.ft_right, self.fz_right) / self.mu
 
     @property
     def friction_margin_left(self) -> np.ndarray:

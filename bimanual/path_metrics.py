@@ -3,7 +3,8 @@
 - Signed radius of curvature: radius of the least-squares circle through the path, positive when
   the path turns counter-clockwise seen from above (centre to the left of the direction of
   travel), ``None`` for a straight path.
-- Maximum perpendicular deviation from the straight line between the path's ends.
+- Signed deviation from the straight line between the path's ends (left of travel positive),
+  and its largest magnitude.
 - Normalised velocity (paper eq. 5): ``dx_hat/dtau = xdot (t_f - t_0) / (x(t_f) - x(t_0))``;
   minimum jerk peaks at exactly 1.875.
 """
@@ -12,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.optimize import least_squares
+
+from .errors import InputError
 
 STRAIGHT_RATIO = 1e-5  # a path whose deviation is below this fraction of its length is straight
 
@@ -36,15 +39,31 @@ def fit_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
     return fit.x[:2], float(abs(fit.x[2]))
 
 
+def deviation_from_chord(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where each point lies relative to the straight line (chord) from the first to the last.
+
+    Returns ``(s, d)``: ``s`` the normalised distance along the chord (0 at the first point, 1 at
+    the last), ``d`` the signed perpendicular deviation [m], positive to the **left** of the
+    direction of travel. A path that turns counter-clockwise (positive radius) bows to the right
+    of its chord, so its ``d`` is negative.
+    """
+    points = np.asarray(points, dtype=float)
+    chord = points[-1] - points[0]
+    length = float(np.linalg.norm(chord))
+    if length == 0:
+        raise InputError("the path's first and last points coincide: it has no chord")
+    offsets = points - points[0]
+    along = offsets @ chord / length**2
+    left = (chord[0] * offsets[:, 1] - chord[1] * offsets[:, 0]) / length
+    return along, left
+
+
 def max_perpendicular_deviation(points: np.ndarray) -> float:
     """Largest distance [m] of ``points`` from the straight line through the first and last."""
     points = np.asarray(points, dtype=float)
-    chord = points[-1] - points[0]
-    length = np.linalg.norm(chord)
-    if length == 0:
+    if np.linalg.norm(points[-1] - points[0]) == 0:
         return float(np.max(np.linalg.norm(points - points[0], axis=1)))
-    offsets = points - points[0]
-    return float(np.max(np.abs(chord[0] * offsets[:, 1] - chord[1] * offsets[:, 0])) / length)
+    return float(np.max(np.abs(deviation_from_chord(points)[1])))
 
 
 def signed_radius_of_curvature(points: np.ndarray) -> float | None:

@@ -39,19 +39,36 @@ def draw_arms(ax, solution: Solution, index: int, style: str = "-", alpha: float
 
 
 def path_figure(solution: Solution, label: str = "model"):
-    """The handle path in the plane, the targets, and the arms at start and goal."""
-    fig, ax = plt.subplots(figsize=(5.5, 5))
-    draw_arms(ax, solution, 0, alpha=0.35)
-    draw_arms(ax, solution, -1, alpha=0.9)
-    ax.plot(solution.p[:, 0], solution.p[:, 1], "k-", lw=1.5, label=f"path ({label})")
+    """The handle path in the plane with the arms, and its deviation from the straight line.
+
+    Left: targets, both arms at start (faint) and goal, the handle, the path and its chord.
+    Right: the signed deviation from the chord [mm] (left of the direction of travel positive)
+    against the normalised distance along it, so that a curvature of millimetres is visible.
+    """
+    fig, (ax, ax_dev) = plt.subplots(
+        1, 2, figsize=(10, 4.6), gridspec_kw={"width_ratios": [1.15, 1]}
+    )
+    draw_arms(ax, solution, 0, alpha=0.3)
+    draw_arms(ax, solution, -1, alpha=0.6)
     ax.plot(
         *np.array([solution.task.start[:2], solution.task.goal[:2]]).T,
-        "k:",
+        ":",
+        color="gray",
         lw=1,
         label="straight line",
+        zorder=4,
+    )
+    ax.plot(
+        solution.p[:, 0],
+        solution.p[:, 1],
+        "-",
+        color="tab:green",
+        lw=2,
+        zorder=5,
+        label=f"path of P ({label})",
     )
     for name, pose in target_set()["targets"].items():
-        ax.plot(pose[0], pose[1], "s", color="tab:orange", ms=7)
+        ax.plot(pose[0], pose[1], "s", color="tab:orange", ms=6, zorder=6)
         ax.annotate(name, pose[:2], textcoords="offset points", xytext=(6, 4))
     ax.set(
         xlabel="x [m] (to the right)",
@@ -61,16 +78,44 @@ def path_figure(solution: Solution, label: str = "model"):
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)
+    draw_deviation(ax_dev, solution.p[:, :2], label=label)
+    fig.tight_layout()
     return fig
 
 
+def draw_deviation(ax, path: np.ndarray, label: str = "model", **style) -> None:
+    """Signed deviation of ``path`` from its chord [mm] against normalised distance along it."""
+    from .path_metrics import deviation_from_chord, signed_radius_of_curvature
+
+    if np.linalg.norm(path[-1] - path[0]) == 0:
+        ax.text(0.5, 0.5, "start = goal: no straight line", ha="center", transform=ax.transAxes)
+        return
+    along, left = deviation_from_chord(path)
+    radius = signed_radius_of_curvature(path)
+    ax.plot(along, 1000 * left, lw=2, label=label, **{"color": "tab:green", **style})
+    ax.axhline(0.0, color="gray", ls=":", lw=1)
+    extent = max(1.0, 1.3 * 1000 * float(np.max(np.abs(left))))
+    ax.set_ylim(-extent, extent)
+    radius_text = "straight" if radius is None else f"signed radius {radius:+.2f} m"
+    ax.set(
+        xlabel="normalised distance along the straight line",
+        ylabel="deviation [mm], + left of travel",
+        title=f"Deviation from the straight line ({radius_text})",
+    )
+    ax.grid(alpha=0.3)
+
+
 def velocity_figure(solution: Solution):
-    """Normalised velocity profiles (paper eq. 5) against normalised time, with minimum jerk."""
+    """Normalised velocity profiles (paper eq. 5) against normalised time, with minimum jerk.
+
+    The model's movement lasts exactly the task's duration, so both are normalised over
+    ``[0, T]``: ``tau = t / T``, ``dx_hat/dtau = xdot T / (x(T) - x(0))``.
+    """
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     s = solution.t / solution.task.duration
     for name, profile in solution.normalized_velocities().items():
         ax.plot(s, profile, lw=1.8, label=f"d{name}/dtau")
-    ax.plot(s, _minimum_jerk_velocity(s), "k--", lw=1, label="minimum jerk")
+    ax.plot(s, _minimum_jerk_velocity(s), "k--", lw=1, label="minimum jerk (peak 1.875)")
     ax.set(xlabel="normalised time", ylabel="normalised velocity", title="Velocity profiles")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -78,25 +123,52 @@ def velocity_figure(solution: Solution):
 
 
 def interaction_force_figure(solution: Solution):
-    """Interaction force ``fint = fn_left + fn_right`` over time (paper Fig. 8a, 13b)."""
+    """Interaction force ``fint = fn_left + fn_right`` over time (paper Fig. 8a, 13b).
+
+    The axis starts at zero so that tenths of a newton look as small as they are; the dotted
+    line is the least interaction force that friction allows with the model's own shear and
+    weight share, ``sqrt(ft_l^2 + fz_l^2)/mu + sqrt(ft_r^2 + fz_r^2)/mu``.
+    """
+    f = solution.forces
     fig, ax = plt.subplots(figsize=(5.5, 3.5))
-    ax.plot(solution.t, solution.forces.fint, "k-", lw=1.8)
-    ax.set(xlabel="t [s]", ylabel="fint [N]", title="Interaction force")
+    ax.plot(solution.t, f.fint, "k-", lw=1.8, label="fint")
+    ax.plot(
+        solution.t,
+        f.slip_limit_left + f.slip_limit_right,
+        ":",
+        color="gray",
+        lw=1.2,
+        label="slip limit of both palms",
+    )
+    ax.set_ylim(0.0, 1.15 * float(np.max(f.fint)))
+    ax.set(
+        xlabel="t [s]",
+        ylabel="fint [N]",
+        title=f"Interaction force ({np.min(f.fint):.2f} to {np.max(f.fint):.2f} N)",
+    )
     ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower center")
     return fig
 
 
 def palm_forces_figure(solution: Solution):
-    """Left and right palm normal forces over time (paper Fig. 8b, 12b)."""
+    """Left and right palm normal forces over time (paper Fig. 8b, 12b), with each palm's
+    slip limit ``sqrt(ft^2 + fz^2) / mu``: the normal force below which that palm slips."""
+    f = solution.forces
     fig, ax = plt.subplots(figsize=(5.5, 3.5))
-    ax.plot(solution.t, solution.forces.fn_left, color=LEFT, lw=1.8, label="fn left")
-    ax.plot(solution.t, solution.forces.fn_right, color=RIGHT, lw=1.8, label="fn right")
-    minimum = solution.forces.fz_left / solution.system.mu if solution.system.mu > 0 else None
-    if minimum is not None:
-        ax.plot(solution.t, minimum, ":", color="gray", lw=1, label="fz / mu (slip without shear)")
-    ax.set(xlabel="t [s]", ylabel="normal force [N]", title="Palm normal forces")
+    ax.plot(solution.t, f.fn_left, color=LEFT, lw=1.8, label="fn left")
+    ax.plot(solution.t, f.fn_right, color=RIGHT, lw=1.8, label="fn right")
+    if solution.system.mu > 0:
+        ax.plot(solution.t, f.slip_limit_left, ":", color=LEFT, lw=1.2, label="slip limit left")
+        ax.plot(solution.t, f.slip_limit_right, ":", color=RIGHT, lw=1.2, label="slip limit right")
+    ax.set_ylim(0.0, 1.15 * float(max(np.max(f.fn_left), np.max(f.fn_right))))
+    ax.set(
+        xlabel="t [s]",
+        ylabel="normal force [N]",
+        title=f"Palm normal forces (least friction margin {f.min_friction_margin:.3f} N)",
+    )
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="lower center", ncol=2)
     return fig
 
 

@@ -1,7 +1,7 @@
 """The bimanual system: two arms welded to a handle through their palms.
 
 With both palms holding, the closed chain has the object's three degrees of freedom
-``p = [x, y, phi]``. For each arm ``i`` (DESIGN.md, paper eq. 6-8, 14):
+``p = [x, y, phi]``. For each arm ``i`` (concepts/model page of the docs, paper eq. 6-8, 14):
 
 - closure: ``q_i = IK_i(p)``, ``pd = Gamma_i qd_i``, ``pdd = Gamma_i qdd_i + a_i``, where
   ``Gamma_i = T_i J_i`` maps joint rates to the object's velocity (``T_i`` shifts the palm

@@ -1,7 +1,8 @@
 """A motion task: start and goal pose, duration, and the internal force at both ends.
 
-Targets 1-4 come from ``models/targets.toml`` (world frame, see DESIGN.md): 1 = (0, 0.55) and
-4 = (0, 0.35) form the sagittal pair, 2 = (-0.10, 0.45) and 3 = (0.10, 0.45) the frontal pair.
+Targets 1-4 come from ``models/targets.toml`` (world frame, see the documentation's
+concepts/model page): 1 = (0, 0.35) (near the body) and 4 = (0, 0.55) (far) form the sagittal
+pair, 2 = (-0.10, 0.45) and 3 = (0.10, 0.45) the frontal pair.
 """
 
 from __future__ import annotations

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -14,7 +15,11 @@ from bimanual.contact import (
     palm_components,
     wrench_from_palm,
 )
-from bimanual.path_metrics import max_perpendicular_deviation, signed_radius_of_curvature
+from bimanual.path_metrics import (
+    deviation_from_chord,
+    max_perpendicular_deviation,
+    signed_radius_of_curvature,
+)
 
 force = st.floats(-50, 50, allow_nan=False)
 angle = st.floats(-math.pi, math.pi, allow_nan=False)
@@ -58,6 +63,20 @@ def test_exact_arcs_give_their_signed_radius(radius, sweep, start, counter_clock
     assert math.isclose(measured, math.copysign(radius, turn), rel_tol=1e-6)
     sagitta = radius * (1 - math.cos(sweep / 2))
     assert math.isclose(max_perpendicular_deviation(points), sagitta, rel_tol=1e-3)
+
+
+def test_deviation_from_the_chord_of_a_half_circle():
+    # A counter-clockwise half circle of radius 0.1 m from (0.1, 0) to (-0.1, 0) about the origin:
+    # travel is along -x, its left is -y, and the path bulges to +y, the right of travel.
+    angles = np.linspace(0.0, np.pi, 181)
+    points = np.column_stack([0.1 * np.cos(angles), 0.1 * np.sin(angles)])
+    along, left = deviation_from_chord(points)
+    assert along[0] == 0.0 and along[-1] == pytest.approx(1.0)
+    assert along[90] == pytest.approx(0.5) and left[90] == pytest.approx(-0.1)
+    # at angle theta: x = 0.1 cos(theta), so along = (0.1 - x) / 0.2, and |left| = 0.1 sin(theta)
+    assert np.allclose(along, (1 - np.cos(angles)) / 2)
+    assert np.allclose(left, -0.1 * np.sin(angles))
+    assert signed_radius_of_curvature(points) == pytest.approx(0.1)
 
 
 def test_a_straight_line_has_no_radius():
