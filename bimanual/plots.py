@@ -220,26 +220,61 @@ def plot_solution(solution: Solution, out_dir: str | Path | None = None) -> dict
 
 
 def comparison_figure(comparison):
-    """Global (optimal control) against local (per-instant QP) forces, as paper Fig. 8b."""
+    """Global (optimal control) against local (per-instant QP) forces, as paper Fig. 8b.
+
+    Both axes start at zero; dotted lines are the local solution's slip limits (the normal force
+    ``sqrt(ft^2 + fz^2) / mu`` below which a palm slips, and their sum for ``fint``), so that a
+    local solution riding on friction's edge shows as such.
+    """
     sol, local = comparison.global_solution, comparison.local
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
     axes[0].plot(sol.t, sol.forces.fint, "k-", lw=1.8, label="global (OCP)")
     axes[0].plot(local.t, local.forces.fint, "k--", lw=1.5, label=f"local ({local.objective})")
+    axes[0].plot(
+        local.t,
+        local.forces.slip_limit_left + local.forces.slip_limit_right,
+        ":",
+        color="gray",
+        lw=1.2,
+        label="slip limit (local)",
+    )
     axes[0].set(xlabel="t [s]", ylabel="fint [N]", title="Interaction force")
-    for name, colour in (("fn_left", LEFT), ("fn_right", RIGHT)):
+    for name, colour in (("left", LEFT), ("right", RIGHT)):
         axes[1].plot(
-            sol.t, getattr(sol.forces, name), "-", color=colour, lw=1.8, label=f"{name} global"
+            sol.t,
+            getattr(sol.forces, f"fn_{name}"),
+            "-",
+            color=colour,
+            lw=1.8,
+            label=f"fn {name} global",
         )
         axes[1].plot(
-            local.t, getattr(local.forces, name), "--", color=colour, lw=1.5, label=f"{name} local"
+            local.t,
+            getattr(local.forces, f"fn_{name}"),
+            "--",
+            color=colour,
+            lw=1.5,
+            label=f"fn {name} local",
+        )
+        axes[1].plot(
+            local.t,
+            getattr(local.forces, f"slip_limit_{name}"),
+            ":",
+            color=colour,
+            lw=1,
+            label=f"slip limit {name}",
         )
     axes[1].set(xlabel="t [s]", ylabel="normal force [N]", title="Palm normal forces")
     bad = local.status_per_instant != "solved"
     if bad.any():
         axes[0].plot(local.t[bad], local.forces.fint[bad], "rx", label="infeasible instants")
     for ax in axes:
+        top = max(
+            line.get_ydata().max() for line in ax.get_lines() if np.isfinite(line.get_ydata()).all()
+        )
+        ax.set_ylim(0.0, 1.3 * top)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="lower center", ncol=2)
     fig.suptitle(f"Motion {sol.task.name}: global versus local force distribution")
     fig.tight_layout()
     return fig

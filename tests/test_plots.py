@@ -1,0 +1,63 @@
+"""The solution figures show the quantities they name, on axes that do not mislead."""
+
+from __future__ import annotations
+
+import matplotlib
+import numpy as np
+import pytest
+
+from bimanual import plots
+from bimanual.ocp import solve
+from bimanual.task import Task, target_pose
+
+matplotlib.use("Agg")
+
+
+@pytest.fixture(scope="module")
+def frontal(system):
+    """2→3 on a coarse grid: start and goal share y = 0.45 m, so the chord is the x axis."""
+    return solve(system, Task.between_targets(2, 3), nodes=30, compile=False)
+
+
+def _line(ax, label):
+    (line,) = [line for line in ax.get_lines() if line.get_label() == label]
+    return line
+
+
+def test_target_one_is_near_the_body_and_four_far():
+    # paper section 4: the interaction force rose "as the object was moved closer" (4→1)
+    assert target_pose(1)[1] == pytest.approx(0.35) and target_pose(4)[1] == pytest.approx(0.55)
+    assert target_pose(2)[0] < 0 < target_pose(3)[0]
+
+
+def test_deviation_panel_is_the_offset_from_the_chord_in_mm(frontal):
+    fig = plots.path_figure(frontal)
+    deviation_axes = fig.axes[1]
+    line = _line(deviation_axes, "model")
+    x, y = frontal.p[:, 0], frontal.p[:, 1]
+    # travel along +x from (-0.10, 0.45) to (0.10, 0.45): left of travel is +y
+    assert np.allclose(line.get_xdata(), (x + 0.10) / 0.20, atol=1e-9)
+    assert np.allclose(line.get_ydata(), 1000 * (y - 0.45), atol=1e-9)
+    low, high = deviation_axes.get_ylim()
+    assert low < 1000 * (y - 0.45).min() and high > 1000 * (y - 0.45).max()
+
+
+def test_palm_force_figure_draws_each_palms_slip_limit(frontal, system):
+    ax = plots.palm_forces_figure(frontal).axes[0]
+    f = frontal.forces
+    weight_per_palm = 0.85 * 9.81 / 2  # default handle, equal weight share [N]
+    assert np.allclose(f.fz_left, weight_per_palm)
+    for side in ("left", "right"):
+        expected = np.sqrt(getattr(f, f"ft_{side}") ** 2 + weight_per_palm**2) / system.mu
+        assert np.allclose(_line(ax, f"slip limit {side}").get_ydata(), expected)
+        assert np.all(getattr(f, f"fn_{side}") >= expected - 1e-6)  # no palm slips
+    assert ax.get_ylim()[0] == 0.0
+
+
+def test_interaction_force_axis_starts_at_zero(frontal):
+    ax = plots.interaction_force_figure(frontal).axes[0]
+    assert ax.get_ylim()[0] == 0.0
+    assert ax.get_ylim()[1] > frontal.forces.fint.max()
+    assert np.allclose(
+        _line(ax, "fint").get_ydata(), frontal.forces.fn_left + frontal.forces.fn_right
+    )
