@@ -6,7 +6,8 @@
 - Signed deviation from the straight line between the path's ends (left of travel positive),
   and its largest magnitude.
 - Normalised velocity (paper eq. 5): ``dx_hat/dtau = xdot (t_f - t_0) / (x(t_f) - x(t_0))``;
-  minimum jerk peaks at exactly 1.875.
+  minimum jerk peaks at exactly 1.875 over its whole movement, and its reference for trials cut
+  at a speed threshold is normalised between the same thresholds.
 """
 
 from __future__ import annotations
@@ -81,3 +82,28 @@ def signed_radius_of_curvature(points: np.ndarray) -> float | None:
 def normalized_velocity(velocity: np.ndarray, duration: float, amplitude: float) -> np.ndarray:
     """Paper eq. 5: ``velocity * duration / amplitude`` (dimensionless)."""
     return np.asarray(velocity) * duration / amplitude
+
+
+def minimum_jerk_normalized_velocity(tau: np.ndarray, threshold: float = 0.0) -> np.ndarray:
+    """Minimum-jerk normalised velocity (eq. 5) between the instants where its speed crosses
+    ``threshold`` times its peak, over normalised time ``tau`` in [0, 1].
+
+    Minimum jerk over ``s`` in [0, 1] has position ``10 s^3 - 15 s^4 + 6 s^5`` and speed
+    ``v(s) = 30 s^2 (1 - s)^2`` (peak 1.875 at ``s = 1/2``). A trial is normalised between its onset
+    and offset, where its speed crosses ``threshold`` of its peak; the reference is cut the same way:
+    ``s0`` solves ``v(s0) = threshold * 1.875``, ``s1 = 1 - s0``, ``s = s0 + tau (s1 - s0)``, and the
+    velocity is rescaled by ``(s1 - s0) / (x(s1) - x(s0))``. ``threshold = 0`` is the whole
+    movement (peak 1.875); 0.05, the paper's 5 %, gives a peak of about 1.66.
+    """
+    if not 0.0 <= threshold < 1.0:
+        raise InputError(f"threshold must lie in [0, 1), got {threshold!r}")
+    # v(s0) = 30 u^2 with u = s0 (1 - s0) = sqrt(threshold * 1.875 / 30)
+    u = np.sqrt(threshold * 1.875 / 30.0)
+    s0 = (1.0 - np.sqrt(1.0 - 4.0 * u)) / 2.0
+    s1 = 1.0 - s0
+
+    def position(s):
+        return 10 * s**3 - 15 * s**4 + 6 * s**5
+
+    s = s0 + np.asarray(tau, dtype=float) * (s1 - s0)
+    return 30 * s**2 * (1 - s) ** 2 * (s1 - s0) / (position(s1) - position(s0))

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.integrate import trapezoid
 
 from bimanual.contact import (
     friction_margin,
@@ -18,6 +19,7 @@ from bimanual.contact import (
 from bimanual.path_metrics import (
     deviation_from_chord,
     max_perpendicular_deviation,
+    minimum_jerk_normalized_velocity,
     signed_radius_of_curvature,
 )
 
@@ -82,3 +84,26 @@ def test_deviation_from_the_chord_of_a_half_circle():
 def test_a_straight_line_has_no_radius():
     points = np.column_stack([np.linspace(0, 0.2, 50), np.linspace(0.5, 0.3, 50)])
     assert signed_radius_of_curvature(points) is None
+
+
+def test_minimum_jerk_reference_over_the_whole_movement_peaks_at_1_875():
+    tau = np.linspace(0.0, 1.0, 2001)
+    whole = minimum_jerk_normalized_velocity(tau)
+    assert whole.max() == pytest.approx(1.875) and whole[0] == 0.0
+
+
+@pytest.mark.parametrize("threshold", [0.05, 0.2])
+def test_minimum_jerk_reference_cut_at_a_threshold_is_normalised_like_a_trial(threshold):
+    # Oracle: sample the closed-form minimum jerk finely, cut it where its speed crosses
+    # threshold * peak, and normalise time and amplitude over the cut (paper eq. 1-5).
+    s = np.linspace(0.0, 1.0, 400_001)
+    speed = 30 * s**2 * (1 - s) ** 2
+    inside = speed >= threshold * 1.875
+    s_cut, v_cut = s[inside], speed[inside]
+    position = 10 * s_cut**3 - 15 * s_cut**4 + 6 * s_cut**5
+    expected = v_cut * (s_cut[-1] - s_cut[0]) / (position[-1] - position[0])
+    tau = (s_cut - s_cut[0]) / (s_cut[-1] - s_cut[0])
+    assert np.allclose(minimum_jerk_normalized_velocity(tau, threshold), expected, atol=1e-4)
+    reference = minimum_jerk_normalized_velocity(np.linspace(0, 1, 1001), threshold)
+    assert reference[0] / reference[500] == pytest.approx(threshold)  # crosses at the cut
+    assert trapezoid(reference, dx=1e-3) == pytest.approx(1.0, abs=1e-6)  # unit amplitude

@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from ..path_metrics import minimum_jerk_normalized_velocity  # noqa: E402
 from ..plots import draw_figures  # noqa: E402
 
 
@@ -51,14 +52,25 @@ def _band(ax, x, mean, sd, label, colour):
 
 
 def velocity_figure(result):
-    """Normalised velocity profiles (eq. 5), mean ± SD, against minimum jerk."""
+    """Normalised velocity profiles (eq. 5), mean ± SD, against minimum jerk.
+
+    Trials are normalised between onset and offset (``threshold`` of the peak speed), so the
+    minimum-jerk reference is cut at the same threshold and normalised over that interval.
+    """
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     tau = result.normalized_time
     for (name, (mean, sd)), colour in zip(
         result.normalized_velocity.items(), ("tab:blue", "tab:red", "tab:green")
     ):
         _band(ax, tau, mean, sd, f"d{name}/dtau", colour)
-    ax.plot(tau, 30 * tau**2 - 60 * tau**3 + 30 * tau**4, "k--", lw=1, label="minimum jerk")
+    threshold = result.options.threshold
+    ax.plot(
+        tau,
+        minimum_jerk_normalized_velocity(tau, threshold),
+        "k--",
+        lw=1,
+        label=f"minimum jerk, cut at {100 * threshold:g} % like the trials",
+    )
     ax.set(
         xlabel="normalised time",
         ylabel="normalised velocity",
