@@ -3,9 +3,15 @@
 trials = bm.experiment.load_trials("data/S3/*.csv")
 res = bm.experiment.analyze(trials, motion="1-3")
 res.table, res.mean_path, res.sd_path, res.normalized_velocity, res.plot()
+
+session = bm.experiment.load_session("data/")     # data/S1/*.csv, data/S2/*.csv, ...
+res = bm.experiment.analyze(session)               # grouped by subject and motion
+res.table, res.by_motion, res.table1, res.save("results/session")
 """
 
 from .analysis import AnalysisOptions, AnalysisResult, TrialResult, analyze, analyze_trial
+from .session import MotionMatch, Session, detect_motion, load_session
+from .session_analysis import SessionResult, analyze_session
 from .signals import five_point_derivative, low_pass
 from .synthetic import NoiseModel, simulate_trials
 from .trials import Manipulandum, Trial, TrialError, Trials, load_trials, palm_forces, read_trial
@@ -14,14 +20,20 @@ __all__ = [
     "AnalysisOptions",
     "AnalysisResult",
     "Manipulandum",
+    "MotionMatch",
     "NoiseModel",
+    "Session",
+    "SessionResult",
     "Trial",
     "TrialError",
     "TrialResult",
     "Trials",
     "analyze",
+    "analyze_session",
     "analyze_trial",
+    "detect_motion",
     "five_point_derivative",
+    "load_session",
     "load_trials",
     "low_pass",
     "palm_forces",

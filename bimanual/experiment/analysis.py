@@ -79,6 +79,13 @@ class TrialResult:
     pose: np.ndarray  # filtered [m, m, rad]
     velocity: np.ndarray  # five-point derivative of the filtered pose
     acceleration: np.ndarray  # five-point derivative of the velocity
+    motion: str | None = None  # "A-B" when known
+    manipulandum: Manipulandum | None = None  # the kinematics that made the poses
+
+    @property
+    def name(self) -> str:
+        """The file name without its folder."""
+        return Path(self.file).name
 
     @property
     def duration(self) -> float:
@@ -102,6 +109,8 @@ class TrialResult:
         return {
             "file": self.file,
             "subject": self.subject,
+            "motion": self.motion,
+            "trial": self.name,
             "onset_s": self.onset,
             "offset_s": self.offset,
             "duration_s": self.duration,
@@ -152,8 +161,13 @@ def significant_components(
 def analyze_trial(
     trial: Trial, motion: str | None = None, options: AnalysisOptions | None = None
 ) -> TrialResult:
-    """Every measure of one trial (see the module docstring)."""
+    """Every measure of one trial (see the module docstring).
+
+    ``motion`` defaults to the trial's own (``trial.motion``). Encoder angles are filtered and
+    turned into poses by the trial's manipulandum, the one that read them.
+    """
     options = options or AnalysisOptions()
+    motion = motion or trial.motion
     rate = trial.rate_hz
     dt = 1.0 / rate
     filtering = dict(
@@ -162,8 +176,10 @@ def analyze_trial(
         order=options.order,
         zero_phase=options.zero_phase,
     )
+    manipulandum = None
     if trial.encoders is not None:
-        pose = Manipulandum().pose(low_pass(trial.encoders, **filtering))
+        manipulandum = trial.manipulandum or Manipulandum()
+        pose = manipulandum.pose(low_pass(trial.encoders, **filtering))
     else:
         pose = low_pass(trial.pose, **filtering)
     velocity = five_point_derivative(pose, dt)
@@ -219,15 +235,67 @@ def analyze_trial(
         pose=pose,
         velocity=velocity,
         acceleration=five_point_derivative(velocity, dt),
+        motion=motion,
+        manipulandum=manipulandum,
     )
 
 
-def _mean_sd(values: list[float | None]) -> dict[str, float | None]:
+def mean_sd(values: list[float | None]) -> dict[str, float | None]:
+    """Mean, sample SD (``ddof=1``) and count of the values that exist (``None`` and NaN
+    left out); the SD of a single value is ``None``, not 0."""
     numbers = np.array([v for v in values if v is not None], dtype=float)
+    numbers = numbers[np.isfinite(numbers)]
     if numbers.size == 0:
         return {"mean": None, "sd": None, "n": 0}
-    sd = float(np.std(numbers, ddof=1)) if numbers.size > 1 else 0.0
+    sd = float(np.std(numbers, ddof=1)) if numbers.size > 1 else None
     return {"mean": float(np.mean(numbers)), "sd": sd, "n": int(numbers.size)}
+
+
+def _mean_and_sd(stack: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """Mean and sample SD along the trials (axis 0); no SD (``None``) for one trial."""
+    return stack.mean(axis=0), (stack.std(axis=0, ddof=1) if len(stack) > 1 else None)
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` with NaN and infinities replaced by ``None`` and NumPy scalars and arrays made
+    plain, so that ``json.dumps(..., allow_nan=False)`` writes valid JSON."""
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    return str(value)
+
+
+def write_json(path: Path, data: Any) -> None:
+    path.write_text(json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
+
+
+def copy_manipulanda(trials: list[TrialResult], out_dir: Path) -> list[str]:
+    """Copy the URDF of every manipulandum that made the trials' poses into ``out_dir``
+    (``manipulandum.urdf``, then ``manipulandum-2.urdf`` ... if trials used different ones);
+    without encoder trials, the shipped one, which `read_trial` would use. Returns the names."""
+    sources: list[Path] = []
+    for trial in trials:
+        if trial.manipulandum is not None:
+            source = Path(trial.manipulandum.urdf).resolve()
+            if source not in sources:
+                sources.append(source)
+    if not sources:
+        sources = [Path(Manipulandum().urdf)]
+    names = []
+    for k, source in enumerate(sources):
+        name = "manipulandum.urdf" if k == 0 else f"manipulandum-{k + 1}.urdf"
+        shutil.copyfile(source, out_dir / name)
+        names.append(name)
+    return names
 
 
 @dataclass
@@ -256,50 +324,54 @@ class AnalysisResult:
         return self._stack(lambda r: r.normalized_path).mean(axis=0)
 
     @property
-    def sd_path(self) -> np.ndarray:
-        return (
-            self._stack(lambda r: r.normalized_path).std(axis=0, ddof=1)
-            if len(self.trials) > 1
-            else np.zeros_like(self.mean_path)
-        )
+    def sd_path(self) -> np.ndarray | None:
+        """SD of the paths across trials at each normalised time; ``None`` for one trial."""
+        return _mean_and_sd(self._stack(lambda r: r.normalized_path))[1]
+
+    def _check_one_motion(self) -> None:
+        kinds = {(r.motion, tuple(r.significant)) for r in self.trials}
+        if len({k[1] for k in kinds}) > 1:
+            shown = "; ".join(
+                f"{motion or 'no motion'}: {'+'.join(names)}" for motion, names in sorted(kinds)
+            )
+            raise InputError(
+                "the trials have different significant components and cannot be averaged "
+                f"together ({shown}); analyse them as a session "
+                "(bimanual.experiment.load_session) to group them by subject and motion"
+            )
 
     @property
-    def normalized_velocity(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """Mean and SD of each significant component's normalised velocity profile."""
+    def normalized_velocity(self) -> dict[str, tuple[np.ndarray, np.ndarray | None]]:
+        """Mean and SD (``None`` for one trial) of each significant component's normalised
+        velocity profile; trials whose significant components differ are refused."""
+        self._check_one_motion()
         names = self.trials[0].significant if self.trials else []
-        out = {}
-        for name in names:
-            stack = self._stack(lambda r, name=name: r.normalized_velocity[name])
-            out[name] = (
-                stack.mean(axis=0),
-                stack.std(axis=0, ddof=1) if len(stack) > 1 else np.zeros(stack.shape[1]),
-            )
-        return out
+        return {
+            name: _mean_and_sd(self._stack(lambda r, name=name: r.normalized_velocity[name]))
+            for name in names
+        }
 
-    def force_profiles(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    def force_profiles(self) -> dict[str, tuple[np.ndarray, np.ndarray | None]]:
         with_forces = [r for r in self.trials if r.normalized_forces]
         out = {}
         for name in ("fint", "fn_left", "fn_right"):
             if with_forces:
                 stack = np.array([r.normalized_forces[name] for r in with_forces])
-                out[name] = (
-                    stack.mean(axis=0),
-                    stack.std(axis=0, ddof=1) if len(stack) > 1 else np.zeros(stack.shape[1]),
-                )
+                out[name] = _mean_and_sd(stack)
         return out
 
     def curvature_table(self) -> dict[str, dict[str, dict[str, float | None]]]:
         """Radius of curvature by subject and motion, mean and SD (the shape of Table 1)."""
         table: dict[str, dict[str, list]] = {}
         for r in self.trials:
-            table.setdefault(self.motion or "all", {}).setdefault(r.subject, []).append(
+            table.setdefault(r.motion or self.motion or "all", {}).setdefault(r.subject, []).append(
                 r.radius_of_curvature
             )
-        return {m: {s: _mean_sd(v) for s, v in row.items()} for m, row in table.items()}
+        return {m: {s: mean_sd(v) for s, v in row.items()} for m, row in table.items()}
 
     def summary(self) -> dict[str, Any]:
         measures = {
-            key: _mean_sd([row[key] for row in self.table])
+            key: mean_sd([row[key] for row in self.table])
             for key in (
                 "radius_of_curvature_m",
                 "duration_s",
@@ -334,10 +406,8 @@ class AnalysisResult:
             writer.writeheader()
             for row in self.table:
                 writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
-        (out_dir / "summary.json").write_text(
-            json.dumps(self.summary(), indent=2, default=_json) + "\n"
-        )
-        shutil.copyfile(Manipulandum().urdf, out_dir / "manipulandum.urdf")  # the kinematics used
+        write_json(out_dir / "summary.json", self.summary())
+        copy_manipulanda(self.trials, out_dir)  # the kinematics used
         if self.trials:
             save_analysis_figures(self, out_dir)
         return out_dir
@@ -348,32 +418,29 @@ class AnalysisResult:
         return analysis_figures(self, out_dir)
 
 
-def _json(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, np.generic):
-        return value.item()
-    return str(value)
-
-
 def analyze(
     trials: Trials | list[Trial],
     motion: str | None = None,
     options: AnalysisOptions | None = None,
     **option_values: Any,
-) -> AnalysisResult:
-    """Analyse a batch of trials of one motion (``"A-B"`` between targets, or ``None``).
+):
+    """Analyse a batch of trials of one motion (``"A-B"`` between targets, or ``None``), or a
+    whole session.
 
-    Trials that cannot be analysed are listed in ``rejected`` with the reason; the others are
-    still analysed. Keyword arguments override fields of `AnalysisOptions`.
+    A `Session` (from `load_session`) gives a `SessionResult`: every trial with its own motion,
+    grouped by subject and motion. Other trials give an `AnalysisResult`. Trials that cannot be
+    analysed are listed in ``rejected`` with the reason; the others are still analysed. Keyword
+    arguments override fields of `AnalysisOptions`.
     """
+    from .session import Session, check_motion
+
     if motion is not None:
-        parts = motion.split("-")
-        if len(parts) != 2:
-            raise InputError(f"motion must look like START-GOAL (e.g. 1-3), got {motion!r}")
-        for part in parts:
-            target_pose(part)
+        motion = check_motion(motion)
     options = options or AnalysisOptions(**option_values)
+    if isinstance(trials, Session):
+        from .session_analysis import analyze_session
+
+        return analyze_session(trials, motion, options)
     rejected = list(getattr(trials, "rejected", []))
     results = []
     for trial in trials:

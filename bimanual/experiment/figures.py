@@ -1,10 +1,17 @@
-"""Figures of an analysed batch: paths with the mean, velocity profiles and forces with SD bands."""
+"""Figures of an analysed batch: paths with the mean, velocity profiles and forces with SD bands.
+
+A session gets the same figures laid out per motion, one curve (or band) per subject, as the
+paper's: trials and mean paths (Figs. 4-7), normalised velocity profiles with SD bands (Fig. 11),
+interaction force and palm normal forces of chosen subjects, one line style per subject
+(Figs. 8-10, 12); ``figures/index.md`` says which file is which.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -20,7 +27,9 @@ def paths_figure(result):
     mean, sd = result.mean_path, result.sd_path
     ax.plot(mean[:, 0], mean[:, 1], "k-", lw=2, label=f"mean of {len(result.trials)} trials")
     chord = mean[-1] - mean[0]
-    if abs(chord[0]) >= abs(chord[1]):  # band across the direction of travel
+    if sd is None:  # one trial: no band
+        pass
+    elif abs(chord[0]) >= abs(chord[1]):  # band across the direction of travel
         ax.fill_between(
             mean[:, 0],
             mean[:, 1] - sd[:, 1],
@@ -45,9 +54,10 @@ def paths_figure(result):
     return fig
 
 
-def _band(ax, x, mean, sd, label, colour):
-    ax.plot(x, mean, color=colour, lw=1.8, label=label)
-    ax.fill_between(x, mean - sd, mean + sd, color=colour, alpha=0.2)
+def _band(ax, x, mean, sd, label, colour, style="-"):
+    ax.plot(x, mean, color=colour, lw=1.8, ls=style, label=label)
+    if sd is not None:  # no band for a single trial
+        ax.fill_between(x, mean - sd, mean + sd, color=colour, alpha=0.2)
 
 
 def velocity_figure(result):
@@ -107,4 +117,163 @@ def save_analysis_figures(result, out_dir: str | Path) -> None:
         plt.close(fig)
 
 
-__all__ = ["ANALYSIS_FIGURES", "analysis_figures", "save_analysis_figures"]
+# -- sessions: per motion, one colour or line style per subject --------------------------------
+
+SUBJECT_STYLES = ("-", "--", ":", "-.")
+COMPONENT_COLOURS = {"x": "tab:blue", "y": "tab:red", "phi": "tab:green"}
+
+
+def _subject_colours(subjects):
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    return {s: cycle[k % len(cycle)] for k, s in enumerate(subjects)}
+
+
+def _arrow(motion: str) -> str:
+    return motion.replace("-", "→")
+
+
+def session_paths_figure(session_result, motion: str):
+    """(a) every trial's path, a colour per subject; (b) each subject's mean path with its SD
+    band across the direction of travel (paper Figs. 4-7)."""
+    fig, (ax_trials, ax_mean) = plt.subplots(1, 2, figsize=(9, 4.2), sharex=True, sharey=True)
+    colours = _subject_colours(session_result.subjects)
+    for subject in session_result.subjects:
+        group = session_result.groups.get((subject, motion))
+        if group is None:
+            continue
+        colour = colours[subject]
+        for k, trial in enumerate(group.trials):
+            path = trial.normalized_path
+            label = f"{subject} ({len(group.trials)})" if k == 0 else None
+            ax_trials.plot(path[:, 0], path[:, 1], color=colour, lw=0.6, alpha=0.7, label=label)
+        mean, sd = group.mean_path, group.sd_path
+        ax_mean.plot(mean[:, 0], mean[:, 1], color=colour, lw=2, label=subject)
+        if sd is not None:
+            chord = mean[-1] - mean[0]
+            normal = np.array([-chord[1], chord[0]]) / np.linalg.norm(chord)
+            spread = np.abs(sd @ normal)  # SD across the direction of travel
+            upper, lower = mean + spread[:, None] * normal, mean - spread[:, None] * normal
+            outline = np.vstack([upper, lower[::-1]])
+            ax_mean.fill(outline[:, 0], outline[:, 1], color=colour, alpha=0.25, lw=0)
+    ax_trials.set(xlabel="x [m]", ylabel="y [m]", title=f"(a) observed paths {_arrow(motion)}")
+    ax_mean.set(xlabel="x [m]", title=f"(b) mean path ± SD {_arrow(motion)}")
+    for ax in (ax_trials, ax_mean):
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def session_velocity_figure(session_result, motion: str):
+    """Normalised velocity of each significant component (eq. 5), mean ± SD per subject (line
+    style), against minimum jerk (paper Fig. 11b)."""
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    for subject, style in zip(session_result.subjects, SUBJECT_STYLES * 8):
+        group = session_result.groups.get((subject, motion))
+        if group is None:
+            continue
+        tau = group.normalized_time
+        for name, (mean, sd) in group.normalized_velocity.items():
+            _band(ax, tau, mean, sd, f"{subject} d{name}/dτ", COMPONENT_COLOURS[name], style)
+    tau = np.linspace(0, 1, 101)
+    ax.plot(tau, 30 * tau**2 - 60 * tau**3 + 30 * tau**4, "k", lw=0.8, label="minimum jerk")
+    ax.set(
+        xlabel="normalised time",
+        ylabel="normalised velocity",
+        title=f"Velocity profiles {_arrow(motion)} (mean ± SD)",
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return fig
+
+
+def session_forces_figure(session_result, motion: str, subjects: list[str] | None = None):
+    """(a) interaction force, (b) left and right palm normal forces of ``subjects`` (default
+    all), mean ± SD per subject and line style, not averaged across subjects (paper Figs. 8-10,
+    12)."""
+    fig, (ax_fint, ax_fn) = plt.subplots(1, 2, figsize=(9, 3.5))
+    drawn = 0
+    for subject, style in zip(subjects or session_result.subjects, SUBJECT_STYLES * 8):
+        group = session_result.groups.get((subject, motion))
+        profiles = group.force_profiles() if group else {}
+        if "fint" not in profiles:
+            continue
+        tau = group.normalized_time
+        _band(ax_fint, tau, *profiles["fint"], f"{subject}", "k", style)
+        _band(ax_fn, tau, *profiles["fn_left"], f"{subject} left", "tab:blue", style)
+        _band(ax_fn, tau, *profiles["fn_right"], f"{subject} right", "tab:red", style)
+        drawn += 1
+    if not drawn:
+        for ax in (ax_fint, ax_fn):
+            ax.text(0.5, 0.5, "no force data", ha="center", transform=ax.transAxes)
+    ax_fint.set(
+        xlabel="normalised time", ylabel="fint [N]", title=f"(a) interaction force {_arrow(motion)}"
+    )
+    ax_fn.set(xlabel="normalised time", ylabel="fn [N]", title="(b) palm normal forces")
+    for ax in (ax_fint, ax_fn):
+        ax.grid(alpha=0.3)
+        if drawn:
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+SESSION_FIGURES = {
+    "paths": (session_paths_figure, "trials and mean path per subject", "Figs. 4-7"),
+    "velocity": (session_velocity_figure, "normalised velocity profiles ± SD", "Fig. 11b"),
+    "forces": (session_forces_figure, "interaction force and palm normal forces", "Figs. 8-10, 12"),
+}
+
+
+def session_figures(session_result, out_dir=None, force_subjects=None) -> dict[str, object]:
+    """Every figure of a session, ``{"paths-2-3.png": Figure, ...}``; saved if ``out_dir``."""
+    figures = {}
+    for motion in session_result.motions:
+        for kind, (maker, _, _) in SESSION_FIGURES.items():
+            extra = (force_subjects,) if kind == "forces" else ()
+            figures[f"{kind}-{motion}.png"] = maker(session_result, motion, *extra)
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        for name, fig in figures.items():
+            fig.savefig(out_dir / name, dpi=110)
+    return figures
+
+
+def save_session_figures(session_result, out_dir, force_subjects=None) -> list[dict[str, str]]:
+    """Save every figure and ``index.md``; returns the figure list (file, motion, shows, paper)."""
+    out_dir = Path(out_dir)
+    index = []
+    for name, fig in session_figures(session_result, out_dir, force_subjects).items():
+        plt.close(fig)
+        kind, motion = name[: -len(".png")].split("-", 1)
+        _, shows, paper = SESSION_FIGURES[kind]
+        index.append(
+            {"file": f"{out_dir.name}/{name}", "motion": motion, "shows": shows, "paper": paper}
+        )
+    lines = [
+        "# Figures",
+        "",
+        "| file | motion | shows | as the paper's |",
+        "| --- | --- | --- | --- |",
+    ]
+    lines += [
+        f"| [{Path(item['file']).name}]({Path(item['file']).name}) | {_arrow(item['motion'])} "
+        f"| {item['shows']} | {item['paper']} |"
+        for item in index
+    ]
+    subjects = ", ".join(session_result.subjects)
+    lines += ["", f"Subjects: {subjects}. Line styles or colours follow that order."]
+    (out_dir / "index.md").write_text("\n".join(lines) + "\n")
+    return index
+
+
+__all__ = [
+    "ANALYSIS_FIGURES",
+    "SESSION_FIGURES",
+    "analysis_figures",
+    "save_analysis_figures",
+    "save_session_figures",
+    "session_figures",
+]

@@ -6,7 +6,8 @@ manipulandum URDF with Pinocchio) or the pose ``x, y, phi`` directly. Optional f
 readings of the two 6-axis sensors in their own frames: ``fl_x, fl_y, fl_z, ml_x, ml_y, ml_z``
 and ``fr_x ... mr_z`` [N, N m]. A sensor frame has its x axis along the palm normal into the
 handle, z up (the palm frame's axes); its origin is placed by the handle model
-(``sensor_left``, ``sensor_right`` in the object frame).
+(``sensor_left``, ``sensor_right`` in the object frame). Optional text columns ``subject`` and
+``motion`` (``A-B`` between targets) label the trial; each must hold one value for the whole file.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ SENSOR_COLUMNS = {
 # the manipulandum stands in front of the subject, its first link pointing at the subject
 MANIPULANDUM_BASE = (0.0, 0.95, -math.pi / 2)
 SAMPLING_TOLERANCE = 0.01  # relative spread of the sample interval accepted as one rate
+LABEL_COLUMNS = ("subject", "motion")  # text columns: one value per file
 
 
 class TrialError(InputError):
@@ -91,6 +93,11 @@ class Trial:
         pose: handle pose ``[x, y, phi]`` (n x 3).
         encoders: the raw encoder angles when the file had them (n x 3), else ``None``.
         sensors: raw sensor readings per side (n x 6: force xyz, moment xyz), or ``None``.
+        manipulandum: the manipulandum whose kinematics turned the encoders into poses (the
+            analysis filters the encoder angles and applies the same kinematics again).
+        labels: the file's text columns (``subject``, ``motion``) when it had them.
+        motion: the motion ``"A-B"`` when known (given, from a column or manifest, or detected
+            by `load_session`), else ``None``.
     """
 
     file: str
@@ -99,6 +106,14 @@ class Trial:
     pose: np.ndarray
     encoders: np.ndarray | None = None
     sensors: dict[str, np.ndarray] | None = None
+    manipulandum: Manipulandum | None = None
+    labels: dict[str, str] = field(default_factory=dict)
+    motion: str | None = None
+
+    @property
+    def name(self) -> str:
+        """The file name without its folder (unique within a subject)."""
+        return Path(self.file).name
 
     @property
     def rate_hz(self) -> float:
@@ -113,24 +128,46 @@ class Trials(list):
         self.rejected: list[dict[str, str]] = list(rejected)
 
 
-def _read_columns(path: Path) -> dict[str, np.ndarray]:
-    with path.open(newline="") as stream:
-        rows = list(csv.reader(stream))
+def _read_columns(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Numeric columns and the text labels (`LABEL_COLUMNS`) of a CSV file."""
+    try:
+        with path.open(newline="") as stream:
+            rows = list(csv.reader(stream))
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise TrialError(f"{path}: cannot be read as a CSV text file ({error})") from None
     if not rows:
         raise TrialError(f"{path}: empty file")
     header = [h.strip() for h in rows[0]]
-    columns = {name: np.empty(len(rows) - 1) for name in header}
+    duplicated = sorted({name for name in header if header.count(name) > 1})
+    if duplicated:
+        raise TrialError(f"{path}: column(s) {', '.join(map(repr, duplicated))} appear twice")
+    numeric = [name for name in header if name not in LABEL_COLUMNS]
+    columns = {name: np.empty(len(rows) - 1) for name in numeric}
+    text_values: dict[str, set[str]] = {name: set() for name in header if name in LABEL_COLUMNS}
     for r, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
             raise TrialError(f"{path}: row {r} has {len(row)} fields, the header {len(header)}")
         for name, text in zip(header, row):
+            if name in text_values:
+                text_values[name].add(text.strip())
+                continue
             try:
                 columns[name][r - 2] = float(text) if text.strip() else math.nan
             except ValueError:
                 raise TrialError(
                     f"{path}: column {name!r}, row {r}: {text!r} is not a number"
                 ) from None
-    return columns
+    labels = {}
+    for name, values in text_values.items():
+        values.discard("")
+        if len(values) > 1:
+            raise TrialError(
+                f"{path}: column {name!r} holds several values ({', '.join(sorted(values))}); "
+                "a trial file belongs to one subject and one motion"
+            )
+        if values:
+            labels[name] = values.pop()
+    return columns, labels
 
 
 def _check_numbers(path: Path, columns: dict[str, np.ndarray], names: list[str]) -> None:
@@ -167,7 +204,7 @@ def read_trial(
     path = Path(path)
     if not path.is_file():
         raise TrialError(f"{path}: file not found")
-    columns = _read_columns(path)
+    columns, labels = _read_columns(path)
     if "t" not in columns:
         raise TrialError(f"{path}: missing column 't'")
     if all(c in columns for c in ("q1", "q2", "q3")):
@@ -189,18 +226,31 @@ def read_trial(
     _check_time(path, columns["t"], minimum_samples() + 10)
     values = np.column_stack([columns[c] for c in kinematics])
     if kinematics[0] == "q1":
+        manipulandum = manipulandum or Manipulandum()
         encoders = values
-        pose = (manipulandum or Manipulandum()).pose(values)
+        pose = manipulandum.pose(values)
     else:
-        encoders, pose = None, values
+        manipulandum, encoders, pose = None, None, values
     sensors = {s: np.column_stack([columns[c] for c in SENSOR_COLUMNS[s]]) for s in sides} or None
-    return Trial(str(path), subject or path.parent.name, columns["t"], pose, encoders, sensors)
+    return Trial(
+        str(path),
+        subject or labels.get("subject") or path.parent.name,
+        columns["t"],
+        pose,
+        encoders,
+        sensors,
+        manipulandum=manipulandum,
+        labels=labels,
+    )
 
 
-def load_trials(*patterns: str | Path, strict: bool = False) -> Trials:
+def load_trials(
+    *patterns: str | Path, strict: bool = False, manipulandum: Manipulandum | None = None
+) -> Trials:
     """Read the trial files matching glob ``patterns`` (sorted); bad files go to ``.rejected``.
 
-    With ``strict=True`` the first bad file raises instead.
+    With ``strict=True`` the first bad file raises instead. Encoder angles become poses with
+    ``manipulandum`` (the shipped one by default), which the analysis uses again.
     """
     paths: list[Path] = []
     for pattern in patterns:
@@ -210,7 +260,7 @@ def load_trials(*patterns: str | Path, strict: bool = False) -> Trials:
         if not matches:
             raise InputError(f"no trial file matches {str(pattern)!r}")
         paths += [Path(m) for m in matches]
-    manipulandum = Manipulandum()
+    manipulandum = manipulandum or Manipulandum()
     trials = Trials()
     for path in paths:
         try:
