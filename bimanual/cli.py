@@ -360,39 +360,110 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return _report_infeasible(comparison.local)
 
 
+PRINTED_TRIAL_ROWS = 40  # a longer per-trial table is only written to trials.csv
+
+
+def _text_table(rows: list[dict[str, Any]], columns: list[str] | None = None) -> str:
+    """Rows as aligned text columns; numbers to 4 significant digits, ``None`` as ``-``."""
+    if not rows:
+        return "(none)"
+    columns = columns or list(rows[0])
+
+    def cell(value: Any) -> str:
+        if value is None:
+            return "-"
+        if isinstance(value, float):
+            return format(value, ".4g")
+        return str(value)
+
+    body = [[cell(row.get(c)) for c in columns] for row in rows]
+    widths = [max(len(c), *(len(line[k]) for line in body)) for k, c in enumerate(columns)]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(columns, widths))]
+    lines += ["  ".join(v.ljust(w) for v, w in zip(line, widths)) for line in body]
+    return "\n".join(lines)
+
+
+def _table1_text(result) -> str:
+    rows = []
+    for row in result.table1:
+        line: dict[str, Any] = {"motion": row["motion"].replace("-", "->")}
+        for subject in result.subjects:
+            cell = row[subject]
+            if cell["mean"] is None:
+                line[subject] = "-" if cell["n"] == 0 else "straight"
+            else:
+                sd = "-" if cell["sd"] is None else f"{cell['sd']:.3f}"
+                line[subject] = f"{cell['mean']:+.3f} m (SD {sd}, n {cell['n']})"
+        line["signs"] = row["signs"] + (" agree" if row["signs_agree"] else " differ")
+        rows.append(line)
+    return _text_table(rows)
+
+
 def cmd_analyze(args: argparse.Namespace) -> int:
-    """Analyse recorded trials as in the paper."""
-    from .experiment import AnalysisOptions, analyze, load_trials
+    """Analyse recorded trials as in the paper: a session of subjects and motions."""
+    from .experiment import AnalysisOptions, analyze, load_session
     from .handle import Handle
 
-    trials = load_trials(*args.files)
+    if args.motion_tolerance is not None and not args.motion_tolerance > 0:
+        raise InputError(
+            f"--motion-tolerance must be a positive distance [m], got {args.motion_tolerance}"
+        )
+    session = load_session(
+        *args.files,
+        subject_from=args.subject_from,
+        subject_pattern=args.subject_pattern,
+        motion=args.motion,
+        manifest=args.manifest,
+        **({"tolerance_m": args.motion_tolerance} if args.motion_tolerance else {}),
+    )
     handle = Handle.named(args.handle)
     options = AnalysisOptions(cutoff_hz=args.cutoff, zero_phase=not args.causal, handle=handle)
-    result = analyze(trials, motion=args.motion, options=options)
-    out = Path(args.out or Path("results") / f"analysis-{args.motion or 'trials'}")
-    result.save(out)
-    summary = result.summary()
-    radius = summary["radius_of_curvature_m"]
-    print(f"{summary['trials']} trials analysed, {len(summary['rejected'])} rejected")
-    if radius["mean"] is not None:
-        print(
-            f"radius of curvature {radius['mean']:+.3f} m (SD {radius['sd']:.3f}); "
-            f"duration {summary['duration_s']['mean']:.3f} s; normalised peak velocity "
-            f"{summary['normalized_peak_velocity']['mean']:.3f}"
-        )
+    result = analyze(session, options=options)
+    out = Path(args.out or Path("results") / f"analysis-{args.motion or 'session'}")
+    force_subjects = args.force_subjects.split(",") if args.force_subjects else None
+    result.save(out, force_subjects=force_subjects)
+    summary = json.loads((out / "summary.json").read_text())
+    tolerance = summary["motion_tolerance"]
+    print(
+        f"{summary['trials']} trials analysed in {summary['groups']} groups "
+        f"({len(summary['subjects'])} subjects, {len(summary['motions'])} motions), "
+        f"{len(summary['rejected'])} rejected "
+        f"({len(summary['unmatched'])} matching no motion within "
+        f"{tolerance['position_m']:g} m / {tolerance['orientation_rad']:g} rad)"
+    )
+    if result.trials:
+        table = result.table
+        columns = [c for c in table[0] if c != "file"]
+        if len(table) <= PRINTED_TRIAL_ROWS:
+            print("\nTrials\n" + _text_table(table, columns))
+        else:
+            print(f"\nTrials: {len(table)} rows in {out / 'trials.csv'}")
+        print("\nPer subject and motion (mean, SD)\n" + _text_table(summary["by_motion"]))
+        print("\nTable 1: signed radius of curvature (counter-clockwise positive)")
+        print(_table1_text(result))
     for item in summary["rejected"]:
-        _say(f"  rejected {item['error']}")
-    print(f"files in {out}/")
+        _say(f"  rejected ({item['reason']}) {item['error']}")
+    print(f"\nfiles in {out}/ (figures listed in {out / 'figures' / 'index.md'})")
     _write_json(args.json, summary)
     if not result.trials:
-        raise InputError("no trial could be analysed")
+        raise InputError(f"{', '.join(args.files)}: no trial could be analysed")
     return EXIT_OK
 
 
 def cmd_simulate_trials(args: argparse.Namespace) -> int:
     """Synthetic recordings made from a model prediction."""
-    from .experiment import simulate_trials
+    from .experiment import Bend, simulate_trials
 
+    if args.grip_speed is not None and args.grip_acceleration is not None:
+        raise InputError("give --grip-speed or --grip-acceleration, not both")
+    grip = {}
+    if args.grip_speed is not None:
+        grip = {"grip_gain": args.grip_speed, "grip_on": "speed"}
+    elif args.grip_acceleration is not None:
+        grip = {"grip_gain": args.grip_acceleration, "grip_on": "acceleration"}
+    elif args.grip_base is not None:
+        raise InputError("--grip-base goes with --grip-speed or --grip-acceleration")
+    bend = Bend(skew=args.skew, radius_m=args.radius, grip_base_N=args.grip_base, **grip)
     system = _system_from_args(args)
     task = _task_from_args(args)
     solution = _progress_solve(system, task, args)
@@ -400,7 +471,12 @@ def cmd_simulate_trials(args: argparse.Namespace) -> int:
         _say(f"bimanual: {solution.status}: {solution.message}")
         return EXIT_PROBLEM
     paths = simulate_trials(
-        solution, args.out, trials=args.trials, seed=args.seed, kinematics=args.kinematics
+        solution,
+        args.out,
+        trials=args.trials,
+        seed=args.seed,
+        kinematics=args.kinematics,
+        bend=bend,
     )
     print(f"wrote {len(paths)} trials ({args.kinematics}) and truth.json into {args.out}/")
     return EXIT_OK
@@ -474,12 +550,48 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_json_option(comp)
 
-    analyze = add("analyze", cmd_analyze, "analyse recorded trials as in the paper (section 2)")
-    analyze.add_argument(
-        "files", nargs="+", metavar="FILES", help="trial CSV files or glob patterns"
+    analyze = add(
+        "analyze",
+        cmd_analyze,
+        "analyse recorded trials as in the paper (section 2): a session of subjects and motions",
     )
     analyze.add_argument(
-        "--motion", metavar="A-B", help="the motion, for its significant components"
+        "files",
+        nargs="+",
+        metavar="DIR_OR_FILES",
+        help="session folders (one folder per subject), trial CSV files or glob patterns",
+    )
+    analyze.add_argument(
+        "--motion",
+        metavar="A-B",
+        help="the motion of every trial (default: a motion column, the manifest, or detected "
+        "from the start and end poses)",
+    )
+    analyze.add_argument(
+        "--subject-from",
+        default="folder",
+        choices=("folder", "column", "pattern"),
+        help="subject of each trial: its folder (default), its 'subject' column, or "
+        "--subject-pattern matched on its path",
+    )
+    analyze.add_argument(
+        "--subject-pattern",
+        default=r"(?P<subject>S\d+)",
+        metavar="REGEX",
+        help="regular expression for --subject-from pattern (group 'subject', else the first "
+        "group, else the match; default (?P<subject>S\\d+))",
+    )
+    analyze.add_argument("--manifest", metavar="FILE", help="CSV with file, subject, motion")
+    analyze.add_argument(
+        "--motion-tolerance",
+        type=float,
+        metavar="M",
+        help="largest distance of a trial's start or end pose from its target [m] (default 0.04)",
+    )
+    analyze.add_argument(
+        "--force-subjects",
+        metavar="S3,S4",
+        help="subjects drawn in the force figures (default: all)",
     )
     analyze.add_argument(
         "--handle", default="light", help="handle of models/handles.toml (sensor placement)"
@@ -491,7 +603,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--causal", action="store_true", help="causal filter instead of zero-phase"
     )
     analyze.add_argument(
-        "--out", metavar="DIR", help="output folder (default results/analysis-<motion>)"
+        "--out", metavar="DIR", help="output folder (default results/analysis-session)"
     )
     _add_json_option(analyze)
 
@@ -505,6 +617,37 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--trials", type=int, default=10, help="number of trials (default 10)")
     simulate.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     simulate.add_argument("--kinematics", default="encoders", choices=("encoders", "pose"))
+    bend = simulate.add_argument_group("departures from the model")
+    bend.add_argument(
+        "--skew",
+        type=float,
+        default=0.0,
+        help="timing skew in (-0.5, 0.5]: > 0 brings the velocity peak early (default 0)",
+    )
+    bend.add_argument(
+        "--radius",
+        type=float,
+        metavar="R",
+        help="bow the path on a circle of signed radius R [m] (counter-clockwise positive)",
+    )
+    bend.add_argument(
+        "--grip-speed",
+        type=float,
+        metavar="K",
+        help="interaction force f0 + K |v| [K in N s/m]",
+    )
+    bend.add_argument(
+        "--grip-acceleration",
+        type=float,
+        metavar="K",
+        help="interaction force f0 + K |a| [K in N s^2/m]",
+    )
+    bend.add_argument(
+        "--grip-base",
+        type=float,
+        metavar="F0",
+        help="f0 of the grip [N] (default: the model's interaction force at the start)",
+    )
     simulate.add_argument("--out", metavar="DIR", required=True, help="output folder")
     return parser
 

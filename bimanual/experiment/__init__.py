@@ -13,12 +13,13 @@ from .analysis import AnalysisOptions, AnalysisResult, TrialResult, analyze, ana
 from .session import MotionMatch, Session, detect_motion, load_session
 from .session_analysis import SessionResult, analyze_session
 from .signals import five_point_derivative, low_pass
-from .synthetic import NoiseModel, simulate_trials
+from .synthetic import Bend, NoiseModel, bow_path, simulate_trials
 from .trials import Manipulandum, Trial, TrialError, Trials, load_trials, palm_forces, read_trial
 
 __all__ = [
     "AnalysisOptions",
     "AnalysisResult",
+    "Bend",
     "Manipulandum",
     "MotionMatch",
     "NoiseModel",
@@ -31,6 +32,7 @@ __all__ = [
     "analyze",
     "analyze_session",
     "analyze_trial",
+    "bow_path",
     "detect_motion",
     "five_point_derivative",
     "load_session",

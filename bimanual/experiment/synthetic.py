@@ -3,6 +3,8 @@
 Noise model (every draw from one seeded ``numpy.random.Generator``), for trial ``k``:
 
 - movement time ``T_k = T (1 + e_T)``, ``e_T ~ N(0, duration_sd)``, clipped to [0.7 T, 1.3 T];
+- the model's pose between its nodes: the cubic Hermite spline through the nodes' poses and
+  velocities;
 - amplitude ``a_k ~ N(1, amplitude_sd)``, scaling the model's displacement from the start:
   ``p_k(s) = p_0 + a_k (p_model(s) - p_0) + m(s) (bias + d_k)``, where ``m(s)`` is the
   minimum-jerk shape, ``bias`` a systematic endpoint error [m] shared by all trials and
@@ -13,6 +15,25 @@ Noise model (every draw from one seeded ``numpy.random.Generator``), for trial `
   default), or as the pose with Gaussian noise ``pose_noise`` (m, m, rad);
 - sensor readings: the model's palm forces at the same normalised time (the end values during
   rest) with Gaussian noise ``force_noise_N`` on forces and ``moment_noise_Nm`` on moments.
+
+Departures from the model (`Bend`), applied before the noise, so that the recordings hold what no
+model of the toolkit produces:
+
+- **timing skew**: the model is played on a warped time ``w(s) = s**alpha``,
+  ``alpha = 1 / (1 + skew)``, ``-0.5 < skew <= 0.5``; a positive skew brings the velocity peak
+  early. On a minimum-jerk model the peak lies at
+  ``s* = ((3 alpha - 1) / (5 alpha - 1)) ** (1 / alpha)`` of the movement time (0.5 without
+  skew), and speed and acceleration stay finite (``alpha >= 2/3``);
+- **bowed path**: the model's path is replaced by the arc of the circle of signed radius
+  ``radius_m`` through its start and goal (counter-clockwise positive seen from above, as the
+  toolkit's curvature: a positive radius bows to the right of the direction of travel), keeping
+  the model's progress along the chord; ``|radius_m|`` must be at least half the chord;
+- **speed- or acceleration-dependent grip**: the interaction force becomes
+  ``fint(t) = f0 + k |v(t)|`` (``grip_on="speed"``, ``k`` in N s/m) or ``f0 + k |a(t)|``
+  (``"acceleration"``, N s^2/m), with ``|v|``, ``|a|`` the handle's translational speed and
+  acceleration in the trial (before noise) and ``f0`` the model's interaction force at the start
+  unless given; the change is shared equally by the two palms' normal forces, so the net force
+  on the handle stays the model's.
 """
 
 from __future__ import annotations
@@ -21,13 +42,83 @@ import json
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
+from scipy.interpolate import CubicHermiteSpline
 
 from ..errors import InputError
 from .trials import SENSOR_COLUMNS, Manipulandum
 
 KINEMATICS = ("encoders", "pose")
+GRIP_ON = ("speed", "acceleration")
+
+
+@dataclass(frozen=True)
+class Bend:
+    """How synthetic trials depart from the model (see the module docstring).
+
+    Attributes:
+        skew: timing skew, ``-0.5 < skew <= 0.5`` (0: the model's timing; > 0: early peak).
+        radius_m: signed radius of the bowed path [m], or ``None`` for the model's path.
+        grip_gain: ``k`` of ``fint = f0 + k |v|`` [N s/m] or ``f0 + k |a|`` [N s^2/m]; 0: the
+            model's interaction force.
+        grip_on: ``"speed"`` or ``"acceleration"``.
+        grip_base_N: ``f0`` [N]; ``None``: the model's interaction force at the start.
+    """
+
+    skew: float = 0.0
+    radius_m: float | None = None
+    grip_gain: float = 0.0
+    grip_on: Literal["speed", "acceleration"] = "speed"
+    grip_base_N: float | None = None
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.skew) and -0.5 < self.skew <= 0.5):
+            raise InputError(f"skew must lie in (-0.5, 0.5], got {self.skew}")
+        if self.radius_m is not None and not (math.isfinite(self.radius_m) and self.radius_m):
+            raise InputError(f"radius must be a non-zero finite number of m, got {self.radius_m}")
+        if not (math.isfinite(self.grip_gain) and self.grip_gain >= 0):
+            raise InputError(f"grip gain must be a non-negative number, got {self.grip_gain}")
+        if self.grip_on not in GRIP_ON:
+            raise InputError(f"grip_on must be one of {GRIP_ON}, got {self.grip_on!r}")
+        if self.grip_base_N is not None and not (
+            math.isfinite(self.grip_base_N) and self.grip_base_N >= 0
+        ):
+            raise InputError(
+                f"grip base force must be a non-negative number of N, got {self.grip_base_N}"
+            )
+
+    @property
+    def alpha(self) -> float:
+        """Exponent of the time warp ``w(s) = s**alpha``."""
+        return 1.0 / (1.0 + self.skew)
+
+    def peak_time_minimum_jerk(self) -> float:
+        """Normalised time of the speed peak of a skewed minimum-jerk movement (closed form)."""
+        a = self.alpha
+        return ((3 * a - 1) / (5 * a - 1)) ** (1 / a)
+
+
+def bow_path(points: np.ndarray, start: np.ndarray, goal: np.ndarray, radius: float) -> np.ndarray:
+    """Points (n x 2) moved onto the arc of signed ``radius`` [m] through ``start`` and ``goal``,
+    each keeping its projection on the chord (counter-clockwise positive: the centre lies left
+    of the direction of travel, the arc bows to its right)."""
+    start, goal = np.asarray(start, float)[:2], np.asarray(goal, float)[:2]
+    chord = goal - start
+    length = float(np.linalg.norm(chord))
+    if length == 0:
+        raise InputError("a bowed path needs a start and a goal apart")
+    if abs(radius) < length / 2:
+        raise InputError(
+            f"radius {radius:+g} m is smaller than half the chord ({length / 2:.3g} m) of the motion"
+        )
+    along = chord / length
+    left = np.array([-along[1], along[0]])
+    progress = (np.asarray(points, float)[:, :2] - start) @ along
+    u = np.clip(progress - length / 2, -abs(radius), abs(radius))
+    height = np.sqrt(radius**2 - u**2) - math.sqrt(radius**2 - length**2 / 4)
+    return start + progress[:, None] * along - math.copysign(1.0, radius) * height[:, None] * left
 
 
 @dataclass(frozen=True)
@@ -74,17 +165,19 @@ def simulate_trials(
     seed: int = 0,
     noise: NoiseModel | None = None,
     kinematics: str = "encoders",
+    bend: Bend | None = None,
 ) -> list[Path]:
-    """Write ``trials`` CSV files made from a model `Solution`.
+    """Write ``trials`` CSV files made from a model `Solution`, departing from it by ``bend``.
 
-    Files are ``out_dir/trial_001.csv`` ...; ``out_dir/truth.json`` records every draw, and
-    ``out_dir/system.json`` (with the URDF copies) the system that made the prediction.
+    Files are ``out_dir/trial_001.csv`` ...; ``out_dir/truth.json`` records every draw and the
+    bend, and ``out_dir/system.json`` (with the URDF copies) the system that made the prediction.
     """
     if kinematics not in KINEMATICS:
         raise InputError(f"kinematics must be one of {KINEMATICS}, got {kinematics!r}")
     if not isinstance(trials, int) or trials < 1:
         raise InputError(f"trials must be a positive integer, got {trials!r}")
     noise = noise or NoiseModel()
+    bend = bend or Bend()
     rng = np.random.default_rng(seed)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -92,6 +185,10 @@ def simulate_trials(
     start = np.array(solution.task.start)
     s_model = solution.t / solution.t[-1]
     palm = solution.forces.columns()
+    f0 = float(palm["fint"][0]) if bend.grip_base_N is None else bend.grip_base_N
+    # the model's pose over normalised time, C1 between nodes (its velocity as the slopes), so
+    # that the trial's speed and acceleration are the model's, not kinks of a linear interpolation
+    model_path = CubicHermiteSpline(s_model, solution.p, solution.pd * solution.t[-1], axis=0)
     truth, paths = [], []
     for k in range(trials):
         duration = solution.task.duration * float(
@@ -103,10 +200,19 @@ def simulate_trials(
         ]
         rest_before, rest_after = rng.uniform(*noise.rest_s, size=2)
         t = np.arange(0.0, rest_before + duration + rest_after, 1.0 / noise.rate_hz)
-        s = np.clip((t - rest_before) / duration, 0.0, 1.0)
-        model = np.column_stack([np.interp(s, s_model, solution.p[:, j]) for j in range(3)])
+        s = np.clip((t - rest_before) / duration, 0.0, 1.0) ** bend.alpha
+        model = model_path(s)
+        if bend.radius_m is not None:
+            model[:, :2] = bow_path(model, solution.p[0], solution.p[-1], bend.radius_m)
         pose = start + amplitude * (model - start) + _minimum_jerk(s)[:, None] * endpoint
         forces = {name: np.interp(s, s_model, values) for name, values in palm.items()}
+        if bend.grip_gain:
+            velocity = np.gradient(pose[:, :2], t, axis=0)
+            signal = velocity if bend.grip_on == "speed" else np.gradient(velocity, t, axis=0)
+            change = f0 + bend.grip_gain * np.linalg.norm(signal, axis=1) - forces["fint"]
+            forces["fn_left"] = forces["fn_left"] + change / 2
+            forces["fn_right"] = forces["fn_right"] + change / 2
+            forces["fint"] = forces["fint"] + change
         readings = _sensor_readings(forces, solution.system.handle)
         columns = {"t": t}
         if kinematics == "encoders":
@@ -145,6 +251,7 @@ def simulate_trials(
                 "seed": seed,
                 "kinematics": kinematics,
                 "noise": asdict(noise),
+                "bend": asdict(bend),
                 "trials": truth,
             },
             indent=2,
