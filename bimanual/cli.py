@@ -383,6 +383,13 @@ def _text_table(rows: list[dict[str, Any]], columns: list[str] | None = None) ->
     return "\n".join(lines)
 
 
+def _mean_sd_text(row: dict[str, Any], key: str, spec: str) -> str:
+    mean, sd = row[f"{key}_mean"], row[f"{key}_sd"]
+    if mean is None:
+        return "-"
+    return f"{mean:{spec}} ({'-' if sd is None else format(sd, spec.lstrip('+'))})"
+
+
 def _table1_text(result) -> str:
     rows = []
     for row in result.table1:
@@ -438,7 +445,19 @@ def cmd_analyze(args: argparse.Namespace) -> int:
             print("\nTrials\n" + _text_table(table, columns))
         else:
             print(f"\nTrials: {len(table)} rows in {out / 'trials.csv'}")
-        print("\nPer subject and motion (mean, SD)\n" + _text_table(summary["by_motion"]))
+        compact = [
+            {
+                "subject": row["subject"],
+                "motion": row["motion"],
+                "n": row["n"],
+                "duration_s": _mean_sd_text(row, "duration_s", ".3f"),
+                "fint_peak_N": _mean_sd_text(row, "fint_peak_N", ".2f"),
+                "radius_m": _mean_sd_text(row, "radius_of_curvature_m", "+.3f"),
+            }
+            for row in summary["by_motion"]
+        ]
+        print("\nPer subject and motion: mean (SD); all columns in by_motion.csv")
+        print(_text_table(compact))
         print("\nTable 1: signed radius of curvature (counter-clockwise positive)")
         print(_table1_text(result))
     for item in summary["rejected"]:

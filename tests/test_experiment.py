@@ -231,6 +231,7 @@ def test_analyze_and_simulate_commands(tmp_path):
         "fint_peak_N",
     ):
         assert column in header
-    for figure in ("paths.png", "velocity.png", "forces.png"):
-        assert (tmp_path / "out" / figure).stat().st_size > 1000
+    assert "subject" in header and "motion" in header
+    for figure in ("paths-4-1.png", "velocity-4-1.png", "forces-4-1.png"):
+        assert (tmp_path / "out" / "figures" / figure).stat().st_size > 1000
     assert run("analyze", str(tmp_path / "none*.csv")).returncode == 2

@@ -135,7 +135,7 @@ def _arrow(motion: str) -> str:
 def session_paths_figure(session_result, motion: str):
     """(a) every trial's path, a colour per subject; (b) each subject's mean path with its SD
     band across the direction of travel (paper Figs. 4-7)."""
-    fig, (ax_trials, ax_mean) = plt.subplots(1, 2, figsize=(9, 4.2), sharex=True, sharey=True)
+    fig, (ax_trials, ax_mean) = plt.subplots(1, 2, figsize=(9, 4.2))
     colours = _subject_colours(session_result.subjects)
     for subject in session_result.subjects:
         group = session_result.groups.get((subject, motion))
