@@ -120,6 +120,7 @@ def save_analysis_figures(result, out_dir: str | Path) -> None:
 # -- sessions: per motion, one colour or line style per subject --------------------------------
 
 SUBJECT_STYLES = ("-", "--", ":", "-.")
+SESSION_DPI = 90
 COMPONENT_COLOURS = {"x": "tab:blue", "y": "tab:red", "phi": "tab:green"}
 
 
@@ -160,7 +161,7 @@ def session_paths_figure(session_result, motion: str):
     for ax in (ax_trials, ax_mean):
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
     return fig
 
@@ -184,7 +185,7 @@ def session_velocity_figure(session_result, motion: str):
         title=f"Velocity profiles {_arrow(motion)} (mean ± SD)",
     )
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper right")
     return fig
 
 
@@ -214,7 +215,7 @@ def session_forces_figure(session_result, motion: str, subjects: list[str] | Non
     for ax in (ax_fint, ax_fn):
         ax.grid(alpha=0.3)
         if drawn:
-            ax.legend(fontsize=7)
+            ax.legend(fontsize=7, loc="upper right")
     fig.tight_layout()
     return fig
 
@@ -226,28 +227,43 @@ SESSION_FIGURES = {
 }
 
 
-def session_figures(session_result, out_dir=None, force_subjects=None) -> dict[str, object]:
-    """Every figure of a session, ``{"paths-2-3.png": Figure, ...}``; saved if ``out_dir``."""
-    figures = {}
+def _session_figure_makers(session_result, force_subjects=None):
+    """``(file name, kind, motion, make)`` for every figure of a session, drawn on demand."""
     for motion in session_result.motions:
         for kind, (maker, _, _) in SESSION_FIGURES.items():
             extra = (force_subjects,) if kind == "forces" else ()
-            figures[f"{kind}-{motion}.png"] = maker(session_result, motion, *extra)
+            yield (
+                f"{kind}-{motion}.png",
+                kind,
+                motion,
+                lambda maker=maker, motion=motion, extra=extra: maker(
+                    session_result, motion, *extra
+                ),
+            )
+
+
+def session_figures(session_result, out_dir=None, force_subjects=None) -> dict[str, object]:
+    """Every figure of a session, ``{"paths-2-3.png": Figure, ...}``; saved if ``out_dir``."""
+    figures = {
+        name: make() for name, _, _, make in _session_figure_makers(session_result, force_subjects)
+    }
     if out_dir is not None:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
         for name, fig in figures.items():
-            fig.savefig(out_dir / name, dpi=110)
+            fig.savefig(out_dir / name, dpi=SESSION_DPI)
     return figures
 
 
 def save_session_figures(session_result, out_dir, force_subjects=None) -> list[dict[str, str]]:
     """Save every figure and ``index.md``; returns the figure list (file, motion, shows, paper)."""
     out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
     index = []
-    for name, fig in session_figures(session_result, out_dir, force_subjects).items():
+    for name, kind, motion, make in _session_figure_makers(session_result, force_subjects):
+        fig = make()  # one figure open at a time
+        fig.savefig(out_dir / name, dpi=SESSION_DPI)
         plt.close(fig)
-        kind, motion = name[: -len(".png")].split("-", 1)
         _, shows, paper = SESSION_FIGURES[kind]
         index.append(
             {"file": f"{out_dir.name}/{name}", "motion": motion, "shows": shows, "paper": paper}
