@@ -114,7 +114,9 @@ def main() -> None:
         for key, value in median.items():
             print(f"{key:<8} {value:6.2f} s")
         total = median["load"] + median["analyze"]
-        print(f"load + analyze {total:.2f} s ({1000 * total / count:.1f} ms per trial; target 30 s)")
+        print(
+            f"load + analyze {total:.2f} s ({1000 * total / count:.1f} ms per trial; target 30 s)"
+        )
 
 
 if __name__ == "__main__":

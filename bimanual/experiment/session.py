@@ -70,7 +70,8 @@ class MotionMatch:
 def _nearest(pose: np.ndarray, targets: dict[str, tuple[float, ...]]):
     names = list(targets)
     positions = np.array([targets[k][:2] for k in names])
-    distances = np.linalg.norm(positions - pose[:2], axis=1)
+    with np.errstate(over="ignore", invalid="ignore"):  # absurd recordings: inf, not a warning
+        distances = np.linalg.norm(positions - pose[:2], axis=1)
     best = int(np.argmin(distances))
     angle = abs(float(pose[2]) - targets[names[best]][2])
     return names[best], float(distances[best]), angle
@@ -90,7 +91,8 @@ def detect_motion(
     targets = targets or target_set()["targets"]
     pose = np.asarray(pose, dtype=float)
     count = min(REST_SAMPLES, len(pose))
-    ends = (pose[:count].mean(axis=0), pose[-count:].mean(axis=0))
+    with np.errstate(over="ignore", invalid="ignore"):
+        ends = (pose[:count].mean(axis=0), pose[-count:].mean(axis=0))
     (start, d_start, a_start), (end, d_end, a_end) = (_nearest(p, targets) for p in ends)
     problems = []
     for which, target, distance, angle in (

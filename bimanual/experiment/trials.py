@@ -174,7 +174,8 @@ def _check_numbers(path: Path, columns: dict[str, np.ndarray], names: list[str])
     for name in names:
         bad = np.flatnonzero(~np.isfinite(columns[name]))
         if bad.size:
-            raise TrialError(f"{path}: column {name!r} has a gap (NaN) at row {bad[0] + 2}")
+            what = "a gap (NaN)" if np.isnan(columns[name][bad[0]]) else "an infinite value"
+            raise TrialError(f"{path}: column {name!r} has {what} at row {bad[0] + 2}")
 
 
 def _check_time(path: Path, t: np.ndarray, minimum: int) -> None:
