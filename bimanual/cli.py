@@ -471,6 +471,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 def cmd_simulate_trials(args: argparse.Namespace) -> int:
     """Synthetic recordings made from a model prediction."""
+    import numpy as np
+
     from .experiment import Bend, simulate_trials
 
     if args.grip_speed is not None and args.grip_acceleration is not None:
@@ -485,6 +487,10 @@ def cmd_simulate_trials(args: argparse.Namespace) -> int:
     bend = Bend(skew=args.skew, radius_m=args.radius, grip_base_N=args.grip_base, **grip)
     system = _system_from_args(args)
     task = _task_from_args(args)
+    if bend.radius_m is not None:  # refused before the solve, not after
+        from .experiment import bow_path
+
+        bow_path(np.zeros((1, 2)), task.start, task.goal, bend.radius_m)
     solution = _progress_solve(system, task, args)
     if solution.status != "solved":
         _say(f"bimanual: {solution.status}: {solution.message}")

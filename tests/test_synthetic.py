@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -112,3 +114,32 @@ def test_bad_bends_are_refused(values, message):
 def test_a_radius_below_half_the_chord_is_refused(minimum_jerk_solution, tmp_path):
     with pytest.raises(InputError, match="half the chord"):
         simulate_trials(minimum_jerk_solution, tmp_path, trials=1, bend=Bend(radius_m=0.05))
+
+
+def test_simulate_trials_command_bends_the_recordings(tmp_path):
+    def run(*args):
+        return subprocess.run(
+            [sys.executable, "-m", "bimanual.cli", *map(str, args)], capture_output=True, text=True
+        )
+
+    for bad, message in (
+        (["--grip-speed", "1", "--grip-acceleration", "1"], "not both"),
+        (["--skew", "0.9"], "skew"),
+        (["--radius", "0.05"], "half the chord"),
+    ):
+        result = run("simulate-trials", "2-3", *bad, "--out", tmp_path / "bad")
+        assert (
+            result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr
+        )
+    result = run(
+        "simulate-trials", "2-3", "--nodes", "30", "--no-compile", "--trials", "2",
+        "--radius", "-0.5", "--skew", "0.2", "--grip-speed", "10", "--grip-base", "8",
+        "--kinematics", "pose", "--out", tmp_path / "S1",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    truth = json.loads((tmp_path / "S1" / "truth.json").read_text())
+    assert truth["bend"]["radius_m"] == -0.5 and truth["bend"]["grip_on"] == "speed"
+    res = analyze(load_trials(tmp_path / "S1" / "*.csv"), motion="2-3")
+    for trial in res.trials:  # the noise model's amplitude and endpoint draws move the ends
+        assert trial.radius_of_curvature == pytest.approx(-0.5, rel=0.1)
+        assert trial.fint_peak > 8 + 10 * 0.3  # peak speed of a 0.2 m, ~1 s movement > 0.3 m/s
