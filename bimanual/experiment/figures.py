@@ -162,7 +162,9 @@ def session_paths_figure(session_result, motion: str):
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="upper right")
-    fig.tight_layout()
+    fig.subplots_adjust(
+        left=0.08, right=0.98, bottom=0.14, top=0.9, wspace=0.25
+    )  # fixed: no tight_layout pass
     return fig
 
 
@@ -216,7 +218,9 @@ def session_forces_figure(session_result, motion: str, subjects: list[str] | Non
         ax.grid(alpha=0.3)
         if drawn:
             ax.legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
+    fig.subplots_adjust(
+        left=0.08, right=0.98, bottom=0.14, top=0.9, wspace=0.25
+    )  # fixed: no tight_layout pass
     return fig
 
 
