@@ -44,18 +44,20 @@ def write_session(root: Path, subjects: int, trials: int, seed: int = 0) -> int:
         folder.mkdir(parents=True)
         for a, b in motions:
             start, goal = np.array(targets[a]), np.array(targets[b])
+            chord = goal[:2] - start[:2]
+            left = np.array([-chord[1], chord[0]]) / np.linalg.norm(chord)
+            # the subject's path over its progress 0..1 (about 0.5 m radius), in encoder angles
+            progress = np.linspace(0.0, 1.0, 401)
+            bow = 0.01 * (1 + 0.2 * s) * 4 * progress * (1 - progress)
+            xy = start[:2] + progress[:, None] * chord + bow[:, None] * left
+            path = manipulandum.encoders(np.column_stack([xy, np.zeros_like(progress)]))
             for k in range(trials):
                 duration = rng.uniform(0.8, 1.2)
                 rest = rng.uniform(0.6, 0.9)
                 t = np.arange(0.0, duration + 2 * rest, 1 / RATE)  # 2.0-3.0 s
                 sv = np.clip((t - rest) / duration, 0, 1)
                 shape = 10 * sv**3 - 15 * sv**4 + 6 * sv**5
-                chord = goal[:2] - start[:2]
-                left = np.array([-chord[1], chord[0]]) / np.linalg.norm(chord)
-                bow = 0.01 * (1 + 0.2 * s) * 4 * shape * (1 - shape)  # about 0.5 m radius
-                xy = start[:2] + shape[:, None] * chord + bow[:, None] * left
-                pose = np.column_stack([xy, np.zeros_like(t)])
-                encoders = manipulandum.encoders(pose)
+                encoders = np.column_stack([np.interp(shape, progress, q) for q in path.T])
                 step = 2 * math.pi / 2**14
                 encoders = np.round(encoders / step) * step
                 fint = 10 + 2 * np.sin(math.pi * sv)

@@ -262,3 +262,18 @@ def test_analyze_exits_2_only_when_nothing_can_be_analysed(tmp_path):
     # a bad option value is one line too
     result = run("analyze", tmp_path / "bad", "--motion", "2-9", "--out", tmp_path / "out3")
     assert result.returncode == 2 and "motion must be START-GOAL" in result.stderr
+
+
+def test_a_manifest_names_subject_and_motion(tmp_path):
+    t, pose = arc_between("2-3", -0.5, end_offset=(0.0, 0.08))  # too far for detection
+    write(tmp_path / "raw" / "a.csv", t, pose)
+    t, pose = arc_between("4-1", 0.5)
+    write(tmp_path / "raw" / "b.csv", t, pose)
+    (tmp_path / "manifest.csv").write_text(
+        "file,subject,motion\nraw/a.csv,S5,2-3\nraw/b.csv,S6,\nraw/missing.csv,S6,1-4\n"
+    )
+    session = load_session(tmp_path, subject_from="column")
+    labels = {trial.name: (trial.subject, trial.motion) for trial in session}
+    assert labels == {"a.csv": ("S5", "2-3"), "b.csv": ("S6", "4-1")}  # b's motion detected
+    missing = [r for r in session.rejected if r["reason"] == "missing"]
+    assert [Path(r["file"]).name for r in missing] == ["missing.csv"]

@@ -131,7 +131,8 @@ class Session(Trials):
     """Trials of several subjects and motions (each `Trial` has ``subject`` and ``motion``).
 
     ``rejected`` lists what could not be used, each with ``file``, ``reason`` (``unreadable``,
-    ``unmatched``, ``no subject``, ``bad motion``, ``duplicate``, ``empty folder``, ``no files``)
+    ``unmatched``, ``no subject``, ``bad motion``, ``duplicate``, ``empty folder``, ``no files``,
+    ``missing``: listed in a manifest but absent)
     and ``error`` (the message); ``tolerance`` records the motion-detection tolerance.
     """
 
@@ -199,7 +200,9 @@ def _gather(sources, subject_from: str, rejected: list) -> tuple[list, dict]:
                 )
             for path in found:
                 relative = path.relative_to(source_path).parts
-                files.append((path, relative[0] if len(relative) > 1 else source_path.name))
+                files.append(
+                    (path, relative[0] if len(relative) > 1 else source_path.resolve().name)
+                )
             continue
         matches = sorted(glob.glob(str(source), recursive=True))
         if not matches and source_path.exists():
@@ -250,6 +253,16 @@ def load_session(
         if not Path(manifest).is_file():
             raise InputError(f"manifest {manifest}: file not found")
         labels_of.update(_read_manifest(Path(manifest)))
+    present = {path.resolve() for path, _ in files}
+    for listed in sorted(set(labels_of) - present):
+        if not listed.is_file():
+            rejected.append(
+                {
+                    "file": str(listed),
+                    "reason": "missing",
+                    "error": f"{listed}: listed in the manifest but not found",
+                }
+            )
     if not files:
         shown = ", ".join(str(s) for s in sources)
         raise InputError(f"{shown}: no trial files (*.csv) to analyse")
