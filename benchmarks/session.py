@@ -119,6 +119,7 @@ def main() -> None:
         print(
             f"load + analyze {total:.2f} s ({1000 * total / count:.1f} ms per trial; target 30 s)"
         )
+        print(f"with save (what bimanual analyze does) {total + median['save']:.2f} s")
 
 
 if __name__ == "__main__":
