@@ -465,7 +465,11 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     print(f"\nfiles in {out}/ (figures listed in {out / 'figures' / 'index.md'})")
     _write_json(args.json, summary)
     if not result.trials:
-        raise InputError(f"{', '.join(args.files)}: no trial could be analysed")
+        shown = ", ".join(args.files) if len(args.files) <= 3 else f"{len(args.files)} inputs"
+        raise InputError(
+            f"{shown}: no trial could be analysed ({len(summary['rejected'])} rejected, "
+            f"listed above and in {out / 'summary.json'})"
+        )
     return EXIT_OK
 
 
