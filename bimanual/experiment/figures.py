@@ -107,6 +107,7 @@ def forces_figure(result):
     axes[1].set(xlabel="normalised time", ylabel="normal force [N]", title="Palm normal forces")
     for ax in axes:
         ax.grid(alpha=0.3)
+        ax.set_ylim(bottom=0.0)
         ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
@@ -192,7 +193,14 @@ def session_velocity_figure(session_result, motion: str):
         for name, (mean, sd) in group.normalized_velocity.items():
             _band(ax, tau, mean, sd, f"{subject} d{name}/dτ", COMPONENT_COLOURS[name], style)
     tau = np.linspace(0, 1, 101)
-    ax.plot(tau, 30 * tau**2 - 60 * tau**3 + 30 * tau**4, "k", lw=0.8, label="minimum jerk")
+    threshold = session_result.options.threshold
+    ax.plot(
+        tau,
+        minimum_jerk_normalized_velocity(tau, threshold),
+        "k",
+        lw=0.8,
+        label=f"minimum jerk, cut at {100 * threshold:g} % like the trials",
+    )
     ax.set(
         xlabel="normalised time",
         ylabel="normalised velocity",
@@ -228,8 +236,9 @@ def session_forces_figure(session_result, motion: str, subjects: list[str] | Non
     ax_fn.set(xlabel="normalised time", ylabel="fn [N]", title="(b) palm normal forces")
     for ax in (ax_fint, ax_fn):
         ax.grid(alpha=0.3)
+        ax.set_ylim(bottom=0.0)  # forces from zero: tenths of a newton look as small as they are
         if drawn:
-            ax.legend(fontsize=7, loc="upper right")
+            ax.legend(fontsize=7, loc="lower right")
     fig.subplots_adjust(
         left=0.08, right=0.98, bottom=0.14, top=0.9, wspace=0.25
     )  # fixed: no tight_layout pass
