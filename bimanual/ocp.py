@@ -30,6 +30,7 @@ import logging
 import math
 import shutil
 import time
+from collections import OrderedDict
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -361,7 +362,8 @@ def gauss_newton_hessian(nlp: dict, residuals: ca.MX) -> ca.Function:
 
 # -- the main entry point ----------------------------------------------------------------------
 
-_PROBLEMS: dict[tuple, ShootingProblem] = {}
+_PROBLEMS: OrderedDict[tuple, ShootingProblem] = OrderedDict()
+MAX_PROBLEMS = 4  # built NLPs kept alive per process, least recently used dropped first
 
 
 def shooting_problem(
@@ -369,13 +371,17 @@ def shooting_problem(
 ) -> tuple[ShootingProblem, bool]:
     """The NLP for this system, cost terms and options, built once per process.
 
+    The in-process cache holds the `MAX_PROBLEMS` most recently used problems.
     Returns the problem and whether it was already built (a warm build).
     """
     key = (id(system), tuple(weights), options)
     if key in _PROBLEMS and _PROBLEMS[key].system is system:
+        _PROBLEMS.move_to_end(key)
         return _PROBLEMS[key], True
     problem = ShootingProblem(system, weights, options)
     _PROBLEMS[key] = problem
+    while len(_PROBLEMS) > MAX_PROBLEMS:
+        _PROBLEMS.popitem(last=False)
     return problem, False
 
 
