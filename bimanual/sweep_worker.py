@@ -1,0 +1,148 @@
+"""What a sweep runs on a worker: systems rebuilt from recipes, groups of solves, rows.
+
+A *recipe* is a system's ``system.json`` dictionary together with the text of its URDF files,
+so that a worker on any machine rebuilds the same system. The URDF files are written to
+``<tmp>/bimanual-sweep/<hash>/``, one folder per recipe: the client and every worker then hold
+the same paths, so that a compiled NLP's cache key (which hashes the system description) is the
+same everywhere and a library compiled on the client is found on the workers.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import time
+from collections import OrderedDict
+from pathlib import Path
+from typing import Any
+
+from .errors import InfeasibleProblemError, InputError, ProblemError
+from .sweep_spec import Case
+from .system import SIDES, BimanualSystem
+
+MAX_SYSTEMS = 8  # systems kept per worker process (built problems are keyed by the object)
+_SYSTEMS: OrderedDict[tuple, BimanualSystem] = OrderedDict()
+
+
+def system_recipe(system: BimanualSystem) -> dict[str, Any]:
+    """The description and URDF text of ``system``: all a worker needs to rebuild it."""
+    names = {side: f"{side}_arm.urdf" for side in SIDES}
+    return {
+        "description": system.describe(names),
+        "urdf": {side: system.arms[side].urdf.read_text() for side in SIDES},
+    }
+
+
+def recipe_hash(recipe: dict[str, Any]) -> str:
+    return hashlib.sha256(json.dumps(recipe, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _write_atomically(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    partial.write_bytes(data)
+    partial.replace(path)
+
+
+def build_system(recipe: dict[str, Any], mass: float, mu: float) -> BimanualSystem:
+    """The recipe's system with handle mass ``mass`` [kg] and friction ``mu`` (cached)."""
+    digest = recipe_hash(recipe)
+    key = (digest, mass, mu)
+    if key in _SYSTEMS:
+        _SYSTEMS.move_to_end(key)
+        return _SYSTEMS[key]
+    folder = Path(tempfile.gettempdir()) / "bimanual-sweep" / digest
+    for side in SIDES:
+        path = folder / f"{side}_arm.urdf"
+        if not path.is_file() or path.read_text() != recipe["urdf"][side]:
+            _write_atomically(path, recipe["urdf"][side].encode())
+    base = BimanualSystem.from_description(recipe["description"], folder)
+    system = base.replace(handle=base.handle.with_mass(mass), mu=mu)
+    _SYSTEMS[key] = system
+    while len(_SYSTEMS) > MAX_SYSTEMS:
+        _SYSTEMS.popitem(last=False)
+    return system
+
+
+def flatten(values: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested dictionaries to ``parent.child`` keys; lists become JSON text."""
+    flat: dict[str, Any] = {}
+    for key, value in values.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(flatten(value, f"{name}."))
+        elif isinstance(value, (list, tuple)):
+            flat[name] = json.dumps(value, default=float)
+        else:
+            flat[name] = value
+    return flat
+
+
+def case_row(case: Case, status: str, message: str, summary: dict | None = None) -> dict:
+    """A results row: the summary's fields flattened, then the case, status and message."""
+    row = flatten(summary) if summary else {}
+    row.update(
+        {column: getattr(case, column) for column in Case.__dataclass_fields__},
+        status=status,
+        message=message,
+        case_key=case.key,
+    )
+    return row
+
+
+def solve_case(system: BimanualSystem, case: Case, settings: dict[str, Any]):
+    """Solve one case; returns the `Solution` (raises the toolkit's errors)."""
+    from .ocp import solve
+    from .task import Task
+
+    task = Task.parse_motion(case.motion, duration=case.duration, fint=settings["fint"])
+    return solve(
+        system,
+        task,
+        cost=case.cost,
+        nodes=settings["nodes"],
+        solver=settings["solver"],
+        compile=settings["compile"],
+    )
+
+
+def run_group(group: dict[str, Any], runner=None) -> list[dict[str, Any]]:
+    """Solve the cases of one group (one system, cost and duration: one NLP), a row each.
+
+    Every error of a case becomes its row's status (``infeasible``, ``failed`` or ``error``)
+    and message; nothing a case does ends the group.
+    """
+    runner = runner or solve_case
+    rows = []
+    try:
+        system = build_system(group["recipe"], group["mass"], group["mu"])
+    except InputError as error:
+        return [case_row(c, "error", f"system: {error}") for c in group["cases"]]
+    for case in group["cases"]:
+        started = time.perf_counter()
+        try:
+            solution = runner(system, case, group["settings"])
+        except InfeasibleProblemError as error:
+            row = case_row(case, "infeasible", str(error))
+        except ProblemError as error:
+            row = case_row(case, "failed", str(error))
+        except InputError as error:
+            row = case_row(case, "error", str(error))
+        except Exception as error:  # noqa: BLE001 - a case's crash is its row, not the sweep's end
+            row = case_row(case, "error", f"{type(error).__name__}: {error}")
+        else:
+            row = case_row(case, solution.status, solution.message, solution.summary())
+            if group.get("case_dir"):
+                solution.save(Path(group["case_dir"]) / case_slug(case), figures=False)
+        row["wall_time_s"] = time.perf_counter() - started
+        row["compiled"] = bool(group["settings"]["compile"])
+        rows.append(row)
+    return rows
+
+
+def case_slug(case: Case) -> str:
+    """A folder name for a case."""
+    cost = "".join(ch if ch.isalnum() or ch in "._" else "_" for ch in case.cost)
+    return f"{case.subject}_{case.motion}_m{case.mass:g}_mu{case.mu:g}_T{case.duration:g}_{cost}"
