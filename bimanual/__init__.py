@@ -24,6 +24,7 @@ from .errors import (
 from .handle import Handle
 from .ocp import OcpOptions, solve
 from .solution import Solution
+from .sweeps import SweepSpec, plot_sweep, sweep
 from .system import BimanualSystem
 from .task import Task
 
@@ -35,12 +36,15 @@ __all__ = [
     "Distribution",
     "OcpOptions",
     "Solution",
+    "SweepSpec",
     "Task",
     "Trajectory",
     "compare",
     "distribute",
     "experiment",
+    "plot_sweep",
     "solve",
+    "sweep",
     "BimanualError",
     "BimanualSystem",
     "ContactForces",

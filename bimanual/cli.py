@@ -506,6 +506,10 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     simulate.add_argument("--kinematics", default="encoders", choices=("encoders", "pose"))
     simulate.add_argument("--out", metavar="DIR", required=True, help="output folder")
+
+    from .sweeps.cli import add_sweep_command  # sweeps: bimanual sweep SPEC.toml --out DIR
+
+    add_sweep_command(add)
     return parser
 
 

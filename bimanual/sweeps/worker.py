@@ -18,9 +18,9 @@ from collections import OrderedDict
 from pathlib import Path
 from typing import Any
 
-from .errors import InfeasibleProblemError, InputError, ProblemError
-from .sweep_spec import Case
-from .system import SIDES, BimanualSystem
+from ..errors import InfeasibleProblemError, InputError, ProblemError
+from ..system import SIDES, BimanualSystem
+from .spec import Case
 
 MAX_SYSTEMS = 8  # systems kept per worker process (built problems are keyed by the object)
 _SYSTEMS: OrderedDict[tuple, BimanualSystem] = OrderedDict()
@@ -94,8 +94,8 @@ def case_row(case: Case, status: str, message: str, summary: dict | None = None)
 
 def solve_case(system: BimanualSystem, case: Case, settings: dict[str, Any]):
     """Solve one case; returns the `Solution` (raises the toolkit's errors)."""
-    from .ocp import solve
-    from .task import Task
+    from ..ocp import solve
+    from ..task import Task
 
     task = Task.parse_motion(case.motion, duration=case.duration, fint=settings["fint"])
     return solve(

@@ -36,10 +36,10 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from .errors import InputError
-from .sweep_spec import CASE_COLUMNS, Case, SweepSpec
-from .sweep_worker import case_row, recipe_hash, run_group, system_recipe
-from .system import BimanualSystem
+from ..errors import InputError
+from ..system import BimanualSystem
+from .spec import CASE_COLUMNS, Case, SweepSpec
+from .worker import case_row, recipe_hash, run_group, system_recipe
 
 logger = logging.getLogger(__name__)
 
@@ -167,7 +167,7 @@ def _subject_systems(template: BimanualSystem, spec: SweepSpec) -> dict[str, Bim
     if spec.subjects is None:
         label = template.subject.name if template.subject is not None else "template"
         return {label: template}
-    from .anthropometry import Subject
+    from ..anthropometry import Subject
 
     systems = {}
     for path in spec.subject_files():
@@ -236,8 +236,8 @@ def local_client(workers: int):
 
 def _compile_and_ship(client, group: dict[str, Any]) -> list[dict[str, Any]]:
     """Solve a group's first case on the client with compile=True; send the library."""
-    from . import ocp
-    from .sweep_plugin import LibraryPlugin
+    from .. import ocp
+    from .plugin import LibraryPlugin
 
     first = {
         **group,
@@ -247,7 +247,7 @@ def _compile_and_ship(client, group: dict[str, Any]) -> list[dict[str, Any]]:
     rows = run_group(first)
     if ocp._PROBLEMS:
         problem = next(reversed(ocp._PROBLEMS.values()))
-        from .nlp_cache import cache_dir
+        from ..nlp_cache import cache_dir
 
         library = cache_dir() / f"nlp_{problem.cache_key()}.so"
         if problem.options.compile and library.is_file():

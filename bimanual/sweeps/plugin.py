@@ -7,7 +7,7 @@ from pathlib import Path
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from .nlp_cache import cache_dir
+from ..nlp_cache import cache_dir
 
 
 def _write_atomically(path: Path, data: bytes) -> None:

@@ -29,10 +29,10 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .costs import parse_cost
-from .errors import InputError
-from .resources import read_toml
-from .task import target_set
+from ..costs import parse_cost
+from ..errors import InputError
+from ..resources import read_toml
+from ..task import target_set
 
 TOP_KEYS = ("nodes", "solver", "compile", "fint", "system", "grid")
 GRID_KEYS = ("subject", "motion", "mass", "mu", "duration", "cost")

@@ -1,0 +1,54 @@
+"""The ``bimanual sweep SPEC.toml --out DIR`` sub-command (registered by `bimanual.cli`)."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections import Counter
+from collections.abc import Callable
+from pathlib import Path
+
+from ..errors import InputError
+
+
+def add_sweep_command(add: Callable[..., argparse.ArgumentParser]) -> None:
+    """Register ``sweep`` with the command line's ``add(name, handler, help)``."""
+    sweep = add("sweep", cmd_sweep, "solve a grid of cases on Dask, a row per case")
+    sweep.add_argument("spec", metavar="SPEC.toml", help="sweep spec (see docs: Sweeps)")
+    sweep.add_argument(
+        "--out", metavar="DIR", required=True, help="results folder (re-run to resume)"
+    )
+    sweep.add_argument(
+        "--scheduler", metavar="ADDRESS", help="existing Dask scheduler, tcp://HOST:PORT"
+    )
+    sweep.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
+    sweep.add_argument(
+        "--save-cases", action="store_true", help="also write DIR/cases/<case>/ per solved case"
+    )
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Run the sweep; exit 0 when every case has a row (whatever its status)."""
+    from .run import sweep
+    from .spec import SweepSpec
+
+    if args.scheduler is None and args.workers < 1:
+        raise InputError(f"--workers must be a positive integer, got {args.workers}")
+    for name in ("distributed", "tornado", "asyncio"):
+        logging.getLogger(name).setLevel(logging.ERROR)
+    spec = SweepSpec.from_toml(args.spec)
+    table = sweep(
+        None,
+        spec,
+        out=args.out,
+        client=args.scheduler,
+        workers=args.workers,
+        save_cases=args.save_cases,
+        progress=sys.stderr.isatty() or args.verbose,
+    )
+    counts = Counter(table["status"])
+    listed = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
+    stored = sorted(p.name for p in Path(args.out).glob("results.*"))[0]
+    print(f"{len(table)} cases ({listed}); table {args.out}/{stored}")
+    return 0

@@ -1,0 +1,56 @@
+"""Figures of a sweep's table: any summary column against any swept parameter."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..errors import InputError
+
+
+def plot_sweep(
+    table,
+    y: str = "radius_of_curvature_m",
+    x: str = "mu",
+    group: str | None = "motion",
+    solved_only: bool = True,
+    ax: Any = None,
+):
+    """Plot column ``y`` against the swept parameter ``x``, one line per value of ``group``.
+
+    Cases that share ``x`` and ``group`` but differ in another parameter are averaged (the
+    line shows their mean). With ``solved_only`` the rows whose status is not ``solved`` are
+    left out; where a group has no solved case at some ``x`` its line has a gap there.
+
+    Returns:
+        The matplotlib ``Figure``.
+
+    Raises:
+        InputError: ``x``, ``y`` or ``group`` is not a column of ``table``.
+    """
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    for name in (x, y) + ((group,) if group else ()):
+        if name not in table.columns:
+            raise InputError(
+                f"plot_sweep: no column {name!r}; columns: {', '.join(map(str, table.columns))}"
+            )
+    rows = table[table["status"] == "solved"] if solved_only else table
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6, 4))
+    else:
+        fig = ax.figure
+    xs = np.array(sorted(table[x].unique()))
+    groups = sorted(table[group].unique(), key=str) if group else [None]
+    for value in groups:
+        subset = rows if value is None else rows[rows[group] == value]
+        means = subset.groupby(x)[y].mean() if len(subset) else None
+        ys = [float(means[v]) if means is not None and v in means.index else np.nan for v in xs]
+        ax.plot(xs, ys, marker="o", label=None if value is None else f"{group} {value}")
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    if group:
+        ax.legend(fontsize="small")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
