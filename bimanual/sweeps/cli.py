@@ -35,8 +35,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     if args.scheduler is None and args.workers < 1:
         raise InputError(f"--workers must be a positive integer, got {args.workers}")
-    for name in ("distributed", "tornado", "asyncio"):
-        logging.getLogger(name).setLevel(logging.ERROR)
+    _quiet_dask()
     spec = SweepSpec.from_toml(args.spec)
     table = sweep(
         None,
@@ -52,3 +51,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     stored = sorted(p.name for p in Path(args.out).glob("results.*"))[0]
     print(f"{len(table)} cases ({listed}); table {args.out}/{stored}")
     return 0
+
+
+def _quiet_dask() -> None:
+    """Keep Dask's INFO lines (scheduler, nanny, worker addresses) off the terminal."""
+    import distributed  # noqa: F401 - configures its loggers on import
+
+    for name in list(logging.root.manager.loggerDict):
+        if name.split(".")[0] in ("distributed", "tornado", "bokeh", "asyncio"):
+            logging.getLogger(name).setLevel(logging.ERROR)
