@@ -78,10 +78,7 @@ class ResultsStore:
             path = self.out / f"results.{fmt}"
             if path.is_file():
                 frame = pd.read_parquet(path) if fmt == "parquet" else pd.read_csv(path)
-                return [
-                    {k: v for k, v in row.items() if not _missing(v)}
-                    for row in frame.to_dict("records")
-                ]
+                return frame.to_dict("records")
         return []
 
     def check_settings(self, meta: dict[str, Any]) -> None:
@@ -112,16 +109,24 @@ class ResultsStore:
             self._write()
 
     def frame(self, keys: list[str] | None = None):
+        """The rows (of ``keys``, in their order) as a DataFrame; read back from the file
+        when there is one, so that a fresh and a resumed sweep return the same frame."""
         import pandas as pd
 
-        rows = self.rows
-        if keys is not None:
-            by_key = {r["case_key"]: r for r in rows}
-            rows = [by_key[k] for k in keys if k in by_key]
-        frame = pd.DataFrame(rows)
         first = [*CASE_COLUMNS, "status", "message"]
+        if self.out is not None and self.path.is_file() and keys is not None:
+            frame = (
+                pd.read_parquet(self.path) if self.format == "parquet" else pd.read_csv(self.path)
+            )
+        else:
+            frame = pd.DataFrame(self.rows)
         if frame.empty:
             return pd.DataFrame(columns=first)
+        if keys is not None:
+            frame = frame.set_index("case_key", drop=False).loc[
+                [k for k in keys if k in set(frame["case_key"])]
+            ]
+            frame = frame.reset_index(drop=True)
         return frame[first + [c for c in frame.columns if c not in first]]
 
     def _write(self) -> None:
@@ -229,6 +234,7 @@ def local_client(workers: int):
         threads_per_worker=1,
         processes=True,
         dashboard_address=None,
+        scheduler_kwargs={"dashboard_address": ":0"},  # its HTTP server on any free port
         silence_logs=logging.ERROR,
     )
     return Client(cluster, set_as_default=False), cluster

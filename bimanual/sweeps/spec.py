@@ -207,9 +207,14 @@ class SweepSpec:
 
     def cases(self, subjects: list[str], mass: float, mu: float) -> list[Case]:
         """Every case of the grid; ``subjects`` are the labels, ``mass``/``mu`` the defaults."""
-        durations = self.durations or (target_set()["duration_s"],)
+        default = lambda values, value: (value,) if values is None else values  # noqa: E731
         product = itertools.product(
-            subjects, self.motions, self.masses or (mass,), self.mu or (mu,), durations, self.costs
+            subjects,
+            self.motions,
+            default(self.masses, mass),
+            default(self.mu, mu),
+            default(self.durations, target_set()["duration_s"]),
+            self.costs,
         )
         cases = [Case(*values) for values in product]
         if not cases:

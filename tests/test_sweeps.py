@@ -1,0 +1,265 @@
+"""Sweeps on a real Dask LocalCluster (2 worker processes): rows, failures, resuming, the CLI.
+
+Oracles: the friction limit of the end grips in closed form (``mu >= m g / fint``: each palm
+carries ``m g / 2`` with ``fn = fint / 2``), direct `bimanual.solve` calls outside Dask, and
+counts of the solves the workers actually ran.
+"""
+
+from __future__ import annotations
+
+import gc
+import os
+import signal
+import subprocess
+import sys
+import time
+import weakref
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import bimanual as bm
+from bimanual import ocp
+from bimanual.cli import main
+from bimanual.errors import InputError
+from bimanual.sweeps.run import local_client
+from bimanual.sweeps.spec import all_motions
+from bimanual.sweeps.worker import solve_case
+
+ROOT = Path(__file__).resolve().parents[1]
+G = 9.81
+FINT = 10.0
+MASS = 0.85
+MU_LIMIT = MASS * G / FINT  # 0.834: below it the palms cannot hold the handle at rest
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("worker-cache")
+
+
+@pytest.fixture(scope="module")
+def client(cache):
+    """Two worker processes, one thread each; a task whose worker dies is retried once."""
+    import dask
+    import distributed  # noqa: F401 - its config defaults, before dask.config.set
+
+    before = os.environ.get("BIMANUAL_CACHE")
+    os.environ["BIMANUAL_CACHE"] = str(cache)  # the spawned workers inherit it
+    try:
+        with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+            client, cluster = local_client(2)
+    finally:
+        if before is None:
+            del os.environ["BIMANUAL_CACHE"]
+        else:
+            os.environ["BIMANUAL_CACHE"] = before
+    yield client
+    client.close()
+    cluster.close()
+
+
+def counting_runner(log: Path, crash_mu: float | None = None):
+    """A case runner that logs each solve (one line per case) and can kill its worker."""
+
+    def run(system, case, settings):
+        if crash_mu is not None and case.mu == crash_mu:
+            os._exit(1)  # the worker process dies mid-sweep
+        with open(log, "a") as stream:
+            stream.write(case.key + "\n")
+        return solve_case(system, case, settings)
+
+    return run
+
+
+def solves(log: Path) -> list[str]:
+    return log.read_text().split() if log.is_file() else []
+
+
+MU_GRID = [0.7, 0.8, 0.9, 1.0]
+
+
+@pytest.fixture(scope="module")
+def friction_table(client, tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "mu"
+    spec = bm.SweepSpec(motions=["1-3"], mu=MU_GRID, nodes=20, compile=False)
+    log = out.parent / "solves.log"
+    table = bm.sweep(None, spec, out=out, client=client, _runner=counting_runner(log))
+    return table, out, spec, log
+
+
+def test_every_row_of_a_friction_sweep(friction_table, system):
+    table, out, _, log = friction_table
+    assert len(table) == 4 and sorted(solves(log)) == sorted(table["case_key"])
+    for column in ("subject", "motion", "mass", "mu", "duration", "cost", "status", "message"):
+        assert column in table.columns
+    for column in ("objective", "solve_time_s", "radius_of_curvature_m", "fint_N.max"):
+        assert column in table.columns  # summary fields, nested ones flattened
+    assert list(table["mu"]) == MU_GRID
+    assert set(table["subject"]) == {"default"} and set(table["motion"]) == {"1-3"}
+    assert np.allclose(table["mass"], MASS) and np.allclose(table["duration"], 1.0)
+    assert set(table["cost"]) == {"torque_change"}
+    # the infeasible boundary of the end grips, in closed form
+    for _, row in table.iterrows():
+        if row["mu"] < MU_LIMIT:
+            assert row["status"] == "infeasible", row["message"]
+            assert "friction" in row["message"] and np.isnan(row["objective"])
+        else:
+            assert row["status"] == "solved", row["message"]
+            assert row["min_friction_margin_N"] >= -1e-6
+            assert row["fint_N.start"] == pytest.approx(FINT, abs=1e-6)
+    # the same case solved directly, outside Dask, gives the same optimum
+    direct = bm.solve(system.replace(mu=1.0), bm.Task.parse_motion("1-3"), nodes=20, compile=False)
+    swept = table[table["mu"] == 1.0].iloc[0]
+    assert swept["objective"] == pytest.approx(direct.objective, rel=1e-8)
+    assert swept["radius_of_curvature_m"] == pytest.approx(
+        direct.summary()["radius_of_curvature_m"], rel=1e-6
+    )
+    on_disk = pd.read_parquet(out / "results.parquet")
+    assert sorted(on_disk["case_key"]) == sorted(table["case_key"])
+
+
+def test_rerun_skips_finished_cases_and_adds_only_new_ones(friction_table, client):
+    table, out, spec, log = friction_table
+    again = out.parent / "again.log"
+    rerun = bm.sweep(None, spec, out=out, client=client, _runner=counting_runner(again))
+    assert solves(again) == []  # nothing solved twice
+    pd.testing.assert_frame_equal(rerun, table)
+    wider = bm.SweepSpec(motions=["1-3"], mu=[*MU_GRID, 0.5], nodes=20, compile=False)
+    grown = bm.sweep(None, wider, out=out, client=client, _runner=counting_runner(again))
+    assert len(solves(again)) == 1 and len(grown) == 5  # only the new case ran
+    assert grown.set_index("mu").loc[0.5, "status"] == "infeasible"
+    with pytest.raises(InputError, match="nodes"):  # other shared settings: refused
+        bm.sweep(None, bm.SweepSpec(motions=["1-3"], nodes=30), out=out, client=client)
+
+
+def test_plot_sweep_draws_one_line_per_group(friction_table):
+    table = friction_table[0]
+    figure = bm.plot_sweep(table, y="objective", x="mu", group="motion")
+    (line,) = figure.axes[0].get_lines()
+    x, y = line.get_data()
+    assert list(x) == MU_GRID
+    assert np.isnan(y[:2]).all() and np.allclose(y[2:], table["objective"][2:])
+    with pytest.raises(InputError, match="no column 'curvature'"):
+        bm.plot_sweep(table, y="curvature")
+
+
+def test_library_plugin_puts_the_file_into_every_worker_cache(client, cache):
+    from bimanual.sweeps.plugin import LibraryPlugin
+
+    payload = b"\x7fELF not really a library"
+    client.register_plugin(LibraryPlugin({"nlp_test.so": payload}), name="bimanual-test")
+    workers = client.run(lambda: str(Path(os.environ["BIMANUAL_CACHE"]) / "nlp_test.so"))
+    assert len(workers) == 2
+    for path in workers.values():
+        assert Path(path).read_bytes() == payload
+
+
+def test_a_dead_worker_leaves_its_cases_lost_and_the_sweep_complete(client, tmp_path):
+    spec = bm.SweepSpec(motions=["1-3"], mu=[0.6, 0.7, 1.0], nodes=20, compile=False)
+    log = tmp_path / "solves.log"
+    runner = counting_runner(log, crash_mu=1.0)
+    table = bm.sweep(None, spec, out=tmp_path / "out", client=client, _runner=runner)
+    assert list(table["status"]) == ["infeasible", "infeasible", "lost"]
+    assert "worker" in table["message"].iloc[2]
+    assert len(pd.read_parquet(tmp_path / "out" / "results.parquet")) == 3
+
+
+def test_spec_file_defaults_and_all_motions(tmp_path):
+    (tmp_path / "spec.toml").write_text('[grid]\nmotion = ["all"]\nsubject = ["s/*.toml"]\n')
+    (tmp_path / "s").mkdir()
+    (tmp_path / "s" / "tall.toml").write_text("height_m = 1.9\nmass_kg = 85.0\n")
+    spec = bm.SweepSpec.from_toml(tmp_path / "spec.toml")
+    assert spec.nodes == 100 and spec.costs == ("torque_change",)
+    assert len(spec.motions) == 12 == len(set(all_motions()))
+    assert {m.split("-")[0] for m in spec.motions} == {"1", "2", "3", "4"}
+    assert spec.subject_files() == [tmp_path / "s" / "tall.toml"]  # relative to the spec file
+    cases = spec.cases(["tall"], MASS, 1.0)
+    assert len(cases) == 12 and {c.mass for c in cases} == {MASS}
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("nodez = 20\n", "unknown key"),
+        ("[grid]\nfriction = [1.0]\n", "unknown key"),
+        ("[grid]\nmu = []\n", "empty"),
+        ('[grid]\nsubject = ["broken.toml"]\n', "broken.toml"),
+        ('[grid]\nmotion = ["1-5"]\n', "1-5"),
+    ],
+)
+def test_bad_specs_exit_2_naming_the_input(tmp_path, capsys, text, message):
+    (tmp_path / "broken.toml").write_text("height_m = = 1.8\n")
+    (tmp_path / "spec.toml").write_text(text)
+    code = main(["sweep", str(tmp_path / "spec.toml"), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and "Traceback" not in err
+
+
+def test_a_scheduler_that_does_not_answer_is_a_quick_input_error(tmp_path, capsys):
+    (tmp_path / "spec.toml").write_text("nodes = 20\n")
+    started = time.perf_counter()
+    code = main(
+        [
+            "sweep",
+            str(tmp_path / "spec.toml"),
+            "--out",
+            str(tmp_path),
+            "--scheduler",
+            "tcp://127.0.0.1:9",
+        ]
+    )
+    assert code == 2 and "tcp://127.0.0.1:9" in capsys.readouterr().err
+    assert time.perf_counter() - started < 10
+
+
+def test_cli_sweep_killed_then_resumed(tmp_path):
+    """A sweep killed mid-way keeps its finished rows; the re-run solves only the rest."""
+    (tmp_path / "spec.toml").write_text(
+        'nodes = 20\ncompile = false\n[grid]\nmotion = ["1-3", "3-1", "2-3"]\nmu = [0.5, 1.0]\n'
+    )
+    command = [sys.executable, "-m", "bimanual.cli", "sweep", "spec.toml", "--out", "out"]
+    results = tmp_path / "out" / "results.parquet"
+    process = subprocess.Popen(
+        command,
+        cwd=tmp_path,
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and process.poll() is None:
+        if results.is_file() and len(pd.read_parquet(results)) >= 2:
+            break
+        time.sleep(0.2)
+    os.killpg(process.pid, signal.SIGKILL)  # the sweep and its workers, all at once
+    process.wait()
+    before = pd.read_parquet(results).set_index("case_key")
+    assert 2 <= len(before) <= 6
+    done = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stderr
+    assert "6 cases (3 infeasible, 3 solved)" in done.stdout
+    after = pd.read_parquet(results).set_index("case_key")
+    assert len(after) == 6
+    # the rows finished before the kill were kept as they were, not solved again
+    pd.testing.assert_series_equal(
+        after.loc[before.index, "wall_time_s"], before["wall_time_s"], check_exact=True
+    )
+
+
+def test_built_problems_are_bounded(system, monkeypatch):
+    monkeypatch.setattr(ocp, "MAX_PROBLEMS", 2)
+    monkeypatch.setattr(ocp, "_PROBLEMS", ocp.OrderedDict())
+    weights = {"torque_change": 1.0}
+    options = ocp.OcpOptions(nodes=10, compile=False, substeps=1)
+    systems = [system.replace(mu=mu) for mu in (0.9, 1.0, 1.1)]
+    first = weakref.ref(systems[0])
+    for each in systems:
+        ocp.shooting_problem(each, weights, options)
+    assert len(ocp._PROBLEMS) == 2
+    assert ocp.shooting_problem(systems[2], weights, options)[1]  # the newest is kept (warm)
+    del systems[0], each
+    gc.collect()
+    assert first() is None  # the oldest problem, and its system, were let go
