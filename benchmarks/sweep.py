@@ -1,0 +1,66 @@
+"""Wall time of a sweep: 10 subjects x 12 motions x 2 handle masses = 240 cases, 2 workers.
+
+The subjects are made up (statures 1.55-1.95 m, BMI 23), written as TOML files into a
+temporary folder; the results and the NLP cache go to fresh temporary folders, so the time
+includes whatever the compile policy compiles. Target: under 2 minutes on the 2-core machine.
+
+    python benchmarks/sweep.py [--workers 2] [--nodes 100] [--compile auto|true|false]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--nodes", type=int, default=100)
+    parser.add_argument("--subjects", type=int, default=10)
+    parser.add_argument("--compile", default="auto", choices=("auto", "true", "false"))
+    args = parser.parse_args()
+    root = Path(tempfile.mkdtemp(prefix="bimanual-sweep-bench-"))
+    os.environ["BIMANUAL_CACHE"] = str(root / "cache")  # cold cache, inherited by the workers
+
+    import bimanual as bm
+
+    for k, height in enumerate(np.linspace(1.55, 1.95, args.subjects)):
+        text = f'name = "s{k:02d}"\nheight_m = {height:.3f}\nmass_kg = {23 * height**2:.1f}\n'
+        (root / "subjects").mkdir(exist_ok=True)
+        (root / "subjects" / f"s{k:02d}.toml").write_text(text)
+    compile_ = {"auto": "auto", "true": True, "false": False}[args.compile]
+    spec = bm.SweepSpec(
+        subjects=[str(root / "subjects" / "*.toml")],
+        motions="all",
+        masses=[0.85, 1.95],
+        nodes=args.nodes,
+        compile=compile_,
+    )
+    started = time.perf_counter()
+    table = bm.sweep(None, spec, out=root / "out", workers=args.workers, progress=True)
+    wall = time.perf_counter() - started
+    counts = table["status"].value_counts().to_dict()
+    solved = table[table["status"] == "solved"]
+    print(
+        f"{len(table)} cases in {wall:.1f} s wall ({wall / len(table):.2f} s per case), "
+        f"{args.workers} workers, N = {args.nodes}, compile = {args.compile}"
+    )
+    print(f"status: {counts}")
+    print(
+        f"per solved case: solve {solved['solve_time_s'].median():.2f} s median, "
+        f"wall on the worker {solved['wall_time_s'].median():.2f} s median, "
+        f"sum of worker wall times {table['wall_time_s'].sum():.1f} s; "
+        f"compiled cases {int(table['compiled'].sum())}"
+    )
+    print(f"target: under 120 s -> {'met' if wall < 120 else f'missed by {wall - 120:.0f} s'}")
+    print(f"table: {root / 'out' / 'results.parquet'}")
+
+
+if __name__ == "__main__":
+    main()
