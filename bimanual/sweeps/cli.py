@@ -37,15 +37,22 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise InputError(f"--workers must be a positive integer, got {args.workers}")
     _quiet_dask()
     spec = SweepSpec.from_toml(args.spec)
-    table = sweep(
-        None,
-        spec,
-        out=args.out,
-        client=args.scheduler,
-        workers=args.workers,
-        save_cases=args.save_cases,
-        progress=sys.stderr.isatty() or args.verbose,
-    )
+    try:
+        table = sweep(
+            None,
+            spec,
+            out=args.out,
+            client=args.scheduler,
+            workers=args.workers,
+            save_cases=args.save_cases,
+            progress=sys.stderr.isatty() or args.verbose,
+        )
+    except KeyboardInterrupt:
+        print(
+            f"bimanual: interrupted; finished cases are in {args.out}/, re-run to resume",
+            file=sys.stderr,
+        )
+        return 130
     counts = Counter(table["status"])
     listed = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
     stored = sorted(p.name for p in Path(args.out).glob("results.*"))[0]

@@ -317,16 +317,18 @@ def sweep(
     finished = store.finished()
     todo = [case for case in cases if case.key not in finished]
     if todo:
-        own_cluster = None
+        own_client = own_cluster = None
         if client is None:
-            client, own_cluster = local_client(workers)
+            own_client, own_cluster = local_client(workers)
+            client = own_client
         elif isinstance(client, str):
-            client = connect(client)
+            client = own_client = connect(client)
         try:
             _run(client, todo, recipes, spec, store, save_cases, progress, _runner)
         finally:
+            if own_client is not None:
+                own_client.close()
             if own_cluster is not None:
-                client.close()
                 own_cluster.close()
     return store.frame([case.key for case in cases])
 
@@ -344,6 +346,7 @@ def _run(client, todo, recipes, spec, store, save_cases, progress, runner) -> No
             has_compiler
             and (spec.compile is True or (spec.compile == "auto" and count >= COMPILE_BREAK_EVEN))
         )
+        settings = {**spec.settings(), "compile": compile_}  # one dict per NLP
         for chunk in chunks:
             tasks.append(
                 {
@@ -351,7 +354,7 @@ def _run(client, todo, recipes, spec, store, save_cases, progress, runner) -> No
                     "mass": mass,
                     "mu": mu,
                     "cases": chunk,
-                    "settings": {**spec.settings(), "compile": compile_},
+                    "settings": settings,
                     "case_dir": str(Path(store.out) / "cases")
                     if save_cases and store.out
                     else None,
@@ -368,12 +371,24 @@ def _run(client, todo, recipes, spec, store, save_cases, progress, runner) -> No
         bar.update(len(rows))
         bar.set_postfix(failed=failed)
 
+    def collect(future) -> None:
+        task = futures.pop(future)
+        try:
+            rows = future.result()
+        except Exception as error:  # noqa: BLE001 - a dead worker (KilledWorker) and the like
+            message = f"worker lost: {type(error).__name__}: {error}"
+            rows = [case_row(case, "lost", message) for case in task["cases"]]
+        record(rows)
+
     compiled: set[tuple] = set()
     futures = {}
+    tasks.sort(key=lambda task: task["settings"]["compile"])  # workers busy while gcc runs
     try:
         for task in tasks:
             if task["settings"]["compile"] and task["nlp"] not in compiled:
                 compiled.add(task["nlp"])
+                for future in [f for f in futures if f.done()]:
+                    collect(future)  # rows finished meanwhile reach the table before gcc runs
                 record(_compile_and_ship(client, task))
                 task["cases"] = task["cases"][1:]
                 if not task["cases"]:
@@ -381,13 +396,7 @@ def _run(client, todo, recipes, spec, store, save_cases, progress, runner) -> No
             future = client.submit(run_group, task, runner, pure=False)
             futures[future] = task
         for future in as_completed(list(futures), loop=client.loop):
-            task = futures.pop(future)
-            try:
-                rows = future.result()
-            except Exception as error:  # noqa: BLE001 - a dead worker (KilledWorker) and the like
-                message = f"worker lost: {type(error).__name__}: {error}"
-                rows = [case_row(case, "lost", message) for case in task["cases"]]
-            record(rows)
+            collect(future)
     finally:
         for future in futures:
             future.cancel()
