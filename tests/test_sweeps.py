@@ -8,6 +8,7 @@ counts of the solves the workers actually ran.
 from __future__ import annotations
 
 import gc
+import json
 import os
 import signal
 import subprocess
@@ -86,7 +87,8 @@ def friction_table(client, tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep") / "mu"
     spec = bm.SweepSpec(motions=["1-3"], mu=MU_GRID, nodes=20, compile=False)
     log = out.parent / "solves.log"
-    table = bm.sweep(None, spec, out=out, client=client, _runner=counting_runner(log))
+    runner = counting_runner(log)
+    table = bm.sweep(None, spec, out=out, client=client, save_cases=True, _runner=runner)
     return table, out, spec, log
 
 
@@ -119,6 +121,15 @@ def test_every_row_of_a_friction_sweep(friction_table, system):
     )
     on_disk = pd.read_parquet(out / "results.parquet")
     assert sorted(on_disk["case_key"]) == sorted(table["case_key"])
+    # --save-cases: a result folder per solved case, re-runnable (system.json, URDFs)
+    folders = sorted((out / "cases").iterdir())
+    assert [f.name for f in folders] == [
+        "default_1-3_m0.85_mu0.9_T1_torque_change",
+        "default_1-3_m0.85_mu1_T1_torque_change",
+    ]
+    saved = json.loads((folders[1] / "summary.json").read_text())
+    assert saved["objective"] == pytest.approx(direct.objective, rel=1e-8)
+    assert bm.BimanualSystem.from_json(folders[1] / "system.json").mu == 1.0
 
 
 def test_rerun_skips_finished_cases_and_adds_only_new_ones(friction_table, client):
