@@ -176,6 +176,12 @@ def test_a_dead_worker_leaves_its_cases_lost_and_the_sweep_complete(client, tmp_
     assert list(table["status"]) == ["infeasible", "infeasible", "lost"]
     assert "worker" in table["message"].iloc[2]
     assert len(pd.read_parquet(tmp_path / "out" / "results.parquet")) == 3
+    retry = tmp_path / "retry.log"  # a re-run solves the lost case again, and only that one
+    table = bm.sweep(
+        None, spec, out=tmp_path / "out", client=client, _runner=counting_runner(retry)
+    )
+    assert list(table["status"]) == ["infeasible", "infeasible", "solved"]
+    assert len(solves(retry)) == 1
 
 
 def test_spec_file_defaults_and_all_motions(tmp_path):
@@ -187,6 +193,11 @@ def test_spec_file_defaults_and_all_motions(tmp_path):
     assert len(spec.motions) == 12 == len(set(all_motions()))
     assert {m.split("-")[0] for m in spec.motions} == {"1", "2", "3", "4"}
     assert spec.subject_files() == [tmp_path / "s" / "tall.toml"]  # relative to the spec file
+    assert spec.system_path() is None
+    (tmp_path / "spec.toml").write_text('system = "out/system.json"\n')
+    assert (
+        bm.SweepSpec.from_toml(tmp_path / "spec.toml").system_path() == tmp_path / "out/system.json"
+    )
     cases = spec.cases(["tall"], MASS, 1.0)
     assert len(cases) == 12 and {c.mass for c in cases} == {MASS}
 
