@@ -22,7 +22,9 @@ def add_sweep_command(add: Callable[..., argparse.ArgumentParser]) -> None:
     sweep.add_argument(
         "--scheduler", metavar="ADDRESS", help="existing Dask scheduler, tcp://HOST:PORT"
     )
-    sweep.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
+    sweep.add_argument(
+        "--workers", type=int, default=2, metavar="N", help="local worker processes (default 2)"
+    )
     sweep.add_argument(
         "--save-cases", action="store_true", help="also write DIR/cases/<case>/ per solved case"
     )
