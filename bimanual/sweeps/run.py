@@ -39,7 +39,7 @@ from typing import Any
 from ..errors import InputError
 from ..system import BimanualSystem
 from .spec import CASE_COLUMNS, Case, SweepSpec
-from .worker import case_row, recipe_hash, run_group, system_recipe
+from .worker import build_system, case_row, recipe_hash, run_group, system_recipe
 
 logger = logging.getLogger(__name__)
 
@@ -251,8 +251,9 @@ def _compile_and_ship(client, group: dict[str, Any]) -> list[dict[str, Any]]:
         "settings": {**group["settings"], "compile": True},
     }
     rows = run_group(first)
-    if ocp._PROBLEMS:
-        problem = next(reversed(ocp._PROBLEMS.values()))
+    system = build_system(group["recipe"], group["mass"], group["mu"])  # cached: the same object
+    problem = next(reversed(ocp._PROBLEMS.values()), None)  # the most recently used NLP
+    if problem is not None and problem.system is system:  # else the case failed before building
         from ..nlp_cache import cache_dir
 
         library = cache_dir() / f"nlp_{problem.cache_key()}.so"
@@ -261,7 +262,7 @@ def _compile_and_ship(client, group: dict[str, Any]) -> list[dict[str, Any]]:
                 LibraryPlugin({library.name: library.read_bytes()}), name=f"bimanual-{library.name}"
             )
             return rows
-    group["settings"]["compile"] = False  # no library (no compiler): the workers do not compile
+    group["settings"]["compile"] = False  # no library: the workers solve without compiling
     return rows
 
 
