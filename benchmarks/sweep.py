@@ -2,7 +2,9 @@
 
 The subjects are made up (statures 1.55-1.95 m, BMI 23), written as TOML files into a
 temporary folder; the results and the NLP cache go to fresh temporary folders, so the time
-includes whatever the compile policy compiles. Target: under 2 minutes on the 2-core machine.
+includes whatever the compile policy compiles. The end grip is 25 N: with 10 N (the default)
+friction at mu = 1 cannot hold the 1.95 kg handle (19.1 N), and those cases would end
+``infeasible`` at once, before any iteration. Target: under 2 minutes on the 2-core machine.
 
     python benchmarks/sweep.py [--workers 2] [--nodes 100] [--compile auto|true|false]
 """
@@ -23,6 +25,9 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--nodes", type=int, default=100)
     parser.add_argument("--subjects", type=int, default=10)
+    parser.add_argument(
+        "--fint", type=float, default=25.0, help="end grip [N]; 1.95 kg needs >= 19.1 N at mu = 1"
+    )
     parser.add_argument("--compile", default="auto", choices=("auto", "true", "false"))
     args = parser.parse_args()
     root = Path(tempfile.mkdtemp(prefix="bimanual-sweep-bench-"))
@@ -41,6 +46,7 @@ def main() -> None:
         masses=[0.85, 1.95],
         nodes=args.nodes,
         compile=compile_,
+        fint=args.fint,
     )
     started = time.perf_counter()
     table = bm.sweep(None, spec, out=root / "out", workers=args.workers, progress=True)
@@ -49,7 +55,7 @@ def main() -> None:
     solved = table[table["status"] == "solved"]
     print(
         f"{len(table)} cases in {wall:.1f} s wall ({wall / len(table):.2f} s per case), "
-        f"{args.workers} workers, N = {args.nodes}, compile = {args.compile}"
+        f"{args.workers} workers, N = {args.nodes}, compile = {args.compile}, fint = {args.fint:g} N"
     )
     print(f"status: {counts}")
     print(
