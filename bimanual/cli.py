@@ -678,6 +678,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="f0 of the grip [N] (default: the model's interaction force at the start)",
     )
     simulate.add_argument("--out", metavar="DIR", required=True, help="output folder")
+
+    from .sweeps.cli import add_sweep_command  # sweeps: bimanual sweep SPEC.toml --out DIR
+
+    add_sweep_command(add)
     return parser
 
 
