@@ -45,6 +45,28 @@ def _float_list(text: str, count: tuple[int, ...], name: str) -> list[float]:
     return values
 
 
+def _end_values(text: str, name: str) -> list[float | None]:
+    """``V``, ``START,END`` or ``free`` in place of either: numbers, ``None`` where free."""
+    parts = [part.strip() for part in text.split(",")]
+    if len(parts) not in (1, 2):
+        raise InputError(f"{name} needs 1 or 2 values (START,END: numbers or free), got {text!r}")
+    values: list[float | None] = []
+    for part in parts:
+        if part.lower() == "free":
+            values.append(None)
+            continue
+        try:
+            value = float(part)
+        except ValueError:
+            raise InputError(
+                f"{name} must be comma-separated numbers or free, got {text!r}"
+            ) from None
+        if not math.isfinite(value):
+            raise InputError(f"{name} values must be finite numbers or free, got {text!r}")
+        values.append(value)
+    return values
+
+
 # -- shared options ----------------------------------------------------------------------------
 
 
@@ -90,8 +112,23 @@ def _add_task_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--goal", metavar="X,Y,PHI", help="goal pose instead of a target")
     group.add_argument("--duration", type=float, help="movement time [s] (default 1.0)")
     group.add_argument(
-        "--fint", metavar="START[,END]", help="interaction force at the ends [N] (default 10)"
+        "--fint",
+        metavar="START[,END]",
+        help="interaction force at the ends [N] (default 10); 'free' lets the model choose it, "
+        "at both ends (free) or one (free,END or START,free)",
     )
+    for end in ("start", "goal"):
+        group.add_argument(
+            f"--{end}-velocity",
+            metavar="VX,VY,VPHI",
+            help=f"object velocity at the {end} [m/s, m/s, rad/s] (default rest)",
+        )
+        group.add_argument(
+            f"--{end}-acceleration",
+            metavar="AX,AY,APHI",
+            help=f"object acceleration at the {end} [m/s^2, m/s^2, rad/s^2] (default 0); "
+            f"write --{end}-acceleration=-0.3,0,0 when it starts with a minus sign",
+        )
     group = parser.add_argument_group("optimal control")
     group.add_argument("--nodes", type=int, default=100, help="shooting intervals N (default 100)")
     group.add_argument(
@@ -120,8 +157,13 @@ def _task_from_args(args: argparse.Namespace):
     if args.duration is not None:
         extra["duration"] = args.duration
     if args.fint is not None:
-        values = _float_list(args.fint, (1, 2), "--fint")
+        values = _end_values(args.fint, "--fint")
         extra["fint"] = (values[0], values[-1])
+    for end in ("start", "goal"):
+        for kind in ("velocity", "acceleration"):
+            text = getattr(args, f"{end}_{kind}", None)
+            if text is not None:
+                extra[f"{end}_{kind}"] = _float_list(text, (3,), f"--{end}-{kind}")
     if args.start or args.goal:
         if args.motion:
             raise InputError("give a motion START-GOAL or --start/--goal, not both")

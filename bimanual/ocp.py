@@ -6,19 +6,24 @@ steps), the running cost ``integral of L dt`` together with the state. The probl
 
     min   sum_k  integral_{t_k}^{t_k+1} L(x, u_k) dt
     s.t.  x_{k+1} = F(x_k, u_k)                        (continuity)
-          x_0 = [p_start, 0, tau_start],  x_N = [p_goal, 0, tau_goal]
+          p, pd fixed at both ends;  pdd(x_0), pdd(x_N) given      (boundary state)
+          fint, shear, twist at each end: given or free
           mu fn_i - sqrt(ft_i^2 + fz_i^2) >= 0,  fn_i >= fn_min       (exact friction cones)
           a fn_i -+ mz_i >= 0                            (centre of pressure on the palm)
           q_lower <= IK(p) <= q_upper                    (URDF joint limits)
           |tau| <= tau_max                                (optional)
 
-``tau_start`` and ``tau_goal`` are the static grips with the task's end values of squeeze,
-shear and twist; with zero velocity they also give zero acceleration at both ends.
+When an end's squeeze, shear and twist are all given, its torques follow from the inverse
+dynamics at ``(p, pd, pdd)`` and are fixed by bounds (at rest: the static grip). When one of them
+is free, the end torques are variables and the end constraints
+``[pdd(x), fint(x), shear(x), twist(x), path(x)]`` hold the acceleration, the given internal
+forces and the friction and palm limits (the free rows get infinite bounds). Both enter as
+bounds, so a new boundary state never rebuilds the NLP.
 
 Following Crocoddyl, `IntervalModel` holds one interval (dynamics, cost, constraints)
 and `ShootingProblem` strings ``N`` of them together with ``Function.map``. The NLP of
 a given system, cost and ``N`` is built once and reused for other tasks (start, goal, duration
-and end forces enter as bounds and parameters). With ``compile=True`` the NLP's derivatives are
+and the boundary state enter as bounds and parameters). With ``compile=True`` the NLP's derivatives are
 generated as C code, compiled once and cached on disk.
 """
 
@@ -30,7 +35,7 @@ import logging
 import math
 import shutil
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import casadi as ca
@@ -153,6 +158,9 @@ class IntervalModel:
         stacked = ca.vertcat(*stage_residuals)
         self.cost_residual = ca.Function("cost_residual", [x, u, h, w], [stacked])
         self.path, self.path_bounds = self._path_constraints(system, options, x, palm)
+        internal = ca.vertcat(palm[8], palm[1] - palm[5], palm[3] - palm[7])
+        self.end = ca.Function("end", [x], [ca.vertcat(pdd, internal, self.path(x))], ["x"], ["g"])
+        self.end_size = 6 + self.path_bounds[0].size
 
     @staticmethod
     def _path_constraints(system, options, x, palm):
@@ -184,6 +192,54 @@ class IntervalModel:
         return path, (np.array(lower), np.array(upper), names)
 
 
+@dataclass(frozen=True)
+class EndCondition:
+    """The boundary state of one end of the NLP.
+
+    Attributes:
+        state: ``[p, pd, tau]``; ``p`` and ``pd`` are fixed, ``tau`` too when every internal
+            condition is given (the inverse-dynamics grip), else it is the initial guess.
+        acceleration: ``pdd`` at the end.
+        internal: ``(fint, shear, twist)``, ``None`` where free.
+    """
+
+    state: np.ndarray
+    acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    internal: tuple = (0.0, 0.0, 0.0)
+
+    @classmethod
+    def fixed(cls, state: np.ndarray) -> EndCondition:
+        """An end whose whole state ``[p, pd, tau]`` is fixed."""
+        return cls(np.asarray(state, dtype=float))
+
+    @property
+    def torques_fixed(self) -> bool:
+        return all(v is not None for v in self.internal)
+
+    def constraint_bounds(self, path_lower: np.ndarray, path_upper: np.ndarray):
+        """Bounds of the end constraints ``[pdd, fint, shear, twist, path]``: inactive (infinite)
+        when the torques are fixed by bounds."""
+        size = 6 + path_lower.size
+        if self.torques_fixed:
+            return np.full(size, -np.inf), np.full(size, np.inf)
+        given = [np.inf if v is None else v for v in self.internal]
+        lower = np.r_[self.acceleration, [-v if v == np.inf else v for v in given], path_lower]
+        upper = np.r_[self.acceleration, given, path_upper]
+        return lower, upper
+
+    def equality_flags(self, path_lower: np.ndarray, path_upper: np.ndarray) -> list[bool]:
+        lower, upper = self.constraint_bounds(path_lower, path_upper)
+        return [bool(a == b) for a, b in zip(lower, upper)]
+
+    def pattern(self) -> tuple[bool, ...]:
+        """Which internal conditions are free (what fatrop's equality flags depend on)."""
+        return tuple(v is None for v in self.internal)
+
+
+def _end_condition(end: EndCondition | np.ndarray) -> EndCondition:
+    return end if isinstance(end, EndCondition) else EndCondition.fixed(end)
+
+
 @dataclass
 class RawResult:
     """What the NLP solver returned, before checks."""
@@ -200,9 +256,16 @@ class RawResult:
 class ShootingProblem:
     """The NLP of ``N`` intervals, built once and solved for many tasks."""
 
-    def __init__(self, system: BimanualSystem, weights: dict[str, float], options: OcpOptions):
+    def __init__(
+        self,
+        system: BimanualSystem,
+        weights: dict[str, float],
+        options: OcpOptions,
+        end_patterns: tuple = ((False,) * 3, (False,) * 3),
+    ):
         started = time.perf_counter()
         self.system, self.weights, self.options = system, dict(weights), options
+        self.end_patterns = end_patterns  # free internal conditions (fatrop's equality flags)
         self.interval = IntervalModel(system, self.weights, options)
         n = options.nodes
         # variables stage by stage, [x_0, u_0, x_1, u_1, ..., x_N] (the layout fatrop needs)
@@ -215,8 +278,14 @@ class ShootingProblem:
         residuals = ca.vec(self.interval.cost_residual.map(n)(states[:, :n], controls, h, weights))
         path = self.interval.path.map(n - 1)(states[:, 1:n])
         defects = states[:, 1:] - x_next  # fatrop wants x_{k+1} - F(x_k, u_k)
-        # constraints stage by stage too: stage k holds defect k, then the path constraints of node k
-        g = ca.vertcat(defects[:, 0], ca.vec(ca.vertcat(defects[:, 1:], path)))
+        # constraints stage by stage too: stage k holds defect k, then the path constraints of
+        # node k; the end constraints are those of the first and the last stage
+        g = ca.vertcat(
+            defects[:, 0],
+            self.interval.end(states[:, 0]),
+            ca.vec(ca.vertcat(defects[:, 1:], path)),
+            self.interval.end(states[:, n]),
+        )
         nlp = {
             "x": ca.vertcat(ca.vec(stages), x_last),
             "p": params,
@@ -250,14 +319,21 @@ class ShootingProblem:
             "N": o.nodes,
             "nx": [NX] * (o.nodes + 1),
             "nu": [NU] * o.nodes + [0],
-            "ng": [0] + [self.interval.path_bounds[0].size] * (o.nodes - 1) + [0],
+            "ng": [self.interval.end_size]
+            + [self.interval.path_bounds[0].size] * (o.nodes - 1)
+            + [self.interval.end_size],
             "equality": self._equality_flags(),
         }
 
     def _equality_flags(self) -> list[bool]:
         lower, upper, _ = self.interval.path_bounds
         stage = [True] * NX + list(lower == upper)
-        return [True] * NX + stage * (self.options.nodes - 1)
+        ends = []
+        for pattern in self.end_patterns:
+            internal = (None if free else 0.0 for free in pattern)
+            ends.append(EndCondition(np.zeros(NX), internal=tuple(internal)))
+        flags = [end.equality_flags(lower, upper) for end in ends]
+        return [True] * NX + flags[0] + stage * (self.options.nodes - 1) + flags[1]
 
     def _make_solver(self, nlp: dict, residuals: ca.MX) -> ca.Function:
         options = self._solver_options()
@@ -273,6 +349,7 @@ class ShootingProblem:
             "urdf": [self.system.arms[s].urdf.read_text() for s in ("left", "right")],
             "weights": list(self.weights),
             "options": asdict(self.options),
+            "end_patterns": self.end_patterns if self.options.solver == "fatrop" else None,
             "casadi": ca.__version__,
             "code": source_fingerprint(),
         }
@@ -280,20 +357,27 @@ class ShootingProblem:
             json.dumps(description, sort_keys=True, default=str).encode()
         ).hexdigest()[:16]
 
-    def bounds(self, x_start: np.ndarray, x_goal: np.ndarray):
-        """Variable bounds (ends fixed) and constraint bounds, in the NLP's stage order."""
+    def bounds(self, start: EndCondition | np.ndarray, goal: EndCondition | np.ndarray):
+        """Variable bounds and constraint bounds, in the NLP's stage order.
+
+        ``start`` and ``goal`` are `EndCondition` objects, or whole end states ``[p, pd, tau]``
+        to fix.
+        """
         n = self.options.nodes
         lower = np.full((NX + NU, n + 1), -np.inf)
         upper = np.full((NX + NU, n + 1), np.inf)
         if self.options.torque_limit is not None:
             lower[6:12, :], upper[6:12, :] = -self.options.torque_limit, self.options.torque_limit
-        lower[:NX, 0] = upper[:NX, 0] = x_start
-        lower[:NX, n] = upper[:NX, n] = x_goal
         path_lower, path_upper, _ = self.interval.path_bounds
+        end_bounds = []
+        for end, node in ((_end_condition(start), 0), (_end_condition(goal), n)):
+            fixed = NX if end.torques_fixed else 6  # p and pd always, tau with all conditions
+            lower[:fixed, node] = upper[:fixed, node] = end.state[:fixed]
+            end_bounds.append(end.constraint_bounds(path_lower, path_upper))
         stage_lower = np.r_[np.zeros(NX), path_lower]
         stage_upper = np.r_[np.zeros(NX), path_upper]
-        lbg = np.r_[np.zeros(NX), np.tile(stage_lower, n - 1)]
-        ubg = np.r_[np.zeros(NX), np.tile(stage_upper, n - 1)]
+        lbg = np.r_[np.zeros(NX), end_bounds[0][0], np.tile(stage_lower, n - 1), end_bounds[1][0]]
+        ubg = np.r_[np.zeros(NX), end_bounds[0][1], np.tile(stage_upper, n - 1), end_bounds[1][1]]
         return self._flatten(lower), self._flatten(upper), lbg, ubg
 
     def _flatten(self, by_node: np.ndarray) -> np.ndarray:
@@ -309,9 +393,10 @@ class ShootingProblem:
         return by_node
 
     def solve(
-        self, x_start, x_goal, duration: float, guess: np.ndarray, weights: dict[str, float]
+        self, start, goal, duration: float, guess: np.ndarray, weights: dict[str, float]
     ) -> RawResult:
-        lower, upper, lbg, ubg = self.bounds(x_start, x_goal)
+        """Solve for one boundary state (`EndCondition` or whole end states) and duration."""
+        lower, upper, lbg, ubg = self.bounds(start, goal)
         params = np.r_[duration / self.options.nodes, [weights[k] for k in self.weights]]
         started = time.perf_counter()
         result = self.solver(
@@ -365,59 +450,134 @@ _PROBLEMS: dict[tuple, ShootingProblem] = {}
 
 
 def shooting_problem(
-    system: BimanualSystem, weights: dict[str, float], options: OcpOptions
+    system: BimanualSystem,
+    weights: dict[str, float],
+    options: OcpOptions,
+    end_patterns: tuple = ((False,) * 3, (False,) * 3),
 ) -> tuple[ShootingProblem, bool]:
     """The NLP for this system, cost terms and options, built once per process.
 
-    Returns the problem and whether it was already built (a warm build).
+    The boundary state enters as bounds: it never rebuilds the NLP (with fatrop, which fixes
+    which constraints are equalities when it is built, a new pattern of free internal
+    conditions does). Returns the problem and whether it was already built (a warm build).
     """
-    key = (id(system), tuple(weights), options)
+    patterns = end_patterns if options.solver == "fatrop" else ((False,) * 3, (False,) * 3)
+    key = (id(system), tuple(weights), options, patterns)
     if key in _PROBLEMS and _PROBLEMS[key].system is system:
         return _PROBLEMS[key], True
-    problem = ShootingProblem(system, weights, options)
+    problem = ShootingProblem(system, weights, options, patterns)
     _PROBLEMS[key] = problem
     return problem, False
 
 
-def end_states(system: BimanualSystem, task: Task) -> tuple[np.ndarray, np.ndarray]:
-    """States ``[p, 0, tau]`` at both ends, with the static grip of the task's end forces.
+def _guess_internal(system: BimanualSystem, task: Task) -> dict[str, tuple[float, float]]:
+    """End values of the internal conditions for the initial guess: the given ones; a free end
+    takes the other end's value, or (both free) the default squeeze and zero shear and twist."""
+    from .task import target_set
 
-    Raises `InfeasibleProblemError` when an end grip is outside a friction cone or puts
-    the centre of pressure off the palm.
+    defaults = {
+        "fint": max(target_set()["interaction_force_N"], 1.5 * system.minimum_interaction_force()),
+        "shear": 0.0,
+        "twist": 0.0,
+    }
+    out = {}
+    for key in ("fint", "shear", "twist"):
+        a, b = getattr(task, key)
+        a = b if a is None else a
+        b = a if b is None else b
+        out[key] = (defaults[key], defaults[key]) if a is None else (a, b)
+    return out
+
+
+def end_states(system: BimanualSystem, task: Task) -> tuple[EndCondition, EndCondition]:
+    """The boundary state of both ends, as `EndCondition` objects.
+
+    An end whose squeeze, shear and twist are all given has its torques from the inverse
+    dynamics at ``(p, pd, pdd)`` (at rest, the static grip). Raises `InfeasibleProblemError`
+    when such an end grip is outside a friction cone or puts the centre of pressure off the
+    palm.
     """
-    states = []
-    for k, (pose, where) in enumerate(((task.start, "start"), (task.goal, "goal"))):
-        tau = system.static_grip(pose, task.fint[k], task.shear[k], task.twist[k])
-        forces = system.contact_forces(pose, np.zeros(3), tau)
-        if forces.min_friction_margin < 0:
-            needed = system.minimum_interaction_force(task.shear[k], task.twist[k])
+    guess_internal = _guess_internal(system, task)
+    ends = []
+    for k, where in enumerate(("start", "goal")):
+        end = task.end_state(k)
+        internal = (end["fint"], end["shear"], end["twist"])
+        values = [guess_internal[key][k] for key in ("fint", "shear", "twist")]
+        pose, velocity = end["pose"], end["velocity"]
+        tau = system.grip(pose, velocity, end["acceleration"], *values)
+        if all(v is not None for v in internal):
+            _check_end_grip(system, task, where, pose, velocity, tau, values)
+        ends.append(EndCondition(np.r_[pose, velocity, tau], end["acceleration"], internal))
+    return ends[0], ends[1]
+
+
+def _check_end_grip(system, task, where, pose, velocity, tau, values) -> None:
+    fint, shear, twist = values
+    forces = system.contact_forces(pose, velocity, tau)
+    if forces.min_friction_margin < 0:
+        if task.at_rest:
+            needed = system.minimum_interaction_force(shear, twist)
             raise InfeasibleProblemError(
                 f"friction constraint: with mu = {system.mu:g} the palms cannot hold the "
-                f"{system.weight:.2f} N weight at the {where} with fint = {task.fint[k]:g} N; "
+                f"{system.weight:.2f} N weight at the {where} with fint = {fint:g} N; "
                 f"it needs fint >= {needed:.2f} N (or a larger mu)"
             )
-        if forces.min_cop_margin < 0:
-            raise InfeasibleProblemError(
-                f"centre-of-pressure constraint: at the {where} the twist {task.twist[k]:g} N m "
-                f"and shear {task.shear[k]:g} N put the centre of pressure off the palm "
-                f"(half-width {system.handle.palm_half_width:g} m) with fint = {task.fint[k]:g} N"
+        raise InfeasibleProblemError(
+            f"friction constraint: with mu = {system.mu:g} the grip at the {where} (fint = "
+            f"{fint:g} N, shear {shear:g} N, twist {twist:g} N m, with the given velocity and "
+            f"acceleration) is outside a friction cone by {-forces.min_friction_margin:.3g} N"
+        )
+    if forces.min_cop_margin < 0:
+        raise InfeasibleProblemError(
+            f"centre-of-pressure constraint: at the {where} the twist {twist:g} N m "
+            f"and shear {shear:g} N put the centre of pressure off the palm "
+            f"(half-width {system.handle.palm_half_width:g} m) with fint = {fint:g} N"
+        )
+
+
+def check_unique(system: BimanualSystem, task: Task) -> None:
+    """Refuse free internal conditions that leave the optimum non-unique.
+
+    A condition free at both ends is chosen by the cost only if the torques it needs change
+    along the path; when a unit of it needs the same torques at the start and at the goal pose
+    (Cartesian gantries that do not turn, for example), a constant amount of it changes neither
+    the motion nor the cost. The twist free at both ends is refused by `Task` itself.
+    """
+    for key in ("fint", "shear"):
+        if getattr(task, key) != (None, None):
+            continue
+        directions = []
+        for pose in (task.start, task.goal):
+            unit = {"fint": 0.0, "shear": 0.0, "twist": 0.0}
+            zero = system.static_grip(pose, **unit)
+            unit[key] = 1.0
+            directions.append(system.static_grip(pose, **unit) - zero)
+        scale = max(np.abs(directions[0]).max(), 1e-12)
+        if np.abs(directions[0] - directions[1]).max() < 1e-9 * scale:
+            raise InputError(
+                f"{key} is free at both ends, but for this system and task a constant {key} "
+                "needs the same torques at the start and at the goal, so neither the motion nor "
+                f"the cost can choose it (the optimum is not unique); give {key} at one end"
             )
-        states.append(np.r_[pose, np.zeros(3), tau])
-    return states[0], states[1]
 
 
 def initial_guess(system: BimanualSystem, task: Task, nodes: int) -> np.ndarray:
-    """Minimum-jerk path with static-grip torques (end forces interpolated), by node (18 x N+1)."""
+    """Minimum-jerk path (the quintic through both end states) with the inverse-dynamics torques
+    of the end forces interpolated along it, by node (18 x N+1)."""
     times = np.linspace(0.0, task.duration, nodes + 1)
-    p, pd, _ = task.minimum_jerk(times)
+    p, pd, pdd = task.minimum_jerk(times)
     s = times / task.duration
+    internal = _guess_internal(system, task)
     taus = []
     for k in range(nodes + 1):
         fint, shear, twist = (
-            (1 - s[k]) * a + s[k] * b for a, b in (task.fint, task.shear, task.twist)
+            (1 - s[k]) * a + s[k] * b for a, b in (internal[key] for key in internal)
         )
         try:
-            taus.append(system.static_grip(p[k], fint, shear, twist))
+            if task.at_rest:
+                taus.append(system.static_grip(p[k], fint, shear, twist))
+            else:
+                taus.append(system.grip(p[k], pd[k], pdd[k], fint, shear, twist))
         except UnreachablePoseError as error:
             raise UnreachablePoseError(
                 f"the straight path from start to goal leaves the workspace at t = {times[k]:.2f} s "
@@ -456,7 +616,8 @@ def solve(
 
     Args:
         system: the two arms and the object.
-        task: start, goal, duration and the internal forces at both ends.
+        task: the boundary state at both ends (pose, velocity, acceleration, internal forces,
+            each internal force given or free) and the duration.
         cost: a cost name, a weighted sum such as ``"torque_change+0.1*min_jerk"``, or a dict
             (see `bimanual.costs`); default the paper's minimum torque-change.
         nodes: number of shooting intervals ``N``.
@@ -470,6 +631,7 @@ def solve(
 
     Raises:
         InputError: bad task or options, unreachable start or goal (before any solve).
+        InputError: free internal conditions that leave the optimum non-unique.
         InfeasibleProblemError: the end grips violate friction or centre-of-pressure limits.
     """
     base = options or OcpOptions()
@@ -484,14 +646,15 @@ def solve(
         values["compile"] = shutil.which("gcc") is not None or shutil.which("cc") is not None
     options = OcpOptions(**values)
     weights = with_regularization(parse_cost(cost))
-    x_start, x_goal = end_states(system, task)
+    check_unique(system, task)
+    start, goal = end_states(system, task)
     if warm_start is not None:
         guess = _resampled_guess(warm_start, options.nodes)
         guess[NX:] /= task.duration
     else:
         guess = initial_guess(system, task, options.nodes)
-    problem, warm = shooting_problem(system, weights, options)
-    raw = problem.solve(x_start, x_goal, task.duration, guess, weights)
+    problem, warm = shooting_problem(system, weights, options, (start.pattern(), goal.pattern()))
+    raw = problem.solve(start, goal, task.duration, guess, weights)
     states, controls = raw.w[:NX].T, raw.w[NX:, :-1].T
     solution = Solution.from_nodes(
         system,
@@ -529,7 +692,8 @@ def solve(
 def _binding_constraints(problem: ShootingProblem, raw: RawResult) -> str:
     """Names of the path-constraint families with the largest multipliers."""
     n, names = problem.options.nodes, problem.path_constraint_names()
-    stages = np.abs(raw.constraint_multipliers[NX:])
+    first = NX + problem.interval.end_size  # defect 0 and the start's end constraints
+    stages = np.abs(raw.constraint_multipliers[first : first + (n - 1) * (NX + len(names))])
     multipliers = stages.reshape(n - 1, NX + len(names))[:, NX:]
     families: dict[str, float] = {}
     for j, name in enumerate(names):

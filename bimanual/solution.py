@@ -150,16 +150,29 @@ class Solution:
         end = result.y[:, -1].reshape(n, 12)
         return float(np.abs(end - states[1:]).max())
 
-    def boundary_error(self) -> float:
-        """Largest error of the boundary conditions (pose, rest, acceleration, internal forces)."""
+    def boundary_errors(self) -> dict[str, float]:
+        """Error of every given boundary value, by name (``"velocity@start"``, ...): pose,
+        velocity and acceleration at both ends, and ``fint``, ``shear``, ``twist`` where given
+        (a free one has no entry) [SI units of each]."""
         task, f = self.task, self.forces
-        errors = []
-        for k, pose, index in ((0, task.start, 0), (1, task.goal, -1)):
-            errors += list(np.abs(self.p[index] - np.array(pose)))
-            errors += list(np.abs(self.pd[index])) + list(np.abs(self.pdd[index]))
-            errors += [abs(f.fint[index] - task.fint[k]), abs(f.shear[index] - task.shear[k])]
-            errors.append(abs(f.twist[index] - task.twist[k]))
-        return float(max(errors))
+        internal = {"fint": f.fint, "shear": f.shear, "twist": f.twist}
+        errors = {}
+        for k, where, index in ((0, "start", 0), (1, "goal", -1)):
+            end = task.end_state(k)
+            for name, values in (
+                ("pose", self.p),
+                ("velocity", self.pd),
+                ("acceleration", self.pdd),
+            ):
+                errors[f"{name}@{where}"] = float(np.abs(values[index] - end[name]).max())
+            for name, values in internal.items():
+                if end[name] is not None:
+                    errors[f"{name}@{where}"] = float(abs(values[index] - end[name]))
+        return errors
+
+    def boundary_error(self) -> float:
+        """Largest error of the given boundary values (see `boundary_errors`)."""
+        return max(self.boundary_errors().values())
 
     def joint_limit_margin(self) -> float:
         margins = [
@@ -185,6 +198,8 @@ class Solution:
             upper_bound = name in ("dynamics_residual", "boundary_error")
             passed = bool(value <= tolerance) if upper_bound else bool(value >= tolerance)
             checks[name] = Check(name, float(value), tolerance, passed)
+        worst = max(self.boundary_errors().items(), key=lambda item: item[1])
+        checks["boundary_error"].detail = f"largest at {worst[0]}"
         self.checks = checks
         return checks
 
@@ -327,6 +342,15 @@ class Solution:
             shear=tuple(task_info.get("shear", (0.0, 0.0))),
             twist=tuple(task_info.get("twist", (0.0, 0.0))),
             name=summary.get("motion", result_dir.name),
+            **{
+                key: tuple(task_info.get(key, (0.0, 0.0, 0.0)))
+                for key in (
+                    "start_velocity",
+                    "goal_velocity",
+                    "start_acceleration",
+                    "goal_acceleration",
+                )
+            },
         )
         joints = lambda prefix, side: stack([f"{prefix}_{side}_{j}" for j in (1, 2, 3)])  # noqa: E731
         palm = np.column_stack([columns[c] for c in PALM_COLUMNS])

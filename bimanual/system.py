@@ -374,21 +374,52 @@ class BimanualSystem:
 
         The palms exert a purely internal force with squeeze ``fint`` [N], shear
         ``ft_left - ft_right`` [N] and twist ``mz_left - mz_right`` [N m];
-        ``tau_i = g_i(q_i) + Gamma_i^T F_i``.
+        ``tau_i = g_i(q_i) + Gamma_i^T F_i``. The case ``pd = pdd = 0`` of `grip`.
+        """
+        return self.grip(p, np.zeros(3), np.zeros(3), fint, shear, twist)
+
+    def grip(
+        self, p, pd, pdd, fint: float = 10.0, shear: float = 0.0, twist: float = 0.0
+    ) -> np.ndarray:
+        """Joint torques that give the object acceleration ``pdd`` at ``(p, pd)`` (inverse dynamics).
+
+        The palm wrenches are the internal part (squeeze ``fint`` [N], shear
+        ``ft_left - ft_right`` [N], twist ``mz_left - mz_right`` [N m]) plus the part with zero
+        internal components whose sum accelerates the object, ``F_left + F_right = M_obj pdd``;
+        then ``tau_i = M_i qdd_i + h_i + Gamma_i^T F_i`` with ``qdd_i = Gamma_i^-1 (pdd - a_i)``.
         """
         p = _finite_vector(p, 3, "p")
+        pd, pdd = _finite_vector(pd, 3, "pd"), _finite_vector(pdd, 3, "pdd")
         self.ik(p)  # a clear error when out of reach
         components = internal_palm_components(fint, shear, twist, self.handle.width)
         tau_free, gamma_t_left, gamma_t_right = (
-            np.array(v) for v in self.functions.inverse_dynamics(p, np.zeros(3), np.zeros(3))
+            np.array(v) for v in self.functions.inverse_dynamics(p, pd, pdd)
         )
         wrenches = [
             wrench_from_palm(*components[k], p[2], self.handle.width, side)
             for k, side in enumerate(SIDES)
         ]
+        if np.any(pdd != 0):
+            accelerating = self._accelerating_wrenches(p[2], pdd)
+            wrenches = [w + a for w, a in zip(wrenches, accelerating)]
         return tau_free.ravel() + np.concatenate(
             [gamma_t_left @ wrenches[0], gamma_t_right @ wrenches[1]]
         )
+
+    def _accelerating_wrenches(self, phi: float, pdd: np.ndarray) -> list[np.ndarray]:
+        """Palm wrenches with zero squeeze, shear and twist that sum to ``M_obj pdd``."""
+        width = self.handle.width
+        columns = []  # wrench of both palms per unit palm component (fn, ft, mz) left, right
+        for side in SIDES:
+            for unit in np.eye(3):
+                columns.append((side, wrench_from_palm(*unit, phi, width, side)))
+        net = np.column_stack([w for _, w in columns])  # 3 x 6: sum of both wrenches
+        internal = np.array(
+            [[1, 0, 0, 1, 0, 0], [0, 1, 0, 0, -1, 0], [0, 0, 1, 0, 0, -1]], dtype=float
+        )  # fint, shear, twist
+        mass = np.array([self.handle.mass, self.handle.mass, self.handle.inertia_zz])
+        components = np.linalg.solve(np.vstack([net, internal]), np.r_[mass * pdd, np.zeros(3)])
+        return [net[:, :3] @ components[:3], net[:, 3:] @ components[3:]]
 
     def minimum_interaction_force(self, shear: float = 0.0, twist: float = 0.0) -> float:
         """Smallest ``fint`` [N] whose static grip keeps both palms inside their friction cones."""

@@ -1,7 +1,14 @@
-"""A motion task: start and goal pose, duration, and the internal force at both ends.
+"""A motion task: the state at both ends (pose, velocity, acceleration, internal forces), duration.
 
-Targets 1-4 come from ``models/targets.toml`` (world frame, see DESIGN.md): 1 = (0, 0.55) and
-4 = (0, 0.35) form the sagittal pair, 2 = (-0.10, 0.45) and 3 = (0.10, 0.45) the frontal pair.
+Targets 1-4 come from ``models/targets.toml`` (world frame, see DESIGN.md): 1 near the body and 4
+far from it form the sagittal pair, 2 left of 3 the frontal pair.
+
+Each end carries the three internal conditions ``fint`` (squeeze), ``shear`` and ``twist``, each
+given or free (``None``: the optimal control chooses it). With the pose, velocity and
+acceleration, the given ones fix the end torques (inverse dynamics). The internal twist must be
+given at one end at least: for arms whose joint axes are all vertical, a constant twist adds the
+same constant to every revolute joint's torque at every instant, which changes neither the motion
+nor a torque-change cost, so with the twist free at both ends the optimum would not be unique.
 """
 
 from __future__ import annotations
@@ -15,6 +22,10 @@ import numpy as np
 
 from .errors import InputError
 from .resources import model_path, read_toml
+
+INTERNAL = ("fint", "shear", "twist")
+ZERO3 = (0.0, 0.0, 0.0)
+END_DERIVATIVES = ("start_velocity", "goal_velocity", "start_acceleration", "goal_acceleration")
 
 
 @lru_cache(maxsize=1)
@@ -49,6 +60,31 @@ def _pose(values, name: str) -> tuple[float, float, float]:
     return tuple(float(v) for v in array)
 
 
+def _end_pair(value, key: str) -> tuple[float | None, float | None]:
+    """``value`` as a (start, end) pair of floats or ``None`` (free)."""
+    if value is None or isinstance(value, (int, float, str, np.floating)):
+        value = (value, value)
+    try:
+        pair = tuple(value)
+    except TypeError:
+        raise InputError(f"{key} must be one or two values (start, end), got {value!r}") from None
+    if len(pair) != 2:
+        raise InputError(f"{key} must be one or two values (start, end), got {value!r}")
+    out: list[float | None] = []
+    for v in pair:
+        if v is None or (isinstance(v, str) and v.strip().lower() == "free"):
+            out.append(None)
+            continue
+        try:
+            number = float(v)
+        except (TypeError, ValueError):
+            raise InputError(f"{key} must be numbers or free (None), got {value!r}") from None
+        if not math.isfinite(number):
+            raise InputError(f"{key} must be finite numbers or free (None), got {value!r}")
+        out.append(number)
+    return out[0], out[1]
+
+
 @dataclass(frozen=True)
 class Task:
     """Move the object from ``start`` to ``goal`` in ``duration`` seconds.
@@ -57,23 +93,35 @@ class Task:
         start: pose ``[x, y, phi]`` at the start [m, m, rad].
         goal: pose at the end.
         duration: movement time [s].
-        fint: interaction force ``fn_left + fn_right`` at the start and at the end [N].
-        shear: internal shear ``ft_left - ft_right`` at the start and end [N].
-        twist: internal twist ``mz_left - mz_right`` at the start and end [N m].
+        fint: interaction force ``fn_left + fn_right`` at the start and at the end [N];
+            ``None`` at an end leaves it free.
+        shear: internal shear ``ft_left - ft_right`` at the start and end [N] (or ``None``).
+        twist: internal twist ``mz_left - mz_right`` at the start and end [N m] (``None`` at one
+            end at most: see the module docstring).
         name: label of the motion (``"1-3"``).
+        start_velocity: ``pd`` at the start [m/s, m/s, rad/s] (default rest).
+        goal_velocity: ``pd`` at the end.
+        start_acceleration: ``pdd`` at the start [m/s^2, m/s^2, rad/s^2] (default zero).
+        goal_acceleration: ``pdd`` at the end.
     """
 
     start: tuple[float, float, float]
     goal: tuple[float, float, float]
     duration: float = 1.0
-    fint: tuple[float, float] = (10.0, 10.0)
-    shear: tuple[float, float] = (0.0, 0.0)
-    twist: tuple[float, float] = (0.0, 0.0)
+    fint: tuple[float | None, float | None] = (10.0, 10.0)
+    shear: tuple[float | None, float | None] = (0.0, 0.0)
+    twist: tuple[float | None, float | None] = (0.0, 0.0)
     name: str = field(default="motion")
+    start_velocity: tuple[float, float, float] = ZERO3
+    goal_velocity: tuple[float, float, float] = ZERO3
+    start_acceleration: tuple[float, float, float] = ZERO3
+    goal_acceleration: tuple[float, float, float] = ZERO3
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _pose(self.start, "start"))
         object.__setattr__(self, "goal", _pose(self.goal, "goal"))
+        for key in END_DERIVATIVES:
+            object.__setattr__(self, key, _pose(getattr(self, key), key))
         if not (
             isinstance(self.duration, (int, float))
             and math.isfinite(self.duration)
@@ -82,18 +130,17 @@ class Task:
             raise InputError(
                 f"duration must be a positive number of seconds, got {self.duration!r}"
             )
-        for key in ("fint", "shear", "twist"):
-            pair = getattr(self, key)
-            if isinstance(pair, (int, float)):
-                pair = (float(pair), float(pair))
-            pair = tuple(float(v) for v in pair)
-            if len(pair) != 2 or not all(math.isfinite(v) for v in pair):
-                raise InputError(
-                    f"{key} must be one or two finite numbers (start, end), got {pair!r}"
-                )
-            object.__setattr__(self, key, pair)
-        if min(self.fint) < 0:
+        object.__setattr__(self, "duration", float(self.duration))
+        for key in INTERNAL:
+            object.__setattr__(self, key, _end_pair(getattr(self, key), key))
+        if any(v is not None and v < 0 for v in self.fint):
             raise InputError(f"fint must be >= 0 N (the palms can only push), got {self.fint}")
+        if self.twist == (None, None):
+            raise InputError(
+                "twist is free at both ends, which leaves the optimum non-unique (a constant "
+                "internal twist changes the torques but neither the motion nor the cost); "
+                "give it at one end at least"
+            )
 
     @classmethod
     def between_targets(
@@ -122,17 +169,147 @@ class Task:
             )
         return cls.between_targets(parts[0], parts[1], **kwargs)
 
-    def minimum_jerk(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Minimum-jerk pose, velocity and acceleration at ``times`` (straight line, rest to rest).
+    @classmethod
+    def from_trial(
+        cls,
+        trial: Any,
+        fint: str | tuple | float | None = "measured",
+        name: str | None = None,
+    ) -> Task:
+        """The task of a recorded trial: its state at onset and offset, duration offset - onset.
 
-        ``p(s) = start + (goal - start)(10 s^3 - 15 s^4 + 6 s^5)``, ``s = t / duration``.
+        Args:
+            trial: a `bimanual.experiment.TrialResult` (filtered pose, velocity, acceleration;
+                the palm forces when the file had sensor columns).
+            fint: ``"measured"`` (``fint``, ``shear`` and ``twist`` from the force sensors at
+                onset and offset), ``None`` or ``"free"`` (squeeze free; shear and twist measured
+                when the trial has forces, else zero), or given values ``(start, end)`` (either
+                may be ``None``).
+            name: label (default the trial's file name).
+
+        Raises:
+            InputError: ``fint="measured"`` for a trial without force columns.
         """
-        s = np.clip(np.asarray(times, dtype=float) / self.duration, 0.0, 1.0)[:, None]
+        from pathlib import Path
+
+        onset, offset = float(trial.onset), float(trial.offset)
+        at = lambda values, time: np.array(  # noqa: E731
+            [np.interp(time, trial.t, values[:, j]) for j in range(values.shape[1])]
+        )
+        forces = getattr(trial, "normalized_forces", None) or {}
+        if isinstance(fint, str) and fint == "measured":
+            if not forces:
+                raise InputError(
+                    f"{trial.file}: no force columns (fl_x ... mr_z) to measure the boundary "
+                    "interaction force; use fint free or give START,END"
+                )
+        measured = {}
+        if forces:
+            ends = (0, -1)
+            measured = {
+                "fint": tuple(float(forces["fint"][k]) for k in ends),
+                "shear": tuple(float(forces["ft_left"][k] - forces["ft_right"][k]) for k in ends),
+                "twist": tuple(float(forces["mz_left"][k] - forces["mz_right"][k]) for k in ends),
+            }
+        if isinstance(fint, str) and fint == "measured":
+            internal = measured
+        else:
+            chosen = (None, None) if fint is None or fint == "free" else fint
+            internal = {
+                "fint": chosen,
+                "shear": measured.get("shear", (0.0, 0.0)),
+                "twist": measured.get("twist", (0.0, 0.0)),
+            }
+        return cls(
+            start=at(trial.pose, onset),
+            goal=at(trial.pose, offset),
+            duration=offset - onset,
+            name=name or Path(str(trial.file)).stem,
+            start_velocity=at(trial.velocity, onset),
+            goal_velocity=at(trial.velocity, offset),
+            start_acceleration=at(trial.acceleration, onset),
+            goal_acceleration=at(trial.acceleration, offset),
+            **internal,
+        )
+
+    @property
+    def at_rest(self) -> bool:
+        """Zero velocity and acceleration at both ends."""
+        return all(getattr(self, key) == ZERO3 for key in END_DERIVATIVES)
+
+    def end_state(self, end: int) -> dict[str, Any]:
+        """The state of end 0 (start) or 1 (goal): ``pose, velocity, acceleration`` (arrays)
+        and ``fint, shear, twist`` (numbers, or ``None`` when free)."""
+        where = ("start", "goal")[end]
+        return {
+            "pose": np.array(getattr(self, where)),
+            "velocity": np.array(getattr(self, f"{where}_velocity")),
+            "acceleration": np.array(getattr(self, f"{where}_acceleration")),
+            **{key: getattr(self, key)[end] for key in INTERNAL},
+        }
+
+    @property
+    def free_conditions(self) -> list[str]:
+        """The free internal conditions, as ``"fint at the start"``, ..."""
+        return [
+            f"{key} at the {where}"
+            for key in INTERNAL
+            for value, where in zip(getattr(self, key), ("start", "goal"))
+            if value is None
+        ]
+
+    def minimum_jerk(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Minimum-jerk pose, velocity and acceleration at ``times``.
+
+        The quintic through both end states (pose, velocity, acceleration), the exact minimiser
+        of the integral of the squared jerk with those ends (Flash & Hogan). With ``s = t / T``:
+        ``p = p0 + (p1 - p0)(10 s^3 - 15 s^4 + 6 s^5) + T v0 (s - 6 s^3 + 8 s^4 - 3 s^5)
+        + T v1 (-4 s^3 + 7 s^4 - 3 s^5) + T^2 a0 (s^2 - 3 s^3 + 3 s^4 - s^5) / 2
+        + T^2 a1 (s^3 - 2 s^4 + s^5) / 2``; at rest at both ends, the straight minimum jerk.
+        """
+        duration = self.duration
+        s = np.clip(np.asarray(times, dtype=float) / duration, 0.0, 1.0)[:, None]
         delta = np.array(self.goal) - np.array(self.start)
         shape = 10 * s**3 - 15 * s**4 + 6 * s**5
-        rate = (30 * s**2 - 60 * s**3 + 30 * s**4) / self.duration
-        curvature = (60 * s - 180 * s**2 + 120 * s**3) / self.duration**2
-        return np.array(self.start) + delta * shape, delta * rate, delta * curvature
+        rate = (30 * s**2 - 60 * s**3 + 30 * s**4) / duration
+        curvature = (60 * s - 180 * s**2 + 120 * s**3) / duration**2
+        pose = np.array(self.start) + delta * shape
+        velocity, acceleration = delta * rate, delta * curvature
+        if self.at_rest:
+            return pose, velocity, acceleration
+        # Hermite basis of v0, v1 (times T) and a0, a1 (times T^2): value, d/ds, d2/ds2
+        basis = {
+            "start_velocity": (
+                duration,
+                s - 6 * s**3 + 8 * s**4 - 3 * s**5,
+                1 - 18 * s**2 + 32 * s**3 - 15 * s**4,
+                -36 * s + 96 * s**2 - 60 * s**3,
+            ),
+            "goal_velocity": (
+                duration,
+                -4 * s**3 + 7 * s**4 - 3 * s**5,
+                -12 * s**2 + 28 * s**3 - 15 * s**4,
+                -24 * s + 84 * s**2 - 60 * s**3,
+            ),
+            "start_acceleration": (
+                duration**2 / 2,
+                s**2 - 3 * s**3 + 3 * s**4 - s**5,
+                2 * s - 9 * s**2 + 12 * s**3 - 5 * s**4,
+                2 - 18 * s + 36 * s**2 - 20 * s**3,
+            ),
+            "goal_acceleration": (
+                duration**2 / 2,
+                s**3 - 2 * s**4 + s**5,
+                3 * s**2 - 8 * s**3 + 5 * s**4,
+                6 * s - 24 * s**2 + 20 * s**3,
+            ),
+        }
+        for key, (scale, value, d1, d2) in basis.items():
+            end = np.array(getattr(self, key)) * scale
+            pose = pose + end * value
+            velocity = velocity + end * d1 / duration
+            acceleration = acceleration + end * d2 / duration**2
+        return pose, velocity, acceleration
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
