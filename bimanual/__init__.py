@@ -21,7 +21,9 @@ from .errors import (
     SolverError,
     UnreachablePoseError,
 )
+from .fit import TrialFit, predict_trial
 from .handle import Handle
+from .identify import Identification, identify
 from .ocp import OcpOptions, solve
 from .solution import Solution
 from .system import BimanualSystem
@@ -37,9 +39,13 @@ __all__ = [
     "Solution",
     "Task",
     "Trajectory",
+    "TrialFit",
+    "Identification",
     "compare",
     "distribute",
     "experiment",
+    "identify",
+    "predict_trial",
     "solve",
     "BimanualError",
     "BimanualSystem",

@@ -448,6 +448,128 @@ def cmd_simulate_trials(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _analysed_trials(files: list[str], motion: str | None, need_all: bool = False):
+    """Read and analyse trial files; a file that cannot be analysed is an input error naming it
+    (every file when ``need_all``, else only when none can be analysed)."""
+    from .experiment import analyze, load_trials
+
+    result = analyze(load_trials(*files), motion=motion)
+    if result.rejected and (need_all or not result.trials):
+        first = result.rejected[0]
+        raise InputError(
+            first["error"]
+            if first["file"] in first["error"]
+            else f"{first['file']}: {first['error']}"
+        )
+    return result
+
+
+def _fint_mode(text: str | None):
+    if text is None:
+        return "auto"
+    if text.strip().lower() in ("measured", "free"):
+        return text.strip().lower()
+    values = _end_values(text, "--fint")
+    return (values[0], values[-1])
+
+
+def _add_fit_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--motion", metavar="A-B", help="the motion, for its significant components"
+    )
+    parser.add_argument(
+        "--fint",
+        metavar="MODE",
+        help="boundary interaction force: measured (default when the trial has force columns), "
+        "free (default without), or START,END (either may be free)",
+    )
+    parser.add_argument("--nodes", type=int, default=100, help="shooting intervals N (default 100)")
+    parser.add_argument("--no-compile", action="store_true", help="do not compile the NLP to C")
+    parser.add_argument("--out", metavar="DIR", required=True, help="output folder")
+
+
+def cmd_predict(args: argparse.Namespace) -> int:
+    """Predict a recorded trial from its own boundary state and measure the fit."""
+    import numpy as np
+
+    from .fit import predict_trial
+
+    system = _system_from_args(args)
+    result = _analysed_trials(args.files, args.motion)
+    trials = result.trials
+    if args.pick == "random":
+        index = int(np.random.default_rng(args.seed).integers(len(trials)))
+    else:
+        index = 0
+    trial = trials[index]
+    _say(f"predicting {trial.file} (trial {index + 1} of {len(trials)}, {args.cost}) ...")
+    fit = predict_trial(
+        system,
+        trial,
+        cost=args.cost,
+        fint=_fint_mode(args.fint),
+        group=trials if len(trials) > 1 else None,
+        nodes=args.nodes,
+        compile=False if args.no_compile else "auto",
+    )
+    fit.info["picked"] = {
+        "method": args.pick,
+        "seed": args.seed if args.pick == "random" else None,
+        "index": index,
+        "of": len(trials),
+        "files": [t.file for t in trials],
+    }
+    out = fit.save(args.out)
+    m = fit.metrics
+    print(f"trial {trial.file}: {fit.solution.status}")
+    print(f"path RMSE          {1000 * m['path_rmse_m']:.2f} mm")
+    print(f"velocity RMSE      {1000 * m['velocity_rmse_mps']['overall']:.1f} mm/s")
+    print(f"peak speed error   {100 * m['peak_speed_error']:+.1f} %")
+    print(f"peak time error    {1000 * m['peak_time_error_s']:+.0f} ms")
+    if "fint_rmse_N" in m:
+        print(f"fint RMSE          {m['fint_rmse_N']:.2f} N")
+    print(f"files in {out}/")
+    if fit.solution.status != "solved":
+        _say(f"bimanual: {fit.solution.status}: {fit.solution.message}")
+        return EXIT_PROBLEM
+    return EXIT_OK
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    """Identify the weights of a cost mix from recorded trials."""
+    from .identify import identify
+
+    system = _system_from_args(args)
+    terms = [t.strip() for t in args.terms.split(",") if t.strip()]
+    result = _analysed_trials(args.files, args.motion, need_all=True)
+    started = time.perf_counter()
+
+    def progress(done: int, total: int, what: str) -> None:
+        _say(f"  [{done}/{total}] {what} ({time.perf_counter() - started:.0f} s)")
+
+    identification = identify(
+        system,
+        result.trials,
+        terms=terms,
+        fint=_fint_mode(args.fint),
+        nodes=args.nodes,
+        resolution=args.resolution,
+        bootstrap=args.bootstrap,
+        seed=args.seed,
+        progress=progress,
+        compile=False if args.no_compile else "auto",
+    )
+    out = identification.save(args.out)
+    weights = ", ".join(f"{k} {v:.3f}" for k, v in identification.weights.items())
+    print(f"weights: {weights}")
+    for term, (low, high) in identification.ci95.items():
+        print(f"  95 % CI {term}: [{low:.3f}, {high:.3f}]")
+    print(f"fit error {identification.fit_error:.4g}, leave-one-out {identification.loo_error:.4g}")
+    print(identification.identifiability["message"])
+    print(f"files in {out}/ ({identification.time_s:.1f} s)")
+    return EXIT_OK
+
+
 # -- parser ------------------------------------------------------------------------------------
 
 
@@ -548,6 +670,44 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     simulate.add_argument("--kinematics", default="encoders", choices=("encoders", "pose"))
     simulate.add_argument("--out", metavar="DIR", required=True, help="output folder")
+
+    predict = add(
+        "predict",
+        cmd_predict,
+        "predict a recorded trial from its own boundary state and measure the fit (paper 4.2)",
+    )
+    predict.add_argument(
+        "files", nargs="+", metavar="FILES", help="trial CSV files or glob patterns"
+    )
+    predict.add_argument(
+        "--pick",
+        default="first",
+        choices=("first", "random"),
+        help="which trial to predict; the others give the across-trial SD (default first)",
+    )
+    predict.add_argument("--seed", type=int, default=0, help="seed of --pick random")
+    predict.add_argument(
+        "--cost", default="torque_change", help="cost, e.g. torque_change+0.1*min_jerk"
+    )
+    _add_fit_options(predict)
+    _add_system_options(predict)
+
+    ident = add("identify", cmd_identify, "identify the weights of a cost mix from recorded trials")
+    ident.add_argument("files", nargs="+", metavar="FILES", help="trial CSV files or glob patterns")
+    ident.add_argument(
+        "--terms",
+        default="torque_change,min_jerk",
+        help="cost terms to mix (default torque_change,min_jerk)",
+    )
+    ident.add_argument(
+        "--resolution", type=int, default=None, help="grid steps per weight (default by terms)"
+    )
+    ident.add_argument(
+        "--bootstrap", type=int, default=200, help="bootstrap resamples of the trials (default 200)"
+    )
+    ident.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
+    _add_fit_options(ident)
+    _add_system_options(ident)
     return parser
 
 

@@ -90,16 +90,19 @@ def parse_cost(cost: str | Mapping[str, float]) -> dict[str, float]:
         name = ALIASES.get(name, name)
         if name not in COST_RESIDUALS:
             raise InputError(f"unknown cost {name!r}; known costs: {', '.join(COST_RESIDUALS)}")
-        if not weight > 0:
+        if not weight >= 0 or weight == float("inf"):
             raise InputError(f"cost weight of {name!r} must be positive, got {weight}")
         weights[name] = weights.get(name, 0.0) + float(weight)
     if not weights:
         raise InputError("the cost is empty")
+    if not any(w > 0 for w in weights.values()):
+        raise InputError(f"every cost weight is zero: {weights}")
     return weights
 
 
 def with_regularization(weights: dict[str, float]) -> dict[str, float]:
-    """Add ``REGULARIZATION * torque_change`` when no term fixes the internal forces."""
-    if INTERNAL_FORCE_DETERMINED & set(weights):
+    """Add ``REGULARIZATION * torque_change`` when no term with a positive weight fixes the
+    internal forces (a zero weight keeps its place: the NLP's terms stay the same)."""
+    if any(weights[name] > 0 for name in INTERNAL_FORCE_DETERMINED & set(weights)):
         return dict(weights)
     return {**weights, "torque_change": REGULARIZATION}

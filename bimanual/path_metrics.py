@@ -4,6 +4,7 @@
   the path turns counter-clockwise seen from above (centre to the left of the direction of
   travel), ``None`` for a straight path.
 - Maximum perpendicular deviation from the straight line between the path's ends.
+- Normalised amplitude (paper eq. 2): ``x_hat = (x(t) - x(t_0)) / (x(t_f) - x(t_0))``.
 - Normalised velocity (paper eq. 5): ``dx_hat/dtau = xdot (t_f - t_0) / (x(t_f) - x(t_0))``;
   minimum jerk peaks at exactly 1.875.
 """
@@ -62,3 +63,8 @@ def signed_radius_of_curvature(points: np.ndarray) -> float | None:
 def normalized_velocity(velocity: np.ndarray, duration: float, amplitude: float) -> np.ndarray:
     """Paper eq. 5: ``velocity * duration / amplitude`` (dimensionless)."""
     return np.asarray(velocity) * duration / amplitude
+
+
+def normalized_amplitude(values: np.ndarray, start: float, end: float) -> np.ndarray:
+    """Paper eq. 2: ``(x - x(t_0)) / (x(t_f) - x(t_0))`` (dimensionless, 0 at onset, 1 at offset)."""
+    return (np.asarray(values) - start) / (end - start)

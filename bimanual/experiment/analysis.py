@@ -5,9 +5,9 @@ pose by forward kinematics, velocities by the five-point stencil, the significan
 (non-zero prescribed amplitude, from the motion's targets; or, without a motion, a measured
 amplitude above a threshold), onset and offset of each at 5 % of its peak speed (linear
 interpolation between samples; the motion's onset is the earliest, its offset the latest),
-normalised time and amplitude (eq. 1-5) resampled to a fixed number of points, the signed radius
-of curvature and the maximum perpendicular deviation of the path from onset to offset, the
-normalised peak velocity, and the interaction force. Across trials: means and standard
+normalised time, amplitude (eq. 2) and velocity (eq. 5) resampled to a fixed number of points,
+the signed radius of curvature and the maximum perpendicular deviation of the path from onset
+to offset, the normalised peak velocity, and the interaction force. Across trials: means and standard
 deviations, and a per-subject table in the shape of the paper's Table 1.
 """
 
@@ -24,7 +24,11 @@ import numpy as np
 
 from ..errors import InputError
 from ..handle import Handle
-from ..path_metrics import max_perpendicular_deviation, signed_radius_of_curvature
+from ..path_metrics import (
+    max_perpendicular_deviation,
+    normalized_amplitude,
+    signed_radius_of_curvature,
+)
 from ..task import target_pose
 from .signals import CUTOFF_HZ, FILTER_ORDER, five_point_derivative, low_pass
 from .trials import Manipulandum, Trial, TrialError, Trials, palm_forces
@@ -79,6 +83,7 @@ class TrialResult:
     pose: np.ndarray  # filtered [m, m, rad]
     velocity: np.ndarray  # five-point derivative of the filtered pose
     acceleration: np.ndarray  # five-point derivative of the velocity
+    normalized_amplitude: dict[str, np.ndarray] = field(default_factory=dict)  # eq. 2
 
     @property
     def duration(self) -> float:
@@ -181,7 +186,7 @@ def analyze_trial(
         np.array([at(pose[:, j])[0] for j in range(3)]),
         np.array([at(pose[:, j])[-1] for j in range(3)]),
     )
-    normalized_velocity = {}
+    normalized_velocity, amplitudes = {}, {}
     for j in chosen:
         amplitude = end[j] - start[j]
         if abs(amplitude) < 1e-9:
@@ -189,6 +194,7 @@ def analyze_trial(
                 f"{trial.file}: component {COMPONENTS[j]} does not move between onset and offset"
             )
         normalized_velocity[COMPONENTS[j]] = at(velocity[:, j]) * (tf - t0) / amplitude
+        amplitudes[COMPONENTS[j]] = normalized_amplitude(at(pose[:, j]), start[j], end[j])
     inside = (trial.t >= t0) & (trial.t <= tf)
     path = np.vstack([start[:2], pose[inside, :2], end[:2]])
     forces, fint_peak = {}, None
@@ -219,6 +225,7 @@ def analyze_trial(
         pose=pose,
         velocity=velocity,
         acceleration=five_point_derivative(velocity, dt),
+        normalized_amplitude=amplitudes,
     )
 
 
