@@ -33,7 +33,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .costs import parse_cost
+from .costs import REGULARIZATION, parse_cost
 from .errors import InputError
 from .experiment.analysis import TrialResult
 from .fit import (
@@ -263,6 +263,11 @@ def identify(
             progress(done, total, what)
 
     def solve_mix(i: int, weights: dict[str, float], warm: Solution | None) -> Solution:
+        # a zero weight becomes a tiny one (the square root of a zero weight has no derivative);
+        # torque change keeps at least the regularisation that fixes the internal forces
+        weights = {
+            t: max(w, REGULARIZATION if t == "torque_change" else 1e-12) for t, w in weights.items()
+        }
         solution = solve(system, tasks[i], cost=weights, nodes=nodes, warm_start=warm, **options)
         if solution.status != "solved" and warm is not None:  # retry from the quintic guess
             solution = solve(system, tasks[i], cost=weights, nodes=nodes, **options)
@@ -300,6 +305,12 @@ def identify(
         ]
     )
     errors = np.where(failed, np.nan, errors)
+    failures = [
+        {"weights": points[g].tolist(), "trial": trials[i].file, "message": solutions[g, i].message}
+        for g in range(len(points))
+        for i in range(len(trials))
+        if failed[g, i]
+    ]
     usable = ~np.any(np.isnan(errors), axis=1)
     if not usable.any():
         raise InputError("no weight on the grid could be solved for every trial")
@@ -369,7 +380,7 @@ def identify(
         grid_error=grid_errors.mean(axis=1).tolist(),
         grid_errors=grid_errors.tolist(),
         scales=scales,
-        identifiability=identifiability,
+        identifiability={**identifiability, "failed_solves": failures},
         time_s=time.perf_counter() - started,
         fits=fits,
         system=system,
