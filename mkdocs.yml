@@ -36,6 +36,7 @@ nav:
       - 3. Local versus global: tutorials/local-versus-global.md
       - 4. Analyse an experiment: tutorials/analyse-experiment.md
       - 5. Costs: tutorials/costs.md
+      - 6. Model against recording: tutorials/model-vs-recording.md
   - Concepts:
       - The model: concepts/model.md
       - Friction and the palm: concepts/contact.md

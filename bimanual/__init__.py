@@ -23,7 +23,7 @@ from .errors import (
 )
 from .fit import TrialFit, predict_trial
 from .handle import Handle
-from .identify import Identification, identify
+from .identification import Identification, identify
 from .ocp import OcpOptions, solve
 from .solution import Solution
 from .system import BimanualSystem

@@ -537,7 +537,7 @@ def cmd_predict(args: argparse.Namespace) -> int:
 
 def cmd_identify(args: argparse.Namespace) -> int:
     """Identify the weights of a cost mix from recorded trials."""
-    from .identify import identify
+    from .identification import identify
 
     system = _system_from_args(args)
     terms = [t.strip() for t in args.terms.split(",") if t.strip()]

@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 
 if TYPE_CHECKING:
     from .fit import Profiles, TrialFit
-    from .identify import Identification
+    from .identification import Identification
 
 MODEL, TRIAL, BAND = "tab:red", "black", "0.8"
 

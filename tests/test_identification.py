@@ -19,7 +19,7 @@ from gantry import write_gantry_system
 import bimanual as bm
 from bimanual.errors import InputError
 from bimanual.experiment import NoiseModel, analyze, load_trials, simulate_trials
-from bimanual.identify import simplex_grid
+from bimanual.identification import simplex_grid
 
 FAST = dict(nodes=20, substeps=2, compile=False)
 QUIET = NoiseModel(duration_sd=0.0, amplitude_sd=0.0, endpoint_bias_m=(0.0, 0.0), endpoint_sd_m=0.0)

@@ -1,0 +1,104 @@
+"""Speed of model against recording: one trial predicted after the NLP is built, and the
+identification of two weights over ten trials (default system, N = 100, compiled NLP).
+
+Ten synthetic trials of 1-3 are made from the mix ``torque_change + min_jerk`` (scaled at the
+single-term rest-to-rest optima, weight 0.3 on min_jerk) with the default noise model. Then:
+
+1. ``predict_trial`` of trial 1 (builds, and with a C compiler compiles, the NLP once), then of
+   trials 2..6 with the NLP built, from the quintic guess and warm-started from trial 1's
+   prediction: the boundary state enters as bounds, nothing is rebuilt; target: under 1 s each;
+2. ``identify(terms=["torque_change", "min_jerk"])`` over the ten trials (default grid of 11
+   weights, warm-started inner solves); target: under 2 minutes. The compilation of its NLP (once
+   per system, terms and N, cached on disk) is timed apart.
+
+    python benchmarks/predict.py [--trials 10] [--nodes 100] [--no-compile]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import bimanual as bm
+from bimanual.experiment import analyze, load_trials, simulate_trials
+from bimanual.fit import substeps_for
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=10)
+    parser.add_argument("--nodes", type=int, default=100)
+    parser.add_argument("--no-compile", action="store_true")
+    args = parser.parse_args()
+    compile_ = not args.no_compile
+    system = bm.BimanualSystem.default()
+    task = bm.Task.between_targets(1, 3)
+    opts = dict(nodes=args.nodes, compile=compile_)
+    j_tc = bm.solve(system, task, cost="torque_change", **opts).objective
+    j_mj = bm.solve(system, task, cost="min_jerk", **opts).objective
+    mix = bm.solve(system, task, cost={"torque_change": 0.7 / j_tc, "min_jerk": 0.3 / j_mj}, **opts)
+    folder = Path(tempfile.mkdtemp(prefix="bimanual-bench-"))
+    simulate_trials(mix, folder, trials=args.trials, seed=7)
+    trials = analyze(load_trials(folder / "*.csv"), motion="1-3").trials
+    substeps = substeps_for([t.offset - t.onset for t in trials], args.nodes)
+    print(f"{len(trials)} trials of 1-3 in {folder} (N = {args.nodes}, substeps {substeps})")
+
+    started = time.perf_counter()
+    first = bm.predict_trial(system, trials[0], substeps=substeps, **opts)
+    print(
+        f"first prediction (builds the NLP): {time.perf_counter() - started:.2f} s "
+        f"(build {first.solution.build_time:.2f} s, solve {first.solution.solve_time:.2f} s)"
+    )
+    totals, solves, rebuilt = [], [], []
+    for trial in trials[1:6]:
+        started = time.perf_counter()
+        fit = bm.predict_trial(system, trial, substeps=substeps, **opts)
+        totals.append(time.perf_counter() - started)
+        solves.append(fit.solution.solve_time)
+        rebuilt.append(not fit.solution.options["warm_build"])
+        assert fit.solution.status == "solved", fit.solution.message
+    print(
+        f"one trial predicted with the NLP built (quintic guess): median "
+        f"{statistics.median(totals):.3f} s (max {max(totals):.3f} s; solve median "
+        f"{statistics.median(solves):.3f} s; rebuilt: {any(rebuilt)}) -- target < 1 s"
+    )
+    totals, solves = [], []
+    for trial in trials[1:6]:
+        started = time.perf_counter()
+        fit = bm.predict_trial(system, trial, substeps=substeps, warm_start=first.solution, **opts)
+        totals.append(time.perf_counter() - started)
+        solves.append(fit.solution.solve_time)
+    print(
+        f"the same, warm-started from trial 1's prediction: median "
+        f"{statistics.median(totals):.3f} s (max {max(totals):.3f} s; solve median "
+        f"{statistics.median(solves):.3f} s)"
+    )
+
+    terms = ["torque_change", "min_jerk"]
+    started = time.perf_counter()
+    bm.solve(
+        system,
+        bm.Task.from_trial(trials[0]),
+        cost={t: 1.0 for t in terms},
+        substeps=substeps,
+        **opts,
+    )
+    print(f"NLP of the mix built (compiled once, cached): {time.perf_counter() - started:.1f} s")
+    started = time.perf_counter()
+    result = bm.identify(system, trials, terms=terms, substeps=substeps, **opts)
+    elapsed = time.perf_counter() - started
+    weights = ", ".join(f"{k} {v:.3f}" for k, v in result.weights.items())
+    ci = result.ci95["min_jerk"]
+    print(
+        f"identify 2 weights over {len(trials)} trials: {elapsed:.1f} s -- target < 120 s\n"
+        f"  weights {weights} (generated with min_jerk 0.3; 95 % CI of min_jerk "
+        f"[{ci[0]:.3f}, {ci[1]:.3f}]); fit error {result.fit_error:.4g}, "
+        f"leave-one-out {result.loo_error:.4g}\n  {result.identifiability['message']}"
+    )
+
+
+if __name__ == "__main__":
+    main()
