@@ -49,7 +49,7 @@ from .solution import Solution, _jsonable
 from .system import BimanualSystem
 from .task import Task
 
-DEFAULT_RESOLUTION = {2: 10, 3: 5}
+DEFAULT_RESOLUTION = {2: 8, 3: 4}
 INDISTINGUISHABLE = 0.25  # prediction difference below this fraction of the best fit error
 FLAT = 0.05  # fit error rising by less than this fraction across the simplex
 
@@ -218,7 +218,7 @@ def identify(
         terms: cost term names (see `bimanual.costs`), two or more.
         fint: boundary interaction force, as in `bimanual.predict_trial`.
         nodes: shooting intervals of every inner solve.
-        resolution: grid steps per weight (default 10 for two terms, 5 for three, 4 beyond).
+        resolution: grid steps per weight (default 8 for two terms, 4 for three, 4 beyond).
         bootstrap: resamples of the trials for the confidence intervals.
         seed: of the bootstrap.
         progress: called as ``progress(done, total, what)`` after each inner solve.

@@ -11,6 +11,8 @@ gantries, on which minimum torque change *is* minimum jerk, so that no data can 
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -81,5 +83,38 @@ def test_terms_the_data_cannot_tell_apart_are_reported(tmp_path):
     )
     assert not result.identifiability["pairs"]["torque_change~min_jerk"]["distinguishable"]
     assert "cannot tell torque_change and min_jerk apart" in result.identifiability["message"]
+    # the same from the command line, with progress on stderr
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bimanual.cli",
+            "identify",
+            str(tmp_path / "trials" / "*.csv"),
+            "--terms",
+            "torque_change,min_jerk",
+            "--fint",
+            "10,10",
+            "--resolution",
+            "2",
+            "--bootstrap",
+            "20",
+            "--nodes",
+            "20",
+            "--no-compile",
+            "--system",
+            str(tmp_path / "system.json"),
+            "--out",
+            str(tmp_path / "cli"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stderr
+    assert "[6/6]" in run.stderr and "cannot tell" in run.stdout
+    saved = json.loads((tmp_path / "cli" / "identify.json").read_text())
+    assert sum(saved["weights"].values()) == pytest.approx(1.0) and len(saved["trials"]) == 2
+    assert (tmp_path / "cli" / "system.json").is_file()
     with pytest.raises(InputError, match="at least 3 trials"):
         bm.identify(system, trials, terms=["torque_change", "min_jerk", "torque"], **FAST)
