@@ -6,13 +6,17 @@ comparable by scaling each by its value at its own single-term optimum, per tria
     J_i(w) = sum_k w_k J_k / J_k*(i),    w_k >= 0,  sum_k w_k = 1,
 
 where ``J_k*(i)`` is term ``k`` at the optimum of term ``k`` alone for trial ``i`` (the corners of
-the weight simplex). The identified weights minimise the mean over trials of the per-trial
-``fit_error`` (`bimanual.fit`): the error is evaluated on a grid over the simplex (``resolution``
-steps per weight, each trial's inner solve warm-started from its neighbour on the grid), and the
-minimum refined by a quadratic fit around the best grid point. Because every trial's error curve is
-kept, leave-one-out cross-validation (weights from the other trials, error of the one left out) and
-the bootstrap over trials (weights from trials drawn with replacement; 2.5 and 97.5 percentiles)
-need no further solve.
+the weight simplex). Every term keeps at least the weight ``MINIMUM_WEIGHT`` = 0.001 in the inner
+problems (at a corner, the other terms' raw weight), so that each of them fixes the internal forces
+and stays well conditioned; the reported weights are those of the grid.
+
+The identified weights minimise the mean over trials of the per-trial ``fit_error``
+(`bimanual.fit`): the error is evaluated on a grid over the simplex (``resolution`` steps per
+weight, each trial's inner solve warm-started from its neighbour on the grid), and the minimum is
+refined by a quadratic fit around the best grid point. Because every trial's error curve is kept,
+leave-one-out cross-validation (weights from the other trials, error of the one left out) and the
+bootstrap over trials (weights from trials drawn with replacement; 2.5 and 97.5 percentiles) need
+no further solve.
 
 Identifiability: the relative rise of the fit error across the simplex, its curvature at the
 optimum, and for each pair of terms the difference between their single-term predictions in the
@@ -33,7 +37,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .costs import REGULARIZATION, parse_cost
+from .costs import parse_cost
 from .errors import InputError
 from .experiment.analysis import TrialResult
 from .fit import (
@@ -50,6 +54,7 @@ from .system import BimanualSystem
 from .task import Task
 
 DEFAULT_RESOLUTION = {2: 8, 3: 4}
+MINIMUM_WEIGHT = 1e-3  # every term keeps this weight: each inner problem stays well posed
 INDISTINGUISHABLE = 0.25  # prediction difference below this fraction of the best fit error
 FLAT = 0.05  # fit error rising by less than this fraction across the simplex
 
@@ -263,11 +268,6 @@ def identify(
             progress(done, total, what)
 
     def solve_mix(i: int, weights: dict[str, float], warm: Solution | None) -> Solution:
-        # a zero weight becomes a tiny one (the square root of a zero weight has no derivative);
-        # torque change keeps at least the regularisation that fixes the internal forces
-        weights = {
-            t: max(w, REGULARIZATION if t == "torque_change" else 1e-12) for t, w in weights.items()
-        }
         solution = solve(system, tasks[i], cost=weights, nodes=nodes, warm_start=warm, **options)
         if solution.status != "solved" and warm is not None:  # retry from the quintic guess
             solution = solve(system, tasks[i], cost=weights, nodes=nodes, **options)
@@ -279,7 +279,7 @@ def identify(
     term_values = None
     for k, name in enumerate(names):
         for i in range(len(trials)):
-            unit = {t: (1.0 if t == name else 0.0) for t in names}
+            unit = {t: (1.0 if t == name else MINIMUM_WEIGHT) for t in names}
             solutions[corners[k], i] = solve_mix(i, unit, solutions.get((corners[0], i)))
             if term_values is None:
                 term_values = _TermValues(system, names, _solved_options(solutions[corners[k], i]))
@@ -294,7 +294,9 @@ def identify(
             continue
         for i in range(len(trials)):
             previous = _nearest_solved(points, g, i, solutions)
-            weights = {t: float(point[k] / scales[i][t]) for k, t in enumerate(names)}
+            weights = {
+                t: float(max(point[k], MINIMUM_WEIGHT) / scales[i][t]) for k, t in enumerate(names)
+            }
             solutions[g, i] = solve_mix(i, weights, previous)
             errors[g, i] = _fit_error(solutions[g, i], trials[i], observed[i])
             report(f"trial {i + 1}: weights {np.round(point, 3).tolist()}")
@@ -323,7 +325,10 @@ def identify(
     for i, trial in enumerate(trials):
         nearest = int(np.argmin(np.linalg.norm(grid - best_weights, axis=1)))
         g = int(np.flatnonzero(usable)[nearest])
-        weights = {t: float(max(best_weights[k], 0.0) / scales[i][t]) for k, t in enumerate(names)}
+        weights = {
+            t: float(max(best_weights[k], MINIMUM_WEIGHT) / scales[i][t])
+            for k, t in enumerate(names)
+        }
         if np.allclose(points[g], best_weights):
             solution = solutions[g, i]
         else:
