@@ -496,6 +496,8 @@ def cmd_predict(args: argparse.Namespace) -> int:
 
     system = _system_from_args(args)
     result = _analysed_trials(args.files, args.motion)
+    for item in result.rejected:
+        _say(f"  skipped {item['error']}")
     trials = result.trials
     if args.pick == "random":
         index = int(np.random.default_rng(args.seed).integers(len(trials)))
