@@ -97,8 +97,10 @@ def test_choices_that_leave_the_optimum_non_unique_are_refused(tmp_path):
 
 def test_cli_solve_with_moving_ends_and_a_free_squeeze(tmp_path):
     out = tmp_path / "run"
+    system = write_gantry_system(tmp_path)  # light dynamics: the test is about the options
     result = subprocess.run(
         [sys.executable, "-m", "bimanual.cli", "solve", "2-3", "--nodes", "20", "--no-compile"]
+        + ["--system", str(system)]
         + ["--start-velocity", "0.02,0,0", "--goal-velocity", "0.01,0,0"]
         + ["--start-acceleration", "0.3,0,0", "--goal-acceleration=-0.3,0,0"]
         + ["--fint", "free,12", "--out", str(out)],

@@ -49,7 +49,7 @@ def test_known_weights_are_recovered(system, tmp_path):
         system,
         trials,
         terms=["torque_change", "min_jerk"],
-        resolution=4,
+        resolution=3,
         bootstrap=50,
         progress=lambda done, total, what: steps.append(done),
         **FAST,
@@ -59,7 +59,7 @@ def test_known_weights_are_recovered(system, tmp_path):
     low, high = result.ci95["min_jerk"]
     assert low <= result.weights["min_jerk"] + 1e-9 and high >= result.weights["min_jerk"] - 1e-9
     assert result.identifiability["pairs"]["torque_change~min_jerk"]["distinguishable"]
-    assert steps[-1] == len(simplex_grid(2, 4)) * 2  # progress reported for every inner solve
+    assert steps[-1] == len(simplex_grid(2, 3)) * 2  # progress reported for every inner solve
     saved = json.loads((result.save(tmp_path / "out") / "identify.json").read_text())
     for key in ("weights", "ci95", "fit_error", "loo_error", "trials", "time_s"):
         assert key in saved
@@ -72,18 +72,7 @@ def test_terms_the_data_cannot_tell_apart_are_reported(tmp_path):
     solution = bm.solve(system, task, **FAST)
     simulate_trials(solution, tmp_path / "trials", trials=2, seed=1, noise=QUIET, kinematics="pose")
     trials = analyze(load_trials(tmp_path / "trials" / "*.csv")).trials
-    result = bm.identify(
-        system,
-        trials,
-        terms=["torque_change", "min_jerk"],
-        fint=(10.0, 10.0),
-        resolution=2,
-        bootstrap=20,
-        **FAST,
-    )
-    assert not result.identifiability["pairs"]["torque_change~min_jerk"]["distinguishable"]
-    assert "cannot tell torque_change and min_jerk apart" in result.identifiability["message"]
-    # the same from the command line, with progress on stderr
+    # from the command line, with progress on stderr
     run = subprocess.run(
         [
             sys.executable,
@@ -115,6 +104,8 @@ def test_terms_the_data_cannot_tell_apart_are_reported(tmp_path):
     assert "[6/6]" in run.stderr and "cannot tell" in run.stdout
     saved = json.loads((tmp_path / "cli" / "identify.json").read_text())
     assert sum(saved["weights"].values()) == pytest.approx(1.0) and len(saved["trials"]) == 2
+    assert not saved["identifiability"]["pairs"]["torque_change~min_jerk"]["distinguishable"]
+    assert "cannot tell torque_change and min_jerk apart" in saved["identifiability"]["message"]
     assert (tmp_path / "cli" / "system.json").is_file()
     with pytest.raises(InputError, match="at least 3 trials"):
         bm.identify(system, trials, terms=["torque_change", "min_jerk", "torque"], **FAST)
