@@ -91,7 +91,7 @@ def parse_cost(cost: str | Mapping[str, float]) -> dict[str, float]:
         if name not in COST_RESIDUALS:
             raise InputError(f"unknown cost {name!r}; known costs: {', '.join(COST_RESIDUALS)}")
         if not weight >= 0 or weight == float("inf"):
-            raise InputError(f"cost weight of {name!r} must be positive, got {weight}")
+            raise InputError(f"cost weight of {name!r} must be a finite number >= 0, got {weight}")
         weights[name] = weights.get(name, 0.0) + float(weight)
     if not weights:
         raise InputError("the cost is empty")
