@@ -21,7 +21,9 @@ from .errors import (
     SolverError,
     UnreachablePoseError,
 )
+from .fit import TrialFit, predict_trial
 from .handle import Handle
+from .identification import Identification, identify
 from .ocp import OcpOptions, solve
 from .solution import Solution
 from .sweeps import SweepSpec, plot_sweep, sweep
@@ -39,10 +41,14 @@ __all__ = [
     "SweepSpec",
     "Task",
     "Trajectory",
+    "TrialFit",
+    "Identification",
     "compare",
     "distribute",
     "experiment",
     "plot_sweep",
+    "identify",
+    "predict_trial",
     "solve",
     "sweep",
     "BimanualError",

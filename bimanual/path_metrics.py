@@ -5,6 +5,7 @@
   travel), ``None`` for a straight path.
 - Signed deviation from the straight line between the path's ends (left of travel positive),
   and its largest magnitude.
+- Normalised amplitude (paper eq. 2): ``x_hat = (x(t) - x(t_0)) / (x(t_f) - x(t_0))``.
 - Normalised velocity (paper eq. 5): ``dx_hat/dtau = xdot (t_f - t_0) / (x(t_f) - x(t_0))``;
   minimum jerk peaks at exactly 1.875 over its whole movement, and its reference for trials cut
   at a speed threshold is normalised between the same thresholds.
@@ -107,3 +108,8 @@ def minimum_jerk_normalized_velocity(tau: np.ndarray, threshold: float = 0.0) ->
 
     s = s0 + np.asarray(tau, dtype=float) * (s1 - s0)
     return 30 * s**2 * (1 - s) ** 2 * (s1 - s0) / (position(s1) - position(s0))
+
+
+def normalized_amplitude(values: np.ndarray, start: float, end: float) -> np.ndarray:
+    """Paper eq. 2: ``(x - x(t_0)) / (x(t_f) - x(t_0))`` (dimensionless, 0 at onset, 1 at offset)."""
+    return (np.asarray(values) - start) / (end - start)
