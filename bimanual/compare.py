@@ -9,7 +9,6 @@ beside the global optimum, show what point-wise load sharing gives up.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,7 +17,8 @@ import numpy as np
 
 from .distribution import Distribution, distribute
 from .ocp import solve
-from .solution import Solution, _jsonable
+from .output import json_text, replace_dir
+from .solution import Solution
 from .system import BimanualSystem
 from .task import Task
 
@@ -68,19 +68,22 @@ class Comparison:
         }
 
     def save(self, out_dir: str | Path) -> Path:
-        """``global/`` (solve files), ``local/`` (distribution files), ``compare.json``, figure."""
+        """``global/`` (solve files), ``local/`` (distribution files), ``compare.json``, figure.
+
+        Written into a temporary sibling that replaces ``out_dir`` at the end
+        (`bimanual.output.replace_dir`); an existing ``out_dir`` is replaced only if the toolkit
+        wrote it.
+        """
         from .plots import save_comparison_figure
 
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
-        self.global_solution.save(out_dir / "global")
-        self.local.save(out_dir / "local")
-        self.global_solution.system.save(out_dir)
-        save_comparison_figure(self, out_dir / "compare.png")
-        (out_dir / "compare.json").write_text(
-            json.dumps(_jsonable(self.summary()), indent=2) + "\n"
-        )
-        return out_dir
+        with replace_dir(out_dir) as folder:
+            (folder / "global").mkdir()
+            self.global_solution.write_into(folder / "global")
+            self.local.save(folder / "local")
+            self.global_solution.system.save(folder)
+            save_comparison_figure(self, folder / "compare.png")
+            (folder / "compare.json").write_text(json_text(self.summary()))
+        return Path(out_dir)
 
 
 def compare(

@@ -24,7 +24,6 @@ with its time and the missing margin, found by a second QP with a slack on the f
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -45,6 +44,7 @@ REGULARIZATION = 1e-7
 BIG = 1e20
 FAST_MAX_ITER = 50  # outer iterations of a fast-pass solve; a cold start needs about 10
 RETRY_MAX_ITER = 200
+MAX_FACETS = 1024  # a 1024-facet polygon is within 5e-6 mu fn of the exact cone
 NEARLY_FEASIBLE = 1e-6  # N: a relaxed QP's slack below this is checked by a full solve
 
 
@@ -175,10 +175,18 @@ def build_qps(
     """The QP data of every instant, built in a few vectorised operations."""
     if objective not in OBJECTIVES:
         raise InputError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
-    if isinstance(facets, bool) or not isinstance(facets, int | np.integer) or facets < 4:
-        raise InputError(f"facets must be an integer >= 4, got {facets!r}")
+    if (
+        isinstance(facets, bool)
+        or not isinstance(facets, int | np.integer)
+        or not 4 <= facets <= MAX_FACETS
+    ):
+        raise InputError(f"facets must be an integer >= 4 and <= {MAX_FACETS}, got {facets!r}")
     for name, value in (("fn_min", fn_min), ("fint_weight", fint_weight)):
-        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+        if isinstance(value, bool) or not (
+            isinstance(value, int | float | np.integer | np.floating)
+            and math.isfinite(value)
+            and value >= 0
+        ):
             raise InputError(f"{name} must be a finite number >= 0, got {value!r}")
     n = len(trajectory.t)
     check_reach(system, trajectory)
@@ -321,11 +329,16 @@ class Distribution:
         }
 
     def save(self, out_dir: str | Path) -> Path:
-        """Write ``distribution.csv`` and ``dist_summary.json`` (and ``system.json`` if absent)."""
-        from .solution import write_csv
+        """Write ``distribution.csv`` and ``dist_summary.json`` (and ``system.json`` if absent).
 
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
+        ``out_dir`` is a new folder or one the toolkit wrote (a solve's result folder, say); the
+        files are written all or none (`bimanual.output.write_files`), so a failure leaves the
+        earlier files as they were.
+        """
+        from .output import check_output_dir, json_text, write_files
+        from .solution import csv_text
+
+        out_dir = check_output_dir(out_dir, "--out", replace=False)
         columns = (
             ["t"]
             + list(PALM_COLUMNS)
@@ -334,15 +347,15 @@ class Distribution:
         columns.append("missing_margin_N")
         palm = np.column_stack(list(self.forces.columns().values()))
         table = np.column_stack([self.t, palm, self.tau, self.missing_margin])
-        write_csv(
-            out_dir / "distribution.csv",
-            columns,
-            table,
-            extra={"status": list(self.status_per_instant)},
-        )
-        (out_dir / "dist_summary.json").write_text(json.dumps(self.summary(), indent=2) + "\n")
+        files = {
+            "distribution.csv": csv_text(
+                columns, table, extra={"status": list(self.status_per_instant)}
+            ),
+            "dist_summary.json": json_text(self.summary()),
+        }
         if not (out_dir / "system.json").exists():
-            self.system.save(out_dir)
+            files.update(self.system.files())
+        write_files(out_dir, files)
         return out_dir
 
 

@@ -1,0 +1,314 @@
+"""Safe result files: output checks before the work starts, and atomic writes.
+
+Every command that writes results follows three rules, and this module holds them once:
+
+1. **Check before the work.** `check_output_dir` and `check_output_file` reject, with an
+   `InputError` naming the option, an output that could not be written anyway (an existing file
+   where a folder goes, a folder where a file goes, a missing or read-only parent) or that must not
+   be replaced (a folder the toolkit did not write, the working directory or one of its parents),
+   so that a long solve is never wasted on a bad path and nothing of the user's is deleted.
+2. **Replace only what the toolkit wrote.** A result folder holds the marker file `MARKER`;
+   `replace_dir` replaces an existing folder only when it holds the marker (or is empty).
+3. **Atomic.** `replace_dir` builds the new folder as a hidden sibling and renames it into place
+   at the end; `write_text` and `write_files` write each file to a temporary sibling and rename it.
+   A failure or a Ctrl-C before the end leaves the earlier result as it was and removes the
+   temporary files (also those of a run that was killed, once its process is gone).
+
+Typical use, in a command::
+
+    out = check_output_dir(args.out, "--out")           # before solving
+    json_path = check_output_file(args.json, "--json")  # None, "-" or a Path
+    ...                                                 # the long work
+    with replace_dir(out) as folder:                    # a temporary sibling
+        result.save_files(folder)                       # write freely into it
+    # here ``out`` holds the new files and the marker; on an exception the old ``out`` is kept
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError
+
+MARKER = ".bimanual-result"
+"""Name of the marker file in every folder the toolkit writes."""
+
+_PARTIAL = ".partial-"
+_OLD = ".old-"
+
+
+def _describe(option: str) -> str:
+    return f"{option} " if option else ""
+
+
+# what the toolkit writes into a result folder (for folders written before the marker existed)
+_KNOWN_NAMES = {
+    "solution.csv",
+    "summary.json",
+    "system.json",
+    "distribution.csv",
+    "dist_summary.json",
+    "compare.json",
+    "global",
+    "local",
+    MARKER,
+}
+_KNOWN_SUFFIXES = (".urdf", ".png")
+
+
+def is_toolkit_dir(path: str | Path) -> bool:
+    """Whether ``path`` is a folder written by the toolkit.
+
+    It is when it holds the `MARKER` file; a folder written before the marker existed counts
+    when it holds a ``system.json`` and nothing but the files the toolkit writes.
+    """
+    path = Path(path)
+    if (path / MARKER).is_file():
+        return True
+    if not (path / "system.json").is_file():
+        return False
+    return all(
+        entry.name in _KNOWN_NAMES or entry.name.endswith(_KNOWN_SUFFIXES)
+        for entry in path.iterdir()
+    )
+
+
+def _contains_working_directory(path: Path) -> bool:
+    try:
+        here = Path.cwd().resolve()
+    except OSError:  # the working directory is gone
+        return False
+    target = path.resolve()
+    return here == target or target in here.parents
+
+
+def _check_parent(path: Path, option: str) -> None:
+    parent = path.resolve().parent if path.name else path.resolve()
+    if not parent.exists():
+        # folders are created on the way (like mkdir -p) as long as the nearest existing one is
+        # writable and no file stands in the way
+        ancestor = parent
+        while not ancestor.exists():
+            ancestor = ancestor.parent
+        if not ancestor.is_dir():
+            raise InputError(f"{_describe(option)}{path}: {ancestor} is a file, not a folder")
+        parent = ancestor
+    elif not parent.is_dir():
+        raise InputError(f"{_describe(option)}{path}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"{_describe(option)}{path}: folder {parent} is not writable")
+
+
+def check_output_dir(path: str | Path, option: str = "--out", replace: bool = True) -> Path:
+    """Check that a result folder can be written at ``path``; returns it as a `Path`.
+
+    Args:
+        path: the folder.
+        option: the name of the option or argument, for the messages.
+        replace: the whole folder will be replaced (`replace_dir`); else files are only added to
+            it (`write_files`), which any existing folder the toolkit wrote allows.
+
+    Raises:
+        InputError: ``path`` is a file; it is the working directory or holds it; it is a
+            non-empty folder without the `MARKER` (not written by the toolkit); it or its parent
+            is not writable.
+    """
+    path = Path(path)
+    if str(path) in ("", "-"):
+        raise InputError(f"{_describe(option)}needs a folder name, got {str(path)!r}")
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{_describe(option)}{path} is an existing file, not a folder")
+    if path.is_dir():
+        if replace and _contains_working_directory(path):
+            raise InputError(
+                f"{_describe(option)}{path} is the working directory or holds it; "
+                "give a new folder for the results"
+            )
+        if any(path.iterdir()) and not is_toolkit_dir(path):
+            raise InputError(
+                f"{_describe(option)}{path} exists and was not written by bimanual (no {MARKER} "
+                "file in it); give a new or empty folder, or remove it yourself"
+            )
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise InputError(f"{_describe(option)}folder {path} is not writable")
+    _check_parent(path, option)
+    return path
+
+
+def check_output_file(path: str | Path | None, option: str = "--json") -> Path | str | None:
+    """Check that a file can be written at ``path`` (``"-"`` is standard output, kept as is).
+
+    Raises:
+        InputError: ``path`` is a folder, its folder does not exist or is not writable, or the
+            file exists and is read-only.
+    """
+    if path is None or str(path) == "-":
+        return path
+    path = Path(path)
+    if str(path) == "":
+        raise InputError(f"{_describe(option)}needs a file name")
+    if path.is_dir():
+        raise InputError(f"{_describe(option)}{path} is a folder, not a file")
+    parent = path.resolve().parent
+    if not parent.is_dir():
+        raise InputError(f"{_describe(option)}{path}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"{_describe(option)}{path}: folder {parent} is not writable")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise InputError(f"{_describe(option)}{path} exists and is read-only")
+    return path
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # pragma: no cover (someone else's process)
+        return True
+    return True
+
+
+def remove_stale_partials(path: str | Path) -> None:
+    """Remove temporary siblings of ``path`` left by a run that was killed (its process is gone)."""
+    path = Path(path)
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        return
+    for prefix in (f".{path.name}{_PARTIAL}", f".{path.name}{_OLD}"):
+        for entry in parent.glob(f"{prefix}*"):
+            pid_text = entry.name[len(prefix) :].split(".", 1)[0]
+            if pid_text.isdigit() and not _pid_alive(int(pid_text)):
+                _remove(entry)
+
+
+def _remove(entry: Path) -> None:
+    if entry.is_dir() and not entry.is_symlink():
+        shutil.rmtree(entry, ignore_errors=True)
+    else:
+        with contextlib.suppress(FileNotFoundError):
+            entry.unlink()
+
+
+@contextlib.contextmanager
+def replace_dir(path: str | Path, option: str = "--out") -> Iterator[Path]:
+    """A temporary sibling folder that replaces ``path`` when the block ends without error.
+
+    The folder gets the `MARKER`. An existing ``path`` is replaced only if the toolkit wrote it
+    (checked again here, by `check_output_dir`). On any exception, Ctrl-C included, the temporary
+    folder is removed and ``path`` keeps its earlier content.
+    """
+    path = check_output_dir(path, option)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_partials(path)
+    partial = Path(
+        tempfile.mkdtemp(prefix=f".{path.name}{_PARTIAL}{os.getpid()}.", dir=path.parent)
+    )
+    try:
+        yield partial
+        (partial / MARKER).write_text("written by bimanual; the folder may be replaced by it\n")
+        os.chmod(partial, 0o777 & ~_umask())
+        if path.exists():
+            old = path.with_name(f".{path.name}{_OLD}{os.getpid()}")
+            _remove(old)
+            path.rename(old)
+            try:
+                partial.rename(path)
+            except BaseException:
+                old.rename(path)  # put the earlier result back
+                raise
+            _remove(old)
+        else:
+            partial.rename(path)
+    finally:
+        if partial.exists():
+            _remove(partial)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def write_files(folder: str | Path, files: Mapping[str, str | bytes]) -> None:
+    """Write several files into ``folder`` all or none: every temporary file first, then renames.
+
+    The folder is created if needed and gets the `MARKER` (the toolkit wrote into it).
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written: list[tuple[Path, Path]] = []
+    try:
+        for name, content in files.items():
+            target = folder / name
+            written.append((_temporary_copy(target, content), target))
+        for temporary, target in written:
+            os.replace(temporary, target)
+        if not (folder / MARKER).exists():
+            (folder / MARKER).write_text("written by bimanual; the folder may be replaced by it\n")
+    finally:
+        for temporary, _ in written:
+            if temporary.exists():
+                temporary.unlink()
+
+
+def write_text(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary sibling and a rename (atomic)."""
+    path = Path(path)
+    temporary = _temporary_copy(path, text)
+    try:
+        os.replace(temporary, path)
+    finally:
+        if temporary.exists():
+            temporary.unlink()
+
+
+def _temporary_copy(target: Path, content: str | bytes) -> Path:
+    descriptor, name = tempfile.mkstemp(
+        prefix=f".{target.name}{_PARTIAL}{os.getpid()}.", dir=target.parent
+    )
+    temporary = Path(name)
+    try:
+        with os.fdopen(descriptor, "wb") as stream:
+            stream.write(content.encode() if isinstance(content, str) else content)
+        os.chmod(temporary, 0o666 & ~_umask())
+    except BaseException:
+        temporary.unlink()
+        raise
+    return temporary
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` with NaN and infinity (invalid JSON) as ``None``, NumPy scalars and arrays as
+    Python numbers and lists, tuples as lists: the one JSON sanitiser of the toolkit."""
+    if isinstance(value, Mapping):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+def json_text(data: Any) -> str:
+    """``data`` as indented JSON text (`jsonable` first; never ``NaN``), with a final newline."""
+    return json.dumps(jsonable(data), indent=2, allow_nan=False, default=str) + "\n"
