@@ -13,10 +13,10 @@ conditions on the result. Files (contracts):
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
-import os
-import shutil
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,6 +26,7 @@ from scipy.integrate import solve_ivp
 
 from .contact import PALM_COLUMNS, ContactForces
 from .errors import InputError
+from .output import json_text, jsonable, replace_dir
 from .path_metrics import (
     max_perpendicular_deviation,
     normalized_velocity,
@@ -54,6 +55,12 @@ TOLERANCES = {
     "joint_limit_margin": -1e-8,  # min distance inside the joint limits [rad or m]
 }
 STATUSES = ("solved", "infeasible", "failed")
+REINTEGRATION_MAX_EVALUATIONS = 20_000  # a converged solution needs a few hundred
+REINTEGRATION_MAX_SECONDS = 20.0
+
+
+class _ReintegrationStopped(Exception):
+    """The bounded re-integration of `Solution.dynamics_residual` ran out of its budget."""
 
 
 @dataclass
@@ -132,23 +139,49 @@ class Solution:
         """Max defect ``|x(t_k+1) - x_k+1|`` when each interval is re-integrated by DOP853.
 
         All intervals are integrated at once from their node states, with ``rtol = 1e-11``.
+        The re-integration is bounded (`REINTEGRATION_MAX_EVALUATIONS` evaluations of the
+        dynamics, `REINTEGRATION_MAX_SECONDS`): a diverged iterate ends it early, and the
+        residual is then infinite (see `reintegration_detail`).
         """
+        return self._reintegrate()[0]
+
+    def _reintegrate(self) -> tuple[float, str]:
+        """The dynamics residual and, when it could not be computed, why."""
         n = self.nodes
         h = self.t[1] - self.t[0]
         states = np.hstack([self.p, self.pd, self.tau])
-        motion = self.system.functions.motion.map(n)
         controls = self.taudot[:n]
+        if not (np.all(np.isfinite(states)) and np.all(np.isfinite(controls))):
+            return math.inf, "the states or controls are not finite"
+        motion = self.system.functions.motion.map(n)
+        started, evaluations = time.perf_counter(), [0]
 
         def rate(_t: float, flat: np.ndarray) -> np.ndarray:
+            evaluations[0] += 1
+            if (
+                evaluations[0] > REINTEGRATION_MAX_EVALUATIONS
+                or time.perf_counter() - started > REINTEGRATION_MAX_SECONDS
+            ):
+                raise _ReintegrationStopped
             x = flat.reshape(n, 12)
             pdd = np.array(motion(x[:, :3].T, x[:, 3:6].T, x[:, 6:].T)[0]).T
+            if not np.all(np.isfinite(pdd)):
+                raise _ReintegrationStopped
             return np.hstack([x[:, 3:6], pdd, controls]).ravel()
 
-        result = solve_ivp(
-            rate, (0.0, h), states[:-1].ravel(), method="DOP853", rtol=1e-11, atol=1e-12
-        )
+        try:
+            result = solve_ivp(
+                rate, (0.0, h), states[:-1].ravel(), method="DOP853", rtol=1e-11, atol=1e-12
+            )
+        except _ReintegrationStopped:
+            return math.inf, (
+                f"re-integration stopped after {evaluations[0]} evaluations, "
+                f"{time.perf_counter() - started:.1f} s (the trajectory diverges)"
+            )
+        if not result.success:
+            return math.inf, f"re-integration failed: {result.message}"
         end = result.y[:, -1].reshape(n, 12)
-        return float(np.abs(end - states[1:]).max())
+        return float(np.abs(end - states[1:]).max()), ""
 
     def boundary_error(self) -> float:
         """Largest error of the boundary conditions (pose, rest, acceleration, internal forces)."""
@@ -171,8 +204,9 @@ class Solution:
     def check(self, fn_min: float = 0.0, cop_limit: bool = True) -> dict[str, Check]:
         """Evaluate every check of `TOLERANCES`; returns them by name."""
         f = self.forces
+        residual, detail = self._reintegrate()
         values = {
-            "dynamics_residual": self.dynamics_residual(),
+            "dynamics_residual": residual,
             "boundary_error": self.boundary_error(),
             "friction_margin": f.min_friction_margin,
             "normal_force": f.min_normal_force - fn_min,
@@ -184,7 +218,9 @@ class Solution:
             tolerance = TOLERANCES[name]
             upper_bound = name in ("dynamics_residual", "boundary_error")
             passed = bool(value <= tolerance) if upper_bound else bool(value >= tolerance)
-            checks[name] = Check(name, float(value), tolerance, passed)
+            checks[name] = Check(
+                name, float(value), tolerance, passed, detail if name == "dynamics_residual" else ""
+            )
         self.checks = checks
         return checks
 
@@ -275,26 +311,24 @@ class Solution:
     def save(self, out_dir: str | Path, figures: bool = True) -> Path:
         """Write ``solution.csv``, ``summary.json``, ``system.json`` with URDFs, and figures.
 
-        The files are written into a temporary folder that replaces ``out_dir`` at the end, so a
-        run that stops half-way leaves no half-written result.
+        The files are written into a temporary sibling folder that replaces ``out_dir`` at the end
+        (`bimanual.output.replace_dir`): a run that stops half-way leaves the earlier result as it
+        was, and an existing ``out_dir`` is replaced only if the toolkit wrote it.
         """
-        out_dir = Path(out_dir)
-        partial = out_dir.with_name(f".{out_dir.name}.partial-{os.getpid()}")
-        shutil.rmtree(partial, ignore_errors=True)
-        partial.mkdir(parents=True)
-        write_csv(partial / "solution.csv", CSV_COLUMNS, self.table())
-        self.system.save(partial)
+        with replace_dir(out_dir) as folder:
+            self.write_into(folder, figures)
+        return Path(out_dir)
+
+    def write_into(self, folder: str | Path, figures: bool = True) -> None:
+        """Write the result files into an existing ``folder`` (no checks, not atomic)."""
+        folder = Path(folder)
+        write_csv(folder / "solution.csv", CSV_COLUMNS, self.table())
+        self.system.save(folder)
         if figures:
             from .plots import save_solution_figures
 
-            save_solution_figures(self, partial)
-        (partial / "summary.json").write_text(
-            json.dumps(_jsonable(self.summary()), indent=2) + "\n"
-        )
-        if out_dir.exists():
-            shutil.rmtree(out_dir)
-        partial.rename(out_dir)
-        return out_dir
+            save_solution_figures(self, folder)
+        (folder / "summary.json").write_text(json_text(self.summary()))
 
     def plot(self, out_dir: str | Path | None = None):
         """Draw the paper-style figures; save them as PNG into ``out_dir`` when given."""
@@ -313,9 +347,14 @@ class Solution:
                 )
         system = BimanualSystem.from_json(result_dir / "system.json")
         columns = read_csv(result_dir / "solution.csv", CSV_COLUMNS)
+        if len(columns["t"]) < 2:
+            raise InputError(
+                f"{result_dir / 'solution.csv'}: {len(columns['t'])} rows; a solution has "
+                "at least two nodes"
+            )
         summary = {}
         if (result_dir / "summary.json").is_file():
-            summary = json.loads((result_dir / "summary.json").read_text())
+            summary = _read_summary(result_dir / "summary.json")
         t = columns["t"]
         task_info = summary.get("task", {})
         stack = lambda names: np.column_stack([columns[n] for n in names])  # noqa: E731
@@ -350,46 +389,54 @@ class Solution:
         )
 
 
+def _read_summary(path: Path) -> dict[str, Any]:
+    """A ``summary.json`` as a dict; malformed JSON or another type is an `InputError`."""
+    try:
+        summary = json.loads(path.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise InputError(f"{path}: malformed JSON ({error})") from None
+    if not isinstance(summary, dict) or not isinstance(summary.get("task", {}), dict):
+        raise InputError(f"{path}: not a summary of bimanual solve (expected a JSON object)")
+    return summary
+
+
 def _get(checks: dict[str, Check], name: str) -> float | None:
     return checks[name].value if name in checks else None
 
 
-def _jsonable(value: Any) -> Any:
-    """Replace NaN and infinity (invalid JSON) by ``None``, NumPy scalars by floats."""
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (np.floating, float)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
+_jsonable = jsonable  # the one JSON sanitiser lives in bimanual.output
+
+
+def csv_text(columns: list[str] | tuple[str, ...], rows: np.ndarray, extra=None) -> str:
+    """A numeric table with a header line as CSV text (full double precision)."""
+    stream = io.StringIO(newline="")
+    writer = csv.writer(stream)
+    writer.writerow(list(columns) + list((extra or {}).keys()))
+    extra_values = list(zip(*(extra or {}).values())) if extra else None
+    for i, row in enumerate(np.asarray(rows)):
+        values = [repr(float(v)) for v in row]
+        writer.writerow(values + (list(extra_values[i]) if extra_values else []))
+    return stream.getvalue()
 
 
 def write_csv(
     path: Path, columns: list[str] | tuple[str, ...], rows: np.ndarray, extra=None
 ) -> None:
     """Write a numeric table with a header line (full double precision)."""
-    with path.open("w", newline="") as stream:
-        writer = csv.writer(stream)
-        writer.writerow(list(columns) + list((extra or {}).keys()))
-        extra_values = list(zip(*(extra or {}).values())) if extra else None
-        for i, row in enumerate(np.asarray(rows)):
-            values = [repr(float(v)) for v in row]
-            writer.writerow(values + (list(extra_values[i]) if extra_values else []))
+    Path(path).write_text(csv_text(columns, rows, extra), newline="")
 
 
 def read_csv(path: Path, required: list[str] | tuple[str, ...]) -> dict[str, np.ndarray]:
     """Read a numeric CSV with a header into columns; a missing column names the file."""
-    with path.open(newline="") as stream:
-        reader = csv.reader(stream)
-        header = next(reader, None)
-        if header is None:
-            raise InputError(f"{path}: empty file")
-        rows = list(reader)
+    try:
+        with path.open(newline="", encoding="utf-8") as stream:
+            reader = csv.reader(stream)
+            header = next(reader, None)
+            if header is None:
+                raise InputError(f"{path}: empty file")
+            rows = list(reader)
+    except (UnicodeDecodeError, csv.Error) as error:
+        raise InputError(f"{path}: not a CSV text file ({error})") from None
     missing = [c for c in required if c not in header]
     if missing:
         raise InputError(f"{path}: missing column(s) {', '.join(missing)}")

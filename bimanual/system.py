@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
+import numbers
 import tempfile
 from dataclasses import dataclass
 from functools import cached_property
@@ -42,6 +42,12 @@ from .resources import model_path
 SIDES = ("left", "right")
 CONTACT_OFFSETS = {"left": -1.0, "right": 1.0}  # contact centre at P + sign (w/2) e_x(phi)
 PALM_YAW_IN_OBJECT = {"left": 0.0, "right": math.pi}  # palm normal into the object
+MAX_MU = 10.0  # friction coefficient: rubber on rubber is about 1-2
+MAX_GRAVITY = 100.0  # m/s^2: about 10 g
+
+
+def _is_real(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
 def _finite_vector(values, size: int, name: str) -> np.ndarray:
@@ -51,6 +57,51 @@ def _finite_vector(values, size: int, name: str) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise InputError(f"{name} contains NaN or infinity: {array.tolist()}")
     return array
+
+
+class _Entries:
+    """Typed look-ups in a ``system.json`` dictionary; a missing or wrong entry names its key."""
+
+    _MISSING = object()
+
+    def __init__(self, description: Any, label: str):
+        if not isinstance(description, dict):
+            raise ModelError(f"{label}: expected a JSON object, got {type(description).__name__}")
+        self.description, self.label = description, label
+
+    def get(self, key: str, default: Any = _MISSING) -> Any:
+        value: Any = self.description
+        for part in key.split("."):
+            if not isinstance(value, dict):
+                raise ModelError(f"{self.label}: {key} is not inside a JSON object")
+            if part not in value:
+                if default is self._MISSING:
+                    raise ModelError(f"{self.label}: missing key {part!r} ({key})")
+                return default
+            value = value[part]
+        return value
+
+    def number(self, key: str, default: Any = _MISSING) -> float:
+        value = self.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ModelError(f"{self.label}: {key} must be a number, got {value!r}")
+        return float(value)
+
+    def numbers(self, key: str, size: int, default: Any = _MISSING) -> list[float]:
+        value = self.get(key, default)
+        if (
+            not isinstance(value, (list, tuple))
+            or len(value) != size
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)
+        ):
+            raise ModelError(f"{self.label}: {key} must be a list of {size} numbers, got {value!r}")
+        return [float(v) for v in value]
+
+    def text(self, key: str, default: Any = _MISSING) -> str:
+        value = self.get(key, default)
+        if not isinstance(value, str) or not value:
+            raise ModelError(f"{self.label}: {key} must be a non-empty string, got {value!r}")
+        return value
 
 
 @dataclass(frozen=True)
@@ -85,12 +136,20 @@ class BimanualSystem:
         weight_share: float = 0.5,
         subject: Subject | None = None,
     ):
-        if not (isinstance(mu, (int, float)) and math.isfinite(mu) and mu >= 0):
-            raise InputError(f"mu must be a finite number >= 0, got {mu!r}")
-        if not (math.isfinite(gravity) and gravity >= 0):
-            raise InputError(f"gravity must be a finite number >= 0, got {gravity!r}")
+        for name, value in (("mu", mu), ("gravity", gravity), ("weight_share", weight_share)):
+            if not (_is_real(value) and math.isfinite(value)):
+                raise InputError(f"{name} must be a finite number, got {value!r}")
+        if not 0 <= mu <= MAX_MU:
+            raise InputError(f"mu must be in [0, {MAX_MU:g}], got {mu!r}")
+        if not 0 <= gravity <= MAX_GRAVITY:
+            raise InputError(f"gravity must be in [0, {MAX_GRAVITY:g}] m/s^2, got {gravity!r}")
         if not (0.0 <= weight_share <= 1.0):
             raise InputError(f"weight_share must lie in [0, 1], got {weight_share!r}")
+        for side, arm in (("left", left), ("right", right)):
+            if not isinstance(arm, Arm):
+                raise InputError(f"{side} must be an Arm, got {type(arm).__name__}")
+        if not isinstance(handle, Handle):
+            raise InputError(f"handle must be a Handle, got {type(handle).__name__}")
         self.arms = {"left": left, "right": right}
         self.handle = handle
         self.mu = float(mu)
@@ -140,8 +199,8 @@ class BimanualSystem:
         if not path.is_file():
             raise InputError(f"{path}: system file not found")
         try:
-            description = json.loads(path.read_text())
-        except json.JSONDecodeError as error:
+            description = json.loads(path.read_bytes().decode("utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as error:
             raise InputError(f"{path}: malformed JSON ({error})") from None
         return cls.from_description(description, path.parent, str(path))
 
@@ -149,42 +208,45 @@ class BimanualSystem:
     def from_description(
         cls, description: dict, folder: Path, label: str = "system"
     ) -> BimanualSystem:
-        """Build from the dictionary form of ``system.json``; relative paths from ``folder``."""
-        try:
-            arms = {}
-            for side in SIDES:
-                entry = description["arms"][side]
-                urdf = Path(entry["urdf"])
-                arms[side] = Arm(
-                    side,
-                    urdf if urdf.is_absolute() else folder / urdf,
-                    tuple(entry["base"]),
-                    entry.get("palm_frame", "palm"),
-                )
-            obj = description["object"]
-            handle = Handle(
-                mass=float(obj["mass"]),
-                inertia_zz=float(obj["inertia_zz"]),
-                width=float(obj["width"]),
-                palm_half_width=float(obj["palm_half_width"]),
-                sensor_left=tuple(obj.get("sensor_left", (-obj["width"] / 2, 0.0))),
-                sensor_right=tuple(obj.get("sensor_right", (obj["width"] / 2, 0.0))),
-                name=obj.get("name", "handle"),
+        """Build from the dictionary form of ``system.json``; relative paths from ``folder``.
+
+        Every entry is checked for its type and range; a wrong one is a `ModelError` naming it.
+        """
+        entries = _Entries(description, label)
+        arms = {}
+        for side in SIDES:
+            urdf = Path(entries.text(f"arms.{side}.urdf"))
+            arms[side] = Arm(
+                side,
+                urdf if urdf.is_absolute() else Path(folder) / urdf,
+                tuple(entries.numbers(f"arms.{side}.base", 3)),
+                entries.text(f"arms.{side}.palm_frame", "palm"),
             )
-        except KeyError as error:
-            raise ModelError(f"{label}: missing key {error.args[0]!r}") from None
-        except (TypeError, ValueError) as error:
-            if isinstance(error, InputError):
-                raise
-            raise ModelError(f"{label}: malformed entry ({error})") from None
-        subject = description.get("subject")
+        width = entries.number("object.width")
+        handle = Handle(
+            mass=entries.number("object.mass"),
+            inertia_zz=entries.number("object.inertia_zz"),
+            width=width,
+            palm_half_width=entries.number("object.palm_half_width"),
+            sensor_left=tuple(entries.numbers("object.sensor_left", 2, (-width / 2, 0.0))),
+            sensor_right=tuple(entries.numbers("object.sensor_right", 2, (width / 2, 0.0))),
+            name=entries.text("object.name", "handle"),
+        )
+        subject = entries.get("subject", None)
+        if subject is not None and not isinstance(subject, dict):
+            raise ModelError(f"{label}: subject must be a JSON object, got {subject!r}")
+        if subject is not None:
+            known = set(Subject.__dataclass_fields__) - {"extra"}
+            unknown = sorted(set(subject) - known)
+            if unknown:
+                raise ModelError(f"{label}: unknown subject key(s) {', '.join(unknown)}")
         return cls(
             arms["left"],
             arms["right"],
             handle,
-            mu=float(description.get("mu", 1.0)),
-            gravity=float(description.get("gravity", 9.81)),
-            weight_share=float(description.get("weight_share", 0.5)),
+            mu=entries.number("mu", 1.0),
+            gravity=entries.number("gravity", 9.81),
+            weight_share=entries.number("weight_share", 0.5),
             subject=Subject(**subject) if subject else None,
         )
 
@@ -230,20 +292,20 @@ class BimanualSystem:
             description["subject"] = self.subject.to_dict()
         return description
 
+    def files(self) -> dict[str, str]:
+        """``system.json`` and the two URDF copies it names, as ``{file name: text}``."""
+        names = {side: f"{side}_arm.urdf" for side in SIDES}
+        files = {names[side]: self.arms[side].urdf.read_text() for side in SIDES}
+        files["system.json"] = json.dumps(self.describe(names), indent=2) + "\n"
+        return files
+
     def save(self, out_dir: str | Path) -> Path:
         """Write ``out_dir/system.json`` and copies of both URDF files next to it."""
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
-        names = {}
-        for side in SIDES:
-            names[side] = f"{side}_arm.urdf"
-            source = self.arms[side].urdf.resolve()
-            target = (out_dir / names[side]).resolve()
-            if source != target:
-                shutil.copyfile(source, target)
-        path = out_dir / "system.json"
-        path.write_text(json.dumps(self.describe(names), indent=2) + "\n")
-        return path
+        for name, text in self.files().items():
+            (out_dir / name).write_text(text)
+        return out_dir / "system.json"
 
     # -- geometry --------------------------------------------------------------------------------
 
