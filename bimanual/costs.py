@@ -19,6 +19,8 @@ problem then adds ``REGULARIZATION * torque_change`` (a tiny weight, reported in
 
 from __future__ import annotations
 
+import math
+import numbers
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -28,6 +30,10 @@ import casadi as ca
 from .errors import InputError
 
 REGULARIZATION = 1e-4
+# one term of a cost string: an optional weight (a decimal number), then a name; terms joined by +
+_TERM = re.compile(
+    r"(?:(?P<weight>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\*)?(?P<name>[a-z_]+)(?:\+(?=.)|$)"
+)
 
 
 @dataclass(frozen=True)
@@ -78,20 +84,30 @@ def parse_cost(cost: str | Mapping[str, float]) -> dict[str, float]:
     """A cost as ``{term: weight}`` from ``"torque_change"``, ``"min_jerk+0.1*torque"`` or a dict."""
     if isinstance(cost, Mapping):
         items = list(cost.items())
-    else:
+    elif isinstance(cost, str):
         items = []
-        for part in str(cost).replace(" ", "").split("+"):
-            match = re.fullmatch(r"(?:([0-9.eE+-]+)\*)?([a-z_]+)", part)
+        text = cost.replace(" ", "")
+        position = 0
+        while position < len(text):
+            match = _TERM.match(text, position)
             if not match:
-                raise InputError(f"cost term {part!r} is not of the form [weight*]name")
-            items.append((match.group(2), float(match.group(1) or 1.0)))
+                rest = text[position:].split("+", 1)[0] or text[position:]
+                raise InputError(f"cost term {rest!r} is not of the form [weight*]name")
+            items.append((match.group("name"), float(match.group("weight") or 1.0)))
+            position = match.end()
+    else:
+        raise InputError(f"cost must be a string or a dict, got {type(cost).__name__}")
     weights: dict[str, float] = {}
     for name, weight in items:
         name = ALIASES.get(name, name)
         if name not in COST_RESIDUALS:
             raise InputError(f"unknown cost {name!r}; known costs: {', '.join(COST_RESIDUALS)}")
-        if not weight > 0:
-            raise InputError(f"cost weight of {name!r} must be positive, got {weight}")
+        if isinstance(weight, bool) or not isinstance(weight, numbers.Real):
+            raise InputError(f"cost weight of {name!r} must be a number, got {weight!r}")
+        if not (math.isfinite(weight) and weight > 0):
+            raise InputError(
+                f"cost weight of {name!r} must be a finite positive number, got {weight}"
+            )
         weights[name] = weights.get(name, 0.0) + float(weight)
     if not weights:
         raise InputError("the cost is empty")

@@ -28,6 +28,7 @@ import hashlib
 import json
 import logging
 import math
+import numbers
 import shutil
 import time
 from dataclasses import asdict, dataclass
@@ -44,6 +45,7 @@ from .costs import (
     with_regularization,
 )
 from .errors import InfeasibleProblemError, InputError, UnreachablePoseError
+from .interrupts import watch_sigint
 from .nlp_cache import compiled_solver, source_fingerprint
 from .solution import Solution
 from .system import BimanualSystem
@@ -55,6 +57,10 @@ NX, NU = 12, 6
 SOLVERS = ("ipopt", "fatrop")
 HESSIANS = ("gauss-newton", "exact", "limited-memory")
 MAX_STEP = 0.01  # s: longest RK4 step chosen automatically (dynamics residual ~1e-8 at 0.01 s)
+MAX_NODES = 2000  # the NLP of 2000 intervals takes about 1 GB to build
+MAX_INTEGRATION_STEPS = 20_000  # nodes x substeps: RK4 steps over the whole movement
+DURATION_RANGE_S = (0.05, 60.0)  # movement times the model is meant for
+MAX_FINT_N = 5000.0  # interaction force at the ends: far above any human grip
 
 
 @dataclass(frozen=True)
@@ -94,18 +100,32 @@ class OcpOptions:
     print_level: int = 0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.nodes, int) or self.nodes < 10:
-            raise InputError(f"nodes must be an integer >= 10, got {self.nodes!r}")
+        if not _is_integer(self.nodes) or not 10 <= self.nodes <= MAX_NODES:
+            raise InputError(
+                f"nodes must be an integer >= 10 and <= {MAX_NODES}, got {self.nodes!r}"
+            )
+        object.__setattr__(self, "nodes", int(self.nodes))
         if self.solver not in SOLVERS:
             raise InputError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
-        if self.substeps is not None and (not isinstance(self.substeps, int) or self.substeps < 1):
-            raise InputError(f"substeps must be a positive integer, got {self.substeps!r}")
+        if self.substeps is not None:
+            if not _is_integer(self.substeps) or self.substeps < 1:
+                raise InputError(f"substeps must be a positive integer, got {self.substeps!r}")
+            object.__setattr__(self, "substeps", int(self.substeps))
+            if self.nodes * self.substeps > MAX_INTEGRATION_STEPS:
+                raise InputError(
+                    f"nodes x substeps = {self.nodes * self.substeps} RK4 steps is more than "
+                    f"{MAX_INTEGRATION_STEPS}; use fewer nodes or a shorter duration"
+                )
         if not np.isfinite(self.fn_min) or self.fn_min < 0:
             raise InputError(f"fn_min must be >= 0 N, got {self.fn_min!r}")
         if self.torque_limit is not None and not self.torque_limit > 0:
             raise InputError(f"torque_limit must be positive, got {self.torque_limit!r}")
         if self.hessian not in HESSIANS:
             raise InputError(f"hessian must be one of {HESSIANS}, got {self.hessian!r}")
+
+
+def _is_integer(value: Any) -> bool:
+    return isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
 
 
 class IntervalModel:
@@ -314,14 +334,17 @@ class ShootingProblem:
         lower, upper, lbg, ubg = self.bounds(x_start, x_goal)
         params = np.r_[duration / self.options.nodes, [weights[k] for k in self.weights]]
         started = time.perf_counter()
-        result = self.solver(
-            x0=self._flatten(guess),
-            p=params,
-            lbx=lower,
-            ubx=upper,
-            lbg=lbg,
-            ubg=ubg,
-        )
+        with watch_sigint() as interrupted:
+            result = self.solver(
+                x0=self._flatten(guess),
+                p=params,
+                lbx=lower,
+                ubx=upper,
+                lbg=lbg,
+                ubg=ubg,
+            )
+        if interrupted():  # the solver caught the KeyboardInterrupt and returned
+            raise KeyboardInterrupt
         solve_time = time.perf_counter() - started
         stats = self.solver.stats()
         w = self._unflatten(np.array(result["x"]).ravel())
@@ -442,12 +465,72 @@ def _resampled_guess(previous: Solution, nodes: int) -> np.ndarray:
     return np.vstack([resample(states).T, resample(previous.taudot * scale).T])
 
 
+def _checked_options(
+    system: Any,
+    task: Any,
+    nodes: int | None,
+    solver: str | None,
+    options: OcpOptions | None,
+    option_values: dict[str, Any],
+) -> OcpOptions:
+    """The options of a solve, after checking the arguments (all before any build or solve).
+
+    ``nodes``, ``solver`` and ``option_values`` set single fields; given with ``options`` they
+    must agree with it (a conflict is an `InputError` naming both).
+    """
+    if not isinstance(system, BimanualSystem):
+        raise InputError(f"system must be a BimanualSystem, got {type(system).__name__}")
+    if not isinstance(task, Task):
+        raise InputError(
+            f"task must be a Task (e.g. Task.parse_motion('1-3')), got {type(task).__name__}"
+        )
+    if options is not None and not isinstance(options, OcpOptions):
+        raise InputError(f"options must be an OcpOptions, got {type(options).__name__}")
+    low, high = DURATION_RANGE_S
+    if not low <= task.duration <= high:
+        raise InputError(f"duration must lie in [{low:g}, {high:g}] s, got {task.duration:g} s")
+    if max(task.fint) > MAX_FINT_N:
+        raise InputError(f"fint must be <= {MAX_FINT_N:g} N, got {max(task.fint):g} N")
+    if np.allclose(task.start, task.goal, rtol=0.0, atol=1e-9):
+        raise InputError(f"start and goal are the same pose {list(task.start)}: nothing to move")
+    unknown = sorted(set(option_values) - set(OcpOptions.__dataclass_fields__))
+    if unknown:
+        raise InputError(
+            f"unknown option(s) {', '.join(unknown)}; options: "
+            f"{', '.join(OcpOptions.__dataclass_fields__)}"
+        )
+    given = dict(option_values)
+    for name, value in (("nodes", nodes), ("solver", solver)):
+        if value is not None:
+            given[name] = value
+    if options is None:
+        values = {**asdict(OcpOptions()), **given}
+    else:
+        values = asdict(options)
+        for name, value in given.items():
+            if value != values[name]:
+                raise InputError(
+                    f"{name}={value!r} conflicts with options.{name}={values[name]!r}; "
+                    "give it in one place"
+                )
+    if values["solver"] == "fatrop" and values["hessian"] == "gauss-newton":
+        values["hessian"] = "exact"  # fatrop takes no custom Hessian; it uses the exact one
+    nodes = values["nodes"]
+    if not _is_integer(nodes) or nodes < 10:
+        OcpOptions(**{**values, "substeps": None})  # raises the message on nodes
+    if values.get("substeps") is None:
+        values["substeps"] = max(1, math.ceil(task.duration / nodes / MAX_STEP - 1e-9))
+    if values.get("compile") == "auto":
+        values["compile"] = shutil.which("gcc") is not None or shutil.which("cc") is not None
+    return OcpOptions(**values)
+
+
 def solve(
     system: BimanualSystem,
     task: Task,
     cost: str | dict[str, float] = "torque_change",
-    nodes: int = 100,
-    solver: str = "ipopt",
+    nodes: int | None = None,
+    solver: str | None = None,
     warm_start: Solution | None = None,
     options: OcpOptions | None = None,
     **option_values: Any,
@@ -459,10 +542,11 @@ def solve(
         task: start, goal, duration and the internal forces at both ends.
         cost: a cost name, a weighted sum such as ``"torque_change+0.1*min_jerk"``, or a dict
             (see `bimanual.costs`); default the paper's minimum torque-change.
-        nodes: number of shooting intervals ``N``.
-        solver: ``"ipopt"`` or ``"fatrop"``.
+        nodes: number of shooting intervals ``N`` (default 100).
+        solver: ``"ipopt"`` (default) or ``"fatrop"``.
         warm_start: a previous solution to start from (resampled to ``nodes``).
-        options: all options at once; ``option_values`` override single fields.
+        options: all options at once; ``nodes``, ``solver`` and ``option_values`` set single
+            fields instead, and given together with ``options`` they must agree with it.
 
     Returns:
         A checked `Solution`; ``status`` is ``"solved"`` only when the
@@ -472,17 +556,7 @@ def solve(
         InputError: bad task or options, unreachable start or goal (before any solve).
         InfeasibleProblemError: the end grips violate friction or centre-of-pressure limits.
     """
-    base = options or OcpOptions()
-    values = {**asdict(base), "nodes": nodes if options is None else base.nodes, **option_values}
-    if options is None:
-        values["solver"] = solver
-    if values["solver"] == "fatrop" and values["hessian"] == "gauss-newton":
-        values["hessian"] = "exact"  # fatrop takes no custom Hessian; it uses the exact one
-    if values.get("substeps") is None:
-        values["substeps"] = max(1, math.ceil(task.duration / values["nodes"] / MAX_STEP - 1e-9))
-    if values.get("compile") == "auto":
-        values["compile"] = shutil.which("gcc") is not None or shutil.which("cc") is not None
-    options = OcpOptions(**values)
+    options = _checked_options(system, task, nodes, solver, options, option_values)
     weights = with_regularization(parse_cost(cost))
     x_start, x_goal = end_states(system, task)
     if warm_start is not None:
@@ -507,6 +581,12 @@ def solve(
         solver_status=raw.return_status,
         options={**asdict(options), "warm_build": warm, "cold_build_time_s": problem.build_time},
     )
+    if not np.all(np.isfinite(raw.w)):  # nothing to check on a diverged iterate
+        solution.status = "failed"
+        solution.message = (
+            f"{options.solver}: {raw.return_status}; its last iterate is not finite (not checked)"
+        )
+        return solution
     checks = solution.check(options.fn_min, options.cop_limit)
     failed = [c for c in checks.values() if not c.passed]
     if raw.success and not failed:
@@ -517,6 +597,7 @@ def solve(
     binding = _binding_constraints(problem, raw)
     detail = (
         f"; failed check {worst.name} = {worst.value:.3g} (tolerance {worst.tolerance:g})"
+        + (f" ({worst.detail})" if worst.detail else "")
         if worst
         else ""
     )

@@ -7,6 +7,7 @@ Targets 1-4 come from ``models/targets.toml`` (world frame, see DESIGN.md): 1 = 
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 from typing import Any
@@ -41,12 +42,22 @@ def target_pose(target: int | str) -> np.ndarray:
 
 
 def _pose(values, name: str) -> tuple[float, float, float]:
-    array = np.asarray(values, dtype=float).ravel()
+    try:
+        if isinstance(values, (str, bytes)):
+            raise TypeError
+        array = np.asarray(values, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be three finite numbers x, y, phi; got {values!r}") from None
     if array.size != 3 or not np.all(np.isfinite(array)):
         raise InputError(
             f"{name} must be three finite numbers x, y, phi; got {list(np.ravel(values))}"
         )
     return tuple(float(v) for v in array)
+
+
+def _is_real(value: Any) -> bool:
+    """A real number, NumPy scalars included (not a bool)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
 @dataclass(frozen=True)
@@ -74,19 +85,23 @@ class Task:
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _pose(self.start, "start"))
         object.__setattr__(self, "goal", _pose(self.goal, "goal"))
-        if not (
-            isinstance(self.duration, (int, float))
-            and math.isfinite(self.duration)
-            and self.duration > 0
-        ):
+        if not (_is_real(self.duration) and math.isfinite(self.duration) and self.duration > 0):
             raise InputError(
                 f"duration must be a positive number of seconds, got {self.duration!r}"
             )
+        object.__setattr__(self, "duration", float(self.duration))
         for key in ("fint", "shear", "twist"):
             pair = getattr(self, key)
-            if isinstance(pair, (int, float)):
+            if _is_real(pair):
                 pair = (float(pair), float(pair))
-            pair = tuple(float(v) for v in pair)
+            try:
+                if isinstance(pair, (str, bytes)) or not all(_is_real(v) for v in pair):
+                    raise TypeError
+                pair = tuple(float(v) for v in pair)
+            except TypeError:
+                raise InputError(
+                    f"{key} must be one or two finite numbers (start, end), got {pair!r}"
+                ) from None
             if len(pair) != 2 or not all(math.isfinite(v) for v in pair):
                 raise InputError(
                     f"{key} must be one or two finite numbers (start, end), got {pair!r}"

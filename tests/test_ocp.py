@@ -7,7 +7,7 @@ import pytest
 from gantry import write_gantry_system
 
 from bimanual.errors import InfeasibleProblemError, InputError, UnreachablePoseError
-from bimanual.ocp import solve
+from bimanual.ocp import OcpOptions, solve
 from bimanual.system import BimanualSystem
 from bimanual.task import Task
 
@@ -144,3 +144,62 @@ def test_a_solver_that_stops_early_is_reported_as_failed(system, tmp_path):
     sol.save(tmp_path / "run", figures=False)
     summary = (tmp_path / "run" / "summary.json").read_text()
     assert '"status": "failed"' in summary
+
+
+# -- arguments checked before any build or solve ----------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda s: solve(s, "1-3"), "task must be a Task"),
+        (lambda s: solve(s, Task.between_targets(1, 3), nodes="100"), "nodes must be an integer"),
+        (lambda s: solve(s, Task.between_targets(1, 3), nodes=0), "nodes must be an integer"),
+        (lambda s: solve("system", Task.between_targets(1, 3)), "system must be a BimanualSystem"),
+        (lambda s: solve(s, Task.between_targets(1, 3), nodez=50), "unknown option(s) nodez"),
+        (
+            lambda s: solve(s, Task.between_targets(1, 3), options=OcpOptions(nodes=50), nodes=60),
+            "nodes=60 conflicts with options.nodes=50",
+        ),
+        (
+            lambda s: solve(s, Task.between_targets(1, 3), options=OcpOptions(), solver="fatrop"),
+            "solver='fatrop' conflicts with options.solver='ipopt'",
+        ),
+        (lambda s: solve(s, Task.between_targets(1, 3, duration=1e6)), "duration must lie"),
+        (lambda s: solve(s, Task.between_targets(1, 3), cost=3), "cost must be a string"),
+        (lambda s: Task(start="0,0.45,0", goal=(0, 0.35, 0)), "start must be three"),
+        (lambda s: Task(start=(0, 0.45, 0), goal=(0, 0.35, 0), fint="10"), "fint must be"),
+    ],
+)
+def test_api_misuse_is_an_input_error(system, call, message):
+    with pytest.raises(InputError) as error:
+        call(system)
+    assert message in str(error.value)
+
+
+def test_numpy_scalars_are_numbers():
+    task = Task((0, 0.45, 0), (0, 0.35, 0), duration=np.float32(1.0), fint=np.float64(5.0))
+    assert task.duration == 1.0 and task.fint == (5.0, 5.0)
+    assert OcpOptions(nodes=np.int64(50)).nodes == 50
+
+
+def test_check_of_a_diverged_iterate_is_bounded(system):
+    """Huge alternating torque rates: the re-integration gives up within its budget."""
+    import time
+
+    from bimanual.ocp import initial_guess
+    from bimanual.solution import REINTEGRATION_MAX_SECONDS, Solution
+
+    task = Task.between_targets(1, 3)
+    guess = initial_guess(system, task, 20)
+    states, controls = guess[:12].T.copy(), guess[12:, :-1].T.copy()
+    controls[:] = 1e6 * np.sign(np.random.default_rng(0).standard_normal(controls.shape))
+    states[:, 6:] += 200.0
+    solution = Solution.from_nodes(system, task, states, controls, cost={})
+    started = time.perf_counter()
+    check = solution.check()["dynamics_residual"]
+    assert time.perf_counter() - started < REINTEGRATION_MAX_SECONDS + 2
+    assert not check.passed and check.value == np.inf and "stopped" in check.detail
+    states[3, 0] = np.nan  # a non-finite iterate is not integrated at all
+    nan_solution = Solution.from_nodes(system, task, states, controls, cost={})
+    assert "not finite" in nan_solution.check()["dynamics_residual"].detail

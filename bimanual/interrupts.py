@@ -1,0 +1,41 @@
+"""Ctrl-C during a compiled solver: seen, and passed on as `KeyboardInterrupt`.
+
+CasADi checks for Ctrl-C between IPOPT iterations; the `KeyboardInterrupt` raised there is caught
+inside the solver, which then returns normally with the status ``NonIpopt_Exception_Thrown``, so the
+caller would take an interrupted run for a failed one (and the command line would write it over an
+earlier good result). `watch_sigint` records that the signal came, so that the caller can raise
+`KeyboardInterrupt` again once the solver has returned.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+from collections.abc import Callable, Iterator
+
+
+@contextlib.contextmanager
+def watch_sigint() -> Iterator[Callable[[], bool]]:
+    """Within the block, Ctrl-C is recorded (and raised as usual); yields ``interrupted()``.
+
+    Outside the main thread (where no signal handler can be set) nothing is recorded.
+    """
+    received = []
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: False
+        return
+    previous = signal.getsignal(signal.SIGINT)
+
+    def handler(signum, frame):
+        received.append(signum)
+        if callable(previous):
+            previous(signum, frame)
+        else:
+            raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, handler)
+    try:
+        yield lambda: bool(received)
+    finally:
+        signal.signal(signal.SIGINT, previous)
