@@ -20,6 +20,14 @@ from .errors import InputError
 from .resources import model_path, read_toml
 
 SEGMENTS = ("upper_arm", "forearm", "hand")
+# (key, (low, high), what the value must be): ranges that hold for every adult
+PLAUSIBLE_RANGES = (
+    ("height_m", (0.5, 2.5), "a human stature in m"),
+    ("mass_kg", (10.0, 400.0), "a human body mass in kg"),
+    # the distance between the shoulder joint centres is about 0.2 of stature (biacromial
+    # breadth is about 0.23)
+    ("shoulder_distance_fraction", (0.05, 0.4), "a fraction of stature a shoulder width can be"),
+)
 
 
 @dataclass(frozen=True)
@@ -76,10 +84,13 @@ class Subject:
                 raise InputError(
                     f"subject {self.name!r}: {key} must be a positive number, got {value!r}"
                 )
-        if not (0.5 <= self.height_m <= 2.5):
-            raise InputError(
-                f"subject {self.name!r}: height_m={self.height_m} is not a human stature"
-            )
+        for key, (low, high), what in PLAUSIBLE_RANGES:
+            value = getattr(self, key)
+            if not low <= value <= high:
+                raise InputError(
+                    f"subject {self.name!r}: {key}={value!r} is not {what} "
+                    f"(expected {low:g} to {high:g})"
+                )
         if self.sex not in ("male", "female"):
             raise InputError(
                 f"subject {self.name!r}: sex must be 'male' or 'female', got {self.sex!r}"

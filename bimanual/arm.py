@@ -20,6 +20,7 @@ from __future__ import annotations
 import functools
 import math
 from pathlib import Path
+from xml.etree import ElementTree
 
 import casadi as ca
 import numpy as np
@@ -32,15 +33,87 @@ PLANARITY_TOLERANCE = 1e-9
 
 
 def load_urdf_model(urdf: str | Path, label: str) -> pin.Model:
-    """A Pinocchio model from a URDF file; a missing or malformed file names ``label``."""
+    """A Pinocchio model from a URDF file; a missing, malformed or unphysical file names ``label``.
+
+    The file is read as XML first (`check_urdf_inertials`), so that a file that is not a URDF
+    gets one clear message instead of urdfdom's own lines on standard error.
+    """
     urdf = Path(urdf)
     if not urdf.is_file():
         raise ModelError(f"{label}: URDF file {urdf} not found")
+    check_urdf_inertials(urdf, label)
     try:
         return pin.buildModelFromUrdf(str(urdf))
-    except Exception as error:  # Pinocchio raises ValueError/RuntimeError on bad XML
+    except (ValueError, RuntimeError) as error:  # what Pinocchio raises on a bad URDF
         first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise ModelError(f"{label}: cannot read URDF {urdf}: {first}") from None
+
+
+def _attribute(element, name: str, where: str, default: float | None = None) -> float:
+    text = element.get(name) if element is not None else None
+    if text is None:
+        if default is None:
+            raise ModelError(f"{where}: missing {name!r}")
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        raise ModelError(f"{where}: {name}={text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise ModelError(f"{where}: {name}={text!r} is not a finite number")
+    return value
+
+
+def check_urdf_inertials(urdf: Path, label: str) -> None:
+    """Raise `ModelError` for a file that is not URDF XML, or a link that cannot exist physically.
+
+    Each link with an ``<inertial>``: a finite mass ``m >= 0``; for ``m > 0`` a finite, positive
+    definite rotational inertia whose principal moments obey the triangle inequality
+    (``I_1 <= I_2 + I_3``, as for every real body); ``m = 0`` only with zero inertia (a massless
+    link, as one without ``<inertial>``).
+    """
+    try:
+        root = ElementTree.parse(urdf).getroot()
+    except (ElementTree.ParseError, UnicodeDecodeError, ValueError) as error:
+        raise ModelError(f"{label}: cannot read URDF {urdf}: not XML ({error})") from None
+    if root.tag != "robot":
+        raise ModelError(
+            f"{label}: cannot read URDF {urdf}: root element <{root.tag}>, not <robot>"
+        )
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        where = f"{label}: link {link.get('name')!r} of {urdf.name}"
+        mass = _attribute(inertial.find("mass"), "value", f"{where}, mass", 0.0)
+        element = inertial.find("inertia")
+        keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+        values = {k: _attribute(element, k, f"{where}, inertia", 0.0) for k in keys}
+        inertia = np.array(
+            [
+                [values["ixx"], values["ixy"], values["ixz"]],
+                [values["ixy"], values["iyy"], values["iyz"]],
+                [values["ixz"], values["iyz"], values["izz"]],
+            ]
+        )
+        if mass < 0:
+            raise ModelError(f"{where}: mass {mass:g} kg is negative")
+        if mass == 0:
+            if np.any(inertia != 0):
+                raise ModelError(f"{where}: mass 0 kg with a non-zero inertia")
+            continue
+        moments = np.linalg.eigvalsh(inertia)
+        if moments[0] <= 0:
+            raise ModelError(
+                f"{where}: inertia is not positive definite (principal moments "
+                f"{', '.join(f'{v:.3g}' for v in moments)} kg m^2)"
+            )
+        if moments[2] > moments[0] + moments[1] + 1e-9 * moments[2]:
+            raise ModelError(
+                f"{where}: inertia violates the triangle inequality (principal moments "
+                f"{', '.join(f'{v:.3g}' for v in moments)} kg m^2: the largest exceeds the sum "
+                "of the others, which no real body does)"
+            )
 
 
 def place_model(model: pin.Model, base: tuple[float, float, float]) -> pin.Model:
