@@ -5,27 +5,52 @@ per-instant force distribution (`distribute`) or experiment analysis
 (`bimanual.experiment`) -> solutions -> files and figures.
 """
 
-from . import experiment
-from .anthropometry import Subject
-from .arm import Arm
-from .compare import Comparison, compare
-from .contact import ContactForces
-from .distribution import Distribution, Trajectory, distribute
-from .errors import (
-    BimanualError,
-    FrameNotFound,
-    InfeasibleProblemError,
-    InputError,
-    ModelError,
-    ProblemError,
-    SolverError,
-    UnreachablePoseError,
-)
-from .handle import Handle
-from .ocp import OcpOptions, solve
-from .solution import Solution
-from .system import BimanualSystem
-from .task import Task
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+# public name -> module that defines it; imported on first use (PEP 562), so that
+# ``import bimanual`` and the command line's input checks do not load Pinocchio, CasADi and SciPy
+_EXPORTS = {
+    "Subject": "anthropometry",
+    "Arm": "arm",
+    "Comparison": "compare",
+    "compare": "compare",
+    "ContactForces": "contact",
+    "Distribution": "distribution",
+    "Trajectory": "distribution",
+    "distribute": "distribution",
+    "BimanualError": "errors",
+    "FrameNotFound": "errors",
+    "InfeasibleProblemError": "errors",
+    "InputError": "errors",
+    "ModelError": "errors",
+    "ProblemError": "errors",
+    "SolverError": "errors",
+    "UnreachablePoseError": "errors",
+    "Handle": "handle",
+    "OcpOptions": "ocp",
+    "solve": "ocp",
+    "Solution": "solution",
+    "BimanualSystem": "system",
+    "Task": "task",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name == "experiment":
+        return importlib.import_module(".experiment", __name__)
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
+
 
 __version__ = "0.1.0"
 

@@ -1,16 +1,18 @@
 """The ``bimanual`` command line.
 
 Exit status: 0 on success, 2 for bad input (one line naming the input), 3 when the problem is
-infeasible or a solver fails (one line naming the solver status and the binding constraint).
+infeasible or a solver fails (one line naming the solver status and the binding constraint),
+130 when interrupted (Ctrl-C). Output paths are checked before any work starts, and results are
+written atomically (`bimanual.output`): a failure or a Ctrl-C leaves earlier results as they were.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import math
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -18,8 +20,17 @@ from typing import Any
 
 from . import __version__
 from .errors import InputError, ProblemError
+from .output import (
+    check_output_dir,
+    check_output_file,
+    json_text,
+    jsonable,
+    replace_dir,
+    write_files,
+    write_text,
+)
 
-EXIT_OK, EXIT_INPUT, EXIT_PROBLEM = 0, 2, 3
+EXIT_OK, EXIT_INPUT, EXIT_PROBLEM, EXIT_INTERRUPTED = 0, 2, 3, 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -147,14 +158,24 @@ def _ocp_values(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
-def _write_json(path: str | None, data: dict[str, Any]) -> None:
+def _write_json(path: str | Path | None, data: dict[str, Any]) -> None:
+    """The summary as JSON to ``path`` (``-``: standard output), NaN written as null."""
     if not path:
         return
-    text = json.dumps(data, indent=2, default=str) + "\n"
-    if path == "-":
+    text = json_text(data)
+    if str(path) == "-":
         sys.stdout.write(text)
+        sys.stdout.flush()
     else:
-        Path(path).write_text(text)
+        write_text(path, text)
+
+
+def _report(args: argparse.Namespace, text: str) -> None:
+    """Human-readable output: standard output, or standard error when ``--json -`` owns stdout."""
+    if getattr(args, "json", None) == "-":
+        _say(text)
+    else:
+        print(text)
 
 
 # -- sub-commands ------------------------------------------------------------------------------
@@ -164,11 +185,14 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     """Print the system; with --out write system.json and the URDF copies."""
     from .inspection import describe_system
 
+    if args.out:
+        check_output_dir(args.out)
     system = _system_from_args(args)
     print(describe_system(system))
     if args.out:
-        path = system.save(args.out)
-        print(f"\nwrote {path} and the URDF files next to it")
+        with replace_dir(args.out) as folder:
+            system.save(folder)
+        print(f"\nwrote {Path(args.out) / 'system.json'} and the URDF files next to it")
     return EXIT_OK
 
 
@@ -177,13 +201,18 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     from .anthropometry import Subject
     from .urdf_writer import write_arm_urdfs
 
+    check_output_dir(args.out, replace=False)
     if args.subject:
         subject = Subject.from_toml(args.subject)
     else:
         if args.height is None or args.mass is None:
             raise InputError("give --height and --mass, or --subject FILE")
         subject = Subject(height_m=args.height, mass_kg=args.mass, sex=args.sex, name=args.name)
-    paths = write_arm_urdfs(subject, args.out)
+    with tempfile.TemporaryDirectory(prefix="bimanual-urdf-") as build:
+        built = write_arm_urdfs(subject, build)
+        files = {path.name: path.read_text() for path in built.values()}
+    write_files(args.out, files)  # both or neither, never over a folder of someone else's
+    paths = {side: Path(args.out) / path.name for side, path in built.items()}
     for side, path in paths.items():
         print(f"{side}: {path}")
     return EXIT_OK
@@ -204,17 +233,18 @@ def _progress_solve(system, task, args: argparse.Namespace, **extra):
 
 
 def _summary_table(summary: dict[str, Any]) -> str:
+    deviation = summary["path_deviation_max_m"]
     rows = [
         ("status", summary["status"]),
-        ("objective", f"{summary['objective']:.6g}"),
+        ("objective", _number(summary["objective"], ".6g")),
         ("iterations", summary["iterations"]),
         ("solve time", f"{summary['solve_time_s']:.3f} s"),
-        ("dynamics residual", f"{summary['max_dynamics_residual']:.2e}"),
-        ("boundary error", f"{summary['max_boundary_error']:.2e}"),
-        ("min friction margin", f"{summary['min_friction_margin_N']:.3f} N"),
-        ("peak speed", f"{summary['peak_speed_mps']:.3f} m/s"),
-        ("normalised peak velocity", f"{summary['normalized_peak_velocity']:.3f}"),
-        ("path deviation", f"{1000 * summary['path_deviation_max_m']:.2f} mm"),
+        ("dynamics residual", _number(summary["max_dynamics_residual"], ".2e")),
+        ("boundary error", _number(summary["max_boundary_error"], ".2e")),
+        ("min friction margin", f"{_number(summary['min_friction_margin_N'], '.3f')} N"),
+        ("peak speed", f"{_number(summary['peak_speed_mps'], '.3f')} m/s"),
+        ("normalised peak velocity", _number(summary["normalized_peak_velocity"], ".3f")),
+        ("path deviation", f"{_number(None if deviation is None else 1000 * deviation, '.2f')} mm"),
         (
             "radius of curvature",
             "straight"
@@ -223,7 +253,8 @@ def _summary_table(summary: dict[str, Any]) -> str:
         ),
         (
             "fint start/min/max/end",
-            "{start:.2f} / {min:.2f} / {max:.2f} / {end:.2f} N".format(**summary["fint_N"]),
+            " / ".join(_number(summary["fint_N"][k], ".2f") for k in ("start", "min", "max", "end"))
+            + " N",
         ),
     ]
     width = max(len(k) for k, _ in rows)
@@ -232,15 +263,16 @@ def _summary_table(summary: dict[str, Any]) -> str:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     """Predict a movement with the optimal control model and write its files."""
-    system = _system_from_args(args)
     task = _task_from_args(args)
+    out = check_output_dir(args.out or Path("results") / task.name)
+    json_path = check_output_file(args.json)
+    system = _system_from_args(args)
     solution = _progress_solve(system, task, args)
-    out = Path(args.out or Path("results") / task.name)
     solution.save(out)
-    summary = solution.summary()
-    print(_summary_table(summary))
-    print(f"files in {out}/")
-    _write_json(args.json, summary)
+    summary = jsonable(solution.summary())
+    _report(args, _summary_table(summary))
+    _report(args, f"files in {out}/")
+    _write_json(json_path, summary)
     if solution.status != "solved":
         _say(f"bimanual: {solution.status}: {solution.message}")
         return EXIT_PROBLEM
@@ -272,7 +304,9 @@ def _distribution_values(args: argparse.Namespace) -> dict[str, Any]:
 
 def _number(value: float | None, spec: str) -> str:
     """``value`` formatted, or ``-`` where there is none (no instant solved, say)."""
-    return "-" if value is None else format(value, spec)
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return format(value, spec)
 
 
 def _report_infeasible(distribution) -> int:
@@ -304,21 +338,29 @@ def cmd_distribute(args: argparse.Namespace) -> int:
     from .solution import Solution
 
     solution = Solution.load(args.result_dir)
+    if solution.status != "solved":
+        raise InputError(
+            f"{args.result_dir}: the solve there did not succeed (status {solution.status}"
+            + (f": {solution.message}" if solution.message else "")
+            + "); distribute needs a solved trajectory"
+        )
+    out = check_output_dir(args.out or args.result_dir, replace=False)
+    json_path = check_output_file(args.json)
     distribution = distribute(
         solution.system, solution, fn_min=args.fn_min, **_distribution_values(args)
     )
-    out = Path(args.out or args.result_dir)
     distribution.save(out)
-    summary = distribution.summary()
-    print(
+    summary = jsonable(distribution.summary())
+    _report(
+        args,
         f"{summary['qps']} QPs ({summary['objective']}), {summary['infeasible']} infeasible, "
         f"{summary['qps_per_s']:.0f} QPs/s "
         f"({summary['proxsuite_iterations']['mean']:.1f} ProxSuite iterations per QP), "
         f"max equality residual {summary['max_equality_residual_N']:.1e} N, "
         f"min friction margin {_number(summary['min_friction_margin_N'], '.3f')} N; "
-        f"files in {out}/"
+        f"files in {out}/",
     )
-    _write_json(args.json, summary)
+    _write_json(json_path, summary)
     return _report_infeasible(distribution)
 
 
@@ -326,8 +368,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     """Global optimal control against local QPs on the same trajectory."""
     from .compare import compare
 
-    system = _system_from_args(args)
     task = _task_from_args(args)
+    out = check_output_dir(args.out or Path("results") / f"compare-{task.name}")
+    json_path = check_output_file(args.json)
+    system = _system_from_args(args)
     _say(f"solving {task.name} globally, then {args.objective} per instant ...")
     comparison = compare(
         system,
@@ -342,18 +386,17 @@ def cmd_compare(args: argparse.Namespace) -> int:
             "objective": args.objective,
         },
     )
-    out = Path(args.out or Path("results") / f"compare-{task.name}")
     comparison.save(out)
-    summary = comparison.summary()
+    summary = jsonable(comparison.summary())
     for key in (
         "fint_rmse_N",
         "fint_max_abs_diff_N",
         "torque_change_cost_local",
         "torque_change_cost_global",
     ):
-        print(f"{key:<28} {_number(summary[key], '.4g')}")
-    print(f"files in {out}/")
-    _write_json(args.json, summary)
+        _report(args, f"{key:<28} {_number(summary[key], '.4g')}")
+    _report(args, f"files in {out}/")
+    _write_json(json_path, summary)
     if comparison.global_solution.status != "solved":
         _say(f"bimanual: {comparison.global_solution.status}: {comparison.global_solution.message}")
         return EXIT_PROBLEM
@@ -526,6 +569,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ProblemError as error:
         _say(f"bimanual: {error}")
         return EXIT_PROBLEM
+    except KeyboardInterrupt:
+        _say("bimanual: interrupted; earlier results are as they were")
+        return EXIT_INTERRUPTED
     except BrokenPipeError:  # output piped into a reader that stopped (``| head``)
         sys.stderr.close()
         return EXIT_OK
