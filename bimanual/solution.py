@@ -55,8 +55,8 @@ TOLERANCES = {
     "joint_limit_margin": -1e-8,  # min distance inside the joint limits [rad or m]
 }
 STATUSES = ("solved", "infeasible", "failed")
-REINTEGRATION_MAX_EVALUATIONS = 20_000  # a converged solution needs a few hundred
-REINTEGRATION_MAX_SECONDS = 20.0
+REINTEGRATION_MAX_EVALUATIONS = 3000  # a converged solution needs fewer than 300 (0.03 s)
+REINTEGRATION_MAX_SECONDS = 10.0
 
 
 class _ReintegrationStopped(Exception):
