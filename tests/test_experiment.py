@@ -234,3 +234,10 @@ def test_analyze_and_simulate_commands(tmp_path):
     for figure in ("paths.png", "velocity.png", "forces.png"):
         assert (tmp_path / "out" / figure).stat().st_size > 1000
     assert run("analyze", str(tmp_path / "none*.csv")).returncode == 2
+
+
+def test_a_file_given_three_times_counts_once(tmp_path):
+    t, pose = arc_trial(0.5, 0.4)
+    path = write_trial(tmp_path / "arc.csv", t, pose)
+    trials = load_trials(path, str(path), tmp_path / "*.csv")
+    assert len(trials) == 1

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import glob
+import logging
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +32,8 @@ SENSOR_COLUMNS = {
 # the manipulandum stands in front of the subject, its first link pointing at the subject
 MANIPULANDUM_BASE = (0.0, 0.95, -math.pi / 2)
 SAMPLING_TOLERANCE = 0.01  # relative spread of the sample interval accepted as one rate
+
+logger = logging.getLogger(__name__)
 
 
 class TrialError(InputError):
@@ -210,6 +213,14 @@ def load_trials(*patterns: str | Path, strict: bool = False) -> Trials:
         if not matches:
             raise InputError(f"no trial file matches {str(pattern)!r}")
         paths += [Path(m) for m in matches]
+    unique, seen = [], set()
+    for path in paths:
+        if path.resolve() not in seen:
+            seen.add(path.resolve())
+            unique.append(path)
+    if len(unique) < len(paths):  # a file named twice (or matched by two patterns) counts once
+        logger.warning("%d trial file(s) given more than once, read once", len(paths) - len(unique))
+        paths = unique
     manipulandum = Manipulandum()
     trials = Trials()
     for path in paths:
