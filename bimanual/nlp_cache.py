@@ -4,6 +4,12 @@ The library of a problem is ``<cache>/nlp_<key>.so`` where the key hashes everyt
 the NLP (system description, URDF text, cost terms, options, the CasADi version and the source of
 the modules that build it). ``$BIMANUAL_CACHE`` sets the folder; the default is
 ``~/.cache/bimanual`` (or ``$XDG_CACHE_HOME/bimanual``).
+
+Beside each library lies ``nlp_<key>.so.sha256``, its SHA-256 checksum, written after the library
+is complete. A library is loaded only when it matches its checksum: a damaged one (truncated,
+overwritten, empty; loading it would crash the process) is compiled again. Whenever no library can
+be had (no C compiler, a cache folder that cannot be written, a compiler that fails), the
+uncompiled solver is returned, with a warning in the log saying why.
 """
 
 from __future__ import annotations
@@ -20,6 +26,8 @@ from typing import Any
 import casadi as ca
 
 logger = logging.getLogger(__name__)
+
+COMPILE_TIMEOUT_S = 1800  # gcc -O1 on the largest NLPs takes a few minutes
 
 
 def source_fingerprint() -> str:
@@ -38,44 +46,126 @@ def cache_dir() -> Path:
     return Path(root)
 
 
-def compiled_solver(nlp: dict, plugin: str, options: dict[str, Any], key: str) -> ca.Function:
-    """An NLP solver whose functions are compiled C code, cached as ``<cache>/<key>.so``.
+def file_checksum(path: Path) -> str:
+    """SHA-256 of a file's bytes, in hexadecimal."""
+    digest = hashlib.sha256()
+    with path.open("rb") as stream:
+        for block in iter(lambda: stream.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
-    Falls back to the uncompiled solver (with a warning in the log) when no C compiler exists.
+
+def checksum_path(library: Path) -> Path:
+    return library.with_name(library.name + ".sha256")
+
+
+def verified(library: Path) -> bool:
+    """Whether ``library`` exists and matches the checksum beside it."""
+    try:
+        expected = checksum_path(library).read_text().split()[0]
+        return bool(expected) and file_checksum(library) == expected
+    except (OSError, IndexError):
+        return False
+
+
+def generate_code(
+    solver: ca.Function, folder: Path, given: frozenset[str] = frozenset(), name: str = "nlp"
+) -> Path:
+    """Write the C code of the solver's functions to ``folder/<name>.c``; returns its path.
+
+    The same code as ``solver.generate_dependencies`` (the oracle and every function the solver
+    derives from it; not the functions ``given`` in its options, such as ``hess_lag``), written
+    into ``folder`` without changing the working directory.
+    """
+    generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+    generator.add(solver.oracle())
+    for function in solver.get_function():
+        if function not in given:
+            generator.add(solver.get_function(function))
+    return Path(generator.generate(str(folder) + os.sep))
+
+
+def _writable(folder: Path) -> str:
+    """Empty if a file can be created in ``folder`` (made if needed), else why not."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as error:
+        return error.strerror or str(error)
+    return ""
+
+
+def compiled_solver(nlp: dict, plugin: str, options: dict[str, Any], key: str) -> ca.Function:
+    """An NLP solver whose functions are compiled C code, cached as ``<cache>/nlp_<key>.so``.
+
+    Falls back to the uncompiled solver, with a warning in the log, when no C compiler exists,
+    the cache folder cannot be written, or the compiler fails.
     """
     library = cache_dir() / f"nlp_{key}.so"
-    if not library.exists():
-        compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
-        if compiler is None:
-            logger.warning("no C compiler found: solving without compiled derivatives")
-            return ca.nlpsol("ocp", plugin, nlp, options)
-        library.parent.mkdir(parents=True, exist_ok=True)
+    if verified(library):
+        try:
+            return ca.nlpsol("ocp", plugin, str(library), options)
+        except RuntimeError as error:  # intact but unusable (built by another CasADi, say)
+            logger.warning("cannot load compiled NLP %s (%s): rebuilding", library, error)
+    if library.exists():
+        logger.warning("compiled NLP %s does not match its checksum (damaged): rebuilding", library)
+    uncompiled = ca.nlpsol("ocp", plugin, nlp, options)
+    compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+    if compiler is None:
+        logger.warning("no C compiler found: solving without compiled derivatives")
+        return uncompiled
+    problem = _writable(library.parent)
+    if problem:
         logger.warning(
-            "compiling the NLP once for this system, cost and N (about 30 s) into %s", library
+            "cache folder %s cannot be written (%s): solving without compiled derivatives "
+            "(set BIMANUAL_CACHE to a writable folder)",
+            library.parent,
+            problem,
         )
-        with tempfile.TemporaryDirectory(dir=library.parent) as build:
-            previous = os.getcwd()
-            os.chdir(build)  # CasADi writes generated code into the working directory
-            try:
-                ca.nlpsol("ocp", plugin, nlp, options).generate_dependencies(
-                    "nlp.c", {"with_header": False}
-                )
-            finally:
-                os.chdir(previous)
-            partial = Path(build) / "nlp.so"
-            subprocess.run(
-                [
-                    compiler,
-                    "-fPIC",
-                    "-shared",
-                    "-O1",
-                    str(Path(build) / "nlp.c"),
-                    "-o",
-                    str(partial),
-                    "-lm",
-                ],
-                check=True,
-                capture_output=True,
+        return uncompiled
+    logger.warning(
+        "compiling the NLP once for this system, cost and N (about 30 s) into %s", library
+    )
+    with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-") as build:
+        build = Path(build)
+        try:
+            given = frozenset(f.name() for f in options.values() if isinstance(f, ca.Function))
+            source = generate_code(uncompiled, build, given)
+        except RuntimeError as error:
+            logger.warning(
+                "CasADi cannot generate C code for this NLP (%s): solving without compiled "
+                "derivatives",
+                str(error).strip().splitlines()[0] if str(error).strip() else "no reason given",
             )
-            partial.replace(library)  # atomic: a concurrent build never sees a half-written file
+            return uncompiled
+        partial = build / "nlp.so"
+        command = [compiler, "-fPIC", "-shared", "-O1", str(source), "-o", str(partial), "-lm"]
+        try:
+            result = subprocess.run(
+                command, capture_output=True, text=True, timeout=COMPILE_TIMEOUT_S
+            )
+        except (OSError, subprocess.TimeoutExpired) as error:
+            logger.warning(
+                "compiling the NLP failed (%s): solving without compiled derivatives", error
+            )
+            return uncompiled
+        if result.returncode != 0 or not partial.is_file():
+            reason = next(
+                (line for line in result.stderr.splitlines() if "error" in line.lower()),
+                result.stderr.strip().splitlines()[0] if result.stderr.strip() else "",
+            )
+            logger.warning(
+                "compiling the NLP failed (%s exit status %d: %s): solving without compiled "
+                "derivatives",
+                Path(compiler).name,
+                result.returncode,
+                reason.strip(),
+            )
+            return uncompiled
+        checksum = build / "nlp.so.sha256"
+        checksum.write_text(f"{file_checksum(partial)}  {library.name}\n")
+        # library first, then its checksum: a reader in between sees a mismatch and rebuilds
+        partial.replace(library)
+        checksum.replace(checksum_path(library))
     return ca.nlpsol("ocp", plugin, str(library), options)

@@ -1,0 +1,98 @@
+"""The compiled-NLP cache: damaged libraries are rebuilt, never loaded; failures fall back."""
+
+from __future__ import annotations
+
+import logging
+import os
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from bimanual import nlp_cache
+
+
+def toy_nlp():
+    """min (x - p)^2 + (y - 2)^2 s.t. x + y >= 1: the optimum is x = p, y = 2 for p > -1."""
+    x, p = ca.MX.sym("x", 2), ca.MX.sym("p")
+    return {"x": x, "p": p, "f": (x[0] - p) ** 2 + (x[1] - 2) ** 2, "g": x[0] + x[1]}
+
+
+OPTIONS = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
+
+
+def solved_x(solver):
+    result = solver(x0=[0, 0], p=0.5, lbg=1.0, ubg=np.inf)
+    return np.array(result["x"]).ravel()
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("BIMANUAL_CACHE", str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+def compiled(key="toy"):
+    return nlp_cache.compiled_solver(toy_nlp(), "ipopt", dict(OPTIONS), key)
+
+
+def is_compiled(solver) -> bool:
+    return solver.get_function("nlp_f").class_name() == "External"
+
+
+def test_library_and_checksum_are_written_without_chdir(cache, monkeypatch):
+    def no_chdir(path):
+        raise AssertionError("the library changed the working directory")
+
+    monkeypatch.setattr(os, "chdir", no_chdir)
+    solver = compiled()
+    assert is_compiled(solver)
+    assert np.allclose(solved_x(solver), [0.5, 2.0])
+    library = cache / "nlp_toy.so"
+    assert nlp_cache.file_checksum(library) in (cache / "nlp_toy.so.sha256").read_text()
+    assert [p.name for p in cache.iterdir() if p.name.startswith(".build")] == []
+
+
+@pytest.mark.parametrize(
+    "damage",
+    [
+        lambda data: data[: len(data) // 2],  # truncated: loading it gave SIGBUS
+        lambda data: data[:4096] + b"\0\0\0\0" + data[4100:],  # four zeroed bytes: a segfault
+        lambda data: b"",  # empty: a traceback
+    ],
+    ids=["truncated", "zeroed", "empty"],
+)
+def test_a_damaged_library_is_rebuilt_not_loaded(cache, damage, caplog):
+    compiled()
+    library = cache / "nlp_toy.so"
+    library.write_bytes(damage(library.read_bytes()))
+    with caplog.at_level(logging.WARNING, logger="bimanual.nlp_cache"):
+        solver = compiled()
+    assert "does not match its checksum" in caplog.text
+    assert is_compiled(solver) and np.allclose(solved_x(solver), [0.5, 2.0])
+    assert nlp_cache.verified(library)
+
+
+def test_a_cache_that_cannot_be_written_gives_the_uncompiled_solver(tmp_path, monkeypatch, caplog):
+    (tmp_path / "a_file").write_text("")
+    monkeypatch.setenv("BIMANUAL_CACHE", str(tmp_path / "a_file" / "cache"))
+    with caplog.at_level(logging.WARNING, logger="bimanual.nlp_cache"):
+        solver = compiled()
+    assert "cannot be written" in caplog.text
+    assert not is_compiled(solver) and np.allclose(solved_x(solver), [0.5, 2.0])
+
+
+def test_a_failing_compiler_is_named_and_the_uncompiled_solver_used(
+    cache, tmp_path, monkeypatch, caplog
+):
+    script = tmp_path / "badcc"
+    script.write_text("#!/bin/sh\necho 'nlp.c:1: error: out of memory' >&2\nexit 1\n")
+    script.chmod(0o755)
+    monkeypatch.setenv("CC", str(script))
+    with caplog.at_level(logging.WARNING, logger="bimanual.nlp_cache"):
+        solver = compiled()
+    assert "compiling the NLP failed (badcc exit status 1: nlp.c:1: error: out of memory)" in (
+        caplog.text
+    )
+    assert not is_compiled(solver) and np.allclose(solved_x(solver), [0.5, 2.0])
+    assert not (cache / "nlp_toy.so").exists()
