@@ -14,8 +14,10 @@ Supported joints: every 1-DoF revolute (``RX``, ``RY``, ``RZ``, ``RevoluteUnalig
 prismatic (``PX``, ``PY``, ``PZ``, ``PrismaticUnaligned``) joint; fixed joints are frames.
 Any other joint is a `ModelError` naming it.
 
-When ``pinocchio.casadi`` imports (a conda-forge install), `symbolic_model` returns
-a wrapper around it instead; both expose the same methods.
+It is used whatever Pinocchio install is present (also where ``pinocchio.casadi`` exists, on
+conda-forge), so that one tested path computes every model; `tests/test_symbolic.py` checks it
+against Pinocchio's numeric algorithms on every shipped model and on robots of
+``example-robot-data``.
 """
 
 from __future__ import annotations
@@ -299,33 +301,6 @@ class SymbolicModel:
         )
 
 
-class _PinocchioCasadiModel(SymbolicModel):
-    """The same interface computed by ``pinocchio.casadi`` (used when that module imports)."""
-
-    def __init__(self, model: pin.Model, cpin):  # pragma: no cover - needs a conda install
-        super().__init__(model)
-        self._cpin = cpin
-        self._cmodel = cpin.Model(model)
-        self._cdata = self._cmodel.createData()
-
-    def rnea(self, q, v, a):  # pragma: no cover
-        return self._cpin.rnea(self._cmodel, self._cdata, q, v, a)
-
-    def mass_matrix(self, q):  # pragma: no cover
-        upper = self._cpin.crba(self._cmodel, self._cdata, q)
-        return ca.triu(upper) + ca.triu(upper, False).T
-
-    def nonlinear_effects(self, q, v):  # pragma: no cover
-        return self._cpin.nonLinearEffects(self._cmodel, self._cdata, q, v)
-
-
-def symbolic_model(model: pin.Model, prefer_pinocchio_casadi: bool = True) -> SymbolicModel:
-    """A `SymbolicModel` of ``model``, backed by ``pinocchio.casadi`` where available."""
-    if prefer_pinocchio_casadi:
-        try:
-            import pinocchio.casadi as cpin  # type: ignore[import-not-found]
-        except ImportError:
-            cpin = None
-        if cpin is not None:  # pragma: no cover - not in the pin wheel
-            return _PinocchioCasadiModel(model, cpin)
+def symbolic_model(model: pin.Model) -> SymbolicModel:
+    """A `SymbolicModel` of ``model`` (spatial algebra over its joints, in CasADi ``SX``)."""
     return SymbolicModel(model)
