@@ -41,12 +41,13 @@ class UnreachablePoseError(InputError):
 
 
 class ProblemError(BimanualError):
-    """The problem is well formed but has no acceptable solution."""
+    """The problem is well formed but has no acceptable solution.
+
+    A solver that does not converge raises nothing: `bimanual.solve` returns a `Solution` whose
+    ``status`` is ``"failed"`` (or ``"infeasible"``) with the solver's reason in ``message``.
+    """
 
 
 class InfeasibleProblemError(ProblemError):
     """The constraints cannot all hold (for example friction cannot carry the weight)."""
 
-
-class SolverError(ProblemError):
-    """A numerical solver did not converge, or its result failed the checks."""

@@ -132,8 +132,10 @@ class IntervalModel:
     """Dynamics, running cost and path constraints of one shooting interval.
 
     Functions:
-        ``step(x, u, h, w) -> (x_next, cost)``: RK4 over the interval of length ``h`` [s] with
-        cost weights ``w``;
+        ``step(x, u, h) -> x_next``: ``substeps`` RK4 steps over the interval of length ``h`` [s];
+        ``cost_residual(x, u, h, w) -> r``: the residuals whose ``1/2 |r|^2`` is the interval's
+        cost with weights ``w`` (exact for control-only costs, else the midpoint rule on each
+        RK4 substep);
         ``path(x) -> g``: path constraint values at a node, bounded by `path_bounds`.
     """
 
@@ -587,8 +589,8 @@ def solve(
             f"{options.solver}: {raw.return_status}; its last iterate is not finite (not checked)"
         )
         return solution
-    checks = solution.check(options.fn_min, options.cop_limit)
-    failed = [c for c in checks.values() if not c.passed]
+    solution.check(options.fn_min, options.cop_limit)
+    failed = solution.failed_checks()
     if raw.success and not failed:
         solution.status, solution.message = "solved", f"{options.solver}: {raw.return_status}"
         return solution

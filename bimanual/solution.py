@@ -54,7 +54,6 @@ TOLERANCES = {
     "cop_margin": -1e-7,  # min of a fn - |mz| [N m]
     "joint_limit_margin": -1e-8,  # min distance inside the joint limits [rad or m]
 }
-STATUSES = ("solved", "infeasible", "failed")
 REINTEGRATION_MAX_EVALUATIONS = 3000  # a converged solution needs fewer than 300 (0.03 s)
 REINTEGRATION_MAX_SECONDS = 10.0
 
@@ -225,6 +224,7 @@ class Solution:
         return checks
 
     def failed_checks(self) -> list[Check]:
+        """The checks of the last `check` that did not pass, in the order of `TOLERANCES`."""
         return [c for c in self.checks.values() if not c.passed]
 
     # -- measures ------------------------------------------------------------------------------

@@ -453,10 +453,18 @@ class BimanualSystem:
         )
 
     def minimum_interaction_force(self, shear: float = 0.0, twist: float = 0.0) -> float:
-        """Smallest ``fint`` [N] whose static grip keeps both palms inside their friction cones."""
+        """Smallest ``fint`` [N] whose static grip keeps both palms inside their friction cones
+        and their centres of pressure on the palms.
+
+        With the internal components of `internal_palm_components` (``fn = fint / 2``,
+        ``ft = -+ shear / 2``, ``mz = ((w / 2) shear +- twist) / 2``): friction needs
+        ``fint >= 2 sqrt(ft^2 + fz^2) / mu``, the centre of pressure ``fint >= 2 |mz| / a``.
+        """
         if self.mu == 0:
             return math.inf
+        left, right = internal_palm_components(0.0, shear, twist, self.handle.width)
         needed = []
-        for fz, ft in zip(self.fz, (shear / 2, -shear / 2)):
+        for fz, (_, ft, mz) in zip(self.fz, (left, right)):
             needed.append(2 * math.hypot(ft, fz) / self.mu)
+            needed.append(2 * abs(mz) / self.handle.palm_half_width)
         return max(needed)

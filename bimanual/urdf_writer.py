@@ -104,63 +104,6 @@ def arm_robot(subject: Subject, side: str) -> yourdfpy.Robot:
     return yourdfpy.Robot(name=f"{subject.name}_{side}_arm", links=links, joints=joints)
 
 
-def manipulandum_robot(
-    link_lengths: tuple[float, float] = (0.40, 0.40),
-) -> yourdfpy.Robot:
-    """The passive planar 3-link manipulandum of the experiment (paper section 2).
-
-    Links 1 and 2 place the distal end of link 2 anywhere in the plane; link 3, the handlebar,
-    turns about that point, which is the handle centre ``P`` (frame ``handle``). The two F/T
-    sensor frames (``sensor_left``, ``sensor_right``) are placed by the handle model, not here.
-    Its root frame is placed in the world by the analysis (default: in front of the subject,
-    pointing at the subject).
-    """
-    length_1, length_2 = link_lengths
-    links = [
-        yourdfpy.Link(name="manipulandum_base"),
-        yourdfpy.Link(
-            name="link1",
-            inertial=yourdfpy.Inertial(
-                origin=_origin(length_1 / 2), mass=0.5, inertia=np.diag([1e-4, 7e-3, 7e-3])
-            ),
-        ),
-        yourdfpy.Link(
-            name="link2",
-            inertial=yourdfpy.Inertial(
-                origin=_origin(length_2 / 2), mass=0.5, inertia=np.diag([1e-4, 7e-3, 7e-3])
-            ),
-        ),
-        yourdfpy.Link(
-            name="handlebar",
-            inertial=yourdfpy.Inertial(
-                origin=_origin(), mass=0.3, inertia=np.diag([1e-4, 2e-3, 2e-3])
-            ),
-        ),
-        yourdfpy.Link(name="handle"),
-    ]
-
-    def revolute(name: str, parent: str, child: str, offset: float) -> yourdfpy.Joint:
-        return yourdfpy.Joint(
-            name=name,
-            type="revolute",
-            parent=parent,
-            child=child,
-            origin=_origin(offset),
-            axis=np.array([0.0, 0.0, 1.0]),
-            limit=yourdfpy.Limit(effort=0.0, velocity=20.0, lower=-math.pi, upper=math.pi),
-        )
-
-    joints = [
-        revolute("encoder1", "manipulandum_base", "link1", 0.0),
-        revolute("encoder2", "link1", "link2", length_1),
-        revolute("encoder3", "link2", "handlebar", length_2),
-        yourdfpy.Joint(
-            name="handle_joint", type="fixed", parent="handlebar", child="handle", origin=_origin()
-        ),
-    ]
-    return yourdfpy.Robot(name="manipulandum", links=links, joints=joints)
-
-
 DE_LEVA = "de Leva P (1996) J Biomech 29:1223-1230, Table 4"
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -211,3 +212,15 @@ def test_non_planar_chain_is_rejected(system, tmp_path):
     )
     with pytest.raises(ModelError, match="horizontal plane"):
         BimanualSystem.from_json(path)
+
+
+def test_minimum_interaction_force_by_hand(system):
+    """fz = m g / 2 = 4.169 N per palm, mu = 1: friction needs fint >= 2 sqrt(ft^2 + fz^2)."""
+    fz = 0.85 * 9.81 / 2
+    assert system.minimum_interaction_force() == pytest.approx(2 * fz)
+    # shear 6 N: ft = 3 N per palm -> friction 2 sqrt(9 + fz^2) = 10.27 N; the pair of shear
+    # forces w = 0.30 m apart needs mz = (w / 2) shear / 2 = 0.45 N m per palm -> 2 mz / a = 22.5 N
+    assert 2 * math.hypot(3.0, fz) < 22.5
+    assert system.minimum_interaction_force(6.0) == pytest.approx(22.5)
+    # twist 0.5 N m: mz = +-0.25 N m per palm, a = 0.04 m -> the palm needs fint >= 12.5 N
+    assert system.minimum_interaction_force(0.0, 0.5) == pytest.approx(2 * 0.25 / 0.04)
