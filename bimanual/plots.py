@@ -8,13 +8,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import matplotlib
+import matplotlib.pyplot as plt  # the backend is the user's; the command line picks Agg
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .task import target_set  # noqa: E402
+from .task import target_set
 
 if TYPE_CHECKING:
     from .solution import Solution

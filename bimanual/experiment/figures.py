@@ -4,12 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt  # the backend is the user's; the command line picks Agg
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from ..plots import draw_figures  # noqa: E402
+from ..plots import draw_figures
 
 
 def paths_figure(result):
