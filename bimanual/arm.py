@@ -172,6 +172,7 @@ class Arm:
         self.base = base
         self.palm_frame = palm_frame
         self.model = place_model(load_urdf_model(urdf, f"arms.{name}.urdf"), base)
+        self.urdf_text = self.urdf.read_text()  # kept: the file may be temporary
         self.kinds = joint_kinds(self.model)
         self.symbolic = symbolic_model(self.model)
         self.palm_id = self.symbolic.frame_id(palm_frame)

@@ -291,8 +291,9 @@ class ShootingProblem:
 
     def cache_key(self) -> str:
         description = {
-            "system": self.system.describe(),
-            "urdf": [self.system.arms[s].urdf.read_text() for s in ("left", "right")],
+            # the URDF text, not where the file lies: a system from a subject hits the cache too
+            "system": self.system.describe({"left": "left", "right": "right"}),
+            "urdf": [self.system.arms[s].urdf_text for s in ("left", "right")],
             "weights": list(self.weights),
             "options": asdict(self.options),
             "casadi": ca.__version__,

@@ -20,6 +20,7 @@ The same expressions serve as numeric functions and as CasADi functions for the 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import numbers
@@ -175,8 +176,9 @@ class BimanualSystem:
     ) -> BimanualSystem:
         """Arms made for ``subject`` (a `Subject` or a subject TOML file).
 
-        The URDFs are written to ``urdf_dir`` (a temporary folder when omitted; `save`
-        copies them next to ``system.json``). Shoulders sit at ``x = -+ d/2``, ``y = 0``, with
+        The URDFs are written to ``urdf_dir``; when it is omitted, to a temporary folder that
+        is removed before returning (each `Arm` keeps its URDF text, and `save` writes it next
+        to ``system.json``). Shoulders sit at ``x = -+ d/2``, ``y = 0``, with
         ``d`` the subject's shoulder distance, arms pointing forward at ``q = 0``.
         """
         from .urdf_writer import write_arm_urdfs
@@ -185,11 +187,13 @@ class BimanualSystem:
             subject = Subject.default()
         elif not isinstance(subject, Subject):
             subject = Subject.from_toml(subject)
-        urdf_dir = Path(urdf_dir or tempfile.mkdtemp(prefix="bimanual-urdf-"))
-        paths = write_arm_urdfs(subject, urdf_dir)
         half = subject.shoulder_distance / 2
-        left = Arm("left", paths["left"], (-half, 0.0, math.pi / 2))
-        right = Arm("right", paths["right"], (half, 0.0, math.pi / 2))
+        with contextlib.ExitStack() as stack:
+            if urdf_dir is None:  # the arms keep the URDF text; the folder goes at the end
+                urdf_dir = stack.enter_context(tempfile.TemporaryDirectory(prefix="bimanual-urdf-"))
+            paths = write_arm_urdfs(subject, urdf_dir)
+            left = Arm("left", paths["left"], (-half, 0.0, math.pi / 2))
+            right = Arm("right", paths["right"], (half, 0.0, math.pi / 2))
         return cls(left, right, handle or Handle.named("light"), mu=mu, subject=subject, **kwargs)
 
     @classmethod
@@ -295,7 +299,7 @@ class BimanualSystem:
     def files(self) -> dict[str, str]:
         """``system.json`` and the two URDF copies it names, as ``{file name: text}``."""
         names = {side: f"{side}_arm.urdf" for side in SIDES}
-        files = {names[side]: self.arms[side].urdf.read_text() for side in SIDES}
+        files = {names[side]: self.arms[side].urdf_text for side in SIDES}
         files["system.json"] = json.dumps(self.describe(names), indent=2) + "\n"
         return files
 
