@@ -241,3 +241,22 @@ def test_a_file_given_three_times_counts_once(tmp_path):
     path = write_trial(tmp_path / "arc.csv", t, pose)
     trials = load_trials(path, str(path), tmp_path / "*.csv")
     assert len(trials) == 1
+
+
+def test_manipulandum_encoders_build_its_arm_once(monkeypatch):
+    import bimanual.arm
+
+    built = []
+    original = bimanual.arm.Arm.__init__
+
+    def counting(self, *args, **kwargs):
+        built.append(args[0])
+        original(self, *args, **kwargs)
+
+    monkeypatch.setattr(bimanual.arm.Arm, "__init__", counting)
+    manipulandum = Manipulandum()
+    t, pose = arc_trial(0.5, 0.4)
+    first = manipulandum.encoders(pose[:50])
+    second = manipulandum.encoders(pose[:50])
+    assert built == ["manipulandum"] and np.array_equal(first, second)
+    assert np.allclose(manipulandum.pose(first), pose[:50], atol=1e-9)

@@ -224,3 +224,28 @@ def test_minimum_interaction_force_by_hand(system):
     assert system.minimum_interaction_force(6.0) == pytest.approx(22.5)
     # twist 0.5 N m: mz = +-0.25 N m per palm, a = 0.04 m -> the palm needs fint >= 12.5 N
     assert system.minimum_interaction_force(0.0, 0.5) == pytest.approx(2 * 0.25 / 0.04)
+
+
+def test_from_subject_leaves_no_temporary_folder(tmp_path, monkeypatch):
+    import tempfile
+
+    from bimanual.anthropometry import Subject
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    system = BimanualSystem.from_subject(Subject(height_m=1.62, mass_kg=58.0))
+    assert list(tmp_path.iterdir()) == []
+    path = system.save(tmp_path / "saved")  # the URDF text was kept
+    again = BimanualSystem.from_json(path)
+    assert again.arms["left"].urdf_text == system.arms["left"].urdf_text
+
+
+def test_importing_the_plots_keeps_the_users_backend():
+    import subprocess
+    import sys
+
+    code = (
+        "import matplotlib; matplotlib.use('svg'); import bimanual.plots, "
+        "bimanual.experiment.figures; print(matplotlib.get_backend())"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.stdout.strip() == "svg", result.stderr

@@ -12,6 +12,7 @@ handle, z up (the palm frame's axes); its origin is placed by the handle model
 from __future__ import annotations
 
 import csv
+import functools
 import glob
 import logging
 import math
@@ -72,11 +73,16 @@ class Manipulandum:
         poses[:, 2] = np.unwrap(np.mod(poses[:, 2] + math.pi, 2 * math.pi) - math.pi)
         return poses
 
-    def encoders(self, poses: np.ndarray) -> np.ndarray:
-        """Encoder angles for handle poses (closed-form IK of the planar 3R chain)."""
+    @functools.cached_property
+    def arm(self):
+        """The manipulandum as an `Arm` (its closed-form IK), built once on first use."""
         from ..arm import Arm
 
-        arm = Arm("manipulandum", self.urdf, self.base, self.handle_frame)
+        return Arm("manipulandum", self.urdf, self.base, self.handle_frame)
+
+    def encoders(self, poses: np.ndarray) -> np.ndarray:
+        """Encoder angles for handle poses (closed-form IK of the planar 3R chain)."""
+        arm = self.arm
         out = np.empty((len(poses), 3))
         for k, (x, y, phi) in enumerate(poses):
             out[k] = arm.ik([x, y, phi + self.base[2]], f"handle pose {k}", check_limits=False)
