@@ -365,7 +365,7 @@ def analyze(
     """Analyse a batch of trials of one motion (``"A-B"`` between targets, or ``None``).
 
     Trials that cannot be analysed are listed in ``rejected`` with the reason; the others are
-    still analysed. Keyword arguments override fields of `AnalysisOptions`.
+    still analysed. Keyword arguments set fields of `AnalysisOptions`, in place of ``options``.
     """
     if motion is not None:
         parts = motion.split("-")
@@ -373,12 +373,20 @@ def analyze(
             raise InputError(f"motion must look like START-GOAL (e.g. 1-3), got {motion!r}")
         for part in parts:
             target_pose(part)
+    if options is not None and option_values:
+        raise InputError(
+            f"give options=AnalysisOptions(...) or the options {', '.join(option_values)} "
+            "as keywords, not both"
+        )
+    unknown = sorted(set(option_values) - set(AnalysisOptions.__dataclass_fields__))
+    if unknown:
+        raise InputError(f"unknown analysis option(s) {', '.join(unknown)}")
     options = options or AnalysisOptions(**option_values)
     rejected = list(getattr(trials, "rejected", []))
     results = []
     for trial in trials:
         try:
             results.append(analyze_trial(trial, motion, options))
-        except (TrialError, ValueError) as error:
+        except InputError as error:  # TrialError included; anything else is a bug, not the data
             rejected.append({"file": trial.file, "error": str(error)})
     return AnalysisResult(results, rejected, motion, options)
