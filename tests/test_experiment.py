@@ -260,3 +260,13 @@ def test_manipulandum_encoders_build_its_arm_once(monkeypatch):
     second = manipulandum.encoders(pose[:50])
     assert built == ["manipulandum"] and np.array_equal(first, second)
     assert np.allclose(manipulandum.pose(first), pose[:50], atol=1e-9)
+
+
+def test_analyze_options_given_twice_is_an_error():
+    from bimanual.errors import InputError
+    from bimanual.experiment import AnalysisOptions
+
+    with pytest.raises(InputError, match="not both"):
+        analyze([], options=AnalysisOptions(), cutoff_hz=5.0)
+    with pytest.raises(InputError, match="unknown analysis option"):
+        analyze([], cutof_hz=5.0)
