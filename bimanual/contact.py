@@ -21,6 +21,7 @@ The functions here accept NumPy arrays and CasADi expressions alike.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 import casadi as ca
@@ -39,8 +40,43 @@ PALM_COLUMNS = (
 )
 
 
+PALM_SIGN = {"left": 1.0, "right": -1.0}
+"""The palm sign convention, the one place it is written: palm ``i``'s inward normal is
+``n_i = PALM_SIGN[i] e_x(phi)``, its contact centre ``P - PALM_SIGN[i] (w/2) e_x(phi)``, its frame
+(and its F/T sensor's) the object frame turned by `palm_yaw_in_object` (0 or pi), so that a
+vector with components ``(a, b)`` in the palm frame is ``PALM_SIGN[i] (a, b)`` in the object
+frame. contact, system, distribution and the experiment's sensor conversions all use it."""
+
+
+def palm_yaw_in_object(side: str) -> float:
+    """Yaw of palm ``side``'s frame (x along its inward normal) relative to the object frame."""
+    return 0.0 if PALM_SIGN[side] > 0 else math.pi
+
+
+def contact_point_in_object(side: str, width: float) -> np.ndarray:
+    """Contact centre of palm ``side`` in the object frame: ``(-PALM_SIGN (w/2), 0)`` [m]."""
+    return np.array([-PALM_SIGN[side] * width / 2, 0.0])
+
+
+def wrench_map(phi, width: float, side: str) -> np.ndarray:
+    """``W_i(phi)`` (``... x 3 x 3``): ``[f_x, f_y, m_P] = W_i [fn, ft, mz]`` in world axes.
+
+    With ``s = PALM_SIGN[side]``: ``f = s fn e_x + ft e_y`` and, the contact centre lying at
+    ``r = -s (w/2) e_x`` from ``P``, ``m_P = mz + (r x f)_z = mz - s (w/2) ft``.
+    """
+    phi = np.asarray(phi, dtype=float)
+    sign, c, s = PALM_SIGN[side], np.cos(phi), np.sin(phi)
+    w = np.zeros((*phi.shape, 3, 3))
+    w[..., 0, 0], w[..., 0, 1] = sign * c, -s
+    w[..., 1, 0], w[..., 1, 1] = sign * s, c
+    w[..., 2, 1], w[..., 2, 2] = -sign * width / 2, 1.0
+    return w
+
+
 def palm_components(wrench_left, wrench_right, phi, width, fz_left, fz_right):
     """The 9 palm columns ``fn, ft, fz, mz`` (left, right) and ``fint`` from the two wrenches.
+
+    The inverse of `wrench_map`: ``fn = s f . e_x``, ``ft = f . e_y``, ``mz = m_P - (r x f)_z``.
 
     Args:
         wrench_left: ``[f_x, f_y, m_P]`` exerted by the left arm on the object [N, N m].
@@ -53,7 +89,8 @@ def palm_components(wrench_left, wrench_right, phi, width, fz_left, fz_right):
     ex = ca.vertcat(ca.cos(phi), ca.sin(phi))
     ey = ca.vertcat(-ca.sin(phi), ca.cos(phi))
     out = []
-    for wrench, sign, fz in ((wrench_left, 1.0, fz_left), (wrench_right, -1.0, fz_right)):
+    for side, wrench, fz in (("left", wrench_left, fz_left), ("right", wrench_right, fz_right)):
+        sign = PALM_SIGN[side]
         force = wrench[:2]
         lever = -sign * (width / 2) * ex  # contact centre relative to P
         moment_of_force = lever[0] * force[1] - lever[1] * force[0]
@@ -63,13 +100,8 @@ def palm_components(wrench_left, wrench_right, phi, width, fz_left, fz_right):
 
 
 def wrench_from_palm(fn, ft, mz, phi, width, side: str) -> np.ndarray:
-    """Generalised force ``[f_x, f_y, m_P]`` of a palm from its components (inverse map)."""
-    sign = 1.0 if side == "left" else -1.0
-    ex = np.array([np.cos(phi), np.sin(phi)])
-    ey = np.array([-np.sin(phi), np.cos(phi)])
-    force = sign * fn * ex + ft * ey
-    lever = -sign * (width / 2) * ex
-    return np.array([force[0], force[1], mz + lever[0] * force[1] - lever[1] * force[0]])
+    """Generalised force ``[f_x, f_y, m_P]`` of a palm from its components (`wrench_map`)."""
+    return wrench_map(phi, width, side) @ np.array([fn, ft, mz], dtype=float)
 
 
 def internal_palm_components(fint: float, shear: float, twist: float, width: float):

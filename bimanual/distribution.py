@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 import proxsuite
 
-from .contact import PALM_COLUMNS, ContactForces
+from .contact import PALM_COLUMNS, ContactForces, wrench_map
 from .errors import InputError, UnreachablePoseError
 from .system import BimanualSystem
 
@@ -103,16 +103,8 @@ class QPData:
 
 
 def wrench_maps(phi: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
-    """``W_left``, ``W_right`` (n x 3 x 3): ``[fx, fy, m_P] = W_i [fn, ft, mz]``."""
-    c, s = np.cos(phi), np.sin(phi)
-    maps = []
-    for sign in (1.0, -1.0):
-        w = np.zeros((len(phi), 3, 3))
-        w[:, 0, 0], w[:, 0, 1] = sign * c, -s
-        w[:, 1, 0], w[:, 1, 1] = sign * s, c
-        w[:, 2, 1], w[:, 2, 2] = -sign * width / 2, 1.0
-        maps.append(w)
-    return maps[0], maps[1]
+    """``W_left``, ``W_right`` (n x 3 x 3): ``[fx, fy, m_P] = W_i [fn, ft, mz]`` (`wrench_map`)."""
+    return wrench_map(phi, width, "left"), wrench_map(phi, width, "right")
 
 
 def inequality_rows(system: BimanualSystem, facets: int, fn_min: float, cop_limit: bool):

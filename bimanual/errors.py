@@ -50,4 +50,3 @@ class ProblemError(BimanualError):
 
 class InfeasibleProblemError(ProblemError):
     """The constraints cannot all hold (for example friction cannot carry the weight)."""
-

@@ -35,14 +35,23 @@ import numpy as np
 
 from .anthropometry import Subject
 from .arm import Arm
-from .contact import ContactForces, internal_palm_components, palm_components, wrench_from_palm
+from .contact import (
+    PALM_SIGN,
+    ContactForces,
+    internal_palm_components,
+    palm_components,
+    palm_yaw_in_object,
+    wrench_from_palm,
+)
 from .errors import InputError, ModelError
 from .handle import Handle
 from .resources import model_path
 
 SIDES = ("left", "right")
-CONTACT_OFFSETS = {"left": -1.0, "right": 1.0}  # contact centre at P + sign (w/2) e_x(phi)
-PALM_YAW_IN_OBJECT = {"left": 0.0, "right": math.pi}  # palm normal into the object
+# from the palm sign convention of contact.py: contact centre at P + offset (w/2) e_x(phi), and
+# the palm frame's yaw relative to the object (its x axis the normal into the object)
+CONTACT_OFFSETS = {side: -PALM_SIGN[side] for side in SIDES}
+PALM_YAW_IN_OBJECT = {side: palm_yaw_in_object(side) for side in SIDES}
 MAX_MU = 10.0  # friction coefficient: rubber on rubber is about 1-2
 MAX_GRAVITY = 100.0  # m/s^2: about 10 g
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -63,3 +64,74 @@ def test_exact_arcs_give_their_signed_radius(radius, sweep, start, counter_clock
 def test_a_straight_line_has_no_radius():
     points = np.column_stack([np.linspace(0, 0.2, 50), np.linspace(0.5, 0.3, 50)])
     assert signed_radius_of_curvature(points) is None
+
+
+# -- the palm sign convention against values derived by hand, phi = 30 deg, w = 0.30 m ----------
+# e_x = (cos 30, sin 30) = (0.8660254, 0.5), e_y = (-0.5, 0.8660254). The left palm touches at
+# P - 0.15 e_x pushing along +e_x, the right one at P + 0.15 e_x pushing along -e_x.
+C30, S30, W = math.sqrt(3) / 2, 0.5, 0.30
+HAND_CASES = {
+    # name: (fint, shear, twist), (fn, ft, mz) left, right, wrench [fx, fy, m_P] left, right
+    "squeeze 10 N": (
+        (10.0, 0.0, 0.0),
+        (5.0, 0.0, 0.0),
+        (5.0, 0.0, 0.0),
+        (5 * C30, 5 * S30, 0.0),  # 5 N along +e_x
+        (-5 * C30, -5 * S30, 0.0),  # 5 N along -e_x
+    ),
+    "shear 2 N": (
+        (0.0, 2.0, 0.0),
+        # ft = +-1 N; the pair of 1 N forces 0.30 m apart turns the object by -0.30 N m, which
+        # the palms' moments cancel: mz_l + mz_r = 0.15 * 2 = 0.30 N m, shared equally
+        (0.0, 1.0, 0.15),
+        (0.0, -1.0, 0.15),
+        # left: 1 N along +e_y at r = -0.15 e_x: (r x f)_z = -0.15 N m, plus mz 0.15 -> 0
+        (-S30, C30, 0.0),
+        (S30, -C30, 0.0),
+    ),
+    "twist 0.2 N m": (
+        (0.0, 0.0, 0.2),
+        (0.0, 0.0, 0.1),
+        (0.0, 0.0, -0.1),
+        (0.0, 0.0, 0.1),
+        (0.0, 0.0, -0.1),
+    ),
+}
+
+
+@pytest.mark.parametrize("case", HAND_CASES.values(), ids=HAND_CASES.keys())
+def test_palm_sign_convention_by_hand(case):
+    from bimanual.distribution import wrench_maps
+
+    internal, palm_left, palm_right, wrench_left, wrench_right = case
+    phi = math.radians(30)
+    left, right = internal_palm_components(*internal, W)
+    assert np.allclose(left, palm_left) and np.allclose(right, palm_right)
+    assert np.allclose(wrench_from_palm(*palm_left, phi, W, "left"), wrench_left)
+    assert np.allclose(wrench_from_palm(*palm_right, phi, W, "right"), wrench_right)
+    map_left, map_right = wrench_maps(np.array([phi]), W)
+    assert np.allclose(map_left[0] @ palm_left, wrench_left)
+    assert np.allclose(map_right[0] @ palm_right, wrench_right)
+    columns = np.array(palm_components(wrench_left, wrench_right, phi, W, 4.0, 4.0)).ravel()
+    assert np.allclose(columns, [*palm_left[:2], 4.0, palm_left[2], *palm_right[:2], 4.0,
+                                 palm_right[2], palm_left[0] + palm_right[0]])  # fmt: skip
+
+
+def test_palm_frames_and_sensor_readings_by_hand(system):
+    """Contact centres P -+ 0.15 e_x, palm yaws phi and phi + pi; a sensor on the right palm
+    reads the right palm's ft = -1 N (along e_y) as +1 N along its own y axis (-e_y)."""
+    from bimanual.experiment.trials import palm_forces
+
+    p = np.array([0.0, 0.45, math.radians(30)])
+    left = np.array(system.palm_pose(p, "left")).ravel()
+    right = np.array(system.palm_pose(p, "right")).ravel()
+    assert np.allclose(left, [-0.15 * C30, 0.45 - 0.15 * S30, math.radians(30)])
+    assert np.allclose(right, [0.15 * C30, 0.45 + 0.15 * S30, math.radians(210)])
+    handle = system.handle  # sensors at the contact centres (-+0.15, 0)
+    readings = {  # fx fy fz mx my mz in each sensor's frame, shear case of HAND_CASES
+        "left": np.array([[0.0, 1.0, 4.0, 0.0, 0.0, 0.15]]),
+        "right": np.array([[0.0, 1.0, 4.0, 0.0, 0.0, 0.15]]),
+    }
+    palm = palm_forces(readings, p[None], handle)
+    assert palm["ft_left"][0] == pytest.approx(1.0) and palm["ft_right"][0] == pytest.approx(-1.0)
+    assert palm["mz_left"][0] == pytest.approx(0.15) and palm["mz_right"][0] == pytest.approx(0.15)

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..contact import PALM_SIGN, contact_point_in_object
 from ..errors import InputError
 from .trials import SENSOR_COLUMNS, Manipulandum
 
@@ -53,11 +54,9 @@ def _minimum_jerk(s: np.ndarray) -> np.ndarray:
 def _sensor_readings(forces: dict[str, np.ndarray], handle) -> dict[str, np.ndarray]:
     """Sensor-frame readings that `palm_forces` inverts."""
     out = {}
-    for side, origin, sign in (
-        ("left", handle.sensor_left, 1.0),
-        ("right", handle.sensor_right, -1.0),
-    ):
-        contact = np.array([-sign * handle.width / 2, 0.0])
+    for side, origin in (("left", handle.sensor_left), ("right", handle.sensor_right)):
+        sign = PALM_SIGN[side]  # sensor axes = palm axes (contact.py)
+        contact = contact_point_in_object(side, handle.width)
         offset = np.asarray(origin) - contact
         fn, ft, fz, mz = (forces[f"{k}_{side}"] for k in ("fn", "ft", "fz", "mz"))
         fx_obj, fy_obj = sign * fn, ft

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ..contact import PALM_SIGN, contact_point_in_object
 from ..errors import InputError
 from ..handle import Handle
 from ..resources import urdf_path
@@ -249,12 +250,10 @@ def palm_forces(
     sensor origin ``s`` to the contact centre ``c``: ``mz = m_z + ((s - c) x f)_z``.
     """
     out = {}
-    for side, sensor_origin, sign in (
-        ("left", handle.sensor_left, 1.0),
-        ("right", handle.sensor_right, -1.0),
-    ):
+    for side, sensor_origin in (("left", handle.sensor_left), ("right", handle.sensor_right)):
         reading = sensors[side]
-        contact = np.array([-sign * handle.width / 2, 0.0])
+        sign = PALM_SIGN[side]  # sensor axes = palm axes: (a, b) in them is sign (a, b) in P's
+        contact = contact_point_in_object(side, handle.width)
         offset = np.asarray(sensor_origin) - contact  # object frame
         force_x_obj, force_y_obj = sign * reading[:, 0], sign * reading[:, 1]
         moment = reading[:, 5] + offset[0] * force_y_obj - offset[1] * force_x_obj
