@@ -11,9 +11,28 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import least_squares
 
 STRAIGHT_RATIO = 1e-5  # a path whose deviation is below this fraction of its length is straight
+SIGNIFICANT_AMPLITUDE = 1e-3  # m or rad: a pose component that moves less is not significant
+
+
+def minimum_jerk(s):
+    """The minimum-jerk profile (Flash & Hogan) at normalised times ``s`` in [0, 1], rest to rest.
+
+    Returns ``x(s) = 10 s^3 - 15 s^4 + 6 s^5`` and its derivatives ``dx/ds`` and ``d2x/ds2``
+    (divide by ``T`` and ``T^2`` for time derivatives); ``dx/ds`` peaks at 1.875.
+    """
+    shape = 10 * s**3 - 15 * s**4 + 6 * s**5
+    rate = 30 * s**2 - 60 * s**3 + 30 * s**4
+    curvature = 60 * s - 180 * s**2 + 120 * s**3
+    return shape, rate, curvature
+
+
+def significant_components(start, goal, threshold: float = SIGNIFICANT_AMPLITUDE) -> list[int]:
+    """Indices of the pose components whose amplitude ``|goal - start|`` exceeds ``threshold``
+    (paper section 2: the components a motion is about)."""
+    amplitude = np.abs(np.asarray(goal, dtype=float) - np.asarray(start, dtype=float))
+    return [j for j in range(len(amplitude)) if amplitude[j] > threshold]
 
 
 def fit_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
@@ -31,6 +50,8 @@ def fit_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
 
     def residual(params: np.ndarray) -> np.ndarray:
         return np.hypot(x - params[0], y - params[1]) - params[2]
+
+    from scipy.optimize import least_squares  # here: importing SciPy takes a second
 
     fit = least_squares(residual, np.r_[centre, radius], method="lm", xtol=1e-14, ftol=1e-14)
     return fit.x[:2], float(abs(fit.x[2]))

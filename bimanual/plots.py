@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 import matplotlib.pyplot as plt  # the backend is the user's; the command line picks Agg
 import numpy as np
 
+from .path_metrics import minimum_jerk
 from .task import target_set
 
 if TYPE_CHECKING:
@@ -20,7 +21,7 @@ LEFT, RIGHT = "tab:blue", "tab:red"
 
 
 def _minimum_jerk_velocity(s: np.ndarray) -> np.ndarray:
-    return 30 * s**2 - 60 * s**3 + 30 * s**4
+    return minimum_jerk(s)[1]
 
 
 def draw_arms(ax, solution: Solution, index: int, style: str = "-", alpha: float = 1.0) -> None:

@@ -28,9 +28,11 @@ from .contact import PALM_COLUMNS, ContactForces
 from .errors import InputError
 from .output import json_text, jsonable, replace_dir
 from .path_metrics import (
+    SIGNIFICANT_AMPLITUDE,
     max_perpendicular_deviation,
     normalized_velocity,
     signed_radius_of_curvature,
+    significant_components,
 )
 from .system import BimanualSystem
 from .task import Task
@@ -229,10 +231,9 @@ class Solution:
 
     # -- measures ------------------------------------------------------------------------------
 
-    def significant_components(self, threshold: float = 1e-3) -> list[int]:
+    def significant_components(self, threshold: float = SIGNIFICANT_AMPLITUDE) -> list[int]:
         """Pose components whose prescribed amplitude is non-zero (paper section 2)."""
-        amplitude = np.abs(np.array(self.task.goal) - np.array(self.task.start))
-        return [j for j in range(3) if amplitude[j] > threshold]
+        return significant_components(self.task.start, self.task.goal, threshold)
 
     def normalized_velocities(self) -> dict[str, np.ndarray]:
         """Paper eq. 5 for each significant component, over normalised time ``t / T``."""

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
+from .path_metrics import minimum_jerk
 from .resources import model_path, read_toml
 
 
@@ -144,9 +145,8 @@ class Task:
         """
         s = np.clip(np.asarray(times, dtype=float) / self.duration, 0.0, 1.0)[:, None]
         delta = np.array(self.goal) - np.array(self.start)
-        shape = 10 * s**3 - 15 * s**4 + 6 * s**5
-        rate = (30 * s**2 - 60 * s**3 + 30 * s**4) / self.duration
-        curvature = (60 * s - 180 * s**2 + 120 * s**3) / self.duration**2
+        shape, rate, curvature = minimum_jerk(s)
+        rate, curvature = rate / self.duration, curvature / self.duration**2
         return np.array(self.start) + delta * shape, delta * rate, delta * curvature
 
     def to_dict(self) -> dict[str, Any]:

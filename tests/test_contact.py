@@ -135,3 +135,14 @@ def test_palm_frames_and_sensor_readings_by_hand(system):
     palm = palm_forces(readings, p[None], handle)
     assert palm["ft_left"][0] == pytest.approx(1.0) and palm["ft_right"][0] == pytest.approx(-1.0)
     assert palm["mz_left"][0] == pytest.approx(0.15) and palm["mz_right"][0] == pytest.approx(0.15)
+
+
+def test_minimum_jerk_profile_closed_form():
+    from bimanual.path_metrics import minimum_jerk
+
+    s = np.linspace(0.0, 1.0, 2001)
+    shape, rate, curvature = minimum_jerk(s)
+    assert shape[0] == 0 and shape[-1] == 1 and rate[[0, -1]].tolist() == [0, 0]
+    assert minimum_jerk(0.5)[1] == 1.875 and minimum_jerk(0.5)[0] == 0.5
+    assert np.allclose(np.gradient(shape, s)[1:-1], rate[1:-1], atol=1e-5)
+    assert np.allclose(np.gradient(rate, s)[1:-1], curvature[1:-1], atol=1e-4)

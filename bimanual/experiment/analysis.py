@@ -13,8 +13,6 @@ deviations, and a per-subject table in the shape of the paper's Table 1.
 
 from __future__ import annotations
 
-import json
-import math
 import shutil
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -24,7 +22,12 @@ import numpy as np
 
 from ..errors import InputError
 from ..handle import Handle
-from ..path_metrics import max_perpendicular_deviation, signed_radius_of_curvature
+from ..output import json_text
+from ..path_metrics import (
+    max_perpendicular_deviation,
+    signed_radius_of_curvature,
+)
+from ..path_metrics import significant_components as prescribed_components
 from ..task import target_pose
 from .signals import CUTOFF_HZ, FILTER_ORDER, five_point_derivative, low_pass
 from .trials import Manipulandum, Trial, TrialError, Trials, palm_forces
@@ -138,7 +141,7 @@ def significant_components(
     """Components with a non-zero prescribed amplitude (or a large measured one)."""
     if motion:
         start, goal = (target_pose(k) for k in motion.split("-"))
-        chosen = [j for j in range(3) if abs(goal[j] - start[j]) > 1e-3]
+        chosen = prescribed_components(start, goal)
     else:
         amplitude = np.abs(pose[-1] - pose[0])
         chosen = [j for j in range(3) if amplitude[j] > options.amplitude_threshold[j]]
@@ -334,9 +337,7 @@ class AnalysisResult:
             writer.writeheader()
             for row in self.table:
                 writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
-        (out_dir / "summary.json").write_text(
-            json.dumps(self.summary(), indent=2, default=_json) + "\n"
-        )
+        (out_dir / "summary.json").write_text(json_text(self.summary()))  # NaN as null
         shutil.copyfile(Manipulandum().urdf, out_dir / "manipulandum.urdf")  # the kinematics used
         if self.trials:
             save_analysis_figures(self, out_dir)
@@ -346,14 +347,6 @@ class AnalysisResult:
         from .figures import analysis_figures
 
         return analysis_figures(self, out_dir)
-
-
-def _json(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, np.generic):
-        return value.item()
-    return str(value)
 
 
 def analyze(

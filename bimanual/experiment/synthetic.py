@@ -17,7 +17,6 @@ Noise model (every draw from one seeded ``numpy.random.Generator``), for trial `
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -26,6 +25,8 @@ import numpy as np
 
 from ..contact import PALM_SIGN, contact_point_in_object
 from ..errors import InputError
+from ..output import json_text
+from ..path_metrics import minimum_jerk
 from .trials import SENSOR_COLUMNS, Manipulandum
 
 KINEMATICS = ("encoders", "pose")
@@ -48,7 +49,7 @@ class NoiseModel:
 
 
 def _minimum_jerk(s: np.ndarray) -> np.ndarray:
-    return 10 * s**3 - 15 * s**4 + 6 * s**5
+    return minimum_jerk(s)[0]
 
 
 def _sensor_readings(forces: dict[str, np.ndarray], handle) -> dict[str, np.ndarray]:
@@ -138,16 +139,14 @@ def simulate_trials(
         )
     solution.system.save(out_dir)
     (out_dir / "truth.json").write_text(
-        json.dumps(
+        json_text(
             {
                 "motion": solution.task.name,
                 "seed": seed,
                 "kinematics": kinematics,
                 "noise": asdict(noise),
                 "trials": truth,
-            },
-            indent=2,
+            }
         )
-        + "\n"
     )
     return paths
