@@ -26,6 +26,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from .choices import IkMethod
 from .errors import ModelError, UnreachablePoseError
 from .symbolic import joint_kinds, symbolic_model
 
@@ -244,7 +245,7 @@ class Arm:
     def _build_ik(self) -> None:
         pose = ca.SX.sym("palm_pose", 3)
         if self._is_planar_3r():
-            self.ik_method = "closed-form planar 3R"
+            self.ik_method = IkMethod.CLOSED_FORM_3R
             candidates = [self._closed_form_ik(pose, branch) for branch in (1.0, -1.0)]
             reference = self._reference_configuration()
             palm = np.array(self.kinematics(reference)[0]).ravel()
@@ -255,7 +256,7 @@ class Arm:
             self.elbow_branch = 1.0 if errors[0] <= errors[1] else -1.0
             q = candidates[0] if self.elbow_branch > 0 else candidates[1]
         else:
-            self.ik_method = "Newton (CasADi rootfinder)"
+            self.ik_method = IkMethod.NEWTON
             self.elbow_branch = 0.0
             q_guess = ca.SX.sym("q", self.nq)
             palm_pose, *_ = self.kinematics(q_guess)
@@ -325,7 +326,7 @@ class Arm:
         reach or which joint limit it passes.
         """
         palm_pose = np.asarray(palm_pose, dtype=float).ravel()
-        if self.ik_method.startswith("closed"):
+        if self.ik_method is IkMethod.CLOSED_FORM_3R:
             shoulder, inner, outer = self.reach_limits()
             distance = float(np.linalg.norm(self.wrist_centre(palm_pose) - shoulder))
             if distance > outer:

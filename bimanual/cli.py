@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
+from .choices import HESSIANS, KINEMATICS, OBJECTIVES, SOLVERS
 from .errors import InputError, ProblemError
 from .output import (
     check_output_dir,
@@ -111,10 +112,8 @@ def _add_task_options(parser: argparse.ArgumentParser) -> None:
         default="torque_change",
         help="cost, e.g. torque_change, min_jerk, torque, fint_change, or torque_change+0.1*min_jerk",
     )
-    group.add_argument("--solver", default="ipopt", choices=("ipopt", "fatrop"))
-    group.add_argument(
-        "--hessian", default="gauss-newton", choices=("gauss-newton", "exact", "limited-memory")
-    )
+    group.add_argument("--solver", default="ipopt", choices=SOLVERS)
+    group.add_argument("--hessian", default="gauss-newton", choices=HESSIANS)
     group.add_argument("--no-compile", action="store_true", help="do not compile the NLP to C")
     group.add_argument(
         "--fn-min", type=float, default=0.0, help="lower bound of each palm normal force [N]"
@@ -288,9 +287,7 @@ def _add_json_option(parser: argparse.ArgumentParser) -> None:
 
 def _add_distribution_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("per-instant QPs")
-    group.add_argument(
-        "--objective", default="min_torque", choices=("min_torque", "min_fint", "min_torque_fint")
-    )
+    group.add_argument("--objective", default="min_torque", choices=OBJECTIVES)
     group.add_argument(
         "--facets", type=int, default=16, help="facets of each friction polyhedron (default 16)"
     )
@@ -548,7 +545,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_system_options(simulate)
     simulate.add_argument("--trials", type=int, default=10, help="number of trials (default 10)")
     simulate.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    simulate.add_argument("--kinematics", default="encoders", choices=("encoders", "pose"))
+    simulate.add_argument("--kinematics", default="encoders", choices=KINEMATICS)
     simulate.add_argument("--out", metavar="DIR", required=True, help="output folder")
     return parser
 

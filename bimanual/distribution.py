@@ -33,11 +33,11 @@ from typing import Any
 import numpy as np
 import proxsuite
 
+from .choices import OBJECTIVES, Objective
 from .contact import PALM_COLUMNS, ContactForces, wrench_map
 from .errors import InputError, UnreachablePoseError
 from .system import BimanualSystem
 
-OBJECTIVES = ("min_torque", "min_fint", "min_torque_fint")
 EQUALITY_TOLERANCE = 1e-8  # N, N m
 INEQUALITY_TOLERANCE = 1e-8
 REGULARIZATION = 1e-7
@@ -156,7 +156,7 @@ def check_reach(system: BimanualSystem, trajectory: Trajectory) -> None:
 def build_qps(
     system: BimanualSystem,
     trajectory: Trajectory,
-    objective: str = "min_torque",
+    objective: Objective = "min_torque",
     facets: int = 16,
     fn_min: float = 0.0,
     cop_limit: bool = True,
@@ -521,7 +521,7 @@ def _retry(data: QPData, k: int) -> tuple[str, np.ndarray, float, int]:
 def distribute(
     system: BimanualSystem,
     trajectory: Any,
-    objective: str = "min_torque",
+    objective: Objective = "min_torque",
     facets: int = 16,
     fn_min: float = 0.0,
     cop_limit: bool = True,

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from .choices import IkMethod
 from .errors import UnreachablePoseError
 from .system import SIDES, BimanualSystem
 from .task import target_set
@@ -65,7 +66,7 @@ def describe_system(system: BimanualSystem) -> str:
             f"{math.degrees(yaw):.1f} deg, palm frame {arm.palm_frame!r}, IK {arm.ik_method}"
         )
         lines += arm_rows(system, side)
-        if arm.ik_method.startswith("closed"):
+        if arm.ik_method is IkMethod.CLOSED_FORM_3R:
             _, inner, outer = arm.reach_limits()
             lines.append(f"  wrist reach from the shoulder: {inner:.3f} to {outer:.3f} m")
     lines.append(
@@ -90,7 +91,7 @@ def _target_line(system: BimanualSystem, side: str, pose: np.ndarray) -> str:
         for v, kind in zip(q, arm.kinds)
     )
     text = f"{side:<5}: q = [{angles}]  joint-limit margin {math.degrees(arm.limit_margin(q).min()):5.1f} deg"
-    if arm.ik_method.startswith("closed"):
+    if arm.ik_method is IkMethod.CLOSED_FORM_3R:
         shoulder, _, outer = arm.reach_limits()
         margin = outer - float(np.linalg.norm(arm.wrist_centre(palm) - shoulder))
         text += f"  reach margin {margin:.3f} m"

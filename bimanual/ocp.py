@@ -37,6 +37,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .choices import HESSIANS, INFEASIBLE_SOLVER_STATUSES, SOLVERS, Hessian, Solver
+from .contact import PALM_INDEX
 from .costs import (
     CONTROL_ONLY_COSTS,
     COST_RESIDUALS,
@@ -54,8 +56,6 @@ from .task import Task
 logger = logging.getLogger(__name__)
 
 NX, NU = 12, 6
-SOLVERS = ("ipopt", "fatrop")
-HESSIANS = ("gauss-newton", "exact", "limited-memory")
 MAX_STEP = 0.01  # s: longest RK4 step chosen automatically (dynamics residual ~1e-8 at 0.01 s)
 MAX_NODES = 2000  # the NLP of 2000 intervals takes about 1 GB to build
 MAX_INTEGRATION_STEPS = 20_000  # nodes x substeps: RK4 steps over the whole movement
@@ -87,7 +87,7 @@ class OcpOptions:
     """
 
     nodes: int = 100
-    solver: str = "ipopt"
+    solver: Solver = "ipopt"
     substeps: int | None = None
     fn_min: float = 0.0
     cop_limit: bool = True
@@ -95,7 +95,7 @@ class OcpOptions:
     torque_limit: float | None = None
     tolerance: float = 1e-8
     max_iterations: int = 500
-    hessian: str = "gauss-newton"
+    hessian: Hessian = "gauss-newton"
     compile: bool | str = "auto"
     print_level: int = 0
 
@@ -179,10 +179,10 @@ class IntervalModel:
     @staticmethod
     def _path_constraints(system, options, x, palm):
         mu, half_width = system.mu, system.handle.palm_half_width
-        fn = {"left": palm[0], "right": palm[4]}
-        ft = {"left": palm[1], "right": palm[5]}
-        fz = {"left": palm[2], "right": palm[6]}
-        mz = {"left": palm[3], "right": palm[7]}
+        fn, ft, fz, mz = (
+            {side: palm[PALM_INDEX[f"{name}_{side}"]] for side in ("left", "right")}
+            for name in ("fn", "ft", "fz", "mz")
+        )
         values, lower, upper, names = [], [], [], []
         for side in ("left", "right"):
             values += [mu * fn[side] - ca.sqrt(ft[side] ** 2 + fz[side] ** 2 + 1e-12), fn[side]]
@@ -533,7 +533,7 @@ def solve(
     task: Task,
     cost: str | dict[str, float] = "torque_change",
     nodes: int | None = None,
-    solver: str | None = None,
+    solver: Solver | None = None,
     warm_start: Solution | None = None,
     options: OcpOptions | None = None,
     **option_values: Any,
@@ -595,7 +595,8 @@ def solve(
     if raw.success and not failed:
         solution.status, solution.message = "solved", f"{options.solver}: {raw.return_status}"
         return solution
-    solution.status = "infeasible" if "nfeasib" in raw.return_status else "failed"
+    infeasible = raw.return_status in INFEASIBLE_SOLVER_STATUSES
+    solution.status = "infeasible" if infeasible else "failed"
     worst = failed[0] if failed else None
     binding = _binding_constraints(problem, raw)
     detail = (

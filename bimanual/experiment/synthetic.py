@@ -23,13 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..choices import KINEMATICS
 from ..contact import PALM_SIGN, contact_point_in_object
 from ..errors import InputError
 from ..output import json_text
 from ..path_metrics import minimum_jerk
 from .trials import SENSOR_COLUMNS, Manipulandum
-
-KINEMATICS = ("encoders", "pose")
 
 
 @dataclass(frozen=True)
