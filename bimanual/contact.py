@@ -38,6 +38,8 @@ PALM_COLUMNS = (
     "mz_right",
     "fint",
 )
+PALM_INDEX = {name: index for index, name in enumerate(PALM_COLUMNS)}
+"""Position of each palm column in the 9-vector ``palm`` (``palm[PALM_INDEX["fint"]]``)."""
 
 
 PALM_SIGN = {"left": 1.0, "right": -1.0}
@@ -143,8 +145,8 @@ class ContactForces:
     fz_right: np.ndarray
     mz_right: np.ndarray
     fint: np.ndarray
-    mu: float = 1.0
-    palm_half_width: float = 0.04
+    mu: float
+    palm_half_width: float
 
     @classmethod
     def from_columns(cls, matrix, mu: float, palm_half_width: float) -> ContactForces:

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from .contact import PALM_INDEX
 from .errors import InputError
 
 REGULARIZATION = 1e-4
@@ -44,7 +45,7 @@ class NodeExpressions:
     u: ca.SX  # control taudot (6)
     xdot: ca.SX  # state derivative f(x, u)
     pdd: ca.SX  # object acceleration (3)
-    palm: ca.SX  # palm components, solution.csv order (9); palm[8] is fint
+    palm: ca.SX  # palm components in the order of contact.PALM_COLUMNS (9)
 
 
 def _torque_change(node: NodeExpressions) -> ca.SX:
@@ -60,7 +61,7 @@ def _torque(node: NodeExpressions) -> ca.SX:
 
 
 def _fint_change(node: NodeExpressions) -> ca.SX:
-    return ca.jtimes(node.palm[8], node.x, node.xdot)
+    return ca.jtimes(node.palm[PALM_INDEX["fint"]], node.x, node.xdot)
 
 
 # Each cost is 1/2 |r(x, u)|^2 with the residual r given here (least-squares form).

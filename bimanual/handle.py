@@ -14,6 +14,26 @@ from .errors import InputError
 from .resources import model_path, read_toml
 
 
+def _handle_values(name: str) -> dict:
+    """The `Handle` fields of one entry of ``models/handles.toml``."""
+    table = read_toml(model_path("handles.toml"))
+    if name not in table:
+        raise InputError(f"handle {name!r} not in models/handles.toml; known: {sorted(table)}")
+    row = table[name]
+    return dict(
+        mass=row["mass_kg"],
+        inertia_zz=row["inertia_zz_kgm2"],
+        width=row["width_m"],
+        palm_half_width=row["palm_half_width_m"],
+        sensor_left=tuple(row["sensor_left_m"]),
+        sensor_right=tuple(row["sensor_right_m"]),
+        name=name,
+    )
+
+
+_DEFAULT = _handle_values("light")  # the defaults live in models/handles.toml only
+
+
 @dataclass(frozen=True)
 class Handle:
     """Inertia and geometry of the handle.
@@ -29,13 +49,13 @@ class Handle:
         name: label.
     """
 
-    mass: float = 0.85
-    inertia_zz: float = 0.0068
-    width: float = 0.30
-    palm_half_width: float = 0.04
-    sensor_left: tuple[float, float] = (-0.15, 0.0)
-    sensor_right: tuple[float, float] = (0.15, 0.0)
-    name: str = "light"
+    mass: float = _DEFAULT["mass"]
+    inertia_zz: float = _DEFAULT["inertia_zz"]
+    width: float = _DEFAULT["width"]
+    palm_half_width: float = _DEFAULT["palm_half_width"]
+    sensor_left: tuple[float, float] = _DEFAULT["sensor_left"]
+    sensor_right: tuple[float, float] = _DEFAULT["sensor_right"]
+    name: str = _DEFAULT["name"]
 
     def __post_init__(self) -> None:
         for key in ("mass", "inertia_zz", "width", "palm_half_width"):
@@ -46,19 +66,7 @@ class Handle:
     @classmethod
     def named(cls, name: str = "light") -> Handle:
         """A handle of ``models/handles.toml`` (``"light"``: 0.85 kg, ``"heavy"``: 1.95 kg)."""
-        table = read_toml(model_path("handles.toml"))
-        if name not in table:
-            raise InputError(f"handle {name!r} not in models/handles.toml; known: {sorted(table)}")
-        row = table[name]
-        return cls(
-            mass=row["mass_kg"],
-            inertia_zz=row["inertia_zz_kgm2"],
-            width=row["width_m"],
-            palm_half_width=row["palm_half_width_m"],
-            sensor_left=tuple(row["sensor_left_m"]),
-            sensor_right=tuple(row["sensor_right_m"]),
-            name=name,
-        )
+        return cls(**_handle_values(name))
 
     def with_mass(self, mass: float) -> Handle:
         """The same handle with another mass; the inertia scales with it."""

@@ -249,3 +249,27 @@ def test_importing_the_plots_keeps_the_users_backend():
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.stdout.strip() == "svg", result.stderr
+
+
+def test_handle_defaults_are_those_of_models_handles_toml():
+    import tomllib
+
+    from bimanual.handle import Handle
+    from bimanual.resources import model_path
+
+    light = tomllib.loads(model_path("handles.toml").read_text())["light"]
+    handle = Handle()
+    assert (handle.mass, handle.inertia_zz, handle.width, handle.palm_half_width) == (
+        light["mass_kg"],
+        light["inertia_zz_kgm2"],
+        light["width_m"],
+        light["palm_half_width_m"],
+    )
+    assert list(handle.sensor_left) == light["sensor_left_m"]
+
+
+def test_ik_method_is_an_enum(system):
+    from bimanual.choices import IkMethod
+
+    assert system.arms["left"].ik_method is IkMethod.CLOSED_FORM_3R
+    assert str(system.arms["left"].ik_method) == "closed-form planar 3R"
