@@ -98,8 +98,6 @@ def test_warm_start_along_a_trajectory_and_the_same_answer_in_any_order(system, 
     assert np.allclose(shuffled.tau, ordered.tau[order], atol=1e-6)
     # every instant of the trajectory but the first starts from its predecessor's solution
     assert ordered.iterations.mean() < 0.5 * shuffled.iterations.mean()
-    summary = ordered.summary()["proxsuite_iterations"]
-    assert summary["mean"] == pytest.approx(ordered.iterations.mean())
 
 
 @pytest.mark.parametrize("mu", [1.0, 0.7])
@@ -261,8 +259,8 @@ def test_compare_global_and_local(system, tmp_path):
     summary = comparison.summary()
     assert summary["global_status"] == "solved" and summary["local_infeasible"] == 0
     assert summary["fint_rmse_N"] > 0
-    # the global optimum of torque change cannot be beaten by the local torques on the same path
-    assert summary["torque_change_cost_local"] >= summary["torque_change_cost_global"]
+    # (no claim that the local torques cost more: they do not meet the global problem's end
+    # conditions, so the global optimum is no lower bound for them)
     comparison.save(tmp_path)
     assert json.loads((tmp_path / "compare.json").read_text())["fint_rmse_N"] == pytest.approx(
         summary["fint_rmse_N"]

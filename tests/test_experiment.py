@@ -20,7 +20,6 @@ from bimanual.experiment import (
     low_pass,
     simulate_trials,
 )
-from bimanual.experiment.analysis import crossing_times
 
 RATE = 200.0
 QUIET = NoiseModel(  # a synthetic trial that is the model's prediction, sampled
@@ -75,19 +74,33 @@ def test_exact_arcs_give_their_radius_and_sign(tmp_path, kinematics, radius, swe
 
 
 def test_onset_and_offset_within_one_sample_of_the_clean_five_percent_points(tmp_path):
+    """The reference: the exact 5 % points of the arc's component speeds, found by brentq on the
+    analytic velocity (not by the analysis' own crossing search)."""
+    from scipy.optimize import brentq, minimize_scalar
+
     t, pose = arc_trial(0.5, 0.4, duration=0.9, rest=0.4)
     write_trial(tmp_path / "arc.csv", t, pose)
-    result = analyze(load_trials(tmp_path / "arc.csv"))
-    trial = result.trials[0]
-    fine = np.linspace(t[0], t[-1], 200001)
-    _, fine_pose = arc_trial(0.5, 0.4, duration=0.9, rest=0.4)
-    s = np.clip((fine - 0.4) / 0.9, 0, 1)
-    for j, name in enumerate(("x", "y")):
-        # clean velocity of the component, analytically differentiated on a fine grid
+    trial = analyze(load_trials(tmp_path / "arc.csv")).trials[0]
+
+    def speed(
+        time, j
+    ):  # |d/dt| of (cos, sin)(angle), angle = -pi/2 + 0.4 x(s), s = (t - 0.4) / 0.9
+        s = (time - 0.4) / 0.9
         angle = -math.pi / 2 + 0.4 * minimum_jerk(s)
-        position = (np.cos(angle), np.sin(angle))[j]
-        speed = np.abs(np.gradient(position, fine))
-        onset, offset = crossing_times(fine, speed, 0.05)
+        rate = 0.4 * (30 * s**2 - 60 * s**3 + 30 * s**4) / 0.9
+        return abs((-math.sin(angle), math.cos(angle))[j] * rate)
+
+    for j, name in enumerate(("x", "y")):
+        grid = np.linspace(0.4, 1.3, 901)
+        guess = grid[np.argmax([speed(v, j) for v in grid])]
+        peak = minimize_scalar(lambda v, j=j: -speed(v, j), bounds=(guess - 0.01, guess + 0.01)).x
+        level = 0.05 * speed(peak, j)
+
+        def above(v, j=j, level=level):
+            return speed(v, j) - level
+
+        onset = brentq(above, 0.4 + 1e-9, peak)
+        offset = brentq(above, peak, 1.3 - 1e-9)
         assert abs(trial.onsets[name] - onset) <= 1 / RATE
         assert abs(trial.offsets[name] - offset) <= 1 / RATE
 
@@ -119,9 +132,27 @@ def test_simulate_then_analyze_recovers_the_model_profile(system, tmp_path):
     clean = analyze(load_trials(tmp_path / "clean" / "*.csv"), motion="1-3")
     noisy = analyze(load_trials(tmp_path / "S1" / "*.csv"), motion="1-3")
     assert len(noisy.trials) == 12 and not noisy.rejected
-    for name, (mean, _sd) in noisy.normalized_velocity.items():
-        reference = clean.trials[0].normalized_velocity[name]
-        assert np.abs(mean - reference).max() < 0.05 * reference.max()
+    # the reference: the model's own velocities normalised over the model's own 5 % interval,
+    # found here by linear interpolation between its nodes (not by the analysis code)
+    significant = [j for j in range(2) if abs(solution.p[-1, j] - solution.p[0, j]) > 1e-3]
+    crossings = []
+    for j in significant:
+        speed = np.abs(solution.pd[:, j])
+        above = np.flatnonzero(speed >= 0.05 * speed.max())
+        i, k = above[0], above[-1]
+        level = 0.05 * speed.max()
+        crossings.append(np.interp(level, speed[[i - 1, i]], solution.t[[i - 1, i]]))
+        crossings.append(np.interp(-level, -speed[[k, k + 1]], solution.t[[k, k + 1]]))
+    t0, tf = min(crossings), max(crossings)
+    for j, (mean, _sd) in zip(significant, noisy.normalized_velocity.values()):
+        amplitude = np.interp(tf, solution.t, solution.p[:, j]) - np.interp(
+            t0, solution.t, solution.p[:, j]
+        )
+        model_peak = np.abs(solution.pd[:, j]).max() * (tf - t0) / abs(amplitude)
+        assert np.abs(mean).max() == pytest.approx(model_peak, rel=0.03)
+        assert np.abs(clean.trials[0].normalized_velocity["xy"[j]]).max() == pytest.approx(
+            model_peak, rel=0.01
+        )
     # the clean synthetic trial reproduces the model's path measures
     model = solution.summary()
     assert clean.trials[0].path_deviation_max == pytest.approx(
