@@ -17,9 +17,17 @@ each instant of a trajectory ``(t, p, pd, pdd)`` the unknowns are the palm compo
 Joint torques follow affinely, ``tau_i = M_i qdd_i + h_i + Gamma_i^T W_i z_i``. Objectives:
 ``min_torque`` ``1/2 |D tau|^2``, ``min_fint`` ``fint`` (with a tiny ``1/2 eps |z|^2``), and
 ``min_torque_fint`` ``1/2 |D tau|^2 + 1/2 lambda fint^2``. Every instant is solved by
-ProxSuite's dense solver, warm started from the previous one, and accepted only after exact
-checks (equality residual, polyhedron, exact cone); an instant the cones cannot hold is reported
-with its time and the missing margin, found by a second QP with a slack on the friction facets.
+ProxSuite's dense solver, warm started from the previous one. An instant is ``"solved"`` only
+when its result passes, computed here from ProxSuite's primal and dual results:
+
+- primal: equality residual ``|A z - b|_inf <= EQUALITY_TOLERANCE`` and every inequality row
+  (facets, ``fn_min``, centre of pressure, torque limits) within ``INEQUALITY_TOLERANCE``;
+- dual: ``|H z + g + A'y + C'w|_inf <= DUAL_TOLERANCE``;
+- duality gap ``|z'Hz + g'z + b'y + u'w+ + l'w-| <= GAP_TOLERANCE`` (as qpsolvers'
+  ``Solution.is_optimal``).
+
+An instant the cones cannot hold is reported with its time and the missing margin, found by a
+second QP with a slack on the friction facets.
 """
 
 from __future__ import annotations
@@ -40,6 +48,8 @@ from .system import BimanualSystem
 
 EQUALITY_TOLERANCE = 1e-8  # N, N m
 INEQUALITY_TOLERANCE = 1e-8
+DUAL_TOLERANCE = 1e-7  # |H z + g + A'y + C'w|_inf; ProxSuite's results reach about 1e-9
+GAP_TOLERANCE = 1e-6  # duality gap; about 3e-8 at most on the default motions
 REGULARIZATION = 1e-7
 BIG = 1e20
 FAST_MAX_ITER = 50  # outer iterations of a fast-pass solve; a cold start needs about 10
@@ -263,6 +273,8 @@ class Distribution:
     iterations: np.ndarray
     system: BimanualSystem
     settings: dict[str, Any] = field(default_factory=dict)
+    dual_residual: np.ndarray | None = None  # per instant, NaN where not solved
+    duality_gap: np.ndarray | None = None
 
     @property
     def infeasible_instants(self) -> list[dict[str, Any]]:
@@ -303,6 +315,8 @@ class Distribution:
             "solve_time_s": self.solve_time,
             "qps_per_s": qps / total if total > 0 else None,
             "max_equality_residual_N": float(np.max(self.equality_residual[solved], initial=0.0)),
+            "max_dual_residual": _largest(self.dual_residual, solved),
+            "max_duality_gap": _largest(self.duality_gap, solved),
             "min_friction_margin_N": float(np.min(margins[solved])) if solved.any() else None,
             "min_cop_margin_Nm": float(
                 np.min(np.minimum(forces.cop_margin_left, forces.cop_margin_right)[solved])
@@ -351,6 +365,12 @@ class Distribution:
         return out_dir
 
 
+def _largest(values: np.ndarray | None, solved: np.ndarray) -> float | None:
+    if values is None or not solved.any():
+        return None
+    return float(np.max(values[solved]))
+
+
 def _configure(qp, max_iter: int = RETRY_MAX_ITER) -> None:
     """Tight tolerances; a primal-infeasibility test strict enough not to reject feasible QPs.
 
@@ -375,8 +395,46 @@ def _accepted(residual, violation):
     return (residual <= EQUALITY_TOLERANCE) & (violation <= INEQUALITY_TOLERANCE)
 
 
-def _from_feasible_point(data: QPData, k: int, start: np.ndarray) -> tuple[np.ndarray, int]:
-    """Instant ``k`` solved with every row, started at a feasible point: ``z`` and iterations.
+def _optimal(dual, gap):
+    return (dual <= DUAL_TOLERANCE) & (gap <= GAP_TOLERANCE)
+
+
+def _optimality(
+    data: QPData, rows, z: np.ndarray, y: np.ndarray, w: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Dual residual and duality gap of ``z`` with multipliers ``y`` (equality), ``w``
+    (inequality rows, in ProxSuite's sign: positive at an upper bound, negative at a lower one).
+
+    ``|H z + g + A'y + C'w|_inf`` and ``|z'Hz + g'z + b'y + u'max(w, 0) + l'min(w, 0)|`` (as
+    qpsolvers' ``Solution.dual_residual`` and ``duality_gap``); ``w`` may cover only the first
+    rows of ``C`` (the others' multipliers are zero). Infinite bounds (`BIG`) add nothing.
+    """
+    count = w.shape[1]
+    H, g, A, b = data.H[rows], data.g[rows], data.A[rows], data.b[rows]
+    C, lower, upper = data.C[rows][:, :count], data.l[rows][:, :count], data.u[rows][:, :count]
+    stationarity = (
+        np.einsum("nij,nj->ni", H, z)
+        + g
+        + np.einsum("nji,nj->ni", A, y)
+        + np.einsum("nji,nj->ni", C, w)
+    )
+    finite_upper = np.where(upper < BIG / 2, upper, 0.0)
+    finite_lower = np.where(lower > -BIG / 2, lower, 0.0)
+    gap = (
+        np.einsum("ni,nij,nj->n", z, H, z)
+        + np.einsum("ni,ni->n", g, z)
+        + np.einsum("ni,ni->n", b, y)
+        + np.einsum("ni,ni->n", finite_upper, np.maximum(w, 0.0))
+        + np.einsum("ni,ni->n", finite_lower, np.minimum(w, 0.0))
+    )
+    return np.abs(stationarity).max(axis=1), np.abs(gap)
+
+
+def _from_feasible_point(
+    data: QPData, k: int, start: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Instant ``k`` solved with every row, started at a feasible point: ``z``, the equality and
+    inequality multipliers, and the iterations.
 
     The relaxed problem has shown the QP feasible, or all but (``start`` is its point, slack
     below `NEARLY_FEASIBLE`), so ProxSuite's primal-infeasibility test is off: on the static
@@ -391,7 +449,8 @@ def _from_feasible_point(data: QPData, k: int, start: np.ndarray) -> tuple[np.nd
     qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START
     qp.init(data.H[k], data.g[k], data.A[k], data.b[k], data.C[k], data.l[k], data.u[k])
     qp.solve(start, np.zeros(3), np.zeros(data.C.shape[1]))
-    return qp.results.x.copy(), qp.results.info.iter
+    results = qp.results
+    return results.x.copy(), results.y.copy(), results.z.copy(), results.info.iter
 
 
 def _relaxed(data: QPData, k: int) -> tuple[float, np.ndarray, int]:
@@ -447,6 +506,8 @@ class InstantSolutions:
     missing_margin: np.ndarray  # [N], 0 where solved, NaN where no friction margin would do
     equality_residual: np.ndarray  # [N, N m]
     iterations: np.ndarray  # ProxSuite iterations, retries included
+    dual_residual: np.ndarray  # NaN where not solved
+    duality_gap: np.ndarray  # NaN where not solved
 
 
 def solve_qps(data: QPData) -> InstantSolutions:
@@ -469,6 +530,7 @@ def solve_qps(data: QPData) -> InstantSolutions:
     _configure(qp, FAST_MAX_ITER)
     qp.init(data.H[0], data.g[0], data.A[0], data.b[0], data.C[0, :m], data.l[0, :m], data.u[0, :m])
     z, iterations = np.zeros((n, 6)), np.zeros(n, dtype=int)
+    y, w = np.zeros((n, 3)), np.zeros((n, m))
     warm, cold = guesses.WARM_START_WITH_PREVIOUS_RESULT, guesses.EQUALITY_CONSTRAINED_INITIAL_GUESS
     settings, results = qp.settings, qp.results
     previous_finished = False
@@ -479,19 +541,22 @@ def solve_qps(data: QPData) -> InstantSolutions:
         qp.solve()
         info = results.info
         z[k], iterations[k] = results.x, info.iter
+        y[k], w[k] = results.y, results.z
         previous_finished = info.status == finished
     residuals, violations = _violations(z, data, np.arange(n))
+    dual, gap = _optimality(data, np.arange(n), z, y, w)
     status = np.full(n, "solved", dtype=object)
     missing = np.zeros(n)
-    for k in np.flatnonzero(~_accepted(residuals, violations)):
-        status[k], z[k], missing[k], extra = _retry(data, k)
+    for k in np.flatnonzero(~(_accepted(residuals, violations) & _optimal(dual, gap))):
+        status[k], z[k], missing[k], extra, (dual[k], gap[k]) = _retry(data, k)
         iterations[k] += extra
         residuals[k] = _violations(z[[k]], data, [k])[0][0]
-    return InstantSolutions(z, status, missing, residuals, iterations)
+    return InstantSolutions(z, status, missing, residuals, iterations, dual, gap)
 
 
-def _retry(data: QPData, k: int) -> tuple[str, np.ndarray, float, int]:
-    """An instant the fast pass did not solve: ``status, z, missing margin [N], iterations``.
+def _retry(data: QPData, k: int) -> tuple[str, np.ndarray, float, int, tuple[float, float]]:
+    """An instant the fast pass did not solve: ``status, z, missing margin [N], iterations`` and
+    the dual residual and duality gap (NaN unless solved).
 
     The relaxed QP says first whether the friction facets can hold the instant at all:
 
@@ -502,20 +567,22 @@ def _retry(data: QPData, k: int) -> tuple[str, np.ndarray, float, int]:
     - zero slack, or one below `NEARLY_FEASIBLE` (the relaxed QP is not more accurate than
       that where the feasible set shrinks to a point): the instant is solved again with every
       row from the relaxed point (`_from_feasible_point`); ``"solved"`` if the result passes
-      the checks, else ``"infeasible"`` with the slack if it exceeds the tolerance, else
-      ``"failed"`` (the solver did not converge on a feasible QP) with ``z`` NaN.
+      the checks (primal and optimality), else ``"infeasible"`` with the slack if it exceeds the
+      tolerance, else ``"failed"`` (the solver did not converge on a feasible QP) with ``z`` NaN.
     """
+    none = (math.nan, math.nan)
     slack, relaxed, iterations = _relaxed(data, k)
     if math.isnan(slack):
-        return "infeasible", np.full(6, math.nan), math.nan, iterations
+        return "infeasible", np.full(6, math.nan), math.nan, iterations, none
     if slack > NEARLY_FEASIBLE:
-        return "infeasible", relaxed, slack, iterations
-    z, more = _from_feasible_point(data, k, relaxed)
-    if _accepted(*_violations(z[None], data, [k]))[0]:
-        return "solved", z, 0.0, iterations + more
+        return "infeasible", relaxed, slack, iterations, none
+    z, y, w, more = _from_feasible_point(data, k, relaxed)
+    dual, gap = (float(v[0]) for v in _optimality(data, [k], z[None], y[None], w[None]))
+    if _accepted(*_violations(z[None], data, [k]))[0] and _optimal(dual, gap):
+        return "solved", z, 0.0, iterations + more, (dual, gap)
     if slack > INEQUALITY_TOLERANCE:
-        return "infeasible", relaxed, slack, iterations + more
-    return "failed", np.full(6, math.nan), 0.0, iterations + more
+        return "infeasible", relaxed, slack, iterations + more, none
+    return "failed", np.full(6, math.nan), 0.0, iterations + more, none
 
 
 def distribute(
@@ -592,4 +659,6 @@ def distribute(
         iterations=solved.iterations,
         system=system,
         settings=settings,
+        dual_residual=solved.dual_residual,
+        duality_gap=solved.duality_gap,
     )

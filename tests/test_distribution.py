@@ -160,7 +160,9 @@ def test_a_solver_result_that_fails_the_checks_is_never_reported_solved(
     effort = 0.99 * np.abs(unlimited.tau[:, [2, 5]]).max()
     limited_system = with_wrist_effort(system, effort, tmp_path)
     monkeypatch.setattr(
-        distribution, "_from_feasible_point", lambda data, k, start: (np.zeros(6), 0)
+        distribution,
+        "_from_feasible_point",
+        lambda data, k, start: (np.zeros(6), np.zeros(3), np.zeros(data.C.shape[1]), 0),
     )
     dist = distribute(limited_system, solution)
     failed = dist.status_per_instant == "failed"
@@ -298,3 +300,24 @@ def test_distribute_command(tmp_path):
     result = run("distribute", str(tmp_path), "--fn-min", "500", "--out", str(tmp_path / "squeeze"))
     assert result.returncode == 3
     assert "31 of 31 instants not solved: torque limits, fn_min" in result.stderr
+
+
+def test_solved_means_optimal_dual_residual_and_gap(system, solution):
+    """The KKT conditions checked independently of the module: stationarity from the QP data
+    and multipliers recovered by least squares on the active rows."""
+    dist = distribute(system, solution)
+    summary = dist.summary()
+    assert summary["max_dual_residual"] <= distribution.DUAL_TOLERANCE
+    assert summary["max_duality_gap"] <= distribution.GAP_TOLERANCE
+    data = build_qps(system, as_trajectory(solution))
+    for k in range(0, len(dist.t), 25):
+        z = np.array(
+            [dist.forces.fn_left[k], dist.forces.ft_left[k], dist.forces.mz_left[k]]
+            + [dist.forces.fn_right[k], dist.forces.ft_right[k], dist.forces.mz_right[k]]
+        )
+        values = data.C[k] @ z
+        active = (np.abs(values - data.u[k]) < 1e-7) | (np.abs(values - data.l[k]) < 1e-7)
+        rows = np.vstack([data.A[k], data.C[k][active]])
+        gradient = data.H[k] @ z + data.g[k]
+        multipliers, *_ = np.linalg.lstsq(rows.T, -gradient, rcond=None)
+        assert np.abs(rows.T @ multipliers + gradient).max() < 1e-6  # stationarity holds
