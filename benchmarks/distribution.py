@@ -4,7 +4,8 @@ The same QP data (the 101 instants of the default 1-3 solution, repeated, and ra
 are solved by ProxSuite as the toolkit does (one QP object, ``update`` and warm start along a
 trajectory, then the exact checks), by its solver loop alone, by ProxSuite rebuilt at every
 instant, by ProxSuite's batch ``solve_in_parallel`` (one QP per instant, the loop in C++, on 1
-and 2 threads), by quadprog, OSQP, Clarabel, and by cvxpy compiled once with parameters (as a
+and 2 threads), by quadprog, OSQP, Clarabel (through qpsolvers, so per-call
+overheads included; OSQP set up afresh at each instant), and by cvxpy compiled once with parameters (as a
 modelling-layer user would). Each rate is the median of five passes over the same QPs, for the
 solves alone; the end-to-end line times :func:`bimanual.distribute` itself (building every
 instant's QP from the state included). ProxSuite's mean iterations per QP are printed, warm
@@ -21,7 +22,6 @@ import time
 
 import numpy as np
 import proxsuite
-import scipy.sparse as sp
 
 from bimanual.distribution import (
     Trajectory,
@@ -125,84 +125,33 @@ def proxsuite_batch(data, threads: int):
     return np.array([batch.get(k).results.x for k in range(len(data.H))])
 
 
-def quadprog_solve(data):
-    import quadprog
+def reference_solve(data, solver: str, **options):
+    """Every instant by ``solver`` through qpsolvers (no hand-written adapter): the rows
+    ``l <= C z <= u`` become ``G z <= h`` (finite sides only), ``A z = b`` stays."""
+    import qpsolvers
 
     out = np.zeros((len(data.H), 6))
     for k in range(len(data.H)):
         upper, lower = finite_rows(data, k)
-        constraints = np.vstack([data.A[k], -data.C[k][upper], data.C[k][lower]]).T
-        bounds = np.r_[data.b[k], -data.u[k][upper], data.l[k][lower]]
-        out[k] = quadprog.solve_qp(data.H[k], -data.g[k], constraints, bounds, 3)[0]
+        G = np.vstack([data.C[k][upper], -data.C[k][lower]])
+        h = np.r_[data.u[k][upper], -data.l[k][lower]]
+        x = qpsolvers.solve_qp(
+            data.H[k], data.g[k], G, h, data.A[k], data.b[k], solver=solver, **options
+        )
+        out[k] = np.nan if x is None else x
     return out
 
 
-def _dense_csc(matrix: np.ndarray) -> sp.csc_matrix:
-    """A CSC matrix that keeps every entry, so that OSQP's updates see a fixed pattern."""
-    rows, cols = matrix.shape
-    indptr = np.arange(0, rows * cols + 1, rows)
-    indices = np.tile(np.arange(rows), cols)
-    return sp.csc_matrix((matrix.ravel(order="F"), indices, indptr), shape=matrix.shape)
-
-
-def _upper_csc(matrix: np.ndarray) -> sp.csc_matrix:
-    """The upper triangle of a square matrix as CSC, every entry kept (fixed pattern)."""
-    n = matrix.shape[0]
-    indices = np.concatenate([np.arange(j + 1) for j in range(n)])
-    columns = np.concatenate([np.full(j + 1, j) for j in range(n)])
-    indptr = np.r_[0, np.cumsum(np.arange(1, n + 1))]
-    return sp.csc_matrix((matrix[indices, columns], indices, indptr), shape=matrix.shape)
+def quadprog_solve(data):
+    return reference_solve(data, "quadprog")
 
 
 def osqp_solve(data):
-    import osqp
-
-    out = np.zeros((len(data.H), 6))
-    solver = None
-    for k in range(len(data.H)):
-        P = _upper_csc(data.H[k])
-        A = _dense_csc(np.vstack([data.A[k], data.C[k]]))
-        lower = np.r_[data.b[k], np.maximum(data.l[k], -1e30)]
-        upper = np.r_[data.b[k], np.minimum(data.u[k], 1e30)]
-        if solver is None:
-            solver = osqp.OSQP()
-            solver.setup(
-                P,
-                data.g[k],
-                A,
-                lower,
-                upper,
-                verbose=False,
-                eps_abs=1e-9,
-                eps_rel=1e-9,
-                polishing=True,
-                max_iter=20000,
-            )
-        else:
-            solver.update(q=data.g[k], l=lower, u=upper, Px=P.data, Ax=A.data)
-        out[k] = solver.solve().x
-    return out
+    return reference_solve(data, "osqp", eps_abs=1e-9, eps_rel=1e-9, polishing=True, max_iter=20000)
 
 
 def clarabel_solve(data):
-    import clarabel
-
-    out = np.zeros((len(data.H), 6))
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    for k in range(len(data.H)):
-        upper, lower = finite_rows(data, k)
-        A = sp.csc_matrix(np.vstack([data.A[k], data.C[k][upper], -data.C[k][lower]]))
-        b = np.r_[data.b[k], data.u[k][upper], -data.l[k][lower]]
-        cones = [clarabel.ZeroConeT(3), clarabel.NonnegativeConeT(int(upper.sum() + lower.sum()))]
-        out[k] = np.array(
-            clarabel.DefaultSolver(
-                sp.csc_matrix(np.triu(data.H[k])), data.g[k], A, b, cones, settings
-            )
-            .solve()
-            .x
-        )
-    return out
+    return reference_solve(data, "clarabel")
 
 
 def cvxpy_solve(data):

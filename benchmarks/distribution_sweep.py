@@ -14,7 +14,7 @@ import argparse
 import time
 
 import numpy as np
-import quadprog
+import qpsolvers
 
 from bimanual.distribution import OBJECTIVES, Trajectory, build_qps, distribute
 from bimanual.system import BimanualSystem
@@ -41,12 +41,11 @@ def random_instants(count: int, acceleration: float, seed: int) -> Trajectory:
 def quadprog_optimum(data, k: int) -> np.ndarray | None:
     """quadprog's solution of instant ``k``, None where it finds the constraints inconsistent."""
     upper, lower = data.u[k] < 1e19, data.l[k] > -1e19
-    constraints = np.vstack([data.A[k], -data.C[k][upper], data.C[k][lower]]).T
-    bounds = np.r_[data.b[k], -data.u[k][upper], data.l[k][lower]]
-    try:
-        return quadprog.solve_qp(data.H[k], -data.g[k], constraints, bounds, 3)[0]
-    except ValueError:
-        return None
+    G = np.vstack([data.C[k][upper], -data.C[k][lower]])
+    h = np.r_[data.u[k][upper], -data.l[k][lower]]
+    return qpsolvers.solve_qp(
+        data.H[k], data.g[k], G, h, data.A[k], data.b[k], solver="quadprog"
+    )  # None where quadprog finds the constraints inconsistent
 
 
 def sweep(system: BimanualSystem, trajectory: Trajectory, objective: str) -> dict[str, float]:

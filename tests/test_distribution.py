@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 import pytest
-import quadprog
+import qpsolvers
 
 from bimanual import distribution
 from bimanual.arm import Arm
@@ -57,11 +57,14 @@ def random_trajectory(count: int, seed: int = 0) -> Trajectory:
 
 
 def quadprog_solution(data, k):
-    """quadprog: min 1/2 x'Gx - a'x s.t. C'x >= b (first meq rows equalities)."""
+    """quadprog's optimum of instant ``k`` through qpsolvers; raises where it finds none."""
     finite_u, finite_l = data.u[k] < 1e19, data.l[k] > -1e19
-    constraints = np.vstack([data.A[k], -data.C[k][finite_u], data.C[k][finite_l]]).T
-    bounds = np.r_[data.b[k], -data.u[k][finite_u], data.l[k][finite_l]]
-    return quadprog.solve_qp(data.H[k], -data.g[k], constraints, bounds, 3)[0]
+    G = np.vstack([data.C[k][finite_u], -data.C[k][finite_l]])
+    h = np.r_[data.u[k][finite_u], -data.l[k][finite_l]]
+    x = qpsolvers.solve_qp(data.H[k], data.g[k], G, h, data.A[k], data.b[k], solver="quadprog")
+    if x is None:
+        raise ValueError("quadprog: constraints are inconsistent")
+    return x
 
 
 @pytest.mark.parametrize("objective", ["min_torque", "min_torque_fint"])
