@@ -10,7 +10,6 @@ import pinocchio as pin
 import pytest
 from gantry import write_gantry_system
 
-from bimanual.contact import palm_components
 from bimanual.errors import InputError, ModelError, UnreachablePoseError
 from bimanual.system import SIDES, BimanualSystem
 
@@ -80,16 +79,19 @@ def full_coordinate_solve(system: BimanualSystem, p, pd, tau):
     solution = np.linalg.solve(matrix, rhs)
     pdd = solution[6:9]
     palm_wrenches = [solution[9:12], solution[12:15]]
-    wrenches_at_p = []
+    # palm components straight from DESIGN.md, not through the package's palm_components: fn
+    # along the palm frame's x axis as Pinocchio places it (the inward normal), ft along the
+    # object's y axis, mz the moment about the contact centre (the palm frame's origin)
+    e_y = np.array([-np.sin(phi), np.cos(phi)])
+    columns = []
     for k, side in enumerate(SIDES):
-        sign = -1.0 if side == "left" else 1.0
-        r = sign * width / 2 * np.array([np.cos(phi), np.sin(phi)])
+        arm = system.arms[side]
+        data = arm.model.createData()
+        pin.framesForwardKinematics(arm.model, data, q[k])
+        normal = data.oMf[arm.palm_id].rotation[:2, 0]
         f = palm_wrenches[k]
-        wrenches_at_p.append(np.array([f[0], f[1], f[2] + r[0] * f[1] - r[1] * f[0]]))
-    fz_left, fz_right = system.fz
-    palm = np.array(
-        palm_components(wrenches_at_p[0], wrenches_at_p[1], phi, width, fz_left, fz_right)
-    ).ravel()
+        columns += [f[:2] @ normal, f[:2] @ e_y, system.fz[k], f[2]]
+    palm = np.array(columns + [columns[0] + columns[4]])
     return pdd, palm
 
 
