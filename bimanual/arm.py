@@ -12,7 +12,8 @@ The arm's model is Pinocchio's, with the chain's root moved to its base placemen
 
 Inverse kinematics maps a palm pose to joint angles: in closed form for planar chains of three
 revolute joints about the vertical (the anatomical elbow branch is the one whose elbow angle
-lies inside the URDF limits), and by Newton's method (a CasADi rootfinder) for other chains.
+lies inside the URDF limits), and by `NEWTON_STEPS` unrolled Newton steps for other chains (plain
+expressions, so that their NLP can be compiled to C).
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ from .errors import ModelError, UnreachablePoseError
 from .symbolic import joint_kinds, symbolic_model
 
 PLANARITY_TOLERANCE = 1e-9
+MAX_NEWTON_STEPS = 30  # unrolled Newton steps of the IK of chains other than planar 3R, at most
+NEWTON_SAMPLES = 200  # configurations tried to choose the number of steps a chain needs
 
 
 def load_urdf_model(urdf: str | Path, label: str) -> pin.Model:
@@ -258,15 +261,63 @@ class Arm:
         else:
             self.ik_method = IkMethod.NEWTON
             self.elbow_branch = 0.0
-            q_guess = ca.SX.sym("q", self.nq)
-            palm_pose, *_ = self.kinematics(q_guess)
-            residual = ca.vertcat(palm_pose[:2] - pose[:2], _wrap(palm_pose[2] - pose[2]))
-            residual_fun = ca.Function("ik_residual", [q_guess, pose], [residual])
-            solver = ca.rootfinder(
-                f"{self.name}_ik_newton", "newton", residual_fun, {"abstol": 1e-13, "max_iter": 50}
-            )
-            q = solver(self._reference_configuration(), pose)
+            q = self._newton_ik(pose)
         self.ik_function = ca.Function(f"{self.name}_ik", [pose], [q], ["palm_pose"], ["q"])
+
+    def _newton_residual(self, q, pose):
+        palm_pose, jacobian, *_ = self.kinematics(q)
+        return ca.vertcat(palm_pose[:2] - pose[:2], _wrap(palm_pose[2] - pose[2])), jacobian
+
+    def newton_steps_needed(self) -> int:
+        """Newton steps that reach every sampled configuration's palm pose from the mid-range
+        start (to 1e-12), and half as many again (at least two) for the poses between the
+        samples; at most `MAX_NEWTON_STEPS`.
+
+        `NEWTON_SAMPLES` configurations drawn (seeded) inside the joint limits (within pi of the
+        mid-range for an unlimited joint). A chain whose kinematics is linear in its joints (a
+        gantry) needs a step or two; a revolute-prismatic-revolute chain over its whole range
+        about ten.
+        """
+        reference = self._reference_configuration()
+        lower = np.where(np.isfinite(self.lower), self.lower, reference - math.pi)
+        upper = np.where(np.isfinite(self.upper), self.upper, reference + math.pi)
+        lower, upper = (
+            np.maximum(lower, reference - math.pi),
+            np.minimum(upper, reference + math.pi),
+        )
+        rng = np.random.default_rng(0)
+        needed = 0
+        for q_target in rng.uniform(lower, upper, (NEWTON_SAMPLES, self.nq)):
+            target = np.array(self.kinematics(q_target)[0]).ravel()
+            q = reference.copy()
+            for step in range(1, MAX_NEWTON_STEPS + 1):
+                residual, jacobian = (np.array(v) for v in self._newton_residual(q, target))
+                try:
+                    q = q - np.linalg.solve(jacobian, residual.ravel())
+                except np.linalg.LinAlgError:
+                    break
+                if np.abs(np.array(self._newton_residual(q, target)[0])).max() < 1e-12:
+                    needed = max(needed, step)
+                    break
+        return min(MAX_NEWTON_STEPS, needed + max(2, needed // 2))
+
+    def _newton_ik(self, pose):
+        """Joint angles for a palm pose by `newton_steps` Newton steps, unrolled.
+
+        ``q_{k+1} = q_k - J(q_k)^-1 r(q_k)`` with ``r = [palm position - target, wrapped yaw
+        error]``, from the mid-range configuration, as many steps as `newton_steps_needed`.
+        Unrolled, the steps are plain expressions (a CasADi ``rootfinder`` cannot be generated
+        as C code), so the NLP of any chain can be compiled. `ik` checks the pose the result
+        reaches, so a pose Newton does not reach is an `UnreachablePoseError`, never a wrong
+        closure.
+        """
+        self.newton_steps = self.newton_steps_needed()
+        q = ca.DM(self._reference_configuration())
+        for _ in range(self.newton_steps):
+            palm_pose, jacobian, *_ = self.kinematics(q)
+            residual = ca.vertcat(palm_pose[:2] - pose[:2], _wrap(palm_pose[2] - pose[2]))
+            q = q - ca.solve(jacobian, residual)
+        return q
 
     @functools.cached_property
     def _zero_geometry(self):

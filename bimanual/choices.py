@@ -28,7 +28,7 @@ class IkMethod(str, Enum):
     """How an arm's inverse kinematics is computed."""
 
     CLOSED_FORM_3R = "closed-form planar 3R"
-    NEWTON = "Newton (CasADi rootfinder)"
+    NEWTON = "Newton (unrolled steps)"
 
     def __str__(self) -> str:
         return self.value

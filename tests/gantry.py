@@ -85,3 +85,32 @@ def write_gantry_system(folder: Path, width: float = 0.30, mass: float = 0.0) ->
     path = folder / "system.json"
     path.write_text(json.dumps(description))
     return path
+
+
+def rpr_robot(name: str = "rpr") -> yourdfpy.Robot:
+    """Revolute shoulder, prismatic extension (0-0.4 m), revolute wrist: no closed-form IK here."""
+
+    def link(link_name):
+        return yourdfpy.Link(
+            name=link_name,
+            inertial=yourdfpy.Inertial(origin=_origin(), mass=1.0, inertia=np.eye(3) * 1e-2),
+        )
+
+    def limit(lower, upper):
+        return yourdfpy.Limit(effort=100.0, velocity=10.0, lower=lower, upper=upper)
+
+    z, x = np.array([0, 0, 1.0]), np.array([1.0, 0, 0])
+    links = [
+        yourdfpy.Link(name="base"),
+        link("a"),
+        link("b"),
+        link("c"),
+        yourdfpy.Link(name="palm"),
+    ]
+    joints = [
+        yourdfpy.Joint("j1", "revolute", "base", "a", _origin(), z, limit=limit(-1.5, 1.5)),
+        yourdfpy.Joint("j2", "prismatic", "a", "b", _origin(0.2), x, limit=limit(0.0, 0.4)),
+        yourdfpy.Joint("j3", "revolute", "b", "c", _origin(0.1), z, limit=limit(-1.5, 1.5)),
+        yourdfpy.Joint("palm_joint", "fixed", "c", "palm", _origin(0.05)),
+    ]
+    return yourdfpy.Robot(name=name, links=links, joints=joints)

@@ -203,3 +203,22 @@ def test_check_of_a_diverged_iterate_is_bounded(system):
     states[3, 0] = np.nan  # a non-finite iterate is not integrated at all
     nan_solution = Solution.from_nodes(system, task, states, controls, cost={})
     assert "not finite" in nan_solution.check()["dynamics_residual"].detail
+
+
+def test_a_non_3r_chain_solves_on_the_default_compiled_path(tmp_path, monkeypatch, caplog):
+    """Gantry (PPR) arms, Newton IK: the NLP compiles (no fallback) and gives minimum jerk."""
+    import logging
+
+    monkeypatch.setenv("BIMANUAL_CACHE", str(tmp_path / "cache"))
+    system = BimanualSystem.from_json(write_gantry_system(tmp_path))
+    assert str(system.arms["left"].ik_method).startswith("Newton")
+    task = Task(start=(-0.1, 0.40, 0.0), goal=(0.1, 0.50, 0.2), duration=1.0)
+    with caplog.at_level(logging.WARNING, logger="bimanual.nlp_cache"):
+        sol = solve(system, task, nodes=20)  # compile="auto": gcc is there
+    assert sol.options["compile"] is True and "without compiled" not in caplog.text
+    assert list((tmp_path / "cache").glob("nlp_*.so")), "no library was compiled"
+    assert sol.status == "solved", sol.message
+    s = sol.t / task.duration
+    delta = np.array(task.goal) - np.array(task.start)
+    expected = np.array(task.start)[None, :2] + delta[None, :2] * minimum_jerk_shape(s)[:, None]
+    assert np.abs(sol.p[:, :2] - expected).max() < 2e-3

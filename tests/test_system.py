@@ -275,3 +275,28 @@ def test_ik_method_is_an_enum(system):
 
     assert system.arms["left"].ik_method is IkMethod.CLOSED_FORM_3R
     assert str(system.arms["left"].ik_method) == "closed-form planar 3R"
+
+
+def test_newton_ik_of_an_rpr_chain_reaches_sampled_poses(tmp_path):
+    """Unrolled Newton (code-generable) reaches the palm pose of random configurations over the
+    whole joint range, checked by Pinocchio's forward kinematics."""
+    from gantry import rpr_robot
+
+    from bimanual.arm import Arm
+    from bimanual.urdf_writer import write_urdf
+
+    arm = Arm("left", write_urdf(rpr_robot(), tmp_path / "rpr.urdf"), (0.0, 0.0, 0.0))
+    assert str(arm.ik_method).startswith("Newton") and 2 < arm.newton_steps <= 30
+    rng = np.random.default_rng(7)
+    data = arm.model.createData()
+    for q in rng.uniform([-1.4, 0.0, -1.4], [1.4, 0.4, 1.4], (200, 3)):
+        pin.framesForwardKinematics(arm.model, data, q)
+        palm = data.oMf[arm.palm_id]
+        pose = [*palm.translation[:2], math.atan2(palm.rotation[1, 0], palm.rotation[0, 0])]
+        solved = arm.ik(pose, check_limits=False)  # a chain can have several solutions
+        pin.framesForwardKinematics(arm.model, data, solved)
+        reached = data.oMf[arm.palm_id]
+        assert np.allclose(reached.translation[:2], pose[:2], atol=1e-9)
+        assert abs(math.remainder(
+            math.atan2(reached.rotation[1, 0], reached.rotation[0, 0]) - pose[2], 2 * math.pi
+        )) < 1e-9  # fmt: skip
