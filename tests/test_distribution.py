@@ -163,7 +163,7 @@ def test_a_solver_result_that_fails_the_checks_is_never_reported_solved(
     effort = 0.99 * np.abs(unlimited.tau[:, [2, 5]]).max()
     limited_system = with_wrist_effort(system, effort, tmp_path)
     monkeypatch.setattr(
-        distribution,
+        distribution.instants,  # where the retry policy looks it up
         "_from_feasible_point",
         lambda data, k, start: (np.zeros(6), np.zeros(3), np.zeros(data.C.shape[1]), 0),
     )
