@@ -158,24 +158,8 @@ def distribute(
     started = time.perf_counter()
     solved = solve_qps(data)
     solve_time = time.perf_counter() - started
-    z = solved.z
-    tau = data.tau_free + np.einsum("nij,nj->ni", data.torque_map, z)
-    fz_left, fz_right = system.fz
-    n = len(trajectory.t)
-    palm = np.column_stack(
-        [
-            z[:, 0],
-            z[:, 1],
-            np.full(n, fz_left),
-            z[:, 2],
-            z[:, 3],
-            z[:, 4],
-            np.full(n, fz_right),
-            z[:, 5],
-            z[:, 0] + z[:, 3],
-        ]
-    )
-    forces = ContactForces.from_columns(palm, system.mu, system.handle.palm_half_width)
+    tau = data.tau_free + np.einsum("nij,nj->ni", data.torque_map, solved.z)
+    forces = palm_forces_of(system, solved.z)
     if torque_weights is not None:
         settings["torque_weights"] = list(map(float, torque_weights))
     return Distribution(
@@ -195,3 +179,24 @@ def distribute(
         dual_residual=solved.dual_residual,
         duality_gap=solved.duality_gap,
     )
+
+
+def palm_forces_of(system: BimanualSystem, z: np.ndarray) -> ContactForces:
+    """The palm forces of the QPs' unknowns ``z = [fn, ft, mz]`` (left, right; n x 6), with each
+    palm's share of the weight as ``fz`` and ``fint = fn_left + fn_right``."""
+    fz_left, fz_right = system.fz
+    n = len(z)
+    palm = np.column_stack(
+        [
+            z[:, 0],
+            z[:, 1],
+            np.full(n, fz_left),
+            z[:, 2],
+            z[:, 3],
+            z[:, 4],
+            np.full(n, fz_right),
+            z[:, 5],
+            z[:, 0] + z[:, 3],
+        ]
+    )
+    return ContactForces.from_columns(palm, system.mu, system.handle.palm_half_width)

@@ -105,6 +105,34 @@ def build_qps(
     torque_limits: bool = True,
 ) -> QPData:
     """The QP data of every instant, built in a few vectorised operations."""
+    weights = _checked_options(objective, facets, fn_min, fint_weight, torque_weights)
+    check_reach(system, trajectory)
+    tau_free, torque_map, A, b = _motion_terms(system, trajectory)
+    H, g = _objective(objective, torque_map, tau_free, weights, fint_weight)
+    C, lower, upper, friction = inequality_rows(system, facets, fn_min, cop_limit)
+    constant_rows = C.shape[0]
+    n = len(trajectory.t)
+    C = np.broadcast_to(C, (n, *C.shape))
+    lower, upper = np.broadcast_to(lower, (n, lower.size)), np.broadcast_to(upper, (n, upper.size))
+    if torque_limits:
+        C, lower, upper = _with_torque_limits(system, torque_map, tau_free, C, lower, upper)
+    return QPData(
+        H,
+        g,
+        A,
+        b,
+        np.ascontiguousarray(C),
+        np.ascontiguousarray(lower),
+        np.ascontiguousarray(upper),
+        tau_free,
+        torque_map,
+        friction,
+        constant_rows,
+    )
+
+
+def _checked_options(objective, facets, fn_min, fint_weight, torque_weights) -> np.ndarray:
+    """Check the options of `build_qps`; returns the torque weights ``D`` (6)."""
     if objective not in OBJECTIVES:
         raise InputError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
     if (
@@ -120,8 +148,16 @@ def build_qps(
             and value >= 0
         ):
             raise InputError(f"{name} must be a finite number >= 0, got {value!r}")
+    weights = np.ones(6) if torque_weights is None else np.asarray(torque_weights, dtype=float)
+    if weights.shape != (6,) or np.any(weights <= 0):
+        raise InputError("torque_weights must be 6 positive numbers")
+    return weights
+
+
+def _motion_terms(system: BimanualSystem, trajectory: Trajectory):
+    """``tau_free`` (n x 6), the torque map ``tau = tau_free + T z`` (n x 6 x 6) and the
+    equality ``A z = b`` of the object's motion, ``b = M_obj pdd``."""
     n = len(trajectory.t)
-    check_reach(system, trajectory)
     mapped = system.functions.inverse_dynamics.map(n)
     tau_free, gamma_t_left, gamma_t_right = mapped(
         trajectory.p.T, trajectory.pd.T, trajectory.pdd.T
@@ -139,9 +175,12 @@ def build_qps(
     mass = np.array([system.handle.mass, system.handle.mass, system.handle.inertia_zz])
     A = np.concatenate([w_left, w_right], axis=2)
     b = trajectory.pdd * mass
-    weights = np.ones(6) if torque_weights is None else np.asarray(torque_weights, dtype=float)
-    if weights.shape != (6,) or np.any(weights <= 0):
-        raise InputError("torque_weights must be 6 positive numbers")
+    return tau_free, torque_map, A, b
+
+
+def _objective(objective, torque_map, tau_free, weights, fint_weight):
+    """``H`` (n x 6 x 6) and ``g`` (n x 6) of the objective (see the package docstring)."""
+    n = len(tau_free)
     selector = np.array([1.0, 0, 0, 1.0, 0, 0])
     if objective == "min_fint":
         H = np.broadcast_to(REGULARIZATION * np.eye(6), (n, 6, 6)).copy()
@@ -152,26 +191,14 @@ def build_qps(
         g = np.einsum("nji,nj->ni", weighted, tau_free)
         if objective == "min_torque_fint":
             H = H + fint_weight * np.outer(selector, selector)
-    C, lower, upper, friction = inequality_rows(system, facets, fn_min, cop_limit)
-    constant_rows = C.shape[0]
-    C = np.broadcast_to(C, (n, *C.shape))
-    lower, upper = np.broadcast_to(lower, (n, lower.size)), np.broadcast_to(upper, (n, upper.size))
-    if torque_limits:
-        effort = np.concatenate([system.arms[side].model.effortLimit for side in ("left", "right")])
-        limited = np.flatnonzero((effort > 0) & np.isfinite(effort))
-        C = np.concatenate([C, torque_map[:, limited, :]], axis=1)
-        lower = np.concatenate([lower, -effort[limited] - tau_free[:, limited]], axis=1)
-        upper = np.concatenate([upper, effort[limited] - tau_free[:, limited]], axis=1)
-    return QPData(
-        H,
-        g,
-        A,
-        b,
-        np.ascontiguousarray(C),
-        np.ascontiguousarray(lower),
-        np.ascontiguousarray(upper),
-        tau_free,
-        torque_map,
-        friction,
-        constant_rows,
-    )
+    return H, g
+
+
+def _with_torque_limits(system, torque_map, tau_free, C, lower, upper):
+    """The rows ``-effort <= tau_free + T z <= effort`` of every joint with an effort limit."""
+    effort = np.concatenate([system.arms[side].model.effortLimit for side in ("left", "right")])
+    limited = np.flatnonzero((effort > 0) & np.isfinite(effort))
+    C = np.concatenate([C, torque_map[:, limited, :]], axis=1)
+    lower = np.concatenate([lower, -effort[limited] - tau_free[:, limited]], axis=1)
+    upper = np.concatenate([upper, effort[limited] - tau_free[:, limited]], axis=1)
+    return C, lower, upper
