@@ -450,6 +450,66 @@ def cmd_simulate_trials(args: argparse.Namespace) -> int:
 # -- parser ------------------------------------------------------------------------------------
 
 
+def _add_inspect_command(add) -> None:
+    inspect = add(
+        "inspect", cmd_inspect, "print the system: segments, masses, shoulders, reach, targets"
+    )
+    _add_system_options(inspect)
+    inspect.add_argument(
+        "--out", metavar="DIR", help="also write DIR/system.json and the URDF copies"
+    )
+
+
+def _add_urdf_command(add) -> None:
+    urdf = add(
+        "urdf", cmd_urdf, "write left and right arm URDFs from anthropometrics (de Leva 1996)"
+    )
+    urdf.add_argument("--height", type=float, help="body height [m]")
+    urdf.add_argument("--mass", type=float, help="body mass [kg]")
+    urdf.add_argument("--sex", default="male", choices=("male", "female"))
+    urdf.add_argument("--name", default="subject", help="label of the subject")
+    urdf.add_argument("--subject", metavar="FILE", help="subject TOML instead of --height/--mass")
+    urdf.add_argument("--out", metavar="DIR", required=True, help="output folder")
+
+
+def _add_solve_command(add) -> None:
+    solve = add("solve", cmd_solve, "predict a movement with the minimum torque-change model")
+    _add_task_options(solve)
+    _add_system_options(solve)
+    solve.add_argument("--out", metavar="DIR", help="output folder (default results/<motion>)")
+    _add_json_option(solve)
+
+
+def _add_distribute_command(add) -> None:
+    dist = add(
+        "distribute",
+        cmd_distribute,
+        "per-instant force distribution (ProxSuite QPs) on a solved trajectory",
+    )
+    dist.add_argument("result_dir", metavar="RESULT_DIR", help="folder written by bimanual solve")
+    _add_distribution_options(dist)
+    dist.add_argument(
+        "--fn-min", type=float, default=0.0, help="lower bound of each palm normal force [N]"
+    )
+    dist.add_argument("--out", metavar="DIR", help="output folder (default RESULT_DIR)")
+    _add_json_option(dist)
+
+
+def _add_compare_command(add) -> None:
+    comp = add(
+        "compare",
+        cmd_compare,
+        "global optimal control against local per-instant QPs on its trajectory",
+    )
+    _add_task_options(comp)
+    _add_system_options(comp)
+    _add_distribution_options(comp)
+    comp.add_argument(
+        "--out", metavar="DIR", help="output folder (default results/compare-<motion>)"
+    )
+    _add_json_option(comp)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="bimanual",
@@ -465,55 +525,11 @@ def build_parser() -> argparse.ArgumentParser:
         sub.set_defaults(handler=handler)
         return sub
 
-    inspect = add(
-        "inspect", cmd_inspect, "print the system: segments, masses, shoulders, reach, targets"
-    )
-    _add_system_options(inspect)
-    inspect.add_argument(
-        "--out", metavar="DIR", help="also write DIR/system.json and the URDF copies"
-    )
-
-    urdf = add(
-        "urdf", cmd_urdf, "write left and right arm URDFs from anthropometrics (de Leva 1996)"
-    )
-    urdf.add_argument("--height", type=float, help="body height [m]")
-    urdf.add_argument("--mass", type=float, help="body mass [kg]")
-    urdf.add_argument("--sex", default="male", choices=("male", "female"))
-    urdf.add_argument("--name", default="subject", help="label of the subject")
-    urdf.add_argument("--subject", metavar="FILE", help="subject TOML instead of --height/--mass")
-    urdf.add_argument("--out", metavar="DIR", required=True, help="output folder")
-
-    solve = add("solve", cmd_solve, "predict a movement with the minimum torque-change model")
-    _add_task_options(solve)
-    _add_system_options(solve)
-    solve.add_argument("--out", metavar="DIR", help="output folder (default results/<motion>)")
-    _add_json_option(solve)
-
-    dist = add(
-        "distribute",
-        cmd_distribute,
-        "per-instant force distribution (ProxSuite QPs) on a solved trajectory",
-    )
-    dist.add_argument("result_dir", metavar="RESULT_DIR", help="folder written by bimanual solve")
-    _add_distribution_options(dist)
-    dist.add_argument(
-        "--fn-min", type=float, default=0.0, help="lower bound of each palm normal force [N]"
-    )
-    dist.add_argument("--out", metavar="DIR", help="output folder (default RESULT_DIR)")
-    _add_json_option(dist)
-
-    comp = add(
-        "compare",
-        cmd_compare,
-        "global optimal control against local per-instant QPs on its trajectory",
-    )
-    _add_task_options(comp)
-    _add_system_options(comp)
-    _add_distribution_options(comp)
-    comp.add_argument(
-        "--out", metavar="DIR", help="output folder (default results/compare-<motion>)"
-    )
-    _add_json_option(comp)
+    _add_inspect_command(add)
+    _add_urdf_command(add)
+    _add_solve_command(add)
+    _add_distribute_command(add)
+    _add_compare_command(add)
 
     analyze = add("analyze", cmd_analyze, "analyse recorded trials as in the paper (section 2)")
     analyze.add_argument(
