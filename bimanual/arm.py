@@ -12,7 +12,8 @@ The arm's model is Pinocchio's, with the chain's root moved to its base placemen
 
 Inverse kinematics maps a palm pose to joint angles: in closed form for planar chains of three
 revolute joints about the vertical (the anatomical elbow branch is the one whose elbow angle
-lies inside the URDF limits), and by Newton's method (a CasADi rootfinder) for other chains.
+lies inside the URDF limits), and by `NEWTON_STEPS` unrolled Newton steps for other chains (plain
+expressions, so that their NLP can be compiled to C).
 """
 
 from __future__ import annotations
@@ -20,27 +21,103 @@ from __future__ import annotations
 import functools
 import math
 from pathlib import Path
+from xml.etree import ElementTree
 
 import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from .choices import IkMethod
 from .errors import ModelError, UnreachablePoseError
 from .symbolic import joint_kinds, symbolic_model
 
 PLANARITY_TOLERANCE = 1e-9
+MAX_NEWTON_STEPS = 30  # unrolled Newton steps of the IK of chains other than planar 3R, at most
+NEWTON_SAMPLES = 200  # configurations tried to choose the number of steps a chain needs
 
 
 def load_urdf_model(urdf: str | Path, label: str) -> pin.Model:
-    """A Pinocchio model from a URDF file; a missing or malformed file names ``label``."""
+    """A Pinocchio model from a URDF file; a missing, malformed or unphysical file names ``label``.
+
+    The file is read as XML first (`check_urdf_inertials`), so that a file that is not a URDF
+    gets one clear message instead of urdfdom's own lines on standard error.
+    """
     urdf = Path(urdf)
     if not urdf.is_file():
         raise ModelError(f"{label}: URDF file {urdf} not found")
+    check_urdf_inertials(urdf, label)
     try:
         return pin.buildModelFromUrdf(str(urdf))
-    except Exception as error:  # Pinocchio raises ValueError/RuntimeError on bad XML
+    except (ValueError, RuntimeError) as error:  # what Pinocchio raises on a bad URDF
         first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise ModelError(f"{label}: cannot read URDF {urdf}: {first}") from None
+
+
+def _attribute(element, name: str, where: str, default: float | None = None) -> float:
+    text = element.get(name) if element is not None else None
+    if text is None:
+        if default is None:
+            raise ModelError(f"{where}: missing {name!r}")
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        raise ModelError(f"{where}: {name}={text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise ModelError(f"{where}: {name}={text!r} is not a finite number")
+    return value
+
+
+def check_urdf_inertials(urdf: Path, label: str) -> None:
+    """Raise `ModelError` for a file that is not URDF XML, or a link that cannot exist physically.
+
+    Each link with an ``<inertial>``: a finite mass ``m >= 0``; for ``m > 0`` a finite, positive
+    definite rotational inertia whose principal moments obey the triangle inequality
+    (``I_1 <= I_2 + I_3``, as for every real body); ``m = 0`` only with zero inertia (a massless
+    link, as one without ``<inertial>``).
+    """
+    try:
+        root = ElementTree.parse(urdf).getroot()
+    except (ElementTree.ParseError, UnicodeDecodeError, ValueError) as error:
+        raise ModelError(f"{label}: cannot read URDF {urdf}: not XML ({error})") from None
+    if root.tag != "robot":
+        raise ModelError(
+            f"{label}: cannot read URDF {urdf}: root element <{root.tag}>, not <robot>"
+        )
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        where = f"{label}: link {link.get('name')!r} of {urdf.name}"
+        mass = _attribute(inertial.find("mass"), "value", f"{where}, mass", 0.0)
+        element = inertial.find("inertia")
+        keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+        values = {k: _attribute(element, k, f"{where}, inertia", 0.0) for k in keys}
+        inertia = np.array(
+            [
+                [values["ixx"], values["ixy"], values["ixz"]],
+                [values["ixy"], values["iyy"], values["iyz"]],
+                [values["ixz"], values["iyz"], values["izz"]],
+            ]
+        )
+        if mass < 0:
+            raise ModelError(f"{where}: mass {mass:g} kg is negative")
+        if mass == 0:
+            if np.any(inertia != 0):
+                raise ModelError(f"{where}: mass 0 kg with a non-zero inertia")
+            continue
+        moments = np.linalg.eigvalsh(inertia)
+        if moments[0] <= 0:
+            raise ModelError(
+                f"{where}: inertia is not positive definite (principal moments "
+                f"{', '.join(f'{v:.3g}' for v in moments)} kg m^2)"
+            )
+        if moments[2] > moments[0] + moments[1] + 1e-9 * moments[2]:
+            raise ModelError(
+                f"{where}: inertia violates the triangle inequality (principal moments "
+                f"{', '.join(f'{v:.3g}' for v in moments)} kg m^2: the largest exceeds the sum "
+                "of the others, which no real body does)"
+            )
 
 
 def place_model(model: pin.Model, base: tuple[float, float, float]) -> pin.Model:
@@ -99,6 +176,7 @@ class Arm:
         self.base = base
         self.palm_frame = palm_frame
         self.model = place_model(load_urdf_model(urdf, f"arms.{name}.urdf"), base)
+        self.urdf_text = self.urdf.read_text()  # kept: the file may be temporary
         self.kinds = joint_kinds(self.model)
         self.symbolic = symbolic_model(self.model)
         self.palm_id = self.symbolic.frame_id(palm_frame)
@@ -170,7 +248,7 @@ class Arm:
     def _build_ik(self) -> None:
         pose = ca.SX.sym("palm_pose", 3)
         if self._is_planar_3r():
-            self.ik_method = "closed-form planar 3R"
+            self.ik_method = IkMethod.CLOSED_FORM_3R
             candidates = [self._closed_form_ik(pose, branch) for branch in (1.0, -1.0)]
             reference = self._reference_configuration()
             palm = np.array(self.kinematics(reference)[0]).ravel()
@@ -181,17 +259,65 @@ class Arm:
             self.elbow_branch = 1.0 if errors[0] <= errors[1] else -1.0
             q = candidates[0] if self.elbow_branch > 0 else candidates[1]
         else:
-            self.ik_method = "Newton (CasADi rootfinder)"
+            self.ik_method = IkMethod.NEWTON
             self.elbow_branch = 0.0
-            q_guess = ca.SX.sym("q", self.nq)
-            palm_pose, *_ = self.kinematics(q_guess)
-            residual = ca.vertcat(palm_pose[:2] - pose[:2], _wrap(palm_pose[2] - pose[2]))
-            residual_fun = ca.Function("ik_residual", [q_guess, pose], [residual])
-            solver = ca.rootfinder(
-                f"{self.name}_ik_newton", "newton", residual_fun, {"abstol": 1e-13, "max_iter": 50}
-            )
-            q = solver(self._reference_configuration(), pose)
+            q = self._newton_ik(pose)
         self.ik_function = ca.Function(f"{self.name}_ik", [pose], [q], ["palm_pose"], ["q"])
+
+    def _newton_residual(self, q, pose):
+        palm_pose, jacobian, *_ = self.kinematics(q)
+        return ca.vertcat(palm_pose[:2] - pose[:2], _wrap(palm_pose[2] - pose[2])), jacobian
+
+    def newton_steps_needed(self) -> int:
+        """Newton steps that reach every sampled configuration's palm pose from the mid-range
+        start (to 1e-12), and half as many again (at least two) for the poses between the
+        samples; at most `MAX_NEWTON_STEPS`.
+
+        `NEWTON_SAMPLES` configurations drawn (seeded) inside the joint limits (within pi of the
+        mid-range for an unlimited joint). A chain whose kinematics is linear in its joints (a
+        gantry) needs a step or two; a revolute-prismatic-revolute chain over its whole range
+        about ten.
+        """
+        reference = self._reference_configuration()
+        lower = np.where(np.isfinite(self.lower), self.lower, reference - math.pi)
+        upper = np.where(np.isfinite(self.upper), self.upper, reference + math.pi)
+        lower, upper = (
+            np.maximum(lower, reference - math.pi),
+            np.minimum(upper, reference + math.pi),
+        )
+        rng = np.random.default_rng(0)
+        needed = 0
+        for q_target in rng.uniform(lower, upper, (NEWTON_SAMPLES, self.nq)):
+            target = np.array(self.kinematics(q_target)[0]).ravel()
+            q = reference.copy()
+            for step in range(1, MAX_NEWTON_STEPS + 1):
+                residual, jacobian = (np.array(v) for v in self._newton_residual(q, target))
+                try:
+                    q = q - np.linalg.solve(jacobian, residual.ravel())
+                except np.linalg.LinAlgError:
+                    break
+                if np.abs(np.array(self._newton_residual(q, target)[0])).max() < 1e-12:
+                    needed = max(needed, step)
+                    break
+        return min(MAX_NEWTON_STEPS, needed + max(2, needed // 2))
+
+    def _newton_ik(self, pose):
+        """Joint angles for a palm pose by `newton_steps` Newton steps, unrolled.
+
+        ``q_{k+1} = q_k - J(q_k)^-1 r(q_k)`` with ``r = [palm position - target, wrapped yaw
+        error]``, from the mid-range configuration, as many steps as `newton_steps_needed`.
+        Unrolled, the steps are plain expressions (a CasADi ``rootfinder`` cannot be generated
+        as C code), so the NLP of any chain can be compiled. `ik` checks the pose the result
+        reaches, so a pose Newton does not reach is an `UnreachablePoseError`, never a wrong
+        closure.
+        """
+        self.newton_steps = self.newton_steps_needed()
+        q = ca.DM(self._reference_configuration())
+        for _ in range(self.newton_steps):
+            palm_pose, jacobian, *_ = self.kinematics(q)
+            residual = ca.vertcat(palm_pose[:2] - pose[:2], _wrap(palm_pose[2] - pose[2]))
+            q = q - ca.solve(jacobian, residual)
+        return q
 
     @functools.cached_property
     def _zero_geometry(self):
@@ -251,7 +377,7 @@ class Arm:
         reach or which joint limit it passes.
         """
         palm_pose = np.asarray(palm_pose, dtype=float).ravel()
-        if self.ik_method.startswith("closed"):
+        if self.ik_method is IkMethod.CLOSED_FORM_3R:
             shoulder, inner, outer = self.reach_limits()
             distance = float(np.linalg.norm(self.wrist_centre(palm_pose) - shoulder))
             if distance > outer:

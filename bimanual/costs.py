@@ -19,15 +19,22 @@ problem then adds ``REGULARIZATION * torque_change`` (a tiny weight, reported in
 
 from __future__ import annotations
 
+import math
+import numbers
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import casadi as ca
 
+from .contact import PALM_INDEX
 from .errors import InputError
 
 REGULARIZATION = 1e-4
+# one term of a cost string: an optional weight (a decimal number), then a name; terms joined by +
+_TERM = re.compile(
+    r"(?:(?P<weight>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\*)?(?P<name>[a-z_]+)(?:\+(?=.)|$)"
+)
 
 
 @dataclass(frozen=True)
@@ -38,7 +45,7 @@ class NodeExpressions:
     u: ca.SX  # control taudot (6)
     xdot: ca.SX  # state derivative f(x, u)
     pdd: ca.SX  # object acceleration (3)
-    palm: ca.SX  # palm components, solution.csv order (9); palm[8] is fint
+    palm: ca.SX  # palm components in the order of contact.PALM_COLUMNS (9)
 
 
 def _torque_change(node: NodeExpressions) -> ca.SX:
@@ -54,7 +61,7 @@ def _torque(node: NodeExpressions) -> ca.SX:
 
 
 def _fint_change(node: NodeExpressions) -> ca.SX:
-    return ca.jtimes(node.palm[8], node.x, node.xdot)
+    return ca.jtimes(node.palm[PALM_INDEX["fint"]], node.x, node.xdot)
 
 
 # Each cost is 1/2 |r(x, u)|^2 with the residual r given here (least-squares form).
@@ -78,19 +85,27 @@ def parse_cost(cost: str | Mapping[str, float]) -> dict[str, float]:
     """A cost as ``{term: weight}`` from ``"torque_change"``, ``"min_jerk+0.1*torque"`` or a dict."""
     if isinstance(cost, Mapping):
         items = list(cost.items())
-    else:
+    elif isinstance(cost, str):
         items = []
-        for part in str(cost).replace(" ", "").split("+"):
-            match = re.fullmatch(r"(?:([0-9.eE+-]+)\*)?([a-z_]+)", part)
+        text = cost.replace(" ", "")
+        position = 0
+        while position < len(text):
+            match = _TERM.match(text, position)
             if not match:
-                raise InputError(f"cost term {part!r} is not of the form [weight*]name")
-            items.append((match.group(2), float(match.group(1) or 1.0)))
+                rest = text[position:].split("+", 1)[0] or text[position:]
+                raise InputError(f"cost term {rest!r} is not of the form [weight*]name")
+            items.append((match.group("name"), float(match.group("weight") or 1.0)))
+            position = match.end()
+    else:
+        raise InputError(f"cost must be a string or a dict, got {type(cost).__name__}")
     weights: dict[str, float] = {}
     for name, weight in items:
         name = ALIASES.get(name, name)
         if name not in COST_RESIDUALS:
             raise InputError(f"unknown cost {name!r}; known costs: {', '.join(COST_RESIDUALS)}")
-        if not weight >= 0 or weight == float("inf"):
+        if isinstance(weight, bool) or not isinstance(weight, numbers.Real):
+            raise InputError(f"cost weight of {name!r} must be a number, got {weight!r}")
+        if not (math.isfinite(weight) and weight >= 0):
             raise InputError(f"cost weight of {name!r} must be a finite number >= 0, got {weight}")
         weights[name] = weights.get(name, 0.0) + float(weight)
     if not weights:

@@ -33,6 +33,7 @@ import hashlib
 import json
 import logging
 import math
+import numbers
 import shutil
 import time
 from collections import OrderedDict
@@ -42,6 +43,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .choices import HESSIANS, INFEASIBLE_SOLVER_STATUSES, SOLVERS, Hessian, Solver
+from .contact import PALM_INDEX
 from .costs import (
     CONTROL_ONLY_COSTS,
     COST_RESIDUALS,
@@ -50,6 +53,7 @@ from .costs import (
     with_regularization,
 )
 from .errors import InfeasibleProblemError, InputError, UnreachablePoseError
+from .interrupts import watch_sigint
 from .nlp_cache import compiled_solver, source_fingerprint
 from .solution import Solution
 from .system import BimanualSystem
@@ -58,9 +62,11 @@ from .task import Task
 logger = logging.getLogger(__name__)
 
 NX, NU = 12, 6
-SOLVERS = ("ipopt", "fatrop")
-HESSIANS = ("gauss-newton", "exact", "limited-memory")
 MAX_STEP = 0.01  # s: longest RK4 step chosen automatically (dynamics residual ~1e-8 at 0.01 s)
+MAX_NODES = 2000  # the NLP of 2000 intervals takes about 1 GB to build
+MAX_INTEGRATION_STEPS = 20_000  # nodes x substeps: RK4 steps over the whole movement
+DURATION_RANGE_S = (0.05, 60.0)  # movement times the model is meant for
+MAX_FINT_N = 5000.0  # interaction force at the ends: far above any human grip
 
 
 @dataclass(frozen=True)
@@ -87,7 +93,7 @@ class OcpOptions:
     """
 
     nodes: int = 100
-    solver: str = "ipopt"
+    solver: Solver = "ipopt"
     substeps: int | None = None
     fn_min: float = 0.0
     cop_limit: bool = True
@@ -95,17 +101,27 @@ class OcpOptions:
     torque_limit: float | None = None
     tolerance: float = 1e-8
     max_iterations: int = 500
-    hessian: str = "gauss-newton"
+    hessian: Hessian = "gauss-newton"
     compile: bool | str = "auto"
     print_level: int = 0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.nodes, int) or self.nodes < 10:
-            raise InputError(f"nodes must be an integer >= 10, got {self.nodes!r}")
+        if not _is_integer(self.nodes) or not 10 <= self.nodes <= MAX_NODES:
+            raise InputError(
+                f"nodes must be an integer >= 10 and <= {MAX_NODES}, got {self.nodes!r}"
+            )
+        object.__setattr__(self, "nodes", int(self.nodes))
         if self.solver not in SOLVERS:
             raise InputError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
-        if self.substeps is not None and (not isinstance(self.substeps, int) or self.substeps < 1):
-            raise InputError(f"substeps must be a positive integer, got {self.substeps!r}")
+        if self.substeps is not None:
+            if not _is_integer(self.substeps) or self.substeps < 1:
+                raise InputError(f"substeps must be a positive integer, got {self.substeps!r}")
+            object.__setattr__(self, "substeps", int(self.substeps))
+            if self.nodes * self.substeps > MAX_INTEGRATION_STEPS:
+                raise InputError(
+                    f"nodes x substeps = {self.nodes * self.substeps} RK4 steps is more than "
+                    f"{MAX_INTEGRATION_STEPS}; use fewer nodes or a shorter duration"
+                )
         if not np.isfinite(self.fn_min) or self.fn_min < 0:
             raise InputError(f"fn_min must be >= 0 N, got {self.fn_min!r}")
         if self.torque_limit is not None and not self.torque_limit > 0:
@@ -114,12 +130,18 @@ class OcpOptions:
             raise InputError(f"hessian must be one of {HESSIANS}, got {self.hessian!r}")
 
 
+def _is_integer(value: Any) -> bool:
+    return isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
+
+
 class IntervalModel:
     """Dynamics, running cost and path constraints of one shooting interval.
 
     Functions:
-        ``step(x, u, h, w) -> (x_next, cost)``: RK4 over the interval of length ``h`` [s] with
-        cost weights ``w``;
+        ``step(x, u, h) -> x_next``: ``substeps`` RK4 steps over the interval of length ``h`` [s];
+        ``cost_residual(x, u, h, w) -> r``: the residuals whose ``1/2 |r|^2`` is the interval's
+        cost with weights ``w`` (exact for control-only costs, else the midpoint rule on each
+        RK4 substep);
         ``path(x) -> g``: path constraint values at a node, bounded by `path_bounds`.
     """
 
@@ -166,10 +188,10 @@ class IntervalModel:
     @staticmethod
     def _path_constraints(system, options, x, palm):
         mu, half_width = system.mu, system.handle.palm_half_width
-        fn = {"left": palm[0], "right": palm[4]}
-        ft = {"left": palm[1], "right": palm[5]}
-        fz = {"left": palm[2], "right": palm[6]}
-        mz = {"left": palm[3], "right": palm[7]}
+        fn, ft, fz, mz = (
+            {side: palm[PALM_INDEX[f"{name}_{side}"]] for side in ("left", "right")}
+            for name in ("fn", "ft", "fz", "mz")
+        )
         values, lower, upper, names = [], [], [], []
         for side in ("left", "right"):
             values += [mu * fn[side] - ca.sqrt(ft[side] ** 2 + fz[side] ** 2 + 1e-12), fn[side]]
@@ -346,8 +368,9 @@ class ShootingProblem:
 
     def cache_key(self) -> str:
         description = {
-            "system": self.system.describe(),
-            "urdf": [self.system.arms[s].urdf.read_text() for s in ("left", "right")],
+            # the URDF text, not where the file lies: a system from a subject hits the cache too
+            "system": self.system.describe({"left": "left", "right": "right"}),
+            "urdf": [self.system.arms[s].urdf_text for s in ("left", "right")],
             "weights": list(self.weights),
             "options": asdict(self.options),
             "end_patterns": self.end_patterns if self.options.solver == "fatrop" else None,
@@ -400,14 +423,17 @@ class ShootingProblem:
         lower, upper, lbg, ubg = self.bounds(start, goal)
         params = np.r_[duration / self.options.nodes, [weights[k] for k in self.weights]]
         started = time.perf_counter()
-        result = self.solver(
-            x0=self._flatten(guess),
-            p=params,
-            lbx=lower,
-            ubx=upper,
-            lbg=lbg,
-            ubg=ubg,
-        )
+        with watch_sigint() as interrupted:
+            result = self.solver(
+                x0=self._flatten(guess),
+                p=params,
+                lbx=lower,
+                ubx=upper,
+                lbg=lbg,
+                ubg=ubg,
+            )
+        if interrupted():  # the solver caught the KeyboardInterrupt and returned
+            raise KeyboardInterrupt
         solve_time = time.perf_counter() - started
         stats = self.solver.stats()
         w = self._unflatten(np.array(result["x"]).ravel())
@@ -608,12 +634,72 @@ def _resampled_guess(previous: Solution, nodes: int) -> np.ndarray:
     return np.vstack([resample(states).T, resample(previous.taudot * scale).T])
 
 
+def _checked_options(
+    system: Any,
+    task: Any,
+    nodes: int | None,
+    solver: str | None,
+    options: OcpOptions | None,
+    option_values: dict[str, Any],
+) -> OcpOptions:
+    """The options of a solve, after checking the arguments (all before any build or solve).
+
+    ``nodes``, ``solver`` and ``option_values`` set single fields; given with ``options`` they
+    must agree with it (a conflict is an `InputError` naming both).
+    """
+    if not isinstance(system, BimanualSystem):
+        raise InputError(f"system must be a BimanualSystem, got {type(system).__name__}")
+    if not isinstance(task, Task):
+        raise InputError(
+            f"task must be a Task (e.g. Task.parse_motion('1-3')), got {type(task).__name__}"
+        )
+    if options is not None and not isinstance(options, OcpOptions):
+        raise InputError(f"options must be an OcpOptions, got {type(options).__name__}")
+    low, high = DURATION_RANGE_S
+    if not low <= task.duration <= high:
+        raise InputError(f"duration must lie in [{low:g}, {high:g}] s, got {task.duration:g} s")
+    if max(task.fint) > MAX_FINT_N:
+        raise InputError(f"fint must be <= {MAX_FINT_N:g} N, got {max(task.fint):g} N")
+    if np.allclose(task.start, task.goal, rtol=0.0, atol=1e-9):
+        raise InputError(f"start and goal are the same pose {list(task.start)}: nothing to move")
+    unknown = sorted(set(option_values) - set(OcpOptions.__dataclass_fields__))
+    if unknown:
+        raise InputError(
+            f"unknown option(s) {', '.join(unknown)}; options: "
+            f"{', '.join(OcpOptions.__dataclass_fields__)}"
+        )
+    given = dict(option_values)
+    for name, value in (("nodes", nodes), ("solver", solver)):
+        if value is not None:
+            given[name] = value
+    if options is None:
+        values = {**asdict(OcpOptions()), **given}
+    else:
+        values = asdict(options)
+        for name, value in given.items():
+            if value != values[name]:
+                raise InputError(
+                    f"{name}={value!r} conflicts with options.{name}={values[name]!r}; "
+                    "give it in one place"
+                )
+    if values["solver"] == "fatrop" and values["hessian"] == "gauss-newton":
+        values["hessian"] = "exact"  # fatrop takes no custom Hessian; it uses the exact one
+    nodes = values["nodes"]
+    if not _is_integer(nodes) or nodes < 10:
+        OcpOptions(**{**values, "substeps": None})  # raises the message on nodes
+    if values.get("substeps") is None:
+        values["substeps"] = max(1, math.ceil(task.duration / nodes / MAX_STEP - 1e-9))
+    if values.get("compile") == "auto":
+        values["compile"] = shutil.which("gcc") is not None or shutil.which("cc") is not None
+    return OcpOptions(**values)
+
+
 def solve(
     system: BimanualSystem,
     task: Task,
     cost: str | dict[str, float] = "torque_change",
-    nodes: int = 100,
-    solver: str = "ipopt",
+    nodes: int | None = None,
+    solver: Solver | None = None,
     warm_start: Solution | None = None,
     options: OcpOptions | None = None,
     **option_values: Any,
@@ -626,10 +712,11 @@ def solve(
             each internal force given or free) and the duration.
         cost: a cost name, a weighted sum such as ``"torque_change+0.1*min_jerk"``, or a dict
             (see `bimanual.costs`); default the paper's minimum torque-change.
-        nodes: number of shooting intervals ``N``.
-        solver: ``"ipopt"`` or ``"fatrop"``.
+        nodes: number of shooting intervals ``N`` (default 100).
+        solver: ``"ipopt"`` (default) or ``"fatrop"``.
         warm_start: a previous solution to start from (resampled to ``nodes``).
-        options: all options at once; ``option_values`` override single fields.
+        options: all options at once; ``nodes``, ``solver`` and ``option_values`` set single
+            fields instead, and given together with ``options`` they must agree with it.
 
     Returns:
         A checked `Solution`; ``status`` is ``"solved"`` only when the
@@ -640,17 +727,7 @@ def solve(
         InputError: free internal conditions that leave the optimum non-unique.
         InfeasibleProblemError: the end grips violate friction or centre-of-pressure limits.
     """
-    base = options or OcpOptions()
-    values = {**asdict(base), "nodes": nodes if options is None else base.nodes, **option_values}
-    if options is None:
-        values["solver"] = solver
-    if values["solver"] == "fatrop" and values["hessian"] == "gauss-newton":
-        values["hessian"] = "exact"  # fatrop takes no custom Hessian; it uses the exact one
-    if values.get("substeps") is None:
-        values["substeps"] = max(1, math.ceil(task.duration / values["nodes"] / MAX_STEP - 1e-9))
-    if values.get("compile") == "auto":
-        values["compile"] = shutil.which("gcc") is not None or shutil.which("cc") is not None
-    options = OcpOptions(**values)
+    options = _checked_options(system, task, nodes, solver, options, option_values)
     weights = with_regularization(parse_cost(cost))
     check_unique(system, task)
     start, goal = end_states(system, task)
@@ -676,16 +753,24 @@ def solve(
         solver_status=raw.return_status,
         options={**asdict(options), "warm_build": warm, "cold_build_time_s": problem.build_time},
     )
-    checks = solution.check(options.fn_min, options.cop_limit)
-    failed = [c for c in checks.values() if not c.passed]
+    if not np.all(np.isfinite(raw.w)):  # nothing to check on a diverged iterate
+        solution.status = "failed"
+        solution.message = (
+            f"{options.solver}: {raw.return_status}; its last iterate is not finite (not checked)"
+        )
+        return solution
+    solution.check(options.fn_min, options.cop_limit)
+    failed = solution.failed_checks()
     if raw.success and not failed:
         solution.status, solution.message = "solved", f"{options.solver}: {raw.return_status}"
         return solution
-    solution.status = "infeasible" if "nfeasib" in raw.return_status else "failed"
+    infeasible = raw.return_status in INFEASIBLE_SOLVER_STATUSES
+    solution.status = "infeasible" if infeasible else "failed"
     worst = failed[0] if failed else None
     binding = _binding_constraints(problem, raw)
     detail = (
         f"; failed check {worst.name} = {worst.value:.3g} (tolerance {worst.tolerance:g})"
+        + (f" ({worst.detail})" if worst.detail else "")
         if worst
         else ""
     )

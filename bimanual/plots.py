@@ -8,13 +8,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import matplotlib
+import matplotlib.pyplot as plt  # the backend is the user's; the command line picks Agg
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .task import target_set  # noqa: E402
+from .path_metrics import minimum_jerk
+from .task import target_set
 
 if TYPE_CHECKING:
     from .solution import Solution
@@ -23,7 +21,7 @@ LEFT, RIGHT = "tab:blue", "tab:red"
 
 
 def _minimum_jerk_velocity(s: np.ndarray) -> np.ndarray:
-    return 30 * s**2 - 60 * s**3 + 30 * s**4
+    return minimum_jerk(s)[1]
 
 
 def draw_arms(ax, solution: Solution, index: int, style: str = "-", alpha: float = 1.0) -> None:

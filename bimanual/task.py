@@ -14,6 +14,7 @@ nor a torque-change cost, so with the twist free at both ends the optimum would 
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 from typing import Any
@@ -21,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
+from .path_metrics import minimum_jerk
 from .resources import model_path, read_toml
 
 INTERNAL = ("fint", "shear", "twist")
@@ -52,7 +54,12 @@ def target_pose(target: int | str) -> np.ndarray:
 
 
 def _pose(values, name: str) -> tuple[float, float, float]:
-    array = np.asarray(values, dtype=float).ravel()
+    try:
+        if isinstance(values, (str, bytes)):
+            raise TypeError
+        array = np.asarray(values, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be three finite numbers x, y, phi; got {values!r}") from None
     if array.size != 3 or not np.all(np.isfinite(array)):
         raise InputError(
             f"{name} must be three finite numbers x, y, phi; got {list(np.ravel(values))}"
@@ -62,7 +69,7 @@ def _pose(values, name: str) -> tuple[float, float, float]:
 
 def _end_pair(value, key: str) -> tuple[float | None, float | None]:
     """``value`` as a (start, end) pair of floats or ``None`` (free)."""
-    if value is None or isinstance(value, (int, float, str, np.floating)):
+    if value is None or _is_real(value) or isinstance(value, str):
         value = (value, value)
     try:
         pair = tuple(value)
@@ -83,6 +90,11 @@ def _end_pair(value, key: str) -> tuple[float | None, float | None]:
             raise InputError(f"{key} must be finite numbers or free (None), got {value!r}")
         out.append(number)
     return out[0], out[1]
+
+
+def _is_real(value: Any) -> bool:
+    """A real number, NumPy scalars included (not a bool)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
 @dataclass(frozen=True)
@@ -122,11 +134,7 @@ class Task:
         object.__setattr__(self, "goal", _pose(self.goal, "goal"))
         for key in END_DERIVATIVES:
             object.__setattr__(self, key, _pose(getattr(self, key), key))
-        if not (
-            isinstance(self.duration, (int, float))
-            and math.isfinite(self.duration)
-            and self.duration > 0
-        ):
+        if not (_is_real(self.duration) and math.isfinite(self.duration) and self.duration > 0):
             raise InputError(
                 f"duration must be a positive number of seconds, got {self.duration!r}"
             )
@@ -270,9 +278,8 @@ class Task:
         duration = self.duration
         s = np.clip(np.asarray(times, dtype=float) / duration, 0.0, 1.0)[:, None]
         delta = np.array(self.goal) - np.array(self.start)
-        shape = 10 * s**3 - 15 * s**4 + 6 * s**5
-        rate = (30 * s**2 - 60 * s**3 + 30 * s**4) / duration
-        curvature = (60 * s - 180 * s**2 + 120 * s**3) / duration**2
+        shape, rate, curvature = minimum_jerk(s)
+        rate, curvature = rate / duration, curvature / duration**2
         pose = np.array(self.start) + delta * shape
         velocity, acceleration = delta * rate, delta * curvature
         if self.at_rest:

@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 import pytest
-import quadprog
+import qpsolvers
 
 from bimanual import distribution
 from bimanual.arm import Arm
@@ -57,11 +57,14 @@ def random_trajectory(count: int, seed: int = 0) -> Trajectory:
 
 
 def quadprog_solution(data, k):
-    """quadprog: min 1/2 x'Gx - a'x s.t. C'x >= b (first meq rows equalities)."""
+    """quadprog's optimum of instant ``k`` through qpsolvers; raises where it finds none."""
     finite_u, finite_l = data.u[k] < 1e19, data.l[k] > -1e19
-    constraints = np.vstack([data.A[k], -data.C[k][finite_u], data.C[k][finite_l]]).T
-    bounds = np.r_[data.b[k], -data.u[k][finite_u], data.l[k][finite_l]]
-    return quadprog.solve_qp(data.H[k], -data.g[k], constraints, bounds, 3)[0]
+    G = np.vstack([data.C[k][finite_u], -data.C[k][finite_l]])
+    h = np.r_[data.u[k][finite_u], -data.l[k][finite_l]]
+    x = qpsolvers.solve_qp(data.H[k], data.g[k], G, h, data.A[k], data.b[k], solver="quadprog")
+    if x is None:
+        raise ValueError("quadprog: constraints are inconsistent")
+    return x
 
 
 @pytest.mark.parametrize("objective", ["min_torque", "min_torque_fint"])
@@ -98,8 +101,6 @@ def test_warm_start_along_a_trajectory_and_the_same_answer_in_any_order(system, 
     assert np.allclose(shuffled.tau, ordered.tau[order], atol=1e-6)
     # every instant of the trajectory but the first starts from its predecessor's solution
     assert ordered.iterations.mean() < 0.5 * shuffled.iterations.mean()
-    summary = ordered.summary()["proxsuite_iterations"]
-    assert summary["mean"] == pytest.approx(ordered.iterations.mean())
 
 
 @pytest.mark.parametrize("mu", [1.0, 0.7])
@@ -162,7 +163,9 @@ def test_a_solver_result_that_fails_the_checks_is_never_reported_solved(
     effort = 0.99 * np.abs(unlimited.tau[:, [2, 5]]).max()
     limited_system = with_wrist_effort(system, effort, tmp_path)
     monkeypatch.setattr(
-        distribution, "_from_feasible_point", lambda data, k, start: (np.zeros(6), 0)
+        distribution.instants,  # where the retry policy looks it up
+        "_from_feasible_point",
+        lambda data, k, start: (np.zeros(6), np.zeros(3), np.zeros(data.C.shape[1]), 0),
     )
     dist = distribute(limited_system, solution)
     failed = dist.status_per_instant == "failed"
@@ -261,8 +264,8 @@ def test_compare_global_and_local(system, tmp_path):
     summary = comparison.summary()
     assert summary["global_status"] == "solved" and summary["local_infeasible"] == 0
     assert summary["fint_rmse_N"] > 0
-    # the global optimum of torque change cannot be beaten by the local torques on the same path
-    assert summary["torque_change_cost_local"] >= summary["torque_change_cost_global"]
+    # (no claim that the local torques cost more: they do not meet the global problem's end
+    # conditions, so the global optimum is no lower bound for them)
     comparison.save(tmp_path)
     assert json.loads((tmp_path / "compare.json").read_text())["fint_rmse_N"] == pytest.approx(
         summary["fint_rmse_N"]
@@ -300,3 +303,24 @@ def test_distribute_command(tmp_path):
     result = run("distribute", str(tmp_path), "--fn-min", "500", "--out", str(tmp_path / "squeeze"))
     assert result.returncode == 3
     assert "31 of 31 instants not solved: torque limits, fn_min" in result.stderr
+
+
+def test_solved_means_optimal_dual_residual_and_gap(system, solution):
+    """The KKT conditions checked independently of the module: stationarity from the QP data
+    and multipliers recovered by least squares on the active rows."""
+    dist = distribute(system, solution)
+    summary = dist.summary()
+    assert summary["max_dual_residual"] <= distribution.DUAL_TOLERANCE
+    assert summary["max_duality_gap"] <= distribution.GAP_TOLERANCE
+    data = build_qps(system, as_trajectory(solution))
+    for k in range(0, len(dist.t), 25):
+        z = np.array(
+            [dist.forces.fn_left[k], dist.forces.ft_left[k], dist.forces.mz_left[k]]
+            + [dist.forces.fn_right[k], dist.forces.ft_right[k], dist.forces.mz_right[k]]
+        )
+        values = data.C[k] @ z
+        active = (np.abs(values - data.u[k]) < 1e-7) | (np.abs(values - data.l[k]) < 1e-7)
+        rows = np.vstack([data.A[k], data.C[k][active]])
+        gradient = data.H[k] @ z + data.g[k]
+        multipliers, *_ = np.linalg.lstsq(rows.T, -gradient, rcond=None)
+        assert np.abs(rows.T @ multipliers + gradient).max() < 1e-6  # stationarity holds

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pinocchio as pin
 import pytest
 from gantry import write_gantry_system
 
-from bimanual.contact import palm_components
 from bimanual.errors import InputError, ModelError, UnreachablePoseError
 from bimanual.system import SIDES, BimanualSystem
 
@@ -79,16 +79,19 @@ def full_coordinate_solve(system: BimanualSystem, p, pd, tau):
     solution = np.linalg.solve(matrix, rhs)
     pdd = solution[6:9]
     palm_wrenches = [solution[9:12], solution[12:15]]
-    wrenches_at_p = []
+    # palm components straight from DESIGN.md, not through the package's palm_components: fn
+    # along the palm frame's x axis as Pinocchio places it (the inward normal), ft along the
+    # object's y axis, mz the moment about the contact centre (the palm frame's origin)
+    e_y = np.array([-np.sin(phi), np.cos(phi)])
+    columns = []
     for k, side in enumerate(SIDES):
-        sign = -1.0 if side == "left" else 1.0
-        r = sign * width / 2 * np.array([np.cos(phi), np.sin(phi)])
+        arm = system.arms[side]
+        data = arm.model.createData()
+        pin.framesForwardKinematics(arm.model, data, q[k])
+        normal = data.oMf[arm.palm_id].rotation[:2, 0]
         f = palm_wrenches[k]
-        wrenches_at_p.append(np.array([f[0], f[1], f[2] + r[0] * f[1] - r[1] * f[0]]))
-    fz_left, fz_right = system.fz
-    palm = np.array(
-        palm_components(wrenches_at_p[0], wrenches_at_p[1], phi, width, fz_left, fz_right)
-    ).ravel()
+        columns += [f[:2] @ normal, f[:2] @ e_y, system.fz[k], f[2]]
+    palm = np.array(columns + [columns[0] + columns[4]])
     return pdd, palm
 
 
@@ -211,3 +214,89 @@ def test_non_planar_chain_is_rejected(system, tmp_path):
     )
     with pytest.raises(ModelError, match="horizontal plane"):
         BimanualSystem.from_json(path)
+
+
+def test_minimum_interaction_force_by_hand(system):
+    """fz = m g / 2 = 4.169 N per palm, mu = 1: friction needs fint >= 2 sqrt(ft^2 + fz^2)."""
+    fz = 0.85 * 9.81 / 2
+    assert system.minimum_interaction_force() == pytest.approx(2 * fz)
+    # shear 6 N: ft = 3 N per palm -> friction 2 sqrt(9 + fz^2) = 10.27 N; the pair of shear
+    # forces w = 0.30 m apart needs mz = (w / 2) shear / 2 = 0.45 N m per palm -> 2 mz / a = 22.5 N
+    assert 2 * math.hypot(3.0, fz) < 22.5
+    assert system.minimum_interaction_force(6.0) == pytest.approx(22.5)
+    # twist 0.5 N m: mz = +-0.25 N m per palm, a = 0.04 m -> the palm needs fint >= 12.5 N
+    assert system.minimum_interaction_force(0.0, 0.5) == pytest.approx(2 * 0.25 / 0.04)
+
+
+def test_from_subject_leaves_no_temporary_folder(tmp_path, monkeypatch):
+    import tempfile
+
+    from bimanual.anthropometry import Subject
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    system = BimanualSystem.from_subject(Subject(height_m=1.62, mass_kg=58.0))
+    assert list(tmp_path.iterdir()) == []
+    path = system.save(tmp_path / "saved")  # the URDF text was kept
+    again = BimanualSystem.from_json(path)
+    assert again.arms["left"].urdf_text == system.arms["left"].urdf_text
+
+
+def test_importing_the_plots_keeps_the_users_backend():
+    import subprocess
+    import sys
+
+    code = (
+        "import matplotlib; matplotlib.use('svg'); import bimanual.plots, "
+        "bimanual.experiment.figures; print(matplotlib.get_backend())"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.stdout.strip() == "svg", result.stderr
+
+
+def test_handle_defaults_are_those_of_models_handles_toml():
+    import tomllib
+
+    from bimanual.handle import Handle
+    from bimanual.resources import model_path
+
+    light = tomllib.loads(model_path("handles.toml").read_text())["light"]
+    handle = Handle()
+    assert (handle.mass, handle.inertia_zz, handle.width, handle.palm_half_width) == (
+        light["mass_kg"],
+        light["inertia_zz_kgm2"],
+        light["width_m"],
+        light["palm_half_width_m"],
+    )
+    assert list(handle.sensor_left) == light["sensor_left_m"]
+
+
+def test_ik_method_is_an_enum(system):
+    from bimanual.choices import IkMethod
+
+    assert system.arms["left"].ik_method is IkMethod.CLOSED_FORM_3R
+    assert str(system.arms["left"].ik_method) == "closed-form planar 3R"
+
+
+def test_newton_ik_of_an_rpr_chain_reaches_sampled_poses(tmp_path):
+    """Unrolled Newton (code-generable) reaches the palm pose of random configurations over the
+    whole joint range, checked by Pinocchio's forward kinematics."""
+    from gantry import rpr_robot
+
+    from bimanual.arm import Arm
+    from bimanual.urdf_writer import write_urdf
+
+    arm = Arm("left", write_urdf(rpr_robot(), tmp_path / "rpr.urdf"), (0.0, 0.0, 0.0))
+    assert str(arm.ik_method).startswith("Newton") and 2 < arm.newton_steps <= 30
+    rng = np.random.default_rng(7)
+    data = arm.model.createData()
+    for q in rng.uniform([-1.4, 0.0, -1.4], [1.4, 0.4, 1.4], (200, 3)):
+        pin.framesForwardKinematics(arm.model, data, q)
+        palm = data.oMf[arm.palm_id]
+        pose = [*palm.translation[:2], math.atan2(palm.rotation[1, 0], palm.rotation[0, 0])]
+        solved = arm.ik(pose, check_limits=False)  # a chain can have several solutions
+        pin.framesForwardKinematics(arm.model, data, solved)
+        reached = data.oMf[arm.palm_id]
+        assert np.allclose(reached.translation[:2], pose[:2], atol=1e-9)
+        assert abs(math.remainder(
+            math.atan2(reached.rotation[1, 0], reached.rotation[0, 0]) - pose[2], 2 * math.pi
+        )) < 1e-9  # fmt: skip

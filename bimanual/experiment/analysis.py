@@ -13,8 +13,6 @@ deviations, and a per-subject table in the shape of the paper's Table 1.
 
 from __future__ import annotations
 
-import json
-import math
 import shutil
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -24,11 +22,13 @@ import numpy as np
 
 from ..errors import InputError
 from ..handle import Handle
+from ..output import json_text
 from ..path_metrics import (
     max_perpendicular_deviation,
     normalized_amplitude,
     signed_radius_of_curvature,
 )
+from ..path_metrics import significant_components as prescribed_components
 from ..task import target_pose
 from .signals import CUTOFF_HZ, FILTER_ORDER, five_point_derivative, low_pass
 from .trials import Manipulandum, Trial, TrialError, Trials, palm_forces
@@ -152,7 +152,7 @@ def significant_components(
     """Components with a non-zero prescribed amplitude (or a large measured one)."""
     if motion:
         start, goal = (target_pose(k) for k in motion.split("-"))
-        chosen = [j for j in range(3) if abs(goal[j] - start[j]) > 1e-3]
+        chosen = prescribed_components(start, goal)
     else:
         amplitude = np.abs(pose[-1] - pose[0])
         chosen = [j for j in range(3) if amplitude[j] > options.amplitude_threshold[j]]
@@ -261,28 +261,6 @@ def mean_sd(values: list[float | None]) -> dict[str, float | None]:
 def _mean_and_sd(stack: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
     """Mean and sample SD along the trials (axis 0); no SD (``None``) for one trial."""
     return stack.mean(axis=0), (stack.std(axis=0, ddof=1) if len(stack) > 1 else None)
-
-
-def json_safe(value: Any) -> Any:
-    """``value`` with NaN and infinities replaced by ``None`` and NumPy scalars and arrays made
-    plain, so that ``json.dumps(..., allow_nan=False)`` writes valid JSON."""
-    if isinstance(value, dict):
-        return {str(k): json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return json_safe(value.tolist())
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, (str, int, float, bool)) or value is None:
-        return value
-    return str(value)
-
-
-def write_json(path: Path, data: Any) -> None:
-    path.write_text(json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
 
 
 def copy_manipulanda(trials: list[TrialResult], out_dir: Path) -> list[str]:
@@ -413,7 +391,7 @@ class AnalysisResult:
             writer.writeheader()
             for row in self.table:
                 writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
-        write_json(out_dir / "summary.json", self.summary())
+        (out_dir / "summary.json").write_text(json_text(self.summary()))  # NaN as null
         copy_manipulanda(self.trials, out_dir)  # the kinematics used
         if self.trials:
             save_analysis_figures(self, out_dir)
@@ -437,12 +415,20 @@ def analyze(
     A `Session` (from `load_session`) gives a `SessionResult`: every trial with its own motion,
     grouped by subject and motion. Other trials give an `AnalysisResult`. Trials that cannot be
     analysed are listed in ``rejected`` with the reason; the others are still analysed. Keyword
-    arguments override fields of `AnalysisOptions`.
+    arguments set fields of `AnalysisOptions`, in place of ``options``.
     """
     from .session import Session, check_motion
 
     if motion is not None:
         motion = check_motion(motion)
+    if options is not None and option_values:
+        raise InputError(
+            f"give options=AnalysisOptions(...) or the options {', '.join(option_values)} "
+            "as keywords, not both"
+        )
+    unknown = sorted(set(option_values) - set(AnalysisOptions.__dataclass_fields__))
+    if unknown:
+        raise InputError(f"unknown analysis option(s) {', '.join(unknown)}")
     options = options or AnalysisOptions(**option_values)
     if isinstance(trials, Session):
         from .session_analysis import analyze_session
@@ -453,6 +439,6 @@ def analyze(
     for trial in trials:
         try:
             results.append(analyze_trial(trial, motion, options))
-        except (TrialError, ValueError) as error:
+        except InputError as error:  # TrialError included; anything else is a bug, not the data
             rejected.append({"file": trial.file, "error": str(error)})
     return AnalysisResult(results, rejected, motion, options)

@@ -10,14 +10,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt  # the backend is the user's; the command line picks Agg
 import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from ..path_metrics import minimum_jerk_normalized_velocity  # noqa: E402
-from ..plots import draw_figures  # noqa: E402
+from ..path_metrics import minimum_jerk_normalized_velocity
+from ..plots import draw_figures
 
 
 def paths_figure(result):

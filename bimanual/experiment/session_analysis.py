@@ -25,6 +25,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from ..output import json_text
 from .analysis import (
     AnalysisOptions,
     AnalysisResult,
@@ -32,7 +33,6 @@ from .analysis import (
     analyze_trial,
     copy_manipulanda,
     mean_sd,
-    write_json,
 )
 from .session import Session
 from .trials import TrialError
@@ -198,12 +198,14 @@ class SessionResult:
             ("table1", self.table1_rows()),
         ):
             write_csv(out_dir / f"{name}.csv", rows)
-            write_json(out_dir / f"{name}.json", self.table1 if name == "table1" else rows)
+            (out_dir / f"{name}.json").write_text(
+                json_text(self.table1 if name == "table1" else rows)
+            )
         figures = save_session_figures(self, out_dir / "figures", force_subjects) if self else []
         summary = self.summary()
         summary["figures"] = figures
         summary["manipulandum_urdf"] = copy_manipulanda(self.trials, out_dir)
-        write_json(out_dir / "summary.json", summary)
+        (out_dir / "summary.json").write_text(json_text(summary))
         return out_dir
 
     def __bool__(self) -> bool:

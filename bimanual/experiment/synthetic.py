@@ -38,7 +38,6 @@ model of the toolkit produces:
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -47,10 +46,13 @@ from typing import Literal
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
+from ..choices import KINEMATICS
+from ..contact import PALM_SIGN, contact_point_in_object
 from ..errors import InputError
+from ..output import json_text
+from ..path_metrics import minimum_jerk
 from .trials import SENSOR_COLUMNS, Manipulandum
 
-KINEMATICS = ("encoders", "pose")
 GRIP_ON = ("speed", "acceleration")
 
 
@@ -138,17 +140,15 @@ class NoiseModel:
 
 
 def _minimum_jerk(s: np.ndarray) -> np.ndarray:
-    return 10 * s**3 - 15 * s**4 + 6 * s**5
+    return minimum_jerk(s)[0]
 
 
 def _sensor_readings(forces: dict[str, np.ndarray], handle) -> dict[str, np.ndarray]:
     """Sensor-frame readings that `palm_forces` inverts."""
     out = {}
-    for side, origin, sign in (
-        ("left", handle.sensor_left, 1.0),
-        ("right", handle.sensor_right, -1.0),
-    ):
-        contact = np.array([-sign * handle.width / 2, 0.0])
+    for side, origin in (("left", handle.sensor_left), ("right", handle.sensor_right)):
+        sign = PALM_SIGN[side]  # sensor axes = palm axes (contact.py)
+        contact = contact_point_in_object(side, handle.width)
         offset = np.asarray(origin) - contact
         fn, ft, fz, mz = (forces[f"{k}_{side}"] for k in ("fn", "ft", "fz", "mz"))
         fx_obj, fy_obj = sign * fn, ft
@@ -245,7 +245,7 @@ def simulate_trials(
         )
     solution.system.save(out_dir)
     (out_dir / "truth.json").write_text(
-        json.dumps(
+        json_text(
             {
                 "motion": solution.task.name,
                 "seed": seed,
@@ -253,9 +253,7 @@ def simulate_trials(
                 "noise": asdict(noise),
                 "bend": asdict(bend),
                 "trials": truth,
-            },
-            indent=2,
+            }
         )
-        + "\n"
     )
     return paths

@@ -13,7 +13,9 @@ handle, z up (the palm frame's axes); its origin is placed by the handle model
 from __future__ import annotations
 
 import csv
+import functools
 import glob
+import logging
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ..contact import PALM_SIGN, contact_point_in_object
 from ..errors import InputError
 from ..handle import Handle
 from ..resources import urdf_path
@@ -33,6 +36,8 @@ SENSOR_COLUMNS = {
 MANIPULANDUM_BASE = (0.0, 0.95, -math.pi / 2)
 SAMPLING_TOLERANCE = 0.01  # relative spread of the sample interval accepted as one rate
 LABEL_COLUMNS = ("subject", "motion")  # text columns: one value per file
+
+logger = logging.getLogger(__name__)
 
 
 class TrialError(InputError):
@@ -71,11 +76,16 @@ class Manipulandum:
         poses[:, 2] = np.unwrap(np.mod(poses[:, 2] + math.pi, 2 * math.pi) - math.pi)
         return poses
 
-    def encoders(self, poses: np.ndarray) -> np.ndarray:
-        """Encoder angles for handle poses (closed-form IK of the planar 3R chain)."""
+    @functools.cached_property
+    def arm(self):
+        """The manipulandum as an `Arm` (its closed-form IK), built once on first use."""
         from ..arm import Arm
 
-        arm = Arm("manipulandum", self.urdf, self.base, self.handle_frame)
+        return Arm("manipulandum", self.urdf, self.base, self.handle_frame)
+
+    def encoders(self, poses: np.ndarray) -> np.ndarray:
+        """Encoder angles for handle poses (closed-form IK of the planar 3R chain)."""
+        arm = self.arm
         out = np.empty((len(poses), 3))
         for k, (x, y, phi) in enumerate(poses):
             out[k] = arm.ik([x, y, phi + self.base[2]], f"handle pose {k}", check_limits=False)
@@ -261,6 +271,14 @@ def load_trials(
         if not matches:
             raise InputError(f"no trial file matches {str(pattern)!r}")
         paths += [Path(m) for m in matches]
+    unique, seen = [], set()
+    for path in paths:
+        if path.resolve() not in seen:
+            seen.add(path.resolve())
+            unique.append(path)
+    if len(unique) < len(paths):  # a file named twice (or matched by two patterns) counts once
+        logger.warning("%d trial file(s) given more than once, read once", len(paths) - len(unique))
+        paths = unique
     manipulandum = manipulandum or Manipulandum()
     trials = Trials()
     for path in paths:
@@ -283,12 +301,10 @@ def palm_forces(
     sensor origin ``s`` to the contact centre ``c``: ``mz = m_z + ((s - c) x f)_z``.
     """
     out = {}
-    for side, sensor_origin, sign in (
-        ("left", handle.sensor_left, 1.0),
-        ("right", handle.sensor_right, -1.0),
-    ):
+    for side, sensor_origin in (("left", handle.sensor_left), ("right", handle.sensor_right)):
         reading = sensors[side]
-        contact = np.array([-sign * handle.width / 2, 0.0])
+        sign = PALM_SIGN[side]  # sensor axes = palm axes: (a, b) in them is sign (a, b) in P's
+        contact = contact_point_in_object(side, handle.width)
         offset = np.asarray(sensor_origin) - contact  # object frame
         force_x_obj, force_y_obj = sign * reading[:, 0], sign * reading[:, 1]
         moment = reading[:, 5] + offset[0] * force_y_obj - offset[1] * force_x_obj
