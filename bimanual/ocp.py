@@ -181,7 +181,12 @@ class IntervalModel:
         stacked = ca.vertcat(*stage_residuals)
         self.cost_residual = ca.Function("cost_residual", [x, u, h, w], [stacked])
         self.path, self.path_bounds = self._path_constraints(system, options, x, palm)
-        internal = ca.vertcat(palm[8], palm[1] - palm[5], palm[3] - palm[7])
+        column = {name: palm[index] for name, index in PALM_INDEX.items()}
+        internal = ca.vertcat(  # squeeze, internal shear, internal twist
+            column["fint"],
+            column["ft_left"] - column["ft_right"],
+            column["mz_left"] - column["mz_right"],
+        )
         self.end = ca.Function("end", [x], [ca.vertcat(pdd, internal, self.path(x))], ["x"], ["g"])
         self.end_size = 6 + self.path_bounds[0].size
 
@@ -658,9 +663,10 @@ def _checked_options(
     low, high = DURATION_RANGE_S
     if not low <= task.duration <= high:
         raise InputError(f"duration must lie in [{low:g}, {high:g}] s, got {task.duration:g} s")
-    if max(task.fint) > MAX_FINT_N:
-        raise InputError(f"fint must be <= {MAX_FINT_N:g} N, got {max(task.fint):g} N")
-    if np.allclose(task.start, task.goal, rtol=0.0, atol=1e-9):
+    given_fint = [f for f in task.fint if f is not None]  # None: free, chosen by the solve
+    if given_fint and max(given_fint) > MAX_FINT_N:
+        raise InputError(f"fint must be <= {MAX_FINT_N:g} N, got {max(given_fint):g} N")
+    if task.at_rest and np.allclose(task.start, task.goal, rtol=0.0, atol=1e-9):
         raise InputError(f"start and goal are the same pose {list(task.start)}: nothing to move")
     unknown = sorted(set(option_values) - set(OcpOptions.__dataclass_fields__))
     if unknown:

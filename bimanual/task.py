@@ -82,10 +82,9 @@ def _end_pair(value, key: str) -> tuple[float | None, float | None]:
         if v is None or (isinstance(v, str) and v.strip().lower() == "free"):
             out.append(None)
             continue
-        try:
-            number = float(v)
-        except (TypeError, ValueError):
-            raise InputError(f"{key} must be numbers or free (None), got {value!r}") from None
+        if not _is_real(v):  # a number as text ("10") is misuse, not a number
+            raise InputError(f"{key} must be numbers or free (None), got {value!r}")
+        number = float(v)
         if not math.isfinite(number):
             raise InputError(f"{key} must be finite numbers or free (None), got {value!r}")
         out.append(number)
