@@ -499,6 +499,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         raise InputError(
             f"--motion-tolerance must be a positive distance [m], got {args.motion_tolerance}"
         )
+    out = check_output_dir(args.out or Path("results") / f"analysis-{args.motion or 'session'}")
     session = load_session(
         *args.files,
         subject_from=args.subject_from,
@@ -510,9 +511,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     handle = Handle.named(args.handle)
     options = AnalysisOptions(cutoff_hz=args.cutoff, zero_phase=not args.causal, handle=handle)
     result = analyze(session, options=options)
-    out = Path(args.out or Path("results") / f"analysis-{args.motion or 'session'}")
     force_subjects = args.force_subjects.split(",") if args.force_subjects else None
-    result.save(out, force_subjects=force_subjects)
+    with replace_dir(out) as partial:  # an analysis replaces an earlier one whole, or not at all
+        result.save(partial, force_subjects=force_subjects)
     summary = json.loads((out / "summary.json").read_text())
     tolerance = summary["motion_tolerance"]
     print(
@@ -573,6 +574,9 @@ def cmd_simulate_trials(args: argparse.Namespace) -> int:
     elif args.grip_base is not None:
         raise InputError("--grip-base goes with --grip-speed or --grip-acceleration")
     bend = Bend(skew=args.skew, radius_m=args.radius, grip_base_N=args.grip_base, **grip)
+    if args.seed < 0:
+        raise InputError(f"--seed must be an integer >= 0, got {args.seed}")
+    out = check_output_dir(args.out)  # before the solve: a bad folder wastes no work
     system = _system_from_args(args)
     task = _task_from_args(args)
     if bend.radius_m is not None:  # refused before the solve, not after
@@ -583,15 +587,16 @@ def cmd_simulate_trials(args: argparse.Namespace) -> int:
     if solution.status != "solved":
         _say(f"bimanual: {solution.status}: {solution.message}")
         return EXIT_PROBLEM
-    paths = simulate_trials(
-        solution,
-        args.out,
-        trials=args.trials,
-        seed=args.seed,
-        kinematics=args.kinematics,
-        bend=bend,
-    )
-    print(f"wrote {len(paths)} trials ({args.kinematics}) and truth.json into {args.out}/")
+    with replace_dir(out) as partial:  # a new set of trials replaces the old one whole
+        paths = simulate_trials(
+            solution,
+            partial,
+            trials=args.trials,
+            seed=args.seed,
+            kinematics=args.kinematics,
+            bend=bend,
+        )
+    print(f"wrote {len(paths)} trials ({args.kinematics}) and truth.json into {out}/")
     return EXIT_OK
 
 

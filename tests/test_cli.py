@@ -333,6 +333,19 @@ HOSTILE = [  # (id, argument builder from tmp_path, exit status, message)
     ),
     ("distribute-header-only", lambda t: ["distribute", _result_dir(t)], 2, "0 rows"),
     (
+        "simulate-seed-negative",
+        lambda t: ["simulate-trials", "1-3", "--seed", "-1", "--out", str(t / "sim")],
+        2,
+        "--seed must be an integer >= 0",
+    ),
+    (
+        "simulate-out-thesis",
+        lambda t: ["simulate-trials", "1-3", "--out", _thesis(t)],
+        2,
+        "not written by bimanual",
+    ),
+    ("analyze-out-thesis", lambda t: ["analyze", str(t), "--out", _thesis(t)], 2, "not written"),
+    (
         "distribute-bad-summary",
         lambda t: ["distribute", _result_dir(t, _two_rows(), "{not json")],
         2,
@@ -435,3 +448,29 @@ def test_ctrl_c_exits_130_and_keeps_the_earlier_result(solved, tmp_path):
     assert "bimanual: interrupted" in stderr and "Traceback" not in stderr
     assert (earlier / "summary.json").read_text() == before
     assert list(tmp_path.glob(".*")) == []
+
+
+def test_simulate_trials_replaces_an_earlier_set_whole(tmp_path):
+    """Fewer trials into the same folder leave no stale trial of the earlier, larger set."""
+    out = tmp_path / "sim"
+    common = ["simulate-trials", "1-3", "--nodes", "10", "--no-compile", "--out", str(out)]
+    assert run(*common, "--trials", "3").returncode == 0
+    assert sorted(p.name for p in out.glob("trial_*.csv")) == [
+        f"trial_00{k}.csv" for k in (1, 2, 3)
+    ]
+    result = run(*common, "--trials", "2", "--seed", "5")
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in out.glob("trial_*.csv")) == ["trial_001.csv", "trial_002.csv"]
+    assert list(tmp_path.glob(".*partial*")) == []
+
+
+def test_a_failed_analysis_leaves_the_earlier_one_as_it_was(tmp_path):
+    trials, out, empty = tmp_path / "S1", tmp_path / "analysis", tmp_path / "empty"
+    empty.mkdir()
+    simulate = ["simulate-trials", "1-3", "--nodes", "10", "--no-compile", "--trials", "2"]
+    assert run(*simulate, "--out", str(trials)).returncode == 0
+    assert run("analyze", str(trials), "--motion", "1-3", "--out", str(out)).returncode == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    failed = run("analyze", str(empty), "--out", str(out))
+    assert failed.returncode == 2 and "Traceback" not in failed.stderr
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before

@@ -178,6 +178,8 @@ def simulate_trials(
         raise InputError(f"trials must be a positive integer, got {trials!r}")
     noise = noise or NoiseModel()
     bend = bend or Bend()
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed must be an integer >= 0, got {seed!r}")
     rng = np.random.default_rng(seed)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
