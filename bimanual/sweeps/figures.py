@@ -14,7 +14,7 @@ def plot_sweep(
     group: str | None = "motion",
     solved_only: bool = True,
     ax: Any = None,
-):
+) -> Any:
     """Plot column ``y`` against the swept parameter ``x``, one line per value of ``group``.
 
     Cases that share ``x`` and ``group`` but differ in another parameter are averaged (the
@@ -22,7 +22,7 @@ def plot_sweep(
     left out; where a group has no solved case at some ``x`` its line has a gap there.
 
     Returns:
-        The matplotlib ``Figure``.
+        figure: the matplotlib ``Figure``.
 
     Raises:
         InputError: ``x``, ``y`` or ``group`` is not a column of ``table``.

@@ -33,13 +33,16 @@ import os
 import shutil
 from collections import defaultdict
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
 from ..system import BimanualSystem
 from .spec import Case, SweepSpec
 from .table import ResultsStore
 from .worker import build_system, case_row, recipe_hash, run_group, system_recipe
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 logger = logging.getLogger(__name__)
 
@@ -163,12 +166,12 @@ def sweep(
     system_template: BimanualSystem | None,
     spec: SweepSpec,
     out: str | Path | None = None,
-    client=None,
+    client: Any = None,
     workers: int = 2,
     save_cases: bool = False,
     progress: bool = False,
     _runner=None,
-):
+) -> pd.DataFrame:
     """Solve every case of ``spec`` on Dask and return a row per case (a pandas DataFrame).
 
     Args:
@@ -185,9 +188,9 @@ def sweep(
         progress: show a progress bar (cases done, failed, rate, time left) on stderr.
 
     Returns:
-        Columns ``subject, motion, mass, mu, duration, cost, status, message`` and every field
-        of `Solution.summary` (nested ones flattened as ``parent.child``), a row per case of
-        ``spec`` in grid order.
+        A DataFrame with columns ``subject, motion, mass, mu, duration, cost, status, message``
+        and every field of `Solution.summary` (nested ones flattened as ``parent.child``), a
+        row per case of ``spec`` in grid order.
 
     Raises:
         InputError: a bad spec, subject file or template, an empty grid, a scheduler that
