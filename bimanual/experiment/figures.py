@@ -58,6 +58,17 @@ def _band(ax, x, mean, sd, label, colour, style="-"):
         ax.fill_between(x, mean - sd, mean + sd, color=colour, alpha=0.2)
 
 
+def _minimum_jerk_reference(ax, tau, threshold: float, style: str, lw: float) -> None:
+    """Minimum jerk normalised like the trials: cut where its speed crosses ``threshold``."""
+    ax.plot(
+        tau,
+        minimum_jerk_normalized_velocity(tau, threshold),
+        style,
+        lw=lw,
+        label=f"minimum jerk, cut at {100 * threshold:g} % like the trials",
+    )
+
+
 def velocity_figure(result):
     """Normalised velocity profiles (eq. 5), mean ± SD, against minimum jerk.
 
@@ -70,14 +81,7 @@ def velocity_figure(result):
         result.normalized_velocity.items(), ("tab:blue", "tab:red", "tab:green")
     ):
         _band(ax, tau, mean, sd, f"d{name}/dtau", colour)
-    threshold = result.options.threshold
-    ax.plot(
-        tau,
-        minimum_jerk_normalized_velocity(tau, threshold),
-        "k--",
-        lw=1,
-        label=f"minimum jerk, cut at {100 * threshold:g} % like the trials",
-    )
+    _minimum_jerk_reference(ax, tau, result.options.threshold, "k--", lw=1)
     ax.set(
         xlabel="normalised time",
         ylabel="normalised velocity",
@@ -190,14 +194,7 @@ def session_velocity_figure(session_result, motion: str):
         for name, (mean, sd) in group.normalized_velocity.items():
             _band(ax, tau, mean, sd, f"{subject} d{name}/dτ", COMPONENT_COLOURS[name], style)
     tau = np.linspace(0, 1, 101)
-    threshold = session_result.options.threshold
-    ax.plot(
-        tau,
-        minimum_jerk_normalized_velocity(tau, threshold),
-        "k",
-        lw=0.8,
-        label=f"minimum jerk, cut at {100 * threshold:g} % like the trials",
-    )
+    _minimum_jerk_reference(ax, tau, session_result.options.threshold, "k", lw=0.8)
     ax.set(
         xlabel="normalised time",
         ylabel="normalised velocity",
