@@ -85,6 +85,33 @@ def test_known_weights_are_recovered(system, tmp_path):
     assert (tmp_path / "out" / "identify.png").is_file()
 
 
+def test_known_weights_are_recovered_through_sensor_noise(system, tmp_path):
+    """The noise model's sensor noise (pose 0.1 mm / 0.5 mrad, forces 0.05 N) moves the measured
+    boundary state and with it the identified weight: over five seeds of four trials,
+    ``benchmarks/identification_noise.py`` measured found - expected = -0.067 on average, SD 0.063,
+    worst -0.129. The tolerance here is 0.15, and the bootstrap interval must hold the weight."""
+    task = bm.Task.between_targets(1, 3)
+    j_tc = bm.solve(system, task, cost="torque_change", **FAST).objective
+    j_mj = bm.solve(system, task, cost="min_jerk", **FAST).objective
+    w = 0.6
+    mix = bm.solve(
+        system, task, cost={"torque_change": (1 - w) / j_tc, "min_jerk": w / j_mj}, **FAST
+    )
+    simulate_trials(mix, tmp_path, trials=4, seed=0, noise=QUIET, kinematics="pose")
+    trials = analyze(load_trials(tmp_path / "*.csv"), motion="1-3").trials
+    result = bm.identify(
+        system, trials, terms=["torque_change", "min_jerk"], resolution=4, bootstrap=100, **FAST
+    )
+    stretch = [
+        w / (1 - w) * (scale["min_jerk"] / j_mj) / (scale["torque_change"] / j_tc)
+        for scale in result.scales
+    ]
+    expected = np.mean([r / (1 + r) for r in stretch])
+    assert result.weights["min_jerk"] == pytest.approx(expected, abs=0.15)
+    low, high = result.ci95["min_jerk"]
+    assert low <= expected <= high
+
+
 def test_terms_the_data_cannot_tell_apart_are_reported(tmp_path):
     system = bm.BimanualSystem.from_json(write_gantry_system(tmp_path))
     task = bm.Task(start=(-0.1, 0.40, 0.0), goal=(0.1, 0.50, 0.0))
