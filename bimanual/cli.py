@@ -600,12 +600,17 @@ def cmd_simulate_trials(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _analysed_trials(files: list[str], motion: str | None, need_all: bool = False):
-    """Read and analyse trial files; a file that cannot be analysed is an input error naming it
-    (every file when ``need_all``, else only when none can be analysed)."""
+def _analysed_trials(
+    files: list[str], motion: str | None, cutoff_hz: float, need_all: bool = False
+):
+    """Read and analyse trial files (low-pass at ``cutoff_hz``); a file that cannot be analysed
+    is an input error naming it (every file when ``need_all``, else only when none can be)."""
     from .experiment import analyze, load_trials
+    from .experiment.analysis import AnalysisOptions
 
-    result = analyze(load_trials(*files), motion=motion)
+    result = analyze(
+        load_trials(*files), motion=motion, options=AnalysisOptions(cutoff_hz=cutoff_hz)
+    )
     if result.rejected and (need_all or not result.trials):
         first = result.rejected[0]
         raise InputError(
@@ -635,6 +640,14 @@ def _add_fit_options(parser: argparse.ArgumentParser) -> None:
         help="boundary interaction force: measured (default when the trial has force columns), "
         "free (default without), or START,END (either may be free)",
     )
+    parser.add_argument(
+        "--cutoff",
+        type=float,
+        default=7.5,
+        metavar="HZ",
+        help="low-pass design cutoff of the trials' analysis [Hz] (default 7.5, the paper's); "
+        "the boundary state is measured on the filtered recording",
+    )
     parser.add_argument("--nodes", type=int, default=100, help="shooting intervals N (default 100)")
     parser.add_argument("--no-compile", action="store_true", help="do not compile the NLP to C")
     parser.add_argument("--out", metavar="DIR", required=True, help="output folder")
@@ -647,7 +660,7 @@ def cmd_predict(args: argparse.Namespace) -> int:
     from .fit import predict_trial
 
     system = _system_from_args(args)
-    result = _analysed_trials(args.files, args.motion)
+    result = _analysed_trials(args.files, args.motion, args.cutoff)
     for item in result.rejected:
         _say(f"  skipped {item['error']}")
     trials = result.trials
@@ -673,6 +686,7 @@ def cmd_predict(args: argparse.Namespace) -> int:
         "of": len(trials),
         "files": [t.file for t in trials],
     }
+    fit.info["analysis"] = {"cutoff_hz": args.cutoff}
     out = fit.save(args.out)
     m = fit.metrics
     print(f"trial {trial.file}: {fit.solution.status}")
@@ -695,7 +709,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
     system = _system_from_args(args)
     terms = [t.strip() for t in args.terms.split(",") if t.strip()]
-    result = _analysed_trials(args.files, args.motion, need_all=True)
+    result = _analysed_trials(args.files, args.motion, args.cutoff, need_all=True)
     started = time.perf_counter()
 
     def progress(done: int, total: int, what: str) -> None:
@@ -713,6 +727,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
         progress=progress,
         compile=False if args.no_compile else "auto",
     )
+    identification.options["analysis"] = {"cutoff_hz": args.cutoff}
     out = identification.save(args.out)
     weights = ", ".join(f"{k} {v:.3f}" for k, v in identification.weights.items())
     print(f"weights: {weights}")

@@ -154,6 +154,8 @@ def test_cli_predict_picks_a_trial_at_random_and_records_it(gantries, tmp_path):
         "--nodes",
         "30",
         "--no-compile",
+        "--cutoff",
+        "5",
         "--out",
         str(out),
     )
@@ -163,6 +165,14 @@ def test_cli_predict_picks_a_trial_at_random_and_records_it(gantries, tmp_path):
     expected = int(np.random.default_rng(3).integers(3))
     assert picked["method"] == "random" and picked["index"] == expected
     assert fit["trial"] == files[expected] and fit["trials_in_group"] == 3
+    # the boundary state was measured on the recording filtered at 5 Hz, and the file says so
+    assert fit["analysis"] == {"cutoff_hz": 5.0}
+    at_5_hz = analyze(load_trials(files[expected]), cutoff_hz=5.0).trials[0]
+    start = bm.Task.from_trial(at_5_hz, fint=(12.0, 12.0)).start_acceleration
+    assert np.allclose(fit["task"]["start_acceleration"], start, atol=1e-9)
+    at_paper = analyze(load_trials(files[expected])).trials[0]
+    paper_start = bm.Task.from_trial(at_paper, fint=(12.0, 12.0)).start_acceleration
+    assert not np.allclose(paper_start, start, atol=1e-6)
     assert (out / "system.json").is_file() and (out / "solution.csv").is_file()
 
 
