@@ -14,6 +14,11 @@ Inverse kinematics maps a palm pose to joint angles: in closed form for planar c
 revolute joints about the vertical (the anatomical elbow branch is the one whose elbow angle
 lies inside the URDF limits), and by `NEWTON_STEPS` unrolled Newton steps for other chains (plain
 expressions, so that their NLP can be compiled to C).
+
+Every number of the arm (the model's placements and inertias, the closed-form IK's link
+geometry, the Newton IK's start) is a symbol of the arm's `ParameterTable`: the ``*_parametric``
+functions take its vector ``theta`` as their last input, and `theta_values` is this arm's value.
+`kinematics`, `dynamics` and `ik_function` are the same functions with ``theta`` fixed.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ import pinocchio as pin
 
 from .choices import IkMethod
 from .errors import ModelError, UnreachablePoseError
+from .parameters import ParameterTable
 from .symbolic import joint_kinds, symbolic_model
 
 PLANARITY_TOLERANCE = 1e-9
@@ -178,7 +184,8 @@ class Arm:
         self.model = place_model(load_urdf_model(urdf, f"arms.{name}.urdf"), base)
         self.urdf_text = self.urdf.read_text()  # kept: the file may be temporary
         self.kinds = joint_kinds(self.model)
-        self.symbolic = symbolic_model(self.model)
+        self.parameters = ParameterTable(prefix=name)
+        self.symbolic = symbolic_model(self.model, self.parameters)
         self.palm_id = self.symbolic.frame_id(palm_frame)
         self.nq = self.model.nv
         if self.nq != 3:
@@ -191,30 +198,73 @@ class Arm:
         self._build_terms()
         self._check_planar()
         self._build_ik()
+        self.theta_values = self.parameters.values
+        theta = self.parameters.symbols
+        self.kinematics_parametric = ca.Function(
+            f"{name}_kinematics_parametric",
+            [self._q, theta],
+            self._kinematics_out,
+            ["q", "theta"],
+            self.kinematics.name_out(),
+        )
+        self.dynamics_parametric = ca.Function(
+            f"{name}_dynamics_parametric",
+            [self._q, self._qd, theta],
+            self._dynamics_out,
+            ["q", "qd", "theta"],
+            self.dynamics.name_out(),
+        )
+        self.ik_parametric = ca.Function(
+            f"{name}_ik_parametric",
+            [self._pose, theta],
+            [self._ik_out],
+            ["palm_pose", "theta"],
+            ["q"],
+        )
 
     # -- per-arm CasADi functions ------------------------------------------------------------
 
+    def _fixed(self, expressions: list) -> list:
+        """``expressions`` with the table's symbols so far replaced by this arm's values."""
+        values = ca.DM(self.parameters.values)
+        return ca.substitute(expressions, [self.parameters.symbols], [values])
+
     def _build_terms(self) -> None:
-        q = ca.SX.sym("q", self.nq)
-        qd = ca.SX.sym("qd", self.nq)
+        q = self._q = ca.SX.sym("q", self.nq)
+        qd = self._qd = ca.SX.sym("qd", self.nq)
         rotation, position = self.symbolic.frame_placement(q, self.palm_id)
         jacobian6 = self.symbolic.frame_jacobian(q, self.palm_id)
         rows = [0, 1, 5]
         pose = ca.vertcat(position[0], position[1], _yaw(rotation))
+        self._kinematics_out = [
+            pose,
+            jacobian6[rows, :],
+            position[2],
+            rotation[2, 2],
+            jacobian6[[2, 3, 4], :],
+        ]
+        self._kinematics_symbolic = ca.Function(  # of the table's symbols so far (for the IK)
+            "kinematics_symbolic", [q, self.parameters.symbols], self._kinematics_out
+        )
         self.kinematics = ca.Function(
             f"{self.name}_kinematics",
             [q],
-            [pose, jacobian6[rows, :], position[2], rotation[2, 2], jacobian6[[2, 3, 4], :]],
+            self._fixed(self._kinematics_out),
             ["q"],
             ["palm_pose", "jacobian", "palm_z", "palm_zz", "out_of_plane"],
         )
         drift = self.symbolic.frame_classical_acceleration(
             q, qd, ca.SX.zeros(self.nq), self.palm_id
         )
+        self._dynamics_out = [
+            self.symbolic.mass_matrix(q),
+            self.symbolic.nonlinear_effects(q, qd),
+            drift[rows],
+        ]
         self.dynamics = ca.Function(
             f"{self.name}_dynamics",
             [q, qd],
-            [self.symbolic.mass_matrix(q), self.symbolic.nonlinear_effects(q, qd), drift[rows]],
+            self._fixed(self._dynamics_out),
             ["q", "qd"],
             ["mass_matrix", "nonlinear_effects", "palm_drift"],
         )
@@ -246,14 +296,17 @@ class Arm:
         return self.model.frames[self.palm_id].parentJoint == 3
 
     def _build_ik(self) -> None:
-        pose = ca.SX.sym("palm_pose", 3)
+        pose = self._pose = ca.SX.sym("palm_pose", 3)
         if self._is_planar_3r():
             self.ik_method = IkMethod.CLOSED_FORM_3R
-            candidates = [self._closed_form_ik(pose, branch) for branch in (1.0, -1.0)]
+            geometry = self._ik_geometry()
+            candidates = [self._closed_form_ik(pose, branch, geometry) for branch in (1.0, -1.0)]
             reference = self._reference_configuration()
             palm = np.array(self.kinematics(reference)[0]).ravel()
             errors = [
-                np.abs(np.array(ca.Function("c", [pose], [c])(palm)).ravel() - reference).max()
+                np.abs(
+                    np.array(ca.Function("c", [pose], self._fixed([c]))(palm)).ravel() - reference
+                ).max()
                 for c in candidates
             ]
             self.elbow_branch = 1.0 if errors[0] <= errors[1] else -1.0
@@ -262,7 +315,10 @@ class Arm:
             self.ik_method = IkMethod.NEWTON
             self.elbow_branch = 0.0
             q = self._newton_ik(pose)
-        self.ik_function = ca.Function(f"{self.name}_ik", [pose], [q], ["palm_pose"], ["q"])
+        self._ik_out = q
+        self.ik_function = ca.Function(
+            f"{self.name}_ik", [pose], self._fixed([q]), ["palm_pose"], ["q"]
+        )
 
     def _newton_residual(self, q, pose):
         palm_pose, jacobian, *_ = self.kinematics(q)
@@ -312,9 +368,10 @@ class Arm:
         closure.
         """
         self.newton_steps = self.newton_steps_needed()
-        q = ca.DM(self._reference_configuration())
+        theta = self.parameters.symbols  # the model's numbers (the start is added after them)
+        q = self.parameters.add("ik_start", self._reference_configuration())
         for _ in range(self.newton_steps):
-            palm_pose, jacobian, *_ = self.kinematics(q)
+            palm_pose, jacobian, *_ = self._kinematics_symbolic(q, theta)
             residual = ca.vertcat(palm_pose[:2] - pose[:2], _wrap(palm_pose[2] - pose[2]))
             q = q - ca.solve(jacobian, residual)
         return q
@@ -333,25 +390,43 @@ class Arm:
             signs.append(float(np.sign((data.oMi[j].rotation @ axis_local)[2])))
         return origins, np.array(palm.translation[:2]), yaw0, signs
 
-    def _closed_form_ik(self, pose, branch: float):
+    def _ik_geometry(self) -> dict[str, ca.SX]:
+        """The closed-form IK's link geometry at ``q = 0`` as symbols of the arm's table.
+
+        ``shoulder`` ``o1``, link vectors ``upper = o2 - o1`` and ``lower = o3 - o2`` and their
+        lengths ``L1, L2`` [m], ``wrist_from_palm = o3 - c`` [m] and the palm yaw ``yaw0`` [rad].
+        """
+        (o1, o2_0, o3_0), palm_0, yaw0, _ = self._zero_geometry
+        add = self.parameters.add
+        return {
+            "shoulder": add("ik_shoulder", o1),
+            "upper": add("ik_upper_link", o2_0 - o1),
+            "lower": add("ik_lower_link", o3_0 - o2_0),
+            "length_1": add("ik_length_1", np.linalg.norm(o2_0 - o1)),
+            "length_2": add("ik_length_2", np.linalg.norm(o3_0 - o2_0)),
+            "wrist_from_palm": add("ik_wrist_from_palm", o3_0 - palm_0),
+            "yaw0": add("ik_palm_yaw", yaw0),
+        }
+
+    def _closed_form_ik(self, pose, branch: float, geometry: dict[str, ca.SX]):
         """Joint angles of a planar 3R arm for a palm pose, on one elbow ``branch`` (+1 or -1).
 
         With ``o1, o2, o3`` the shoulder, elbow and wrist joint centres, the wrist centre follows
         from the palm pose, the elbow from the triangle ``|o2 - o1| = L1``, ``|o3 - o2| = L2``
-        (law of cosines), and each joint angle from the turn of its link relative to ``q = 0``.
+        (law of cosines), and each joint angle from the turn of its link relative to ``q = 0``
+        (the numbers are the symbols of `_ik_geometry`).
         """
-        (o1, o2_0, o3_0), palm_0, yaw0, signs = self._zero_geometry
-        length_1 = float(np.linalg.norm(o2_0 - o1))
-        length_2 = float(np.linalg.norm(o3_0 - o2_0))
-        turn = pose[2] - yaw0
-        o3 = pose[:2] + _rotate(turn, ca.DM(o3_0 - palm_0))
-        reach = o3 - ca.DM(o1)
+        signs = self._zero_geometry[3]
+        o1, length_1, length_2 = geometry["shoulder"], geometry["length_1"], geometry["length_2"]
+        turn = pose[2] - geometry["yaw0"]
+        o3 = pose[:2] + _rotate(turn, geometry["wrist_from_palm"])
+        reach = o3 - o1
         distance = ca.norm_2(reach)
         cos_angle = (length_1**2 + distance**2 - length_2**2) / (2 * length_1 * distance)
         direction = ca.atan2(reach[1], reach[0]) + branch * ca.acos(cos_angle)
-        o2 = ca.DM(o1) + length_1 * ca.vertcat(ca.cos(direction), ca.sin(direction))
-        u0, u = ca.DM(o2_0 - o1), o2 - ca.DM(o1)
-        v0, v = ca.DM(o3_0 - o2_0), o3 - o2
+        o2 = o1 + length_1 * ca.vertcat(ca.cos(direction), ca.sin(direction))
+        u0, u = geometry["upper"], o2 - o1
+        v0, v = geometry["lower"], o3 - o2
         turn_1 = ca.atan2(_cross2(u0, u), ca.dot(u0, u))
         turn_2 = ca.atan2(_cross2(v0, v), ca.dot(v0, v))
         return ca.vertcat(

@@ -54,9 +54,9 @@ from .costs import (
 )
 from .errors import InfeasibleProblemError, InputError, UnreachablePoseError
 from .interrupts import watch_sigint
-from .nlp_cache import compiled_solver, source_fingerprint
+from .nlp_cache import COMPILER_FLAGS, BackgroundLibrary, compiled_solver, source_fingerprint
 from .solution import Solution
-from .system import BimanualSystem
+from .system import BimanualSystem, system_parameter
 from .task import Task
 
 logger = logging.getLogger(__name__)
@@ -67,6 +67,8 @@ MAX_NODES = 2000  # the NLP of 2000 intervals takes about 1 GB to build
 MAX_INTEGRATION_STEPS = 20_000  # nodes x substeps: RK4 steps over the whole movement
 DURATION_RANGE_S = (0.05, 60.0)  # movement times the model is meant for
 MAX_FINT_N = 5000.0  # interaction force at the ends: far above any human grip
+GRAPH_OPTIONS = ("nodes", "solver", "substeps", "cop_limit", "joint_limits", "hessian")
+"""The fields of `OcpOptions` that shape the NLP's graph (the rest are bounds or settings)."""
 
 
 @dataclass(frozen=True)
@@ -86,9 +88,13 @@ class OcpOptions:
         max_iterations: iteration limit of the solver.
         hessian: ``"gauss-newton"`` (``J_r^T J_r`` of the least-squares cost residuals; the
             constraints' curvature is left out), ``"exact"`` or ``"limited-memory"`` (L-BFGS).
-        compile: generate and compile C code for the NLP, cached on disk (``"auto"``: when a C
-            compiler is found). The first build of a problem then takes some 30 s; later ones
-            load the library in milliseconds.
+        compile: evaluate the NLP as compiled C code, a library cached on disk per arm
+            structure, cost terms and graph options (see `ShootingProblem.cache_key`).
+            ``True``: compile now when the library is missing (some 60 s of gcc) and wait.
+            ``"auto"`` (the first-solve policy): use the library when it exists; else solve
+            without it now and compile it in a background process for the next solves (of
+            any subject, handle, ``mu`` or duration of that structure), in this process or
+            another. ``False``: never. Without a C compiler ``"auto"`` is ``False``.
         print_level: IPOPT's print level (0 silent).
     """
 
@@ -126,6 +132,8 @@ class OcpOptions:
             raise InputError(f"fn_min must be >= 0 N, got {self.fn_min!r}")
         if self.torque_limit is not None and not self.torque_limit > 0:
             raise InputError(f"torque_limit must be positive, got {self.torque_limit!r}")
+        if self.compile not in (True, False, "auto"):
+            raise InputError(f"compile must be True, False or 'auto', got {self.compile!r}")
         if self.hessian not in HESSIANS:
             raise InputError(f"hessian must be one of {HESSIANS}, got {self.hessian!r}")
 
@@ -137,22 +145,29 @@ def _is_integer(value: Any) -> bool:
 class IntervalModel:
     """Dynamics, running cost and path constraints of one shooting interval.
 
+    Every function takes the system's parameter vector ``theta`` (`BimanualSystem.theta`) as
+    its last input: the model holds only the system's structure.
+
     Functions:
-        ``step(x, u, h) -> x_next``: ``substeps`` RK4 steps over the interval of length ``h`` [s];
-        ``cost_residual(x, u, h, w) -> r``: the residuals whose ``1/2 |r|^2`` is the interval's
-        cost with weights ``w`` (exact for control-only costs, else the midpoint rule on each
-        RK4 substep);
-        ``path(x) -> g``: path constraint values at a node, bounded by `path_bounds`.
+        ``step(x, u, h, theta) -> x_next``: ``substeps`` RK4 steps over the interval of length
+        ``h`` [s];
+        ``cost_residual(x, u, h, w, theta) -> r``: the residuals whose ``1/2 |r|^2`` is the
+        interval's cost with weights ``w`` (exact for control-only costs, else the midpoint rule
+        on each RK4 substep);
+        ``path(x, theta) -> g``: path constraint values at a node, bounded by `path_bounds`
+        (names and sizes; the numbers, the joint limits, come from `path_limits` of a system).
     """
 
     def __init__(self, system: BimanualSystem, weights: dict[str, float], options: OcpOptions):
         x, u = ca.SX.sym("x", NX), ca.SX.sym("u", NU)
         w = ca.SX.sym("w", len(weights))
         h = ca.SX.sym("h")
-        pdd, palm = system.functions.motion(x[:3], x[3:6], x[6:])[:2]
+        theta = ca.SX.sym("theta", system.theta.size)
+        self.options = options
+        pdd, palm = system.parametric.motion(x[:3], x[3:6], x[6:], theta)[:2]
         xdot = ca.vertcat(x[3:6], pdd, u)
         node = NodeExpressions(x=x, u=u, xdot=xdot, pdd=pdd, palm=palm)
-        dynamics = ca.Function("dynamics", [x, u], [xdot])
+        dynamics = ca.Function("dynamics", [x, u, theta], [xdot])
         residual_terms = ca.vertcat(*[COST_RESIDUALS[name](node) for name in weights])
         sizes = [COST_RESIDUALS[name](node).numel() for name in weights]
         scale = ca.vertcat(*[ca.repmat(ca.sqrt(w[k]), n, 1) for k, n in enumerate(sizes)])
@@ -160,10 +175,10 @@ class IntervalModel:
         # RK4 stages; the cost 1/2 |r|^2 is integrated with the same weights (1, 2, 2, 1) / 6
         stage_states, x_next, step = [], x, h / options.substeps
         for _ in range(options.substeps):
-            k1 = dynamics(x_next, u)
-            k2 = dynamics(x_next + step / 2 * k1, u)
-            k3 = dynamics(x_next + step / 2 * k2, u)
-            k4 = dynamics(x_next + step * k3, u)
+            k1 = dynamics(x_next, u, theta)
+            k2 = dynamics(x_next + step / 2 * k1, u, theta)
+            k3 = dynamics(x_next + step / 2 * k2, u, theta)
+            k4 = dynamics(x_next + step * k3, u, theta)
             stage_states += [
                 x_next,
                 x_next + step / 2 * k1,
@@ -171,7 +186,9 @@ class IntervalModel:
                 x_next + step * k3,
             ]
             x_next = x_next + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        self.step = ca.Function("step", [x, u, h], [x_next], ["x", "u", "h"], ["x_next"])
+        self.step = ca.Function(
+            "step", [x, u, h, theta], [x_next], ["x", "u", "h", "theta"], ["x_next"]
+        )
         if all(name in CONTROL_ONLY_COSTS for name in weights):
             stage_residuals = [
                 ca.sqrt(h) * residual(x, u, w)
@@ -179,20 +196,38 @@ class IntervalModel:
         else:  # midpoint rule on each substep, at RK4's midpoint state x + step/2 k2
             stage_residuals = [ca.sqrt(step) * residual(xs, u, w) for xs in stage_states[2::4]]
         stacked = ca.vertcat(*stage_residuals)
-        self.cost_residual = ca.Function("cost_residual", [x, u, h, w], [stacked])
-        self.path, self.path_bounds = self._path_constraints(system, options, x, palm)
+        self.cost_residual = ca.Function("cost_residual", [x, u, h, w, theta], [stacked])
+        self.path, self.path_bounds = self._path_constraints(system, options, x, palm, theta)
         column = {name: palm[index] for name, index in PALM_INDEX.items()}
         internal = ca.vertcat(  # squeeze, internal shear, internal twist
             column["fint"],
             column["ft_left"] - column["ft_right"],
             column["mz_left"] - column["mz_right"],
         )
-        self.end = ca.Function("end", [x], [ca.vertcat(pdd, internal, self.path(x))], ["x"], ["g"])
+        self.end = ca.Function(
+            "end",
+            [x, theta],
+            [ca.vertcat(pdd, internal, self.path(x, theta))],
+            ["x", "theta"],
+            ["g"],
+        )
         self.end_size = 6 + self.path_bounds[0].size
 
+    def path_limits(self, system: BimanualSystem) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of `path` for ``system`` (its joint limits; the rest fixed)."""
+        lower, upper, _ = self.path_bounds
+        lower, upper = lower.copy(), upper.copy()
+        if self.options.joint_limits:
+            arms = [system.arms[side] for side in ("left", "right")]
+            nq = sum(arm.nq for arm in arms)
+            lower[-nq:] = np.concatenate([np.maximum(arm.lower, -1e6) for arm in arms])
+            upper[-nq:] = np.concatenate([np.minimum(arm.upper, 1e6) for arm in arms])
+        return lower, upper
+
     @staticmethod
-    def _path_constraints(system, options, x, palm):
-        mu, half_width = system.mu, system.handle.palm_half_width
+    def _path_constraints(system, options, x, palm, theta):
+        mu = system_parameter(theta, "mu")
+        half_width = system_parameter(theta, "palm_half_width")
         fn, ft, fz, mz = (
             {side: palm[PALM_INDEX[f"{name}_{side}"]] for side in ("left", "right")}
             for name in ("fn", "ft", "fz", "mz")
@@ -209,14 +244,14 @@ class IntervalModel:
                 upper += [np.inf, np.inf]
                 names += [f"centre_of_pressure_{side}"] * 2
         if options.joint_limits:
-            q_left, q_right = system.functions.ik(x[:3])
+            q_left, q_right = system.parametric.ik(x[:3], theta)
             for side, q in (("left", q_left), ("right", q_right)):
                 arm = system.arms[side]
                 values.append(q)
                 lower += list(np.maximum(arm.lower, -1e6))
                 upper += list(np.minimum(arm.upper, 1e6))
                 names += [f"joint_limit_{side}_{arm.model.names[j + 1]}" for j in range(arm.nq)]
-        path = ca.Function("path", [x], [ca.vertcat(*values)], ["x"], ["g"])
+        path = ca.Function("path", [x, theta], [ca.vertcat(*values)], ["x", "theta"], ["g"])
         return path, (np.array(lower), np.array(upper), names)
 
 
@@ -279,10 +314,17 @@ class RawResult:
     iterations: int
     solve_time: float
     constraint_multipliers: np.ndarray
+    compiled: bool = False  # whether compiled C code evaluated the NLP
 
 
 class ShootingProblem:
-    """The NLP of ``N`` intervals, built once and solved for many tasks."""
+    """The NLP of ``N`` intervals, built once and solved for many tasks and systems.
+
+    Its parameters are ``[h, weights, theta]``: the interval length ``h = T / N`` [s], the cost
+    weights and the system's numbers ``theta`` (`BimanualSystem.theta`). It serves every system
+    with the `BimanualSystem.structure_key` of the one it was built from (``system``, kept for
+    its structure only; `solve` takes the system to solve for).
+    """
 
     def __init__(
         self,
@@ -298,21 +340,24 @@ class ShootingProblem:
         n = options.nodes
         # variables stage by stage, [x_0, u_0, x_1, u_1, ..., x_N] (the layout fatrop needs)
         stages, x_last = ca.MX.sym("stages", NX + NU, n), ca.MX.sym("x_last", NX)
-        params = ca.MX.sym("params", 1 + len(self.weights))  # h, weights
+        n_weights = len(self.weights)
+        params = ca.MX.sym("params", 1 + n_weights + system.theta.size)  # h, weights, theta
         states = ca.horzcat(stages[:NX, :], x_last)
         controls = stages[NX:, :]
-        h, weights = params[0], params[1:]
-        x_next = self.interval.step.map(n, "thread", 2)(states[:, :n], controls, h)
-        residuals = ca.vec(self.interval.cost_residual.map(n)(states[:, :n], controls, h, weights))
-        path = self.interval.path.map(n - 1)(states[:, 1:n])
+        h, weights, theta = params[0], params[1 : 1 + n_weights], params[1 + n_weights :]
+        x_next = self.interval.step.map(n, "thread", 2)(states[:, :n], controls, h, theta)
+        residuals = ca.vec(
+            self.interval.cost_residual.map(n)(states[:, :n], controls, h, weights, theta)
+        )
+        path = self.interval.path.map(n - 1)(states[:, 1:n], theta)
         defects = states[:, 1:] - x_next  # fatrop wants x_{k+1} - F(x_k, u_k)
         # constraints stage by stage too: stage k holds defect k, then the path constraints of
         # node k; the end constraints are those of the first and the last stage
         g = ca.vertcat(
             defects[:, 0],
-            self.interval.end(states[:, 0]),
+            self.interval.end(states[:, 0], theta),
             ca.vec(ca.vertcat(defects[:, 1:], path)),
-            self.interval.end(states[:, n]),
+            self.interval.end(states[:, n], theta),
         )
         nlp = {
             "x": ca.vertcat(ca.vec(stages), x_last),
@@ -365,39 +410,67 @@ class ShootingProblem:
 
     def _make_solver(self, nlp: dict, residuals: ca.MX) -> ca.Function:
         options = self._solver_options()
+        self.background: BackgroundLibrary | None = None  # a library compiled for later solves
         if self.options.hessian == "gauss-newton" and self.options.solver == "ipopt":
             options["hess_lag"] = gauss_newton_hessian(nlp, residuals)
         if not self.options.compile:
             return ca.nlpsol("ocp", self.options.solver, nlp, options)
-        return compiled_solver(nlp, self.options.solver, options, self.cache_key())
+        wait = self.options.compile is True
+        solver, self.background = compiled_solver(
+            nlp, self.options.solver, options, self.cache_key(), wait=wait
+        )
+        return solver
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the solver evaluates compiled C code (a library of the disk cache)."""
+        return self.solver.get_function("nlp_f").class_name() == "External"
+
+    def _use_background_library(self) -> None:
+        """Switch to the library a background compile has finished, if it has."""
+        if self.background is not None:
+            solver = self.background.load()
+            if solver is not None:
+                self.solver, self.background = solver, None
 
     def cache_key(self) -> str:
+        """The compiled library's key: what the generated code depends on, nothing numeric.
+
+        The system's structure (`BimanualSystem.structure_key`: its numbers are parameters),
+        the cost terms (their weights are parameters), the options that shape the graph
+        (`GRAPH_OPTIONS`), fatrop's equality pattern, the CasADi version, the compiler flags and
+        the code. Tolerances, iteration limits, print levels and bounds are not in it.
+        """
         description = {
-            # the URDF text, not where the file lies: a system from a subject hits the cache too
-            "system": self.system.describe({"left": "left", "right": "right"}),
-            "urdf": [self.system.arms[s].urdf_text for s in ("left", "right")],
+            "structure": self.system.structure_key,
             "weights": list(self.weights),
-            "options": asdict(self.options),
+            "options": {name: getattr(self.options, name) for name in GRAPH_OPTIONS},
             "end_patterns": self.end_patterns if self.options.solver == "fatrop" else None,
             "casadi": ca.__version__,
+            "compiler_flags": COMPILER_FLAGS,
             "code": source_fingerprint(),
         }
         return hashlib.sha256(
             json.dumps(description, sort_keys=True, default=str).encode()
         ).hexdigest()[:16]
 
-    def bounds(self, start: EndCondition | np.ndarray, goal: EndCondition | np.ndarray):
+    def bounds(
+        self,
+        start: EndCondition | np.ndarray,
+        goal: EndCondition | np.ndarray,
+        system: BimanualSystem | None = None,
+    ):
         """Variable bounds and constraint bounds, in the NLP's stage order.
 
         ``start`` and ``goal`` are `EndCondition` objects, or whole end states ``[p, pd, tau]``
-        to fix.
+        to fix; the joint limits are those of ``system`` (default: the one it was built from).
         """
         n = self.options.nodes
         lower = np.full((NX + NU, n + 1), -np.inf)
         upper = np.full((NX + NU, n + 1), np.inf)
         if self.options.torque_limit is not None:
             lower[6:12, :], upper[6:12, :] = -self.options.torque_limit, self.options.torque_limit
-        path_lower, path_upper, _ = self.interval.path_bounds
+        path_lower, path_upper = self.interval.path_limits(system or self.system)
         end_bounds = []
         for end, node in ((_end_condition(start), 0), (_end_condition(goal), n)):
             fixed = NX if end.torques_fixed else 6  # p and pd always, tau with all conditions
@@ -422,11 +495,26 @@ class ShootingProblem:
         return by_node
 
     def solve(
-        self, start, goal, duration: float, guess: np.ndarray, weights: dict[str, float]
+        self,
+        start,
+        goal,
+        duration: float,
+        guess: np.ndarray,
+        weights: dict[str, float],
+        system: BimanualSystem | None = None,
     ) -> RawResult:
-        """Solve for one boundary state (`EndCondition` or whole end states) and duration."""
-        lower, upper, lbg, ubg = self.bounds(start, goal)
-        params = np.r_[duration / self.options.nodes, [weights[k] for k in self.weights]]
+        """Solve for one boundary state (`EndCondition` or whole end states) and duration [s],
+        for ``system`` (of this problem's structure; default the one it was built from)."""
+        system = system or self.system
+        if system.structure_key != self.system.structure_key:
+            raise InputError(
+                "this NLP was built for another arm structure; build one for this system"
+            )
+        self._use_background_library()
+        lower, upper, lbg, ubg = self.bounds(start, goal, system)
+        params = np.r_[
+            duration / self.options.nodes, [weights[k] for k in self.weights], system.theta
+        ]
         started = time.perf_counter()
         with watch_sigint() as interrupted:
             result = self.solver(
@@ -450,6 +538,7 @@ class ShootingProblem:
             iterations=int(stats.get("iter_count", -1)),
             solve_time=solve_time,
             constraint_multipliers=np.array(result["lam_g"]).ravel(),
+            compiled=self.compiled,
         )
 
     def path_constraint_names(self) -> list[str]:
@@ -490,14 +579,17 @@ def shooting_problem(
 ) -> tuple[ShootingProblem, bool]:
     """The NLP for this system, cost terms and options, built once per process.
 
-    The in-process cache holds the `MAX_PROBLEMS` most recently used problems. The boundary
+    The in-process cache holds the `MAX_PROBLEMS` most recently used problems, keyed by the
+    system's `BimanualSystem.structure_key` (not the system: another subject, handle, ``mu``
+    or gravity of the same structure reuses the problem with its own ``theta``), the cost
+    terms, the options and fatrop's pattern. The boundary
     state enters as bounds: it never rebuilds the NLP (with fatrop, which fixes which
     constraints are equalities when it is built, a new pattern of free internal conditions
     does). Returns the problem and whether it was already built (a warm build).
     """
     patterns = end_patterns if options.solver == "fatrop" else ((False,) * 3, (False,) * 3)
-    key = (id(system), tuple(weights), options, patterns)
-    if key in _PROBLEMS and _PROBLEMS[key].system is system:
+    key = (system.structure_key, tuple(weights), options, patterns)
+    if key in _PROBLEMS:
         _PROBLEMS.move_to_end(key)
         return _PROBLEMS[key], True
     problem = ShootingProblem(system, weights, options, patterns)
@@ -639,6 +731,17 @@ def _resampled_guess(previous: Solution, nodes: int) -> np.ndarray:
     return np.vstack([resample(states).T, resample(previous.taudot * scale).T])
 
 
+def default_substeps(duration: float, nodes: int) -> int:
+    """RK4 steps per interval when ``substeps`` is not given: the fewest that keep each step at
+    most `MAX_STEP` long, ``ceil(T / (N MAX_STEP))``.
+
+    The substeps shape the NLP's graph (they are in its cache key), the duration does not (it
+    is the parameter ``h = T / N``): one NLP serves every duration of the same count, e.g. with
+    ``N = 100`` all durations up to 1 s (1 step), those in (1, 2] s (2 steps), and so on.
+    """
+    return max(1, math.ceil(duration / nodes / MAX_STEP - 1e-9))
+
+
 def _checked_options(
     system: Any,
     task: Any,
@@ -694,9 +797,9 @@ def _checked_options(
     if not _is_integer(nodes) or nodes < 10:
         OcpOptions(**{**values, "substeps": None})  # raises the message on nodes
     if values.get("substeps") is None:
-        values["substeps"] = max(1, math.ceil(task.duration / nodes / MAX_STEP - 1e-9))
-    if values.get("compile") == "auto":
-        values["compile"] = shutil.which("gcc") is not None or shutil.which("cc") is not None
+        values["substeps"] = default_substeps(task.duration, nodes)
+    if values.get("compile") == "auto" and not (shutil.which("gcc") or shutil.which("cc")):
+        values["compile"] = False
     return OcpOptions(**values)
 
 
@@ -743,7 +846,7 @@ def solve(
     else:
         guess = initial_guess(system, task, options.nodes)
     problem, warm = shooting_problem(system, weights, options, (start.pattern(), goal.pattern()))
-    raw = problem.solve(start, goal, task.duration, guess, weights)
+    raw = problem.solve(start, goal, task.duration, guess, weights, system)
     states, controls = raw.w[:NX].T, raw.w[NX:, :-1].T
     solution = Solution.from_nodes(
         system,
@@ -757,7 +860,12 @@ def solve(
         build_time=0.0 if warm else problem.build_time,
         solve_time=raw.solve_time,
         solver_status=raw.return_status,
-        options={**asdict(options), "warm_build": warm, "cold_build_time_s": problem.build_time},
+        options={
+            **asdict(options),
+            "warm_build": warm,
+            "cold_build_time_s": problem.build_time,
+            "compiled": raw.compiled,
+        },
     )
     if not np.all(np.isfinite(raw.w)):  # nothing to check on a diverged iterate
         solution.status = "failed"

@@ -14,6 +14,11 @@ Supported joints: every 1-DoF revolute (``RX``, ``RY``, ``RZ``, ``RevoluteUnalig
 prismatic (``PX``, ``PY``, ``PZ``, ``PrismaticUnaligned``) joint; fixed joints are frames.
 Any other joint is a `ModelError` naming it.
 
+With a `ParameterTable`, the model's numbers (joint placements, masses, centres of mass,
+inertias, gravity, frame placements) enter the expressions as its symbols instead of constants,
+so that one graph serves every model of the same structure (joint types, axes, tree); without
+one they are constants.
+
 It is used whatever Pinocchio install is present (also where ``pinocchio.casadi`` exists, on
 conda-forge), so that one tested path computes every model; `tests/test_symbolic.py` checks it
 against Pinocchio's numeric algorithms on every shipped model and on robots of
@@ -29,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import FrameNotFound, ModelError
+from .parameters import ParameterTable
 
 SUPPORTED_JOINTS = {
     "JointModelRX": "revolute",
@@ -40,6 +46,17 @@ SUPPORTED_JOINTS = {
     "JointModelPZ": "prismatic",
     "JointModelPrismaticUnaligned": "prismatic",
 }
+
+
+@dataclass(frozen=True)
+class _JointTerms:
+    """The numbers of one joint as graph terms (symbols of a `ParameterTable`, or constants)."""
+
+    rotation: ca.SX
+    translation: ca.SX
+    mass: ca.SX
+    lever: ca.SX
+    inertia: ca.SX
 
 
 @dataclass(frozen=True)
@@ -105,8 +122,9 @@ class SymbolicModel:
     ``nq == nv`` for them, so ``q``, ``v`` and ``a`` are all ``(nv, 1)`` column vectors.
     """
 
-    def __init__(self, model: pin.Model):
+    def __init__(self, model: pin.Model, table: ParameterTable | None = None):
         kinds = joint_kinds(model)
+        self.table = table
         data = model.createData()
         pin.forwardKinematics(model, data, pin.neutral(model))
         self.model = model
@@ -131,6 +149,44 @@ class SymbolicModel:
                     inertia_at_com=np.array(inertia.inertia),
                 )
             )
+        # the numbers as graph terms: symbols of the table, or constants without one
+        self._gravity_term = self._term("gravity", self._gravity, sparse=True)
+        self._terms = []
+        for j, joint in enumerate(self._joints, start=1):
+            name = f"joint{j}"
+            inertia = (
+                self.table.add_symmetric(f"{name}_inertia", joint.inertia_at_com)
+                if self.table is not None
+                else _dm(joint.inertia_at_com)
+            )
+            self._terms.append(
+                _JointTerms(
+                    rotation=self._term(
+                        f"{name}_rotation", joint.rotation_in_parent, rotation=True
+                    ),
+                    translation=self._term(f"{name}_translation", joint.translation_in_parent),
+                    mass=self._term(f"{name}_mass", joint.mass, sparse=True),
+                    lever=self._term(f"{name}_com", joint.lever, sparse=True),
+                    inertia=inertia,
+                )
+            )
+        self._frame_terms: dict[int, tuple] = {}
+
+    def _term(self, name: str, value, sparse: bool = False, rotation: bool = False):
+        """``value`` as a graph term: the table's symbols, or a constant without a table."""
+        if self.table is None:
+            return _dm(value)
+        return self.table.add(name, value, sparse=sparse, rotation=rotation)
+
+    def _frame(self, frame_id: int) -> tuple:
+        """Placement ``(R, p)`` of a frame in its parent joint, as graph terms (made once)."""
+        if frame_id not in self._frame_terms:
+            placement = self.model.frames[frame_id].placement
+            self._frame_terms[frame_id] = (
+                self._term(f"frame{frame_id}_rotation", placement.rotation, rotation=True),
+                self._term(f"frame{frame_id}_translation", placement.translation),
+            )
+        return self._frame_terms[frame_id]
 
     # -- kinematics ----------------------------------------------------------------------------
 
@@ -142,8 +198,8 @@ class SymbolicModel:
 
     def _joint_in_parent(self, joint: _Joint, q_j):
         """Placement ``liMi(q)`` of a joint frame in its parent: placement times joint motion."""
-        rotation_p = _dm(joint.rotation_in_parent)
-        translation_p = _dm(joint.translation_in_parent)
+        terms = self._terms[next(k for k, other in enumerate(self._joints) if other is joint)]
+        rotation_p, translation_p = terms.rotation, terms.translation
         if joint.kind == "revolute":
             return ca.mtimes(rotation_p, _rotation_about_axis(joint.axis, q_j)), translation_p
         return rotation_p, translation_p + ca.mtimes(rotation_p, _dm(joint.axis) * q_j)
@@ -166,8 +222,7 @@ class SymbolicModel:
         """``oMf`` of a frame as ``(R, p)``: rotation (3x3) and position [m] in the world."""
         frame = self.model.frames[frame_id]
         rotation_o, translation_o = self.joint_placements(q)[frame.parentJoint]
-        rotation_f = _dm(frame.placement.rotation)
-        translation_f = _dm(frame.placement.translation)
+        rotation_f, translation_f = self._frame(frame_id)
         return (
             ca.mtimes(rotation_o, rotation_f),
             translation_o + ca.mtimes(rotation_o, translation_f),
@@ -207,7 +262,7 @@ class SymbolicModel:
     def _forward_pass(self, q, v, a, with_gravity: bool):
         """Spatial velocity and acceleration of each joint, in its own frame."""
         zero = _dm(np.zeros(3))
-        base_acceleration = _dm(-self._gravity) if with_gravity else zero
+        base_acceleration = -self._gravity_term if with_gravity else zero
         velocities = [(zero, zero)]
         accelerations = [(base_acceleration, zero)]
         transforms = [None]
@@ -238,9 +293,8 @@ class SymbolicModel:
         """Joint torques ``tau = M(q) a + C(q, v) v + g(q)`` [N m or N], gravity included."""
         transforms, velocities, accelerations = self._forward_pass(q, v, a, with_gravity=True)
         forces = [None] + [None] * len(self._joints)
-        for i, joint in enumerate(self._joints, start=1):
-            mass, lever = joint.mass, _dm(joint.lever)
-            inertia_com = _dm(joint.inertia_at_com)
+        for i, terms in enumerate(self._terms, start=1):
+            mass, lever, inertia_com = terms.mass, terms.lever, terms.inertia
             v_linear, v_angular = velocities[i]
             a_linear, a_angular = accelerations[i]
             # I * m: f = m (v - c x w), n = I_c w + c x f ; f_i = I a_i + v_i x* (I v_i)
@@ -286,8 +340,7 @@ class SymbolicModel:
         """
         frame = self.model.frames[frame_id]
         _, velocities, accelerations = self._forward_pass(q, v, a, with_gravity=False)
-        rotation_f = _dm(frame.placement.rotation)
-        translation_f = _dm(frame.placement.translation)
+        rotation_f, translation_f = self._frame(frame_id)
         v_linear, v_angular = _motion_act_inv(
             rotation_f, translation_f, *velocities[frame.parentJoint]
         )
@@ -301,6 +354,7 @@ class SymbolicModel:
         )
 
 
-def symbolic_model(model: pin.Model) -> SymbolicModel:
-    """A `SymbolicModel` of ``model`` (spatial algebra over its joints, in CasADi ``SX``)."""
-    return SymbolicModel(model)
+def symbolic_model(model: pin.Model, table: ParameterTable | None = None) -> SymbolicModel:
+    """A `SymbolicModel` of ``model`` (spatial algebra over its joints, in CasADi ``SX``); with
+    ``table``, the model's numbers are its symbols."""
+    return SymbolicModel(model, table)

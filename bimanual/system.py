@@ -21,6 +21,7 @@ The same expressions serve as numeric functions and as CasADi functions for the 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import math
 import numbers
@@ -45,6 +46,7 @@ from .contact import (
 )
 from .errors import InputError, ModelError
 from .handle import Handle
+from .parameters import bind
 from .resources import model_path
 
 SIDES = ("left", "right")
@@ -54,6 +56,22 @@ CONTACT_OFFSETS = {side: -PALM_SIGN[side] for side in SIDES}
 PALM_YAW_IN_OBJECT = {side: palm_yaw_in_object(side) for side in SIDES}
 MAX_MU = 10.0  # friction coefficient: rubber on rubber is about 1-2
 MAX_GRAVITY = 100.0  # m/s^2: about 10 g
+SYSTEM_PARAMETERS = (
+    "mass",
+    "inertia_zz",
+    "width",
+    "palm_half_width",
+    "mu",
+    "gravity",
+    "weight_share",
+)
+"""The system's own entries of ``theta``, in order (handle [kg, kg m^2, m, m], mu, g [m/s^2],
+the left palm's share of the weight); the arms' entries follow."""
+
+
+def system_parameter(theta, name: str):
+    """Entry ``name`` of `SYSTEM_PARAMETERS` in a parameter vector ``theta``."""
+    return theta[SYSTEM_PARAMETERS.index(name)]
 
 
 def _is_real(value: Any) -> bool:
@@ -118,7 +136,7 @@ class _Entries:
 class SystemFunctions:
     """CasADi functions of the system (SX inside, callable on SX, MX or numbers)."""
 
-    ik: ca.Function  # p -> q_left, q_right
+    ik: ca.Function  # p -> q_left, q_right  (each with a last input theta when parametric)
     motion: ca.Function  # p, pd, tau -> pdd, palm (9), wrench_left, wrench_right
     inverse_dynamics: ca.Function  # p, pd, pdd -> tau_free (6), GammaT_left, GammaT_right, ...
 
@@ -332,42 +350,77 @@ class BimanualSystem:
         """Vertical force carried by the left and right palm [N]."""
         return self.weight_share * self.weight, (1 - self.weight_share) * self.weight
 
-    def palm_pose(self, p, side: str):
-        """Pose ``[x, y, yaw]`` of a palm frame for object pose ``p`` (SX or numbers)."""
+    def palm_pose(self, p, side: str, width=None):
+        """Pose ``[x, y, yaw]`` of a palm frame for object pose ``p`` (SX or numbers); ``width``
+        [m] is the handle's unless given (a symbol in the `parametric` functions)."""
         x, y, phi = p[0], p[1], p[2]
-        offset = CONTACT_OFFSETS[side] * self.handle.width / 2
+        width = self.handle.width if width is None else width
+        offset = CONTACT_OFFSETS[side] * width / 2
         return ca.vertcat(
             x + offset * ca.cos(phi), y + offset * ca.sin(phi), phi + PALM_YAW_IN_OBJECT[side]
         )
 
     # -- CasADi functions ----------------------------------------------------------------------
 
-    def _arm_terms(self, side: str, p, pd):
-        """Closure quantities of one arm as SX expressions of ``p`` and ``pd``."""
+    def _arm_terms(self, side: str, p, pd, theta):
+        """Closure quantities of one arm as SX expressions of ``p``, ``pd`` and ``theta``."""
         arm = self.arms[side]
-        q = arm.ik_function(self.palm_pose(p, side))
-        _, jacobian, *_ = arm.kinematics(q)
-        lever = CONTACT_OFFSETS[side] * self.handle.width / 2
+        arm_theta = theta[self._theta_slices[side]]
+        width = system_parameter(theta, "width")
+        q = arm.ik_parametric(self.palm_pose(p, side, width), arm_theta)
+        _, jacobian, *_ = arm.kinematics_parametric(q, arm_theta)
+        lever = CONTACT_OFFSETS[side] * width / 2
         rx, ry = lever * ca.cos(p[2]), lever * ca.sin(p[2])
         # object twist from palm twist: Pd = cd + omega (ry, -rx)
         shift = ca.vertcat(ca.horzcat(1, 0, ry), ca.horzcat(0, 1, -rx), ca.horzcat(0, 0, 1))
         gamma = ca.mtimes(shift, jacobian)
         gamma_inv = ca.inv(gamma)
         qd = ca.mtimes(gamma_inv, pd)
-        mass_matrix, bias, palm_drift = arm.dynamics(q, qd)
+        mass_matrix, bias, palm_drift = arm.dynamics_parametric(q, qd, arm_theta)
         omega = pd[2]
         drift = ca.mtimes(shift, palm_drift) + ca.vertcat(omega**2 * rx, omega**2 * ry, 0)
         return q, qd, gamma, gamma_inv, mass_matrix, bias, drift
 
+    @property
+    def _theta_slices(self) -> dict[str, slice]:
+        start = len(SYSTEM_PARAMETERS)
+        middle = start + len(self.arms["left"].theta_values)
+        end = middle + len(self.arms["right"].theta_values)
+        return {"left": slice(start, middle), "right": slice(middle, end)}
+
+    @property
+    def theta(self) -> np.ndarray:
+        """This system's parameter vector: `SYSTEM_PARAMETERS`, then each arm's ``theta``."""
+        handle = self.handle
+        own = {
+            "mass": handle.mass,
+            "inertia_zz": handle.inertia_zz,
+            "width": handle.width,
+            "palm_half_width": handle.palm_half_width,
+            "mu": self.mu,
+            "gravity": self.gravity,
+            "weight_share": self.weight_share,
+        }
+        return np.r_[
+            [own[name] for name in SYSTEM_PARAMETERS],
+            self.arms["left"].theta_values,
+            self.arms["right"].theta_values,
+        ]
+
     @cached_property
-    def functions(self) -> SystemFunctions:
-        """The CasADi functions, built once per system."""
+    def parametric(self) -> SystemFunctions:
+        """The CasADi functions with ``theta`` (see `theta`) as their last input.
+
+        They hold only the system's structure: every system whose `structure_key` is the same
+        computes its own dynamics with them and its own ``theta``.
+        """
         p, pd, pdd = ca.SX.sym("p", 3), ca.SX.sym("pd", 3), ca.SX.sym("pdd", 3)
         tau = ca.SX.sym("tau", 6)
-        mass_object = ca.diag(
-            ca.vertcat(self.handle.mass, self.handle.mass, self.handle.inertia_zz)
-        )
-        terms = {side: self._arm_terms(side, p, pd) for side in SIDES}
+        theta = ca.SX.sym("theta", self.theta.size)
+        mass, inertia_zz = (system_parameter(theta, k) for k in ("mass", "inertia_zz"))
+        width = system_parameter(theta, "width")
+        mass_object = ca.diag(ca.vertcat(mass, mass, inertia_zz))
+        terms = {side: self._arm_terms(side, p, pd, theta) for side in SIDES}
         total_inertia = mass_object
         rhs = ca.SX.zeros(3)
         parts = {}
@@ -383,15 +436,16 @@ class BimanualSystem:
             side: parts[side][0] - ca.mtimes(parts[side][1], acceleration - parts[side][2])
             for side in SIDES
         }
-        fz_left, fz_right = self.fz
+        weight = mass * system_parameter(theta, "gravity")
+        share = system_parameter(theta, "weight_share")
         palm = palm_components(
-            wrenches["left"], wrenches["right"], p[2], self.handle.width, fz_left, fz_right
+            wrenches["left"], wrenches["right"], p[2], width, share * weight, (1 - share) * weight
         )
         motion = ca.Function(
             "motion",
-            [p, pd, tau],
+            [p, pd, tau, theta],
             [acceleration, palm, wrenches["left"], wrenches["right"]],
-            ["p", "pd", "tau"],
+            ["p", "pd", "tau", "theta"],
             ["pdd", "palm", "wrench_left", "wrench_right"],
         )
         # inverse dynamics: tau_i = M_i qdd_i + h_i + Gamma_i^T F_i
@@ -403,15 +457,53 @@ class BimanualSystem:
             gamma_t.append(gamma.T)
         inverse_dynamics = ca.Function(
             "inverse_dynamics",
-            [p, pd, pdd],
+            [p, pd, pdd, theta],
             [ca.vertcat(*tau_free), gamma_t[0], gamma_t[1]],
-            ["p", "pd", "pdd"],
+            ["p", "pd", "pdd", "theta"],
             ["tau_free", "gamma_t_left", "gamma_t_right"],
         )
         ik = ca.Function(
-            "ik", [p], [terms["left"][0], terms["right"][0]], ["p"], ["q_left", "q_right"]
+            "ik",
+            [p, theta],
+            [terms["left"][0], terms["right"][0]],
+            ["p", "theta"],
+            ["q_left", "q_right"],
         )
         return SystemFunctions(ik, motion, inverse_dynamics)
+
+    @cached_property
+    def structure_key(self) -> str:
+        """Hash of what cannot be a parameter: the graph of the `parametric` functions.
+
+        Two systems with the same key (same joint types, axes, tree, IK branch and steps, zero
+        pattern of the sparse numbers: see `bimanual.parameters`) share every built or compiled
+        NLP; their numbers are the NLP parameter ``theta``.
+        """
+        digest = hashlib.sha256()
+        for function in (
+            self.parametric.ik,
+            self.parametric.motion,
+            self.parametric.inverse_dynamics,
+        ):
+            digest.update(function.serialize().encode())
+        for side in SIDES:  # the joint names name the joint-limit constraints
+            digest.update(" ".join(self.arms[side].model.names).encode())
+        return digest.hexdigest()[:16]
+
+    @cached_property
+    def functions(self) -> SystemFunctions:
+        """The CasADi functions of this system (`parametric` with its ``theta``), built once."""
+        theta = self.theta
+        return SystemFunctions(
+            *(
+                bind(f, theta)
+                for f in (
+                    self.parametric.ik,
+                    self.parametric.motion,
+                    self.parametric.inverse_dynamics,
+                )
+            )
+        )
 
     # -- numeric API -----------------------------------------------------------------------------
 

@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
+
+# no background compiles from solves with compile="auto" (the CLI's default) while the suite
+# runs: they would load the machine and write to the user's cache; tests that want one set it
+os.environ["BIMANUAL_BACKGROUND_COMPILE"] = "0"
 
 from bimanual.system import BimanualSystem
 

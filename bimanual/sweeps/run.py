@@ -17,12 +17,13 @@ returned frame holds the current spec's cases. A spec whose shared settings chan
 ``solver``, ``fint`` or the template system) is refused: its rows would not be comparable.
 
 Compile policy (``compile = "auto"``): a compiled NLP solves in about 0.3 s instead of about
-1.5 s but costs about 30 s of gcc for every distinct NLP (every subject, handle mass, ``mu``,
-cost and duration with another number of RK4 substeps). An NLP is therefore compiled only
-when at least `COMPILE_BREAK_EVEN` cases of the sweep share it; it is then compiled once on
-the client (which solves that NLP's first case) and the library file is sent to every worker
-with a worker plugin. All other groups solve without compiling (``compile=False`` on the
-workers), so no worker ever waits for gcc.
+1.5 s but costs about a minute of gcc for every distinct compiled NLP: one per arm structure,
+cost and number of RK4 substeps (subjects, handle masses, ``mu`` and durations of one
+structure are NLP parameters and share it; see `bimanual.ocp.ShootingProblem.cache_key`). A
+compiled NLP is therefore made only when at least `COMPILE_BREAK_EVEN` cases of the sweep
+share it; it is then compiled once on the client (which solves its first case) and the library
+file is sent to every worker with a worker plugin. All other groups solve without compiling
+(``compile=False`` on the workers), so no worker ever waits for gcc.
 """
 
 from __future__ import annotations
@@ -81,8 +82,15 @@ def _subject_systems(template: BimanualSystem, spec: SweepSpec) -> dict[str, Bim
 
 
 def _nlp_of(case: Case) -> tuple:
-    """Cases with equal keys share one NLP (the motion enters only as bounds)."""
+    """Cases with equal keys share one system (a task builds it once on its worker)."""
     return (case.subject, case.mass, case.mu, case.duration, case.cost)
+
+
+def _library_of(case: Case, structures: dict[str, str], nodes: int) -> tuple:
+    """Cases with equal keys share one compiled NLP: arm structure, cost, RK4 substeps."""
+    from ..ocp import default_substeps
+
+    return (structures[case.subject], case.cost, default_substeps(case.duration, nodes))
 
 
 def _groups(cases: list[Case], workers: int) -> dict[tuple, list[list[Case]]]:
@@ -146,7 +154,7 @@ def _compile_and_ship(client, group: dict[str, Any]) -> list[dict[str, Any]]:
     rows = run_group(first)
     system = build_system(group["recipe"], group["mass"], group["mu"])  # cached: the same object
     problem = next(reversed(ocp._PROBLEMS.values()), None)  # the most recently used NLP
-    if problem is not None and problem.system is system:  # else the case failed before building
+    if problem is not None and problem.system.structure_key == system.structure_key:
         from ..nlp_cache import cache_dir
 
         library = cache_dir() / f"nlp_{problem.cache_key()}.so"
@@ -200,6 +208,7 @@ def sweep(
     systems = _subject_systems(template, spec)
     cases = spec.cases(list(systems), template.handle.mass, template.mu)
     recipes = {label: system_recipe(system) for label, system in systems.items()}
+    structures = {label: system.structure_key for label, system in systems.items()}
     store = ResultsStore(out)
     settings = spec.settings()
     store.check_settings(
@@ -218,7 +227,7 @@ def sweep(
         elif isinstance(client, str):
             client = own_client = connect(client)
         try:
-            _run(client, todo, recipes, spec, store, save_cases, progress, _runner)
+            _run(client, todo, recipes, structures, spec, store, save_cases, progress, _runner)
         finally:
             if own_client is not None:
                 own_client.close()
@@ -227,20 +236,32 @@ def sweep(
     return store.frame([case.key for case in cases])
 
 
-def _run(client, todo, recipes, spec, store, save_cases, progress, runner) -> None:
+def _run(client, todo, recipes, structures, spec, store, save_cases, progress, runner) -> None:
     from distributed import as_completed
 
     workers = max(1, len(client.scheduler_info().get("workers", {})))
     has_compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+    library_of = {case.key: _library_of(case, structures, spec.nodes) for case in todo}
+    counts: dict[tuple, int] = defaultdict(int)
+    for library in library_of.values():
+        counts[library] += 1
+    settings_of = {  # one dict per compiled NLP: _compile_and_ship may turn it off for all
+        library: {
+            **spec.settings(),
+            "compile": bool(
+                has_compiler
+                and (
+                    spec.compile is True or (spec.compile == "auto" and count >= COMPILE_BREAK_EVEN)
+                )
+            ),
+        }
+        for library, count in counts.items()
+    }
     tasks: list[dict[str, Any]] = []
     for nlp, chunks in _groups(todo, workers).items():
         subject, mass, mu, _, _ = nlp
-        count = sum(len(chunk) for chunk in chunks)
-        compile_ = bool(
-            has_compiler
-            and (spec.compile is True or (spec.compile == "auto" and count >= COMPILE_BREAK_EVEN))
-        )
-        settings = {**spec.settings(), "compile": compile_}  # one dict per NLP
+        library = library_of[chunks[0][0].key]
+        settings = settings_of[library]
         for chunk in chunks:
             tasks.append(
                 {
@@ -252,7 +273,7 @@ def _run(client, todo, recipes, spec, store, save_cases, progress, runner) -> No
                     "case_dir": str(Path(store.out) / "cases")
                     if save_cases and store.out
                     else None,
-                    "nlp": nlp,
+                    "nlp": library,
                 }
             )
     bar = _progress_bar(sum(len(t["cases"]) for t in tasks), progress)
@@ -276,7 +297,8 @@ def _run(client, todo, recipes, spec, store, save_cases, progress, runner) -> No
 
     compiled: set[tuple] = set()
     futures = {}
-    tasks.sort(key=lambda task: task["settings"]["compile"])  # workers busy while gcc runs
+    # workers busy while gcc runs: first the groups that are not compiled
+    tasks.sort(key=lambda task: task["settings"]["compile"])
     try:
         for task in tasks:
             if task["settings"]["compile"] and task["nlp"] not in compiled:

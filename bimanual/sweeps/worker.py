@@ -2,9 +2,9 @@
 
 A *recipe* is a system's ``system.json`` dictionary together with the text of its URDF files,
 so that a worker on any machine rebuilds the same system. The URDF files are written to
-``<tmp>/bimanual-sweep/<hash>/``, one folder per recipe: the client and every worker then hold
-the same paths, so that a compiled NLP's cache key (which hashes the system description) is the
-same everywhere and a library compiled on the client is found on the workers.
+``<tmp>/bimanual-sweep/<hash>/``, one folder per recipe. A compiled NLP's cache key hashes the
+arm structure, not the numbers or the paths, so the library compiled on the client for one
+subject is found on the workers for every subject of that structure.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from ..errors import InfeasibleProblemError, InputError, ProblemError
 from ..system import SIDES, BimanualSystem
 from .spec import Case
 
-MAX_SYSTEMS = 8  # systems kept per worker process (built problems are keyed by the object)
+MAX_SYSTEMS = 8  # systems kept per worker process (built problems are keyed by structure)
 _SYSTEMS: OrderedDict[tuple, BimanualSystem] = OrderedDict()
 
 
