@@ -48,6 +48,7 @@ logger = logging.getLogger(__name__)
 COMPILE_TIMEOUT_S = 1800  # gcc -O1 on the largest NLPs takes a few minutes
 COMPILER_FLAGS = ("-O1",)
 BACKGROUND_ENV = "BIMANUAL_BACKGROUND_COMPILE"
+_CHILDREN: dict[int, subprocess.Popen] = {}  # background compiles started by this process
 
 
 def source_fingerprint() -> str:
@@ -191,6 +192,8 @@ def _lock_is_live(lock: Path) -> bool:
         return False
     if age > COMPILE_TIMEOUT_S:
         return False
+    if pid in _CHILDREN:  # started by this process: poll, which also reaps it when it is over
+        return _CHILDREN[pid].poll() is None
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -277,6 +280,7 @@ def _start_background_compile(
         start_new_session=True,  # not killed by the terminal's Ctrl-C; runs past this process
     )
     log.close()
+    _CHILDREN[process.pid] = process
     _lock_path(library).write_text(f"{process.pid}\n")  # the compiling process holds the lock
     logger.warning(
         "solving without compiled derivatives now; compiling the NLP for this arm structure in "

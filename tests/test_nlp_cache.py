@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
+import time
 
 import casadi as ca
 import numpy as np
@@ -33,7 +35,22 @@ def cache(tmp_path, monkeypatch):
 
 
 def compiled(key="toy"):
-    return nlp_cache.compiled_solver(toy_nlp(), "ipopt", dict(OPTIONS), key)
+    return nlp_cache.compiled_solver(toy_nlp(), "ipopt", dict(OPTIONS), key)[0]
+
+
+def wait_until(condition, timeout: float = 120.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.2)
+    return condition()
+
+
+@pytest.fixture
+def background(cache, monkeypatch):
+    monkeypatch.setenv(nlp_cache.BACKGROUND_ENV, "1")
+    return cache
 
 
 def is_compiled(solver) -> bool:
@@ -96,3 +113,39 @@ def test_a_failing_compiler_is_named_and_the_uncompiled_solver_used(
     )
     assert not is_compiled(solver) and np.allclose(solved_x(solver), [0.5, 2.0])
     assert not (cache / "nlp_toy.so").exists()
+
+
+def test_without_waiting_the_library_is_compiled_in_the_background(background):
+    solver, pending = nlp_cache.compiled_solver(
+        toy_nlp(), "ipopt", dict(OPTIONS), "toy", wait=False
+    )
+    assert not is_compiled(solver) and np.allclose(solved_x(solver), [0.5, 2.0])  # now, uncompiled
+    assert pending is not None
+    assert wait_until(pending.ready), "the background compile did not finish"
+    library = pending.load()
+    assert is_compiled(library) and np.allclose(solved_x(library), [0.5, 2.0])
+    assert wait_until(lambda: not (background / "nlp_toy.so.lock").exists(), 10)
+    assert [p.name for p in background.iterdir() if p.name.startswith(".build")] == []
+    again, pending = nlp_cache.compiled_solver(toy_nlp(), "ipopt", dict(OPTIONS), "toy", wait=False)
+    assert is_compiled(again) and pending is None  # the next process loads it
+
+
+def test_a_killed_background_compile_leaves_no_library_and_its_lock_is_taken_over(
+    background, tmp_path, monkeypatch
+):
+    slow = tmp_path / "slowcc"
+    slow.write_text("#!/bin/sh\nsleep 60\n")
+    slow.chmod(0o755)
+    monkeypatch.setenv("CC", str(slow))
+    _, pending = nlp_cache.compiled_solver(toy_nlp(), "ipopt", dict(OPTIONS), "toy", wait=False)
+    lock = background / "nlp_toy.so.lock"
+    pid = int(lock.read_text())
+    _, second = nlp_cache.compiled_solver(toy_nlp(), "ipopt", dict(OPTIONS), "toy", wait=False)
+    assert int(lock.read_text()) == pid and second is not None  # one compile, both wait for it
+    os.killpg(pid, signal.SIGKILL)  # the compile dies mid-way (its own session: gcc too)
+    assert wait_until(lambda: not nlp_cache._lock_is_live(lock), 10)
+    assert not (background / "nlp_toy.so").exists() and not pending.ready()
+    monkeypatch.delenv("CC")
+    _, pending = nlp_cache.compiled_solver(toy_nlp(), "ipopt", dict(OPTIONS), "toy", wait=False)
+    assert pending is not None and int(lock.read_text()) != pid  # the stale lock is taken over
+    assert wait_until(pending.ready) and is_compiled(pending.load())

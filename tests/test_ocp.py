@@ -205,7 +205,7 @@ def test_check_of_a_diverged_iterate_is_bounded(system):
     assert "not finite" in nan_solution.check()["dynamics_residual"].detail
 
 
-def test_a_non_3r_chain_solves_on_the_default_compiled_path(tmp_path, monkeypatch, caplog):
+def test_a_non_3r_chain_solves_on_the_compiled_path(tmp_path, monkeypatch, caplog):
     """Gantry (PPR) arms, Newton IK: the NLP compiles (no fallback) and gives minimum jerk."""
     import logging
 
@@ -214,11 +214,64 @@ def test_a_non_3r_chain_solves_on_the_default_compiled_path(tmp_path, monkeypatc
     assert str(system.arms["left"].ik_method).startswith("Newton")
     task = Task(start=(-0.1, 0.40, 0.0), goal=(0.1, 0.50, 0.2), duration=1.0)
     with caplog.at_level(logging.WARNING, logger="bimanual.nlp_cache"):
-        sol = solve(system, task, nodes=20)  # compile="auto": gcc is there
-    assert sol.options["compile"] is True and "without compiled" not in caplog.text
+        sol = solve(system, task, nodes=20, compile=True)
+    assert sol.options["compiled"] is True and "without compiled" not in caplog.text
     assert list((tmp_path / "cache").glob("nlp_*.so")), "no library was compiled"
     assert sol.status == "solved", sol.message
     s = sol.t / task.duration
     delta = np.array(task.goal) - np.array(task.start)
     expected = np.array(task.start)[None, :2] + delta[None, :2] * minimum_jerk_shape(s)[:, None]
     assert np.abs(sol.p[:, :2] - expected).max() < 2e-3
+
+
+def test_one_library_compiled_in_the_background_serves_every_system_of_the_structure(
+    tmp_path, monkeypatch
+):
+    """compile="auto": the first solve is uncompiled and starts a background compile; then
+    other link masses, palm distance, handle, mu, gravity, weight share and duration solve on
+    that library (no compile), with the optimum of an uncompiled NLP built for them."""
+    import time
+
+    from bimanual import nlp_cache, ocp
+
+    monkeypatch.setenv("BIMANUAL_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv(nlp_cache.BACKGROUND_ENV, "1")
+    monkeypatch.setattr(ocp, "_PROBLEMS", ocp.OrderedDict())
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    first = BimanualSystem.from_json(write_gantry_system(tmp_path / "a", 0.30, mass=0.5))
+    other = BimanualSystem.from_json(write_gantry_system(tmp_path / "b", 0.34, mass=1.2))
+    other = other.replace(handle=other.handle.with_mass(1.4), mu=0.8, gravity=9.7, weight_share=0.4)
+    assert other.structure_key == first.structure_key
+
+    def task(duration: float = 1.0) -> Task:
+        return Task(start=(-0.1, 0.40, 0.0), goal=(0.1, 0.50, 0.2), duration=duration, fint=30.0)
+
+    sol = solve(first, task(), nodes=10, substeps=1)
+    assert sol.status == "solved", sol.message
+    assert sol.options["compile"] == "auto" and not sol.options["compiled"]
+    (problem,) = ocp._PROBLEMS.values()
+    assert problem.background is not None, "no background compile was started"
+    deadline = time.monotonic() + 600
+    while not problem.background.ready() and time.monotonic() < deadline:
+        time.sleep(0.5)
+    assert problem.background.ready(), "the background compile did not finish"
+
+    def no_compile(*args, **kwargs):
+        raise AssertionError("compiled again")
+
+    monkeypatch.setattr(nlp_cache, "build_library", no_compile)
+    assert solve(first, task(), nodes=10, substeps=1).options["compiled"]  # this process switched to it
+    solver = problem.solver
+    for duration in (1.0, 0.8):  # one RK4 step per interval: one graph for both durations
+        sol = solve(other, task(duration), nodes=10, substeps=1)
+        assert sol.status == "solved", sol.message
+        assert sol.options["compiled"] and sol.options["warm_build"] and problem.solver is solver
+    assert len(list((tmp_path / "cache").glob("nlp_*.so"))) == 1
+    monkeypatch.setattr(ocp, "_PROBLEMS", ocp.OrderedDict())  # as in a new process
+    loaded = solve(other, task(0.8), nodes=10, substeps=1, compile=True)
+    assert loaded.options["compiled"] and not loaded.options["warm_build"]
+    uncompiled = solve(other, task(0.8), nodes=10, substeps=1, compile=False)
+    assert not uncompiled.options["compiled"]
+    for result in (loaded, uncompiled):
+        assert result.objective == pytest.approx(sol.objective, rel=1e-9)
