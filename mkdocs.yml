@@ -42,6 +42,7 @@ nav:
       - The model: concepts/model.md
       - Friction and the palm: concepts/contact.md
       - Checks a solution passes: concepts/checks.md
+      - One NLP per arm structure: concepts/nlp.md
   - Reference:
       - Python API: reference/api.md
       - Command line: reference/cli.md
