@@ -138,6 +138,11 @@ class OcpOptions:
             raise InputError(f"hessian must be one of {HESSIANS}, got {self.hessian!r}")
 
 
+def _differentiable(*inputs: bool) -> dict[str, Any]:
+    """Function options marking which inputs are differentiated (the parameters are not)."""
+    return {"is_diff_in": list(inputs)}
+
+
 def _is_integer(value: Any) -> bool:
     return isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
 
@@ -186,8 +191,15 @@ class IntervalModel:
                 x_next + step * k3,
             ]
             x_next = x_next + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        # h, the weights and theta are parameters: no derivatives with respect to them (else
+        # every derivative of the NLP carries theta's seeds through the graph)
         self.step = ca.Function(
-            "step", [x, u, h, theta], [x_next], ["x", "u", "h", "theta"], ["x_next"]
+            "step",
+            [x, u, h, theta],
+            [x_next],
+            ["x", "u", "h", "theta"],
+            ["x_next"],
+            _differentiable(True, True, False, False),
         )
         if all(name in CONTROL_ONLY_COSTS for name in weights):
             stage_residuals = [
@@ -196,7 +208,12 @@ class IntervalModel:
         else:  # midpoint rule on each substep, at RK4's midpoint state x + step/2 k2
             stage_residuals = [ca.sqrt(step) * residual(xs, u, w) for xs in stage_states[2::4]]
         stacked = ca.vertcat(*stage_residuals)
-        self.cost_residual = ca.Function("cost_residual", [x, u, h, w, theta], [stacked])
+        self.cost_residual = ca.Function(
+            "cost_residual",
+            [x, u, h, w, theta],
+            [stacked],
+            _differentiable(True, True, False, False, False),
+        )
         self.path, self.path_bounds = self._path_constraints(system, options, x, palm, theta)
         column = {name: palm[index] for name, index in PALM_INDEX.items()}
         internal = ca.vertcat(  # squeeze, internal shear, internal twist
@@ -210,6 +227,7 @@ class IntervalModel:
             [ca.vertcat(pdd, internal, self.path(x, theta))],
             ["x", "theta"],
             ["g"],
+            _differentiable(True, False),
         )
         self.end_size = 6 + self.path_bounds[0].size
 
@@ -251,7 +269,14 @@ class IntervalModel:
                 lower += list(np.maximum(arm.lower, -1e6))
                 upper += list(np.minimum(arm.upper, 1e6))
                 names += [f"joint_limit_{side}_{arm.model.names[j + 1]}" for j in range(arm.nq)]
-        path = ca.Function("path", [x, theta], [ca.vertcat(*values)], ["x", "theta"], ["g"])
+        path = ca.Function(
+            "path",
+            [x, theta],
+            [ca.vertcat(*values)],
+            ["x", "theta"],
+            ["g"],
+            _differentiable(True, False),
+        )
         return path, (np.array(lower), np.array(upper), names)
 
 

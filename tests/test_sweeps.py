@@ -271,17 +271,23 @@ def test_cli_sweep_killed_then_resumed(tmp_path):
     )
 
 
-def test_built_problems_are_bounded(system, monkeypatch):
+def test_built_problems_are_bounded_and_shared_by_a_structure(system, monkeypatch):
     monkeypatch.setattr(ocp, "MAX_PROBLEMS", 2)
     monkeypatch.setattr(ocp, "_PROBLEMS", ocp.OrderedDict())
     weights = {"torque_change": 1.0}
-    options = ocp.OcpOptions(nodes=10, compile=False, substeps=1)
+
+    def options(nodes: int) -> ocp.OcpOptions:
+        return ocp.OcpOptions(nodes=nodes, compile=False, substeps=1)
+
     systems = [system.replace(mu=mu) for mu in (0.9, 1.0, 1.1)]
-    first = weakref.ref(systems[0])
-    for each in systems:
-        ocp.shooting_problem(each, weights, options)
+    third = weakref.ref(systems[2])
+    warm = [ocp.shooting_problem(each, weights, options(10))[1] for each in systems]
+    assert warm == [False, True, True] and len(ocp._PROBLEMS) == 1  # one structure, one NLP
+    for nodes in (11, 12):
+        ocp.shooting_problem(systems[0], weights, options(nodes))
     assert len(ocp._PROBLEMS) == 2
-    assert ocp.shooting_problem(systems[2], weights, options)[1]  # the newest is kept (warm)
-    del systems[0], each
+    assert ocp.shooting_problem(systems[1], weights, options(12))[1]  # the newest is kept
+    assert not ocp.shooting_problem(systems[1], weights, options(10))[1]  # the oldest was dropped
+    del systems
     gc.collect()
-    assert first() is None  # the oldest problem, and its system, were let go
+    assert third() is None  # a system solved on another's NLP is not kept alive by it
