@@ -722,7 +722,15 @@ def initial_guess(system: BimanualSystem, task: Task, nodes: int) -> np.ndarray:
     p, pd, pdd = task.minimum_jerk(times)
     s = times / task.duration
     internal = _guess_internal(system, task)
-    taus = []
+    along = [(1 - s) * a + s * b for a, b in (internal[key] for key in internal)]
+    if task.at_rest:  # the static grip along the path, as in the loop below
+        taus = system.grips(p, np.zeros_like(p), np.zeros_like(p), *along)
+    else:
+        taus = system.grips(p, pd, pdd, *along)
+    if taus is not None:  # every node reachable: all at once
+        rates = np.gradient(taus, times, axis=0)
+        return np.vstack([p.T, pd.T, taus.T, rates.T])
+    taus = []  # a node is out of reach: the node by node loop names it
     for k in range(nodes + 1):
         fint, shear, twist = (
             (1 - s[k]) * a + s[k] * b for a, b in (internal[key] for key in internal)

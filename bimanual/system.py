@@ -43,6 +43,7 @@ from .contact import (
     palm_components,
     palm_yaw_in_object,
     wrench_from_palm,
+    wrench_map,
 )
 from .errors import InputError, ModelError
 from .handle import Handle
@@ -572,6 +573,50 @@ class BimanualSystem:
         return tau_free.ravel() + np.concatenate(
             [gamma_t_left @ wrenches[0], gamma_t_right @ wrenches[1]]
         )
+
+    def grips(self, p, pd, pdd, fint, shear, twist) -> np.ndarray | None:
+        """`grip` at many instants at once (``n x 3`` states, ``n`` internal forces): ``n x 6``
+        torques, or ``None`` when a pose is out of reach or passes a joint limit (then `grip`
+        at that instant says which and why)."""
+        p, pd, pdd = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (p, pd, pdd))
+        n = p.shape[0]
+        q_left, q_right = (np.array(v).T for v in self.functions.ik.map(n)(p.T))
+        for side, q in (("left", q_left), ("right", q_right)):
+            arm = self.arms[side]
+            if not np.all(np.isfinite(q)):
+                return None
+            if np.any(q < arm.lower - 1e-9) or np.any(q > arm.upper + 1e-9):
+                return None
+            achieved = np.array(arm.kinematics.map(n)(q.T)[0]).T
+            wanted = np.array([np.array(self.palm_pose(pose, side)).ravel() for pose in p])
+            yaw_error = np.remainder(achieved[:, 2] - wanted[:, 2] + np.pi, 2 * np.pi) - np.pi
+            if (
+                np.abs(achieved[:, :2] - wanted[:, :2]).max() > 1e-7
+                or np.abs(yaw_error).max() > 1e-7
+            ):
+                return None
+        tau_free, gamma_t_left, gamma_t_right = (
+            np.array(v) for v in self.functions.inverse_dynamics.map(n)(p.T, pd.T, pdd.T)
+        )
+        width = self.handle.width
+        components = internal_palm_components(
+            np.asarray(fint, dtype=float),
+            np.asarray(shear, dtype=float),
+            np.asarray(twist, dtype=float),
+            width,
+        )
+        torques = [tau_free.T[:, :3], tau_free.T[:, 3:]]
+        for k, (side, gamma_t) in enumerate((("left", gamma_t_left), ("right", gamma_t_right))):
+            wrench = np.einsum(
+                "nij,nj->ni", wrench_map(p[:, 2], width, side), np.column_stack(components[k])
+            )
+            if np.any(pdd != 0):
+                wrench = wrench + np.array(
+                    [self._accelerating_wrenches(p[i, 2], pdd[i])[k] for i in range(n)]
+                )
+            blocks = gamma_t.reshape(3, n, 3).transpose(1, 0, 2)  # n x 3 x 3: Gamma_i^T by instant
+            torques[k] = torques[k] + np.einsum("nij,nj->ni", blocks, wrench)
+        return np.hstack(torques)
 
     def _accelerating_wrenches(self, phi: float, pdd: np.ndarray) -> list[np.ndarray]:
         """Palm wrenches with zero squeeze, shear and twist that sum to ``M_obj pdd``."""
