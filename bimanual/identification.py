@@ -188,6 +188,7 @@ class _TermValues:
 
         self.terms = terms
         self.interval = IntervalModel(system, {t: 1.0 for t in terms}, options)
+        self.theta = system.theta  # the system's numbers, parameters of the interval functions
 
     def __call__(self, solution: Solution) -> dict[str, float]:
         n = solution.nodes
@@ -198,7 +199,7 @@ class _TermValues:
         out = {}
         for k, term in enumerate(self.terms):
             unit = np.eye(len(self.terms))[k]
-            residual = np.array(mapped(states[:NX, :n], controls, h, ca.DM(unit)))
+            residual = np.array(mapped(states[:NX, :n], controls, h, ca.DM(unit), self.theta))
             out[term] = float(0.5 * np.sum(residual**2))
         return out
 

@@ -21,10 +21,15 @@ forces and the friction and palm limits (the free rows get infinite bounds). Bot
 bounds, so a new boundary state never rebuilds the NLP.
 
 Following Crocoddyl, `IntervalModel` holds one interval (dynamics, cost, constraints)
-and `ShootingProblem` strings ``N`` of them together with ``Function.map``. The NLP of
-a given system, cost and ``N`` is built once and reused for other tasks (start, goal, duration
-and the boundary state enter as bounds and parameters). With ``compile=True`` the NLP's derivatives are
-generated as C code, compiled once and cached on disk.
+and `ShootingProblem` strings ``N`` of them together with ``Function.map``. The NLP's
+parameters are ``[h, weights, theta]``: the interval length ``h = T / N``, the cost weights and
+every number of the system (`BimanualSystem.theta`: link placements, masses, centres of mass,
+inertias, IK geometry, handle, ``mu``, gravity, weight share). The NLP is therefore built once
+per arm *structure* (`BimanualSystem.structure_key`), cost terms and graph options, and solves
+every subject, handle, friction, duration (of the same RK4 substeps, `default_substeps`) and
+boundary state of that structure. With ``compile`` its derivatives are C code compiled once and
+cached on disk under `ShootingProblem.cache_key`; ``compile="auto"`` solves without the library
+while a background process compiles it (`bimanual.nlp_cache`).
 """
 
 from __future__ import annotations
@@ -176,7 +181,7 @@ class IntervalModel:
         residual_terms = ca.vertcat(*[COST_RESIDUALS[name](node) for name in weights])
         sizes = [COST_RESIDUALS[name](node).numel() for name in weights]
         scale = ca.vertcat(*[ca.repmat(ca.sqrt(w[k]), n, 1) for k, n in enumerate(sizes)])
-        residual = ca.Function("residual", [x, u, w], [scale * residual_terms])
+        residual = ca.Function("residual", [x, u, w, theta], [scale * residual_terms])
         # RK4 stages; the cost 1/2 |r|^2 is integrated with the same weights (1, 2, 2, 1) / 6
         stage_states, x_next, step = [], x, h / options.substeps
         for _ in range(options.substeps):
@@ -203,10 +208,12 @@ class IntervalModel:
         )
         if all(name in CONTROL_ONLY_COSTS for name in weights):
             stage_residuals = [
-                ca.sqrt(h) * residual(x, u, w)
+                ca.sqrt(h) * residual(x, u, w, theta)
             ]  # exact: r is constant on the interval
         else:  # midpoint rule on each substep, at RK4's midpoint state x + step/2 k2
-            stage_residuals = [ca.sqrt(step) * residual(xs, u, w) for xs in stage_states[2::4]]
+            stage_residuals = [
+                ca.sqrt(step) * residual(xs, u, w, theta) for xs in stage_states[2::4]
+            ]
         stacked = ca.vertcat(*stage_residuals)
         self.cost_residual = ca.Function(
             "cost_residual",
