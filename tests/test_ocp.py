@@ -261,7 +261,8 @@ def test_one_library_compiled_in_the_background_serves_every_system_of_the_struc
         raise AssertionError("compiled again")
 
     monkeypatch.setattr(nlp_cache, "build_library", no_compile)
-    assert solve(first, task(), nodes=10, substeps=1).options["compiled"]  # this process switched to it
+    switched = solve(first, task(), nodes=10, substeps=1)
+    assert switched.options["compiled"]  # this process switched to the library
     solver = problem.solver
     for duration in (1.0, 0.8):  # one RK4 step per interval: one graph for both durations
         sol = solve(other, task(duration), nodes=10, substeps=1)
