@@ -6,7 +6,8 @@ includes whatever the compile policy compiles: with ``auto``, one library for al
 subjects, both masses and every motion share the arm structure, the cost and the substeps; their
 numbers are NLP parameters), compiled once on the client and shipped to the workers. The end
 grip is 25 N: with 10 N (the default) friction at mu = 1 cannot hold the 1.95 kg handle
-(19.1 N), and those cases would end ``infeasible`` at once, before any iteration. Target: under 2 minutes on the 2-core machine.
+(19.1 N), and those cases would end ``infeasible`` at once, before any iteration. Target:
+under 2 minutes on the 2-core machine.
 
     python benchmarks/sweep.py [--workers 2] [--nodes 100] [--compile auto|true|false]
 """
