@@ -8,10 +8,10 @@ folder; the default is ``~/.cache/bimanual`` (or ``$XDG_CACHE_HOME/bimanual``).
 
 Two ways to get a library (`compiled_solver`): ``wait=True`` compiles now (some 30-60 s of gcc)
 and returns the compiled solver; ``wait=False`` returns the uncompiled solver at once and, if no
-library exists yet, compiles it in a detached background process (``python -m
-bimanual.nlp_cache``) for the next solve of that structure, in this process (see
-`BackgroundLibrary`) or any other. ``$BIMANUAL_BACKGROUND_COMPILE=0`` turns the background
-compile off. A lock file ``nlp_<key>.so.lock`` (the compiling process's id) keeps two processes
+library exists yet, a `BackgroundLibrary` whose `BackgroundLibrary.start` (called after the
+first solve) compiles it in a detached, niced background process (``python -m
+bimanual.nlp_cache``) for the next solves of that structure, in this process or any other.
+``$BIMANUAL_BACKGROUND_COMPILE=0`` turns the background compile off. A lock file ``nlp_<key>.so.lock`` (the compiling process's id) keeps two processes
 from compiling the same library; a lock whose process is gone or older than
 `COMPILE_TIMEOUT_S` is stale and taken over.
 
@@ -232,11 +232,26 @@ def _remove_stale_builds(folder: Path) -> None:
 
 @dataclass
 class BackgroundLibrary:
-    """A library being compiled by a background process; `ready` once it is in place."""
+    """A library to be compiled by a background process; `ready` once it is in place.
+
+    `start` launches the compile (once; after the first solve, so that gcc does not slow it
+    down); a compile another process runs already is waited for, not started again.
+    """
 
     library: Path
     plugin: str
     options: dict[str, Any]
+    nlp: dict | None = None  # the NLP to compile, until the compile starts
+    started: bool = False
+
+    def start(self) -> bool:
+        """Start the background compile unless it runs or is off; whether one runs."""
+        if not self.started and self.nlp is not None:
+            self.started = _start_background_compile(
+                self.nlp, self.plugin, self.options, self.library
+            )
+            self.nlp = None
+        return self.started or _lock_is_live(_lock_path(self.library))
 
     def ready(self) -> bool:
         return checksum_path(self.library).is_file() and verified(self.library)
@@ -294,6 +309,10 @@ def _start_background_compile(
 def _background_main(job: Path, library: Path) -> int:
     """The background compile: load the saved NLP, build the library, clean up."""
     try:
+        os.nice(10)  # below the solves of the user's processes (gcc inherits it)
+    except OSError:
+        pass
+    try:
         spec = json.loads((job / "options.json").read_text())
         options = dict(spec["options"])
         for path in job.glob("option_*.casadi"):
@@ -320,8 +339,8 @@ def compiled_solver(
     """An NLP solver whose functions are compiled C code, cached as ``<cache>/nlp_<key>.so``.
 
     With ``wait`` a missing library is compiled now. Without, the uncompiled solver is returned
-    together with a `BackgroundLibrary` (a background process compiles it; ``None`` when it
-    cannot, or is off). Falls back to the uncompiled solver, with a warning in the log, when
+    together with a `BackgroundLibrary` to `BackgroundLibrary.start` (``None`` when the
+    background compile is off). Falls back to the uncompiled solver, with a warning in the log, when
     no C compiler exists, the cache folder cannot be written, or the compiler fails.
     """
     library = cache_dir() / f"nlp_{key}.so"
@@ -346,10 +365,9 @@ def compiled_solver(
         )
         return uncompiled, None
     if not wait:
-        running = _start_background_compile(nlp, plugin, options, library) or _lock_is_live(
-            _lock_path(library)
-        )
-        return uncompiled, BackgroundLibrary(library, plugin, options) if running else None
+        if os.environ.get(BACKGROUND_ENV, "1") == "0":
+            return uncompiled, None
+        return uncompiled, BackgroundLibrary(library, plugin, options, nlp)
     logger.warning(
         "compiling the NLP once for this arm structure, cost and N (about 60 s) into %s", library
     )

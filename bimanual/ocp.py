@@ -560,6 +560,8 @@ class ShootingProblem:
         if interrupted():  # the solver caught the KeyboardInterrupt and returned
             raise KeyboardInterrupt
         solve_time = time.perf_counter() - started
+        if self.background is not None and not self.background.start():
+            self.background = None  # no compile runs (none can be started): nothing to wait for
         stats = self.solver.stats()
         w = self._unflatten(np.array(result["x"]).ravel())
         return RawResult(

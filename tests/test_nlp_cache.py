@@ -120,7 +120,7 @@ def test_without_waiting_the_library_is_compiled_in_the_background(background):
         toy_nlp(), "ipopt", dict(OPTIONS), "toy", wait=False
     )
     assert not is_compiled(solver) and np.allclose(solved_x(solver), [0.5, 2.0])  # now, uncompiled
-    assert pending is not None
+    assert pending is not None and pending.start()
     assert wait_until(pending.ready), "the background compile did not finish"
     library = pending.load()
     assert is_compiled(library) and np.allclose(solved_x(library), [0.5, 2.0])
@@ -138,14 +138,16 @@ def test_a_killed_background_compile_leaves_no_library_and_its_lock_is_taken_ove
     slow.chmod(0o755)
     monkeypatch.setenv("CC", str(slow))
     _, pending = nlp_cache.compiled_solver(toy_nlp(), "ipopt", dict(OPTIONS), "toy", wait=False)
+    assert pending.start()
     lock = background / "nlp_toy.so.lock"
     pid = int(lock.read_text())
     _, second = nlp_cache.compiled_solver(toy_nlp(), "ipopt", dict(OPTIONS), "toy", wait=False)
-    assert int(lock.read_text()) == pid and second is not None  # one compile, both wait for it
+    assert second.start() and not second.started  # one compile runs, the second waits for it
+    assert int(lock.read_text()) == pid
     os.killpg(pid, signal.SIGKILL)  # the compile dies mid-way (its own session: gcc too)
     assert wait_until(lambda: not nlp_cache._lock_is_live(lock), 10)
     assert not (background / "nlp_toy.so").exists() and not pending.ready()
     monkeypatch.delenv("CC")
     _, pending = nlp_cache.compiled_solver(toy_nlp(), "ipopt", dict(OPTIONS), "toy", wait=False)
-    assert pending is not None and int(lock.read_text()) != pid  # the stale lock is taken over
+    assert pending.start() and int(lock.read_text()) != pid  # the stale lock is taken over
     assert wait_until(pending.ready) and is_compiled(pending.load())
