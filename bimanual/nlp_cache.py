@@ -11,8 +11,9 @@ and returns the compiled solver; ``wait=False`` returns the uncompiled solver at
 library exists yet, a `BackgroundLibrary` whose `BackgroundLibrary.start` (called after the
 first solve) compiles it in a detached, niced background process (``python -m
 bimanual.nlp_cache``) for the next solves of that structure, in this process or any other.
-``$BIMANUAL_BACKGROUND_COMPILE=0`` turns the background compile off. A lock file ``nlp_<key>.so.lock`` (the compiling process's id) keeps two processes
-from compiling the same library; a lock whose process is gone or older than
+``$BIMANUAL_BACKGROUND_COMPILE=0`` turns the background compile off. A lock file
+``nlp_<key>.so.lock`` (the compiling process's id) keeps two processes from compiling the same
+library; a lock whose process is gone or older than
 `COMPILE_TIMEOUT_S` is stale and taken over.
 
 Whatever compiles, the library and its checksum are written in a private build folder and
