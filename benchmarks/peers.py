@@ -47,7 +47,7 @@ def peer_terms(system: bm.BimanualSystem):
     lower = np.r_[system.arms["left"].lower, system.arms["right"].lower]
     upper = np.r_[system.arms["left"].upper, system.arms["right"].upper]
     limits = ca.vertcat(q_left, q_right)
-    path = ca.Function("g", [x], [ca.vertcat(*rows), limits - lower, upper - limits])
+    path = ca.Function("g", [x], [ca.vertcat(*rows, limits - lower, upper - limits)])
     return dynamics, path
 
 
