@@ -31,7 +31,7 @@ def system_recipe(system: BimanualSystem) -> dict[str, Any]:
     names = {side: f"{side}_arm.urdf" for side in SIDES}
     return {
         "description": system.describe(names),
-        "urdf": {side: system.arms[side].urdf.read_text() for side in SIDES},
+        "urdf": {side: system.arms[side].urdf_text for side in SIDES},  # the file may be gone
     }
 
 
