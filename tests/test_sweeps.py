@@ -291,3 +291,17 @@ def test_built_problems_are_bounded_and_shared_by_a_structure(system, monkeypatc
     del systems
     gc.collect()
     assert third() is None  # a system solved on another's NLP is not kept alive by it
+
+
+def test_a_subject_system_is_rebuilt_from_its_recipe_with_the_same_structure(tmp_path):
+    """A subject's URDF files are temporary: the recipe carries their text, and the system a
+    worker rebuilds from it has the subject's numbers and the structure (one library)."""
+    from bimanual.sweeps.worker import build_system, system_recipe
+
+    subject = bm.Subject(name="short", height_m=1.6, mass_kg=60.0)
+    system = bm.BimanualSystem.from_subject(subject)
+    assert not system.arms["left"].urdf.exists()  # the temporary folder is gone
+    rebuilt = build_system(system_recipe(system), 1.95, 0.7)
+    assert rebuilt.structure_key == system.structure_key
+    assert np.allclose(rebuilt.arms["left"].theta_values, system.arms["left"].theta_values)
+    assert rebuilt.handle.mass == 1.95 and rebuilt.mu == 0.7
