@@ -246,13 +246,13 @@ class BackgroundLibrary:
     started: bool = False
 
     def start(self) -> bool:
-        """Start the background compile unless it runs or is off; whether one runs."""
+        """Start the background compile if none runs in the cache folder (one at a time: a
+        busy folder is tried again at the next call); whether a compile runs or is to come."""
         if not self.started and self.nlp is not None:
-            self.started = _start_background_compile(
-                self.nlp, self.plugin, self.options, self.library
-            )
-            self.nlp = None
-        return self.started or _lock_is_live(_lock_path(self.library))
+            outcome = _start_background_compile(self.nlp, self.plugin, self.options, self.library)
+            if outcome != "busy":
+                self.started, self.nlp = outcome == "started", None
+        return self.started or self.nlp is not None or _lock_is_live(_lock_path(self.library))
 
     def ready(self) -> bool:
         return checksum_path(self.library).is_file() and verified(self.library)
@@ -270,12 +270,20 @@ class BackgroundLibrary:
 
 def _start_background_compile(
     nlp: dict, plugin: str, options: dict[str, Any], library: Path
-) -> bool:
-    """Save the NLP and start ``python -m bimanual.nlp_cache`` to compile it; False if not."""
+) -> str:
+    """Save the NLP and start ``python -m bimanual.nlp_cache`` to compile it.
+
+    Returns ``"started"``, ``"busy"`` (a compile runs in the cache folder: one at a time, so
+    that a session of several structures does not start as many gccs at once) or ``"off"``.
+    """
     if os.environ.get(BACKGROUND_ENV, "1") == "0" or _compiler() is None:
-        return False
-    if _writable(library.parent) or not _take_lock(library):
-        return False
+        return "off"
+    if _writable(library.parent):
+        return "off"
+    if any(_lock_is_live(lock) for lock in library.parent.glob("nlp_*.so.lock")):
+        return "busy"
+    if not _take_lock(library):
+        return "busy"
     _remove_stale_builds(library.parent)
     job = Path(tempfile.mkdtemp(dir=library.parent, prefix=".build-job-"))
     oracle = ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"], ["f", "g"])
@@ -304,7 +312,7 @@ def _start_background_compile(
         process.pid,
         library,
     )
-    return True
+    return "started"
 
 
 def _background_main(job: Path, library: Path) -> int:

@@ -151,3 +151,22 @@ def test_a_killed_background_compile_leaves_no_library_and_its_lock_is_taken_ove
     _, pending = nlp_cache.compiled_solver(toy_nlp(), "ipopt", dict(OPTIONS), "toy", wait=False)
     assert pending.start() and int(lock.read_text()) != pid  # the stale lock is taken over
     assert wait_until(pending.ready) and is_compiled(pending.load())
+
+
+def test_one_background_compile_at_a_time_the_next_starts_when_it_is_over(
+    background, tmp_path, monkeypatch
+):
+    slow = tmp_path / "slowcc"
+    slow.write_text("#!/bin/sh\nsleep 60\n")
+    slow.chmod(0o755)
+    monkeypatch.setenv("CC", str(slow))
+    _, first = nlp_cache.compiled_solver(toy_nlp(), "ipopt", dict(OPTIONS), "one", wait=False)
+    assert first.start() and first.started
+    _, second = nlp_cache.compiled_solver(toy_nlp(), "ipopt", dict(OPTIONS), "two", wait=False)
+    assert second.start() and not second.started  # busy: tried again at its next solve
+    lock = background / "nlp_one.so.lock"
+    os.killpg(int(lock.read_text()), signal.SIGKILL)
+    assert wait_until(lambda: not nlp_cache._lock_is_live(lock), 10)
+    monkeypatch.delenv("CC")
+    assert second.start() and second.started
+    assert wait_until(second.ready) and is_compiled(second.load())
