@@ -271,17 +271,37 @@ def test_cli_sweep_killed_then_resumed(tmp_path):
     )
 
 
-def test_built_problems_are_bounded(system, monkeypatch):
+def test_built_problems_are_bounded_and_shared_by_a_structure(system, monkeypatch):
     monkeypatch.setattr(ocp, "MAX_PROBLEMS", 2)
     monkeypatch.setattr(ocp, "_PROBLEMS", ocp.OrderedDict())
     weights = {"torque_change": 1.0}
-    options = ocp.OcpOptions(nodes=10, compile=False, substeps=1)
+
+    def options(nodes: int) -> ocp.OcpOptions:
+        return ocp.OcpOptions(nodes=nodes, compile=False, substeps=1)
+
     systems = [system.replace(mu=mu) for mu in (0.9, 1.0, 1.1)]
-    first = weakref.ref(systems[0])
-    for each in systems:
-        ocp.shooting_problem(each, weights, options)
+    third = weakref.ref(systems[2])
+    warm = [ocp.shooting_problem(each, weights, options(10))[1] for each in systems]
+    assert warm == [False, True, True] and len(ocp._PROBLEMS) == 1  # one structure, one NLP
+    for nodes in (11, 12):
+        ocp.shooting_problem(systems[0], weights, options(nodes))
     assert len(ocp._PROBLEMS) == 2
-    assert ocp.shooting_problem(systems[2], weights, options)[1]  # the newest is kept (warm)
-    del systems[0], each
+    assert ocp.shooting_problem(systems[1], weights, options(12))[1]  # the newest is kept
+    assert not ocp.shooting_problem(systems[1], weights, options(10))[1]  # the oldest was dropped
+    del systems
     gc.collect()
-    assert first() is None  # the oldest problem, and its system, were let go
+    assert third() is None  # a system solved on another's NLP is not kept alive by it
+
+
+def test_a_subject_system_is_rebuilt_from_its_recipe_with_the_same_structure(tmp_path):
+    """A subject's URDF files are temporary: the recipe carries their text, and the system a
+    worker rebuilds from it has the subject's numbers and the structure (one library)."""
+    from bimanual.sweeps.worker import build_system, system_recipe
+
+    subject = bm.Subject(name="short", height_m=1.6, mass_kg=60.0)
+    system = bm.BimanualSystem.from_subject(subject)
+    assert not system.arms["left"].urdf.exists()  # the temporary folder is gone
+    rebuilt = build_system(system_recipe(system), 1.95, 0.7)
+    assert rebuilt.structure_key == system.structure_key
+    assert np.allclose(rebuilt.arms["left"].theta_values, system.arms["left"].theta_values)
+    assert rebuilt.handle.mass == 1.95 and rebuilt.mu == 0.7
