@@ -311,7 +311,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     json_path = check_output_file(args.json)
     system = _system_from_args(args)
     solution = _progress_solve(system, task, args)
-    solution.save(out)
+    solution.save(out, figures=not args.no_figures)
     summary = jsonable(solution.summary())
     _report(args, _summary_table(summary))
     _report(args, f"files in {out}/")
@@ -769,6 +769,11 @@ def _add_solve_command(add) -> None:
     _add_task_options(solve)
     _add_system_options(solve)
     solve.add_argument("--out", metavar="DIR", help="output folder (default results/<motion>)")
+    solve.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="data files only, no figures (in Python, bm.Solution.load(DIR).plot(DIR) draws them)",
+    )
     _add_json_option(solve)
 
 

@@ -89,6 +89,7 @@ def test_solve_writes_the_contract_files(tmp_path):
         "--no-compile",
         "--system",
         str(out / "system.json"),
+        "--no-figures",
         "--out",
         str(tmp_path / "again"),
     )
@@ -96,6 +97,8 @@ def test_solve_writes_the_contract_files(tmp_path):
     assert json.loads((tmp_path / "again" / "summary.json").read_text())[
         "objective"
     ] == pytest.approx(summary["objective"])
+    assert not list((tmp_path / "again").glob("*.png"))  # --no-figures: the data files only
+    assert (tmp_path / "again" / "solution.csv").is_file()
 
 
 @pytest.mark.parametrize(
