@@ -1,0 +1,16 @@
+"""Arms in 3-D: full-coordinate systems, the rectangular palm's wrench cone, the full-coordinate
+optimal control and its checks by Pinocchio (issue 15).
+
+- `SpatialArm` (``arm``): a chain with a palm contact frame, its CasADi terms and IK;
+- `SpatialSystem` (``system``): two arms and the handle, closed-chain dynamics;
+- ``contact``: the exact contact wrench cone of a rectangular palm;
+- `solve` (``ocp``): minimum torque change in full coordinates;
+- `SpatialSolution` (``solution``): the result and its checks.
+"""
+
+from .arm import SpatialArm
+from .ocp import SpatialOptions, solve
+from .solution import SpatialSolution
+from .system import SpatialSystem
+
+__all__ = ["SpatialArm", "SpatialOptions", "SpatialSolution", "SpatialSystem", "solve"]

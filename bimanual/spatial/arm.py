@@ -1,0 +1,204 @@
+"""One arm of a 3-D system: a serial chain with a palm contact frame, its CasADi terms and IK.
+
+Notation (Pinocchio's ``LOCAL_WORLD_ALIGNED``): the palm twist is ``[v_c; omega] = J(q) qd``
+(6 x n), ``v_c`` the velocity of the contact centre ``c`` and ``omega`` the angular velocity, both
+in world axes; its classical acceleration is ``J qdd + d(q, qd)``.
+
+**Active rows.** A chain whose joints cannot move some components of the palm twist (a planar
+arm of vertical axes never moves ``v_z``, ``omega_x``, ``omega_y``) has those rows of ``J`` zero
+in every configuration. The closure is written only on the rows the arm moves (`active_rows`),
+so that its constraint Jacobian keeps full rank; the wrench components of the other rows are
+carried by the joints' bearings and do not enter the arm's torques.
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from ..errors import ModelError, UnreachablePoseError
+from ..symbolic import SymbolicModel
+
+ROW_NAMES = ("vx", "vy", "vz", "wx", "wy", "wz")
+IK_TOLERANCE = 1e-10  # norm of the 6-D pose error [m, rad] at which the IK stops
+IK_MAX_STEPS = 300
+
+
+def rotation_error(rotation, rotation_desired):
+    """Rotation error in world axes, ``R_d vee((E - E^T) / 2)`` with ``E = R_d^T R``.
+
+    Zero exactly when ``R = R_d`` (for errors below pi); equal to the rotation vector to first
+    order. Works on NumPy arrays and CasADi expressions."""
+    if isinstance(rotation, np.ndarray) and isinstance(rotation_desired, np.ndarray):
+        e = rotation_desired.T @ rotation
+        vee = 0.5 * np.array([e[2, 1] - e[1, 2], e[0, 2] - e[2, 0], e[1, 0] - e[0, 1]])
+        return rotation_desired @ vee
+    e = ca.mtimes(rotation_desired.T, rotation)
+    vee = 0.5 * ca.vertcat(e[2, 1] - e[1, 2], e[0, 2] - e[2, 0], e[1, 0] - e[0, 1])
+    return ca.mtimes(rotation_desired, vee)
+
+
+class SpatialArm:
+    """A chain from its root to a palm contact frame, placed in the world.
+
+    Args:
+        side: ``"left"`` or ``"right"``.
+        model: `pinocchio.Model` of the chain only (1-DoF joints), placed in the world.
+        palm_frame: name of the contact frame (x inward normal, z up when holding).
+        nominal: IK start configuration (defaults to mid-range).
+        gravity: magnitude of gravity along -z [m/s^2].
+        label: what to call the arm in messages.
+    """
+
+    def __init__(
+        self,
+        side: str,
+        model: pin.Model,
+        palm_frame: str,
+        nominal: np.ndarray | None = None,
+        gravity: float = 9.81,
+        label: str = "",
+    ):
+        self.side = side
+        self.label = label or f"{side} arm"
+        self.model = pin.Model(model)
+        self.model.gravity = pin.Motion(np.array([0.0, 0.0, -gravity]), np.zeros(3))
+        self.data = self.model.createData()
+        self.symbolic = SymbolicModel(self.model)  # ModelError on an unsupported joint
+        self.palm_frame = palm_frame
+        self.palm_id = self.symbolic.frame_id(palm_frame)
+        self.nq = self.model.nv
+        self.joint_names = [self.model.names[j] for j in range(1, self.model.njoints)]
+        self.lower = np.array(self.model.lowerPositionLimit, dtype=float)
+        self.upper = np.array(self.model.upperPositionLimit, dtype=float)
+        self.velocity_limit = np.array(self.model.velocityLimit, dtype=float)
+        self.effort_limit = np.array(self.model.effortLimit, dtype=float)
+        reference = np.where(
+            np.isfinite(self.lower) & np.isfinite(self.upper) & (self.upper - self.lower < 1e3),
+            0.5 * (self.lower + self.upper),
+            0.0,
+        )
+        self.nominal = reference if nominal is None else np.asarray(nominal, dtype=float)
+        if self.nominal.size != self.nq:
+            raise ModelError(f"{self.label}: nominal has {self.nominal.size} values, not {self.nq}")
+        self.active_rows = self._find_active_rows()
+        self._build_functions()
+
+    # -- structure -----------------------------------------------------------------------------
+
+    def _find_active_rows(self) -> list[int]:
+        rng = np.random.default_rng(0)
+        lower = np.where(np.isfinite(self.lower), self.lower, -math.pi)
+        upper = np.where(np.isfinite(self.upper), self.upper, math.pi)
+        size = np.zeros(6)
+        for q in rng.uniform(np.maximum(lower, -math.pi), np.minimum(upper, math.pi), (8, self.nq)):
+            size = np.maximum(size, np.abs(self.jacobian(q)).max(axis=1))
+        rows = [i for i in range(6) if size[i] > 1e-9]
+        if len(rows) > self.nq:
+            if len(rows) < 6 or self.nq < 6:
+                raise ModelError(
+                    f"{self.label}: {self.nq} joints cannot hold the palm on the handle: they "
+                    f"move {len(rows)} palm twist components ({', '.join(ROW_NAMES[i] for i in rows)})"
+                    "; the closure needs at least as many joints as moved components"
+                )
+        if self.nq > len(rows) + 1:
+            raise ModelError(
+                f"{self.label}: {self.nq} joints for {len(rows)} palm twist components; chains "
+                "with more than one redundant joint are not supported (lock some joints)"
+            )
+        if rows not in ([0, 1, 5], [0, 1, 2, 3, 4, 5]):
+            raise ModelError(
+                f"{self.label}: the palm moves the twist components "
+                f"{', '.join(ROW_NAMES[i] for i in rows)}; supported are planar arms (vx, vy, wz) "
+                "and spatial arms (all six)"
+            )
+        return rows
+
+    @property
+    def redundancy(self) -> int:
+        """Joints beyond the palm twist components the arm moves (0 or 1)."""
+        return self.nq - len(self.active_rows)
+
+    @property
+    def planar(self) -> bool:
+        return self.active_rows == [0, 1, 5]
+
+    # -- numbers by Pinocchio ------------------------------------------------------------------
+
+    def palm_placement(self, q) -> pin.SE3:
+        pin.framesForwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
+        return pin.SE3(self.data.oMf[self.palm_id])
+
+    def jacobian(self, q) -> np.ndarray:
+        """Palm Jacobian (6 x n) in ``LOCAL_WORLD_ALIGNED`` by Pinocchio."""
+        q = np.asarray(q, dtype=float)
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return pin.getFrameJacobian(
+            self.model, self.data, self.palm_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+
+    # -- CasADi terms --------------------------------------------------------------------------
+
+    def _build_functions(self) -> None:
+        q, qd = ca.SX.sym("q", self.nq), ca.SX.sym("qd", self.nq)
+        rotation, position = self.symbolic.frame_placement(q, self.palm_id)
+        jacobian = self.symbolic.frame_jacobian(q, self.palm_id)
+        self.kinematics = ca.Function(
+            f"{self.side}_kinematics",
+            [q],
+            [rotation, position, jacobian],
+            ["q"],
+            ["rotation", "position", "jacobian"],
+        )
+        drift = self.symbolic.frame_classical_acceleration(q, qd, ca.SX.zeros(self.nq), self.palm_id)
+        self.dynamics_terms = ca.Function(
+            f"{self.side}_dynamics_terms",
+            [q, qd],
+            [self.symbolic.mass_matrix(q), self.symbolic.nonlinear_effects(q, qd), drift],
+            ["q", "qd"],
+            ["mass_matrix", "nonlinear_effects", "palm_drift"],
+        )
+
+    # -- inverse kinematics --------------------------------------------------------------------
+
+    def ik(self, placement: pin.SE3, start=None, what: str = "pose") -> np.ndarray:
+        """Joint values that put the palm frame at ``placement`` (damped least squares).
+
+        ``dq = J^T (J J^T + l^2 I)^-1 e + (I - J^+ J) k (q_nominal - q)``, with ``e`` the 6-D pose
+        error (position, `rotation_error`) on the active rows, joints clamped to their limits.
+        Raises `UnreachablePoseError` naming the arm and the remaining error when it stalls.
+        """
+        q = np.array(self.nominal if start is None else start, dtype=float)
+        lower = np.where(np.isfinite(self.lower), self.lower, -1e9)
+        upper = np.where(np.isfinite(self.upper), self.upper, 1e9)
+        rows = self.active_rows
+        error = np.full(len(rows), np.inf)
+        for step in range(IK_MAX_STEPS):
+            current = self.palm_placement(q)
+            full = np.r_[
+                placement.translation - current.translation,
+                -rotation_error(current.rotation, placement.rotation),
+            ]
+            error = full[rows]
+            if np.linalg.norm(error) < IK_TOLERANCE:
+                return q
+            jacobian = self.jacobian(q)[rows]
+            damping = 1e-6 if np.linalg.norm(error) < 1e-3 else 1e-3
+            jjt = jacobian @ jacobian.T + damping * np.eye(len(rows))
+            dq = jacobian.T @ np.linalg.solve(jjt, error)
+            null = np.eye(self.nq) - np.linalg.pinv(jacobian) @ jacobian
+            dq = dq + null @ (0.2 * (self.nominal - q))
+            scale = min(1.0, 0.5 / max(np.abs(dq).max(), 1e-12))
+            q = np.clip(q + scale * dq, lower, upper)
+        distance = float(np.linalg.norm(error[: min(3, len(rows))]))
+        raise UnreachablePoseError(
+            f"{what} is out of reach of the {self.label}: the closest palm placement the IK "
+            f"found is {distance:.3f} m (and {np.linalg.norm(error):.3g} in pose) away, with the "
+            "joints inside their limits",
+            self.side,
+            distance,
+        )

@@ -1,0 +1,460 @@
+"""Minimum torque change of two spatial arms in full coordinates, by multiple shooting.
+
+State ``x = [p, q_l, q_r, pd, qd_l, qd_r, tau_l, tau_r]`` (`SpatialSystem`), control
+``u = taudot`` piecewise constant on ``N`` intervals of ``h = T / N``, each integrated by RK4
+(``substeps`` steps) of the closed-chain dynamics. The problem:
+
+    min   1/2 sum_k h |u_k|^2                           (= 1/2 integral |taudot|^2 dt, exact)
+    s.t.  x_{k+1} = F(x_k, u_k)                         (continuity)
+          closure(x_0) = 0                              (both palms on the handle)
+          p fixed at both ends, pd_0 = 0, qd = 0 at both ends (rest)
+          tau(x_0) = g(q_0) + J(q_0)^T w_start,  tau(x_N) = g(q_N) + J(q_N)^T w_goal  (end grips)
+          at nodes 1..N-1, planar arms: mu fn - |(ft, fz)| >= 0, fn >= fn_min, a fn -+ mz >= 0;
+          spatial arms: w_i(x_k) = G f_ik, mu n - |t| >= 0 at each corner (exact wrench cone,
+          `bimanual.spatial.contact`), fn >= fn_min, and the palms hold the handle level
+          q, qd, tau inside the URDF's position, velocity and effort limits
+
+**Closure at every node.** The dynamics keeps the closure's acceleration ``J qdd + d = A pdd + b``
+exactly, so a state that closes at node 0 closes along the whole RK4 trajectory up to the
+integration error. Imposing the closure again at nodes 1..N as equalities would repeat (up to
+that error) what continuity already imposes, which makes the constraint Jacobian rank deficient;
+it is therefore imposed at node 0 and *checked* at every node by Pinocchio's forward
+kinematics (`SpatialSolution.check`, drift below 1e-8 m at the default step).
+
+The planar model is the special case: for planar arms this problem has the same unknowns after
+elimination of ``q`` (the closure fixes it), the same dynamics, cost, discretisation and
+constraints as `bimanual.ocp`, so it has the same optimum (tests/test_spatial.py).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..errors import InputError, UnreachablePoseError
+from ..interrupts import watch_sigint
+from ..task import Task
+from .contact import corner_cone_margins
+from .system import SIDES, SpatialSystem
+
+logger = logging.getLogger(__name__)
+
+MAX_STEP = 0.01  # s: longest RK4 step (as bimanual.ocp)
+HESSIANS = ("gauss-newton", "exact", "limited-memory")
+
+
+@dataclass(frozen=True)
+class SpatialOptions:
+    """Options of the full-coordinate problem.
+
+    Attributes:
+        nodes: shooting intervals ``N`` (>= 10).
+        substeps: RK4 steps per interval (``None``: the fewest keeping each step <= 0.01 s).
+        fn_min: lower bound of each palm's normal force [N].
+        cop_limit: planar arms: keep ``|mz| <= a fn`` (spatial arms: part of the wrench cone).
+        joint_limits: keep the URDF position limits.
+        velocity_limits: keep the URDF velocity limits.
+        torque_limits: keep the URDF effort limits.
+        tolerance: IPOPT's tolerance.
+        max_iterations: IPOPT's iteration limit.
+        hessian: ``"gauss-newton"`` (the cost's Hessian ``h I``, constraints' curvature dropped),
+            ``"exact"`` or ``"limited-memory"``.
+        print_level: IPOPT's print level.
+    """
+
+    nodes: int = 50
+    substeps: int | None = None
+    fn_min: float = 0.0
+    cop_limit: bool = True
+    joint_limits: bool = True
+    velocity_limits: bool = True
+    torque_limits: bool = True
+    tolerance: float = 1e-8
+    max_iterations: int = 1000
+    hessian: str = "gauss-newton"
+    print_level: int = 0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.nodes, int) or isinstance(self.nodes, bool) or self.nodes < 10:
+            raise InputError(f"nodes must be an integer >= 10, got {self.nodes!r}")
+        if self.substeps is not None and (not isinstance(self.substeps, int) or self.substeps < 1):
+            raise InputError(f"substeps must be a positive integer, got {self.substeps!r}")
+        if self.hessian not in HESSIANS:
+            raise InputError(f"hessian must be one of {HESSIANS}, got {self.hessian!r}")
+        if not (math.isfinite(self.fn_min) and self.fn_min >= 0):
+            raise InputError(f"fn_min must be >= 0 N, got {self.fn_min!r}")
+
+    def with_substeps(self, duration: float) -> SpatialOptions:
+        if self.substeps is not None:
+            return self
+        substeps = max(1, math.ceil(duration / self.nodes / MAX_STEP - 1e-9))
+        return SpatialOptions(**{**asdict(self), "substeps": substeps})
+
+
+def palm_components(system: SpatialSystem, palm_wrench, side: str):
+    """``fn, ft, fz, mz`` of the planar model and ``torsion``, ``tilt`` from a palm wrench in palm
+    axes (``ft`` along the object's y axis for both palms, as `bimanual.contact`)."""
+    sign = 1.0 if side == "left" else -1.0  # the right palm's y axis points along -e_y
+    return {
+        "fn": palm_wrench[0],
+        "ft": sign * palm_wrench[1],
+        "fz": palm_wrench[2],
+        "mz": palm_wrench[5],
+        "torsion": palm_wrench[3],
+        "tilt": palm_wrench[4],
+    }
+
+
+class SpatialProblem:
+    """The NLP of one system and options, built once, solved for many tasks."""
+
+    def __init__(self, system: SpatialSystem, options: SpatialOptions):
+        started = time.perf_counter()
+        self.system, self.options = system, options
+        n, nx, nu = options.nodes, system.nx, system.nu
+        self.corners = 0 if system.planar else 24
+        x, u, h = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("h")
+        ode = system.function("ode")
+        x_next, step = x, h / options.substeps
+        for _ in range(options.substeps):
+            k1 = ode(x_next, u)
+            k2 = ode(x_next + step / 2 * k1, u)
+            k3 = ode(x_next + step / 2 * k2, u)
+            k4 = ode(x_next + step * k3, u)
+            x_next = x_next + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        self.step = ca.Function("step", [x, u, h], [x_next])
+        c = ca.SX.sym("c", self.corners)
+        path, lower, upper, names = self._path(x, c)
+        self.path = ca.Function("path", [x, c], [path])
+        self.path_lower, self.path_upper, self.path_names = lower, upper, names
+        nl, nr = system.sizes
+        p, q_l, q_r, *_ = system.split(x)
+        tau_l, tau_r = system.split(x)[6:]
+        w_l, w_r = ca.SX.sym("w_l", 6), ca.SX.sym("w_r", 6)
+        grip = ca.vertcat(
+            tau_l - system.function("grip_left")(q_l, w_l),
+            tau_r - system.function("grip_right")(q_r, w_r),
+        )
+        self.grip = ca.Function("grip", [x, w_l, w_r], [grip])
+
+        states = ca.MX.sym("X", nx, n + 1)
+        controls = ca.MX.sym("U", nu, n)
+        corner_forces = ca.MX.sym("C", self.corners, n - 1)
+        # h, start wrenches (12), goal wrenches (12), null-space directions at the goal
+        params = ca.MX.sym("params", 1 + 24 + nl + nr)
+        h_mx, w_start, w_goal = params[0], params[1:13], params[13:25]
+        directions = params[25:]
+        defects = states[:, 1:] - self.step.map(n, "thread", 2)(states[:, :n], controls, h_mx)
+        # pose closure at the start (its twist closure holds there by the rest bounds)
+        closure = system.function("closure_pose")(states[:, 0])
+        path_values = self.path.map(n - 1)(states[:, 1:n], corner_forces)
+        g = ca.vertcat(
+            ca.vec(defects),
+            closure,
+            self.grip(states[:, 0], w_start[:6], w_start[6:]),
+            self.grip(states[:, n], w_goal[:6], w_goal[6:]),
+            self._null_rest(states[:, n], directions),
+            ca.vec(path_values),
+        )
+        self.closure_size = closure.numel()
+        variables = ca.vertcat(ca.vec(states), ca.vec(controls), ca.vec(corner_forces))
+        residuals = ca.sqrt(h_mx) * ca.vec(controls)
+        nlp = {"x": variables, "p": params, "f": 0.5 * ca.sumsqr(residuals), "g": g}
+        solver_options = {
+            "print_time": False,
+            "ipopt.print_level": options.print_level,
+            "ipopt.sb": "yes",
+            "ipopt.tol": options.tolerance,
+            "ipopt.max_iter": options.max_iterations,
+            "ipopt.mu_strategy": "adaptive",
+            "expand": True,  # the whole NLP as SX: about ten times faster to evaluate
+            "ipopt.hessian_approximation": "limited-memory"
+            if options.hessian == "limited-memory"
+            else "exact",
+        }
+        if options.hessian == "gauss-newton":
+            solver_options["hess_lag"] = _gauss_newton_hessian(nlp, residuals)
+        self.solver = ca.nlpsol("spatial_ocp", "ipopt", nlp, solver_options)
+        self.layout = (nx, nu, n)
+        self.build_time = time.perf_counter() - started
+
+    def _null_rest(self, x_goal, directions):
+        """``d_i^T qd_i = 0`` for each arm with one redundant joint (`null_directions`): with
+        the handle at rest (``J_i qd_i = 0``) it stops the self-motion too."""
+        rows = []
+        parts = self.system.split(x_goal)
+        offset = 0
+        for side, qd in (("left", parts[4]), ("right", parts[5])):
+            arm = self.system.arms[side]
+            if arm.redundancy:
+                rows.append(ca.dot(directions[offset : offset + arm.nq], qd))
+            offset += arm.nq
+        self.null_rest_size = len(rows)
+        return ca.vertcat(*rows) if rows else ca.MX(0, 1)
+
+    def _path(self, x, c):
+        system, options = self.system, self.options
+        wrenches = system.function("palm_wrenches")(x)
+        values, lower, upper, names = [], [], [], []
+        for side, wrench in zip(SIDES, wrenches):
+            parts = palm_components(system, wrench, side)
+            fn = parts["fn"]
+            if system.planar:
+                values += [system.mu * fn - ca.sqrt(parts["ft"] ** 2 + parts["fz"] ** 2 + 1e-12)]
+                lower, upper, names = lower + [0.0], upper + [np.inf], names + [f"friction_{side}"]
+                if options.cop_limit:
+                    a = system.handle.palm_half_width
+                    values += [a * fn - parts["mz"], a * fn + parts["mz"]]
+                    lower, upper = lower + [0.0, 0.0], upper + [np.inf, np.inf]
+                    names += [f"centre_of_pressure_{side}"] * 2
+            else:
+                offset = 0 if side == "left" else 12
+                forces = c[offset : offset + 12]
+                values += [ca.mtimes(ca.DM(system.corner_map()), forces) - wrench]
+                lower, upper = lower + [0.0] * 6, upper + [0.0] * 6
+                names += [f"cone_decomposition_{side}"] * 6
+                values += [corner_cone_margins(forces, system.mu)]
+                lower, upper = lower + [0.0] * 4, upper + [np.inf] * 4
+                names += [f"wrench_cone_{side}"] * 4
+            values.append(fn)
+            lower, upper, names = lower + [options.fn_min], upper + [np.inf], names + [f"normal_force_{side}"]
+        if not system.planar:
+            values.append(system.function("hold")(x))
+            lower, upper = lower + [0.0] * 3, upper + [0.0] * 3
+            names += ["hold_level"] * 3
+        return ca.vertcat(*values), np.array(lower), np.array(upper), names
+
+    # -- bounds and layout ---------------------------------------------------------------------
+
+    def variable_bounds(self, task: Task):
+        system, options = self.system, self.options
+        nx, nu, n = self.layout
+        lower = np.full((nx, n + 1), -np.inf)
+        upper = np.full((nx, n + 1), np.inf)
+        nl, nr = system.sizes
+        index = np.arange(nx)
+        p_i, ql_i, qr_i, pd_i, qdl_i, qdr_i, tl_i, tr_i = system.split(index)
+        arms = system.arms
+        if options.joint_limits:
+            for idx, arm in ((ql_i, arms["left"]), (qr_i, arms["right"])):
+                lower[idx, :] = np.maximum(arm.lower, -1e6)[:, None]
+                upper[idx, :] = np.minimum(arm.upper, 1e6)[:, None]
+        if options.velocity_limits:
+            for idx, arm in ((qdl_i, arms["left"]), (qdr_i, arms["right"])):
+                limit = np.where(arm.velocity_limit > 0, arm.velocity_limit, np.inf)
+                lower[idx, :], upper[idx, :] = -limit[:, None], limit[:, None]
+        if options.torque_limits:
+            for idx, arm in ((tl_i, arms["left"]), (tr_i, arms["right"])):
+                limit = np.where(arm.effort_limit > 0, arm.effort_limit, np.inf)
+                lower[idx, :], upper[idx, :] = -limit[:, None], limit[:, None]
+        # start: pose, rest; goal: pose, handle at rest, and (in `end_null_rest`) the self-motion
+        # at rest: fixing all of qd_N would repeat the closure, which the dynamics keeps
+        lower[p_i, 0] = upper[p_i, 0] = task.start
+        lower[p_i, n] = upper[p_i, n] = task.goal
+        for node, rest in ((0, np.r_[pd_i, qdl_i, qdr_i]), (n, pd_i)):
+            lower[rest, node] = upper[rest, node] = 0.0
+        control = np.full((nu, n), np.inf)
+        corner = np.full((self.corners, n - 1), np.inf)
+        return (
+            np.r_[lower.ravel(order="F"), -control.ravel(order="F"), -corner.ravel(order="F")],
+            np.r_[upper.ravel(order="F"), control.ravel(order="F"), corner.ravel(order="F")],
+        )
+
+    def constraint_bounds(self):
+        nx, nu, n = self.layout
+        equal = np.zeros(nx * n + self.closure_size + 2 * nu + self.null_rest_size)
+        return (
+            np.r_[equal, np.tile(self.path_lower, n - 1)],
+            np.r_[equal, np.tile(self.path_upper, n - 1)],
+        )
+
+    def pack(self, states, controls, corners) -> np.ndarray:
+        return np.r_[states.ravel(order="F"), controls.ravel(order="F"), corners.ravel(order="F")]
+
+    def unpack(self, vector):
+        nx, nu, n = self.layout
+        states = vector[: nx * (n + 1)].reshape((nx, n + 1), order="F")
+        controls = vector[nx * (n + 1) : nx * (n + 1) + nu * n].reshape((nu, n), order="F")
+        corners = vector[nx * (n + 1) + nu * n :].reshape((self.corners, n - 1), order="F")
+        return states, controls, corners
+
+
+def _gauss_newton_hessian(nlp: dict, residuals: ca.MX) -> ca.Function:
+    """``lam_f J_r^T J_r`` (the cost is ``1/2 |r|^2``; the constraints' curvature is dropped)."""
+    jacobian = ca.jacobian(residuals, nlp["x"])
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp["g"].shape[0])
+    hessian = lam_f * ca.triu(ca.mtimes(jacobian.T, jacobian))
+    return ca.Function(
+        "nlp_hess_l",
+        [nlp["x"], nlp["p"], lam_f, lam_g],
+        [hessian],
+        ["x", "p", "lam_f", "lam_g"],
+        ["hess_gamma_x_x"],
+    )
+
+
+_PROBLEMS: dict = {}
+
+
+def spatial_problem(system: SpatialSystem, options: SpatialOptions) -> tuple[SpatialProblem, bool]:
+    """The NLP of ``system`` and ``options``, built once per process (``(problem, warm)``)."""
+    key = (id(system), options)
+    if key in _PROBLEMS and _PROBLEMS[key].system is system:
+        return _PROBLEMS[key], True
+    if len(_PROBLEMS) >= 4:
+        _PROBLEMS.pop(next(iter(_PROBLEMS)))
+    _PROBLEMS[key] = SpatialProblem(system, options)
+    return _PROBLEMS[key], False
+
+
+def end_wrenches(system: SpatialSystem, task: Task) -> tuple[np.ndarray, np.ndarray]:
+    """World wrenches (left, right stacked, 12) of the end grips of an at-rest task."""
+    out = []
+    for k, pose in enumerate((task.start, task.goal)):
+        values = [getattr(task, key)[k] for key in ("fint", "shear", "twist")]
+        wrenches = system.end_wrenches(pose, *values)
+        out.append(np.r_[wrenches["left"], wrenches["right"]])
+    return out[0], out[1]
+
+
+def check_task(system: SpatialSystem, task: Task) -> None:
+    if not isinstance(task, Task):
+        raise InputError(f"task must be a Task, got {type(task).__name__}")
+    if not task.at_rest:
+        raise InputError("3-D systems: only tasks at rest at both ends are supported")
+    for key in ("fint", "shear", "twist"):
+        if any(v is None for v in getattr(task, key)):
+            raise InputError(f"3-D systems: {key} must be given at both ends (free is not supported)")
+
+
+def initial_guess(system: SpatialSystem, problem: SpatialProblem, task: Task):
+    """IK along the minimum-jerk path (each node from the previous one), joint rates from the
+    palm twist (least-norm), static grip torques of the end wrenches blended along the path,
+    torque rates by finite differences, corner forces by least-norm decomposition."""
+    nx, nu, n = problem.layout
+    times = np.linspace(0.0, task.duration, n + 1)
+    p, pd, _ = task.minimum_jerk(times)
+    s = times / task.duration
+    w_start, w_goal = end_wrenches(system, task)
+    states = np.zeros((nx, n + 1))
+    corners = np.zeros((problem.corners, n - 1))
+    q_prev = {side: None for side in SIDES}
+    grip = {side: system.function(f"grip_{side}") for side in SIDES}
+    g_map = system.corner_map()
+    for k in range(n + 1):
+        q, qd, tau = {}, {}, {}
+        wrench = (1 - s[k]) * w_start + s[k] * w_goal
+        for j, side in enumerate(SIDES):
+            arm = system.arms[side]
+            try:
+                q[side] = arm.ik(
+                    system.palm_target_se3(p[k], side),
+                    q_prev[side],
+                    f"the handle at ({p[k][0]:.3f}, {p[k][1]:.3f}, {p[k][2]:.3f}) "
+                    f"(t = {times[k]:.2f} s of the minimum-jerk path)",
+                )
+            except UnreachablePoseError:
+                raise
+            q_prev[side] = q[side]
+            jacobian = arm.jacobian(q[side])[arm.active_rows]
+            a6, _ = system.contact_twist_map(ca.DM(p[k]), side)
+            twist = (np.array(a6) @ pd[k])[arm.active_rows]
+            qd[side] = np.linalg.lstsq(jacobian, twist, rcond=None)[0]
+            w = wrench[6 * j : 6 * j + 6]
+            tau[side] = np.array(grip[side](q[side], w)).ravel()
+            if problem.corners and 0 < k < n:
+                rotation, _ = system.palm_target(p[k], side)
+                w_palm = np.r_[rotation.T @ w[:3], rotation.T @ w[3:]]
+                corners[12 * j : 12 * j + 12, k - 1] = np.linalg.lstsq(g_map, w_palm, rcond=None)[0]
+        states[:, k] = np.r_[
+            p[k], q["left"], q["right"], pd[k], qd["left"], qd["right"], tau["left"], tau["right"]
+        ]
+    tau_rows = np.arange(nx)[2 * (3 + sum(system.sizes)) :]
+    controls = np.gradient(states[tau_rows], times, axis=1)[:, :n]
+    return states, controls, corners
+
+
+def null_directions(system: SpatialSystem, states: np.ndarray) -> np.ndarray:
+    """Each redundant arm's null-space direction of ``J`` at the guess's goal configuration
+    (zeros for the others); any direction not orthogonal to the true one serves."""
+    parts = system.split(states[:, -1])
+    out = []
+    for side, q in (("left", parts[1]), ("right", parts[2])):
+        arm = system.arms[side]
+        if arm.redundancy:
+            out.append(np.linalg.svd(arm.jacobian(q)[arm.active_rows])[2][-1])
+        else:
+            out.append(np.zeros(arm.nq))
+    return np.concatenate(out)
+
+
+def solve(
+    system: SpatialSystem,
+    task: Task,
+    cost: str = "torque_change",
+    nodes: int | None = None,
+    options: SpatialOptions | None = None,
+    **option_values: Any,
+):
+    """Predict the movement of a 3-D system (`bimanual.solve` dispatches here).
+
+    Only the minimum torque-change cost and tasks at rest with given internal forces are
+    supported in 3-D. Returns a checked `SpatialSolution`.
+    """
+    from .solution import SpatialSolution
+
+    if cost not in ("torque_change", "min_torque_change", {"torque_change": 1.0}):
+        raise InputError(f"3-D systems support the cost 'torque_change' only, got {cost!r}")
+    check_task(system, task)
+    options = options or SpatialOptions(**({"nodes": nodes} if nodes else {}), **option_values)
+    options = options.with_substeps(task.duration)
+    problem, warm = spatial_problem(system, options)
+    states, controls, corners = initial_guess(system, problem, task)
+    w_start, w_goal = end_wrenches(system, task)
+    lbx, ubx = problem.variable_bounds(task)
+    lbg, ubg = problem.constraint_bounds()
+    started = time.perf_counter()
+    with watch_sigint() as interrupted:
+        result = problem.solver(
+            x0=problem.pack(states, controls, corners),
+            p=np.r_[task.duration / options.nodes, w_start, w_goal, null_directions(system, states)],
+            lbx=lbx,
+            ubx=ubx,
+            lbg=lbg,
+            ubg=ubg,
+        )
+    if interrupted():
+        raise KeyboardInterrupt
+    solve_time = time.perf_counter() - started
+    stats = problem.solver.stats()
+    states, controls, corners = problem.unpack(np.array(result["x"]).ravel())
+    solution = SpatialSolution.from_nodes(
+        system,
+        task,
+        states,
+        controls,
+        corners,
+        objective=float(result["f"]),
+        iterations=int(stats.get("iter_count", -1)),
+        solver_status=str(stats.get("return_status", "unknown")),
+        build_time=0.0 if warm else problem.build_time,
+        solve_time=solve_time,
+        options=asdict(options),
+        wrenches_at_ends=(w_start, w_goal),
+    )
+    solution.check(options)
+    success = bool(stats.get("success", False))
+    failed = solution.failed_checks()
+    if success and not failed:
+        solution.status, solution.message = "solved", f"ipopt: {solution.solver_status}"
+    else:
+        solution.status = "infeasible" if "Infeasible" in solution.solver_status else "failed"
+        detail = f"; failed check {failed[0].name} = {failed[0].value:.3g}" if failed else ""
+        solution.message = f"ipopt: {solution.solver_status}{detail}"
+    return solution

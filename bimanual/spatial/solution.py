@@ -1,0 +1,432 @@
+"""A predicted movement of a 3-D system and its checks, by Pinocchio's numerics.
+
+`SpatialSolution.check` does not use the CasADi graph of the optimal control; at every node it
+measures, with Pinocchio:
+
+- ``closure_position`` / ``closure_velocity``: the palm contact frame by
+  ``pin.framesForwardKinematics`` (and its twist by ``pin.getFrameVelocity``) against the
+  handle's contact frame, on the arm's active rows [m, rad; m/s, rad/s];
+- ``equation_of_motion``: ``|pin.rnea(q, qd, qdd) + J^T w - tau|`` [N m], ``J`` by
+  ``pin.getFrameJacobian``, with the solution's accelerations and palm wrenches ``w``;
+- ``closure_acceleration``: ``pin.getFrameClassicalAcceleration`` against ``A pdd + b``;
+- ``handle_dynamics``: ``M_obj pdd - sum A^T w`` [N, N m];
+- ``dynamics_residual``: the states re-integrated over each interval by SciPy's DOP853 with the
+  closed-chain dynamics assembled from Pinocchio's ``crba``, ``nle`` and frame Jacobians, against
+  the next node [state units];
+- ``wrench_cone``: planar arms, ``mu fn - |(ft, fz)|`` and ``a fn - |mz|``; spatial arms, the
+  margin of a corner-force certificate re-solved for the wrench (`cone_certificate`) [N];
+- ``hold_level`` (spatial arms): vertical force and tilting moments of the palms on the handle
+  minus its weight [N, N m];
+- ``joint_limit_margin``, ``velocity_limit_margin``, ``torque_limit_margin``;
+- ``boundary_error``: end poses, rest, and the end torques against the static grips.
+
+``solved`` means IPOPT converged and every check holds.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+from scipy.integrate import solve_ivp
+
+from ..task import Task
+from .arm import rotation_error
+from .contact import cone_certificate
+from .system import SIDES, SpatialSystem
+
+TOLERANCES = {
+    "closure_position": 1e-6,
+    "closure_velocity": 1e-6,
+    "closure_acceleration": 1e-6,
+    "equation_of_motion": 1e-6,
+    "handle_dynamics": 1e-6,
+    "dynamics_residual": 1e-6,
+    "wrench_cone": -1e-6,
+    "hold_level": 1e-6,
+    "joint_limit_margin": -1e-8,
+    "velocity_limit_margin": -1e-8,
+    "torque_limit_margin": -1e-8,
+    "boundary_error": 1e-6,
+}
+LOWER_BOUNDS = {"wrench_cone", "joint_limit_margin", "velocity_limit_margin", "torque_limit_margin"}
+
+
+@dataclass
+class Check:
+    name: str
+    value: float
+    tolerance: float
+    passed: bool
+    detail: str = ""
+
+
+@dataclass
+class SpatialSolution:
+    """States, controls, accelerations and palm wrenches at the ``N + 1`` nodes.
+
+    Arrays are by node (rows). ``wrench`` holds each palm's wrench on the handle in palm axes
+    ``[f_x (= fn), f_y, f_z, m_x (torsion), m_y (tilt), m_z]`` [N, N m].
+    """
+
+    system: SpatialSystem
+    task: Task
+    t: np.ndarray
+    p: np.ndarray
+    pd: np.ndarray
+    pdd: np.ndarray
+    q: dict[str, np.ndarray]
+    qd: dict[str, np.ndarray]
+    qdd: dict[str, np.ndarray]
+    tau: dict[str, np.ndarray]
+    taudot: dict[str, np.ndarray]
+    wrench_world: dict[str, np.ndarray]
+    wrench: dict[str, np.ndarray]
+    corner_forces: np.ndarray
+    objective: float
+    iterations: int
+    solver_status: str
+    build_time: float
+    solve_time: float
+    options: dict[str, Any]
+    wrenches_at_ends: tuple
+    status: str = "unchecked"
+    message: str = ""
+    checks: list[Check] = field(default_factory=list)
+    check_time: float = 0.0
+
+    @classmethod
+    def from_nodes(cls, system, task, states, controls, corners, **kwargs) -> SpatialSolution:
+        n = controls.shape[1]
+        t = np.linspace(0.0, task.duration, n + 1)
+        parts = system.split(states)
+        accelerations = system.function("accelerations")
+        palm = system.function("palm_wrenches")
+        pdd, qdd = [], {s: [] for s in SIDES}
+        world, local = {s: [] for s in SIDES}, {s: [] for s in SIDES}
+        for k in range(n + 1):
+            out = [np.array(v).ravel() for v in accelerations(states[:, k])]
+            pdd.append(out[0])
+            qdd["left"].append(out[1])
+            qdd["right"].append(out[2])
+            world["left"].append(out[3])
+            world["right"].append(out[4])
+            for side, w in zip(SIDES, palm(states[:, k])):
+                local[side].append(np.array(w).ravel())
+        nl = system.sizes[0]
+        return cls(
+            system=system,
+            task=task,
+            t=t,
+            p=parts[0].T,
+            pd=parts[3].T,
+            pdd=np.array(pdd),
+            q={"left": parts[1].T, "right": parts[2].T},
+            qd={"left": parts[4].T, "right": parts[5].T},
+            qdd={s: np.array(v) for s, v in qdd.items()},
+            tau={"left": parts[6].T, "right": parts[7].T},
+            taudot={"left": controls[:nl].T, "right": controls[nl:].T},
+            wrench_world={s: np.array(v) for s, v in world.items()},
+            wrench={s: np.array(v) for s, v in local.items()},
+            corner_forces=corners.T,
+            **kwargs,
+        )
+
+    # -- derived -------------------------------------------------------------------------------
+
+    @property
+    def nodes(self) -> int:
+        return len(self.t) - 1
+
+    def palm_components(self, side: str) -> dict[str, np.ndarray]:
+        """``fn, ft, fz, mz, torsion, tilt`` of a palm along the movement (`palm_components`)."""
+        from .ocp import palm_components
+
+        w = self.wrench[side]
+        return {k: np.asarray(v) for k, v in palm_components(self.system, w.T, side).items()}
+
+    @property
+    def fint(self) -> np.ndarray:
+        """Interaction force ``fn_left + fn_right`` [N]."""
+        return self.wrench["left"][:, 0] + self.wrench["right"][:, 0]
+
+    @property
+    def torque_change_cost(self) -> float:
+        """``1/2 sum_k h |u_k|^2`` recomputed from the controls."""
+        h = self.t[1] - self.t[0]
+        u = np.hstack([self.taudot["left"], self.taudot["right"]])
+        return 0.5 * h * float(np.sum(u**2))
+
+    # -- checks --------------------------------------------------------------------------------
+
+    def failed_checks(self) -> list[Check]:
+        return [c for c in self.checks if not c.passed]
+
+    def _add(self, name: str, value: float, detail: str = "") -> None:
+        tolerance = TOLERANCES[name]
+        passed = value >= tolerance if name in LOWER_BOUNDS else value <= tolerance
+        self.checks.append(Check(name, float(value), tolerance, bool(passed), detail))
+
+    def check(self, options=None) -> list[Check]:
+        """Run every check (module docstring); returns the list, also kept in ``checks``."""
+        import time
+
+        started = time.perf_counter()
+        system = self.system
+        self.checks = []
+        worst = {k: 0.0 for k in ("pos", "vel", "acc", "eom", "obj", "hold", "bound")}
+        margins = {"cone": np.inf, "joint": np.inf, "velocity": np.inf, "torque": np.inf}
+        mass = np.diag([system.handle.mass, system.handle.mass, system.handle.inertia_zz])
+        for k in range(self.nodes + 1):
+            generalized = np.zeros(3)
+            world_sum = {}
+            for side in SIDES:
+                arm = system.arms[side]
+                rows = arm.active_rows
+                model, data = arm.model, arm.data
+                q, qd, qdd = self.q[side][k], self.qd[side][k], self.qdd[side][k]
+                pin.forwardKinematics(model, data, q, qd, qdd)
+                pin.updateFramePlacements(model, data)
+                placement = data.oMf[arm.palm_id]
+                target = system.palm_target_se3(self.p[k], side)
+                pose_error = np.r_[
+                    placement.translation - target.translation,
+                    rotation_error(placement.rotation, target.rotation),
+                ][rows]
+                worst["pos"] = max(worst["pos"], np.abs(pose_error).max())
+                frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+                twist = pin.getFrameVelocity(model, data, arm.palm_id, frame).vector
+                a6, (rx, ry) = _twist_map(system, self.p[k], side)
+                worst["vel"] = max(worst["vel"], np.abs((twist - a6 @ self.pd[k])[rows]).max())
+                acc = pin.getFrameClassicalAcceleration(model, data, arm.palm_id, frame).vector
+                drift = -(self.pd[k][2] ** 2) * np.array([rx, ry, 0, 0, 0, 0])
+                worst["acc"] = max(worst["acc"], np.abs((acc - a6 @ self.pdd[k] - drift)[rows]).max())
+                jacobian = arm.jacobian(q)
+                w = self.wrench_world[side][k]
+                residual = pin.rnea(model, data, q, qd, qdd) + jacobian.T @ w - self.tau[side][k]
+                worst["eom"] = max(worst["eom"], np.abs(residual).max())
+                generalized += a6.T @ w
+                world_sum[side] = w
+                margins["joint"] = min(margins["joint"], np.min(np.minimum(q - arm.lower, arm.upper - q)))
+                vlim = np.where(arm.velocity_limit > 0, arm.velocity_limit, np.inf)
+                margins["velocity"] = min(margins["velocity"], np.min(vlim - np.abs(qd)))
+                elim = np.where(arm.effort_limit > 0, arm.effort_limit, np.inf)
+                margins["torque"] = min(margins["torque"], np.min(elim - np.abs(self.tau[side][k])))
+                margins["cone"] = min(margins["cone"], self._cone_margin(side, k))
+            worst["obj"] = max(worst["obj"], np.abs(mass @ self.pdd[k] - generalized).max())
+            if not system.planar and 0 < k < self.nodes:
+                hold = _hold(system, self.p[k], world_sum)
+                worst["hold"] = max(worst["hold"], np.abs(hold).max())
+        self._add("closure_position", worst["pos"])
+        self._add("closure_velocity", worst["vel"])
+        self._add("closure_acceleration", worst["acc"])
+        self._add("equation_of_motion", worst["eom"])
+        self._add("handle_dynamics", worst["obj"])
+        self._add("dynamics_residual", self.dynamics_residual())
+        self._add("wrench_cone", margins["cone"])
+        if not system.planar:
+            self._add("hold_level", worst["hold"])
+        use = options or type("O", (), {"joint_limits": True, "velocity_limits": True, "torque_limits": True})()
+        if use.joint_limits:
+            self._add("joint_limit_margin", margins["joint"])
+        if use.velocity_limits:
+            self._add("velocity_limit_margin", margins["velocity"])
+        if use.torque_limits:
+            self._add("torque_limit_margin", margins["torque"])
+        self._add("boundary_error", self.boundary_error())
+        self.check_time = time.perf_counter() - started
+        return self.checks
+
+    def _cone_margin(self, side: str, k: int) -> float:
+        system = self.system
+        w = self.wrench[side][k]
+        if system.planar:
+            parts = {"fn": w[0], "ft": w[1], "fz": w[2], "mz": w[5]}
+            friction = system.mu * parts["fn"] - math.hypot(parts["ft"], parts["fz"])
+            cop = system.handle.palm_half_width * parts["fn"] - abs(parts["mz"])
+            return min(friction, cop)
+        margin, _ = cone_certificate(
+            w, system.mu, system.handle.palm_half_width, system.palm_half_height
+        )
+        return margin
+
+    def boundary_error(self) -> float:
+        """Largest error of the end poses, rest (velocities) and end torques against the static
+        grips ``pin.computeGeneralizedGravity + J^T w`` [m, rad, m/s, N m]."""
+        errors = [
+            np.abs(self.p[0] - self.task.start).max(),
+            np.abs(self.p[-1] - self.task.goal).max(),
+            np.abs(self.pd[[0, -1]]).max(),
+        ]
+        for k, wrenches in ((0, self.wrenches_at_ends[0]), (-1, self.wrenches_at_ends[1])):
+            for j, side in enumerate(SIDES):
+                arm = self.system.arms[side]
+                q = self.q[side][k]
+                errors.append(np.abs(self.qd[side][k]).max())
+                gravity = pin.computeGeneralizedGravity(arm.model, arm.data, q)
+                grip = gravity + arm.jacobian(q).T @ wrenches[6 * j : 6 * j + 6]
+                errors.append(np.abs(grip - self.tau[side][k]).max())
+        return float(max(errors))
+
+    def _rhs(self, x, u) -> np.ndarray:
+        """Closed-chain dynamics by Pinocchio (``crba``, ``nle``, Jacobian, drift), NumPy."""
+        system = self.system
+        p, q_l, q_r, pd, qd_l, qd_r, *_ = system.split(x)
+        q, qd = {"left": q_l, "right": q_r}, {"left": qd_l, "right": qd_r}
+        tau = dict(zip(SIDES, system.split(x)[6:]))
+        lhs = np.diag([system.handle.mass, system.handle.mass, system.handle.inertia_zz])
+        rhs = np.zeros(3)
+        per = {}
+        for side in SIDES:
+            arm = system.arms[side]
+            rows = arm.active_rows
+            model, data = arm.model, arm.data
+            mass = pin.crba(model, data, q[side])
+            mass = np.triu(mass) + np.triu(mass, 1).T
+            bias = pin.nle(model, data, q[side], qd[side])
+            pin.forwardKinematics(model, data, q[side], qd[side], np.zeros(arm.nq))
+            pin.updateFramePlacements(model, data)
+            frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            drift = pin.getFrameClassicalAcceleration(model, data, arm.palm_id, frame).vector[rows]
+            jacobian = arm.jacobian(q[side])[rows]
+            a6, (rx, ry) = _twist_map(system, p, side)
+            a = a6[rows]
+            b = (-(pd[2] ** 2) * np.array([rx, ry, 0, 0, 0, 0]))[rows]
+            free = np.linalg.solve(mass, tau[side] - bias)
+            minv_jt = np.linalg.solve(mass, jacobian.T)
+            k = jacobian @ minv_jt
+            lambda0 = np.linalg.solve(k, jacobian @ free + drift - b)
+            kinv_a = np.linalg.solve(k, a)
+            lhs += a.T @ kinv_a
+            rhs += a.T @ lambda0
+            per[side] = (lambda0, kinv_a, free, minv_jt)
+        pdd = np.linalg.solve(lhs, rhs)
+        qdd = {}
+        for side, (lambda0, kinv_a, free, minv_jt) in per.items():
+            qdd[side] = free - minv_jt @ (lambda0 - kinv_a @ pdd)
+        nl, nr = system.sizes
+        n = 3 + nl + nr
+        return np.r_[x[n : 2 * n], pdd, qdd["left"], qdd["right"], u]
+
+    def dynamics_residual(self) -> float:
+        """Largest defect after re-integrating each interval from its node (DOP853, tight
+        tolerances) with the Pinocchio dynamics of `_rhs`."""
+        states = self.state_matrix()
+        controls = np.hstack([self.taudot["left"], self.taudot["right"]])
+        worst = 0.0
+        for k in range(self.nodes):
+            result = solve_ivp(
+                lambda _t, x: self._rhs(x, controls[k]),
+                (self.t[k], self.t[k + 1]),
+                states[k],
+                method="DOP853",
+                rtol=1e-11,
+                atol=1e-11,
+            )
+            worst = max(worst, float(np.abs(result.y[:, -1] - states[k + 1]).max()))
+        return worst
+
+    def state_matrix(self) -> np.ndarray:
+        return np.hstack(
+            [
+                self.p,
+                self.q["left"],
+                self.q["right"],
+                self.pd,
+                self.qd["left"],
+                self.qd["right"],
+                self.tau["left"],
+                self.tau["right"],
+            ]
+        )
+
+    # -- files ---------------------------------------------------------------------------------
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "status": self.status,
+            "message": self.message,
+            "kind": "spatial",
+            "task": self.task.to_dict(),
+            "objective": self.objective,
+            "iterations": self.iterations,
+            "solver_status": self.solver_status,
+            "build_time_s": self.build_time,
+            "solve_time_s": self.solve_time,
+            "check_time_s": self.check_time,
+            "nodes": self.nodes,
+            "joints": {side: self.system.arms[side].joint_names for side in SIDES},
+            "fint_max_N": float(self.fint.max()),
+            "checks": [
+                {"name": c.name, "value": c.value, "tolerance": c.tolerance, "passed": c.passed}
+                for c in self.checks
+            ],
+            "options": self.options,
+        }
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """``solution.csv`` columns: time, pose, joints, torques and palm wrench components."""
+        out = {"t": self.t}
+        for j, name in enumerate(("x", "y", "phi")):
+            out[name] = self.p[:, j]
+        for side in SIDES:
+            for j, joint in enumerate(self.system.arms[side].joint_names):
+                out[f"q_{side}_{joint}"] = self.q[side][:, j]
+                out[f"tau_{side}_{joint}"] = self.tau[side][:, j]
+            for key, values in self.palm_components(side).items():
+                out[f"{key}_{side}"] = values
+        out["fint"] = self.fint
+        return out
+
+    def save(self, out_dir: str | Path) -> Path:
+        """Write ``solution.csv``, ``summary.json`` and ``system.json`` to ``out_dir``."""
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        columns = self.columns()
+        names = list(columns)
+        rows = np.column_stack([columns[n] for n in names])
+        np.savetxt(out_dir / "solution.csv", rows, delimiter=",", header=",".join(names), comments="")
+        (out_dir / "summary.json").write_text(json.dumps(_jsonable(self.summary()), indent=2) + "\n")
+        (out_dir / "system.json").write_text(
+            json.dumps(_jsonable(self.system.describe()), indent=2) + "\n"
+        )
+        return out_dir
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _twist_map(system: SpatialSystem, p, side: str):
+    a6, (rx, ry) = system.contact_twist_map(ca.DM(np.asarray(p, dtype=float)), side)
+    return np.array(a6), (float(rx), float(ry))
+
+
+def _hold(system: SpatialSystem, p, wrenches: dict[str, np.ndarray]) -> np.ndarray:
+    """Vertical force minus weight and tilting moments about ``P`` of both palms (NumPy)."""
+    from ..contact import contact_point_in_object
+
+    total = np.array([-system.weight, 0.0, 0.0])
+    for side in SIDES:
+        w = wrenches[side]
+        lever = contact_point_in_object(side, system.handle.width)[0]
+        r = np.array([lever * math.cos(p[2]), lever * math.sin(p[2]), 0.0])
+        about_p = w[3:] + np.cross(r, w[:3])
+        total += np.r_[w[2], about_p[:2]]
+    return total

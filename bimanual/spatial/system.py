@@ -1,0 +1,381 @@
+"""Two spatial arms holding the handle, in full coordinates.
+
+The handle moves in the horizontal plane ``z = 0`` with pose ``p = [x, y, phi]`` (3 DoF, as the
+planar model). Arm ``i`` (``n_i`` joints) holds it with its palm welded to the handle's side
+plate: its contact frame must be at ``T_obj(p) X_i`` (contact centre ``P -+ (w/2) e_x(phi)``,
+palm x axis the inward normal), on the arm's active rows ``S_i`` (see `SpatialArm`).
+
+State ``x = [p, q_l, q_r, pd, qd_l, qd_r, tau_l, tau_r]``, control ``u = [taudot_l, taudot_r]``.
+With ``J_i`` the palm Jacobian (active rows), ``d_i`` its drift, ``A_i(p)`` the map from ``pd`` to
+the contact centre's twist and ``b_i = -phid^2 (c_i - P)`` its drift, and ``lambda_i`` the
+wrench (active rows, world axes, at the contact centre) that palm ``i`` exerts on the handle:
+
+- arm: ``M_i qdd_i + h_i = tau_i - J_i^T lambda_i``;
+- closure (acceleration): ``J_i qdd_i + d_i = A_i pdd + b_i``;
+- handle: ``M_obj pdd = sum A_i^T lambda_i`` (``M_obj = diag(m, m, I_zz)``).
+
+Eliminating ``qdd`` with ``K_i = J_i M_i^-1 J_i^T``:
+``lambda_i = K_i^-1 (J_i M_i^-1 (tau_i - h_i) + d_i - b_i) - K_i^-1 A_i pdd`` and
+``(M_obj + sum A_i^T K_i^-1 A_i) pdd = sum A_i^T K_i^-1 (J_i M_i^-1 (tau_i - h_i) + d_i - b_i)``.
+For planar 3-joint arms ``J_i`` is square and this is the planar model's ``pdd = A + B tau``.
+
+**Out of the plane.** Spatial arms carry the handle: the out-of-plane rows of ``lambda`` come
+out of the dynamics, and the optimal control asks at every node that the palms hold the handle
+level by themselves (`hold_residual`: vertical force ``m g`` and zero tilting moments about
+``P``). For planar arms those rows are carried by the joints' bearings; the palms' vertical
+forces are then the planar model's weight share ``fz_l = s m g``, ``fz_r = (1 - s) m g``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from ..contact import PALM_SIGN, contact_point_in_object, internal_palm_components, palm_yaw_in_object
+from ..errors import InputError, ModelError
+from ..handle import Handle
+from .arm import SpatialArm
+from .contact import corner_map
+
+SIDES = ("left", "right")
+DEFAULT_PALM_HALF_HEIGHT = 0.04  # m: half the palm's vertical extent on the side plate
+
+
+def _rz(angle):
+    c, s = ca.cos(angle), ca.sin(angle)
+    return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+
+
+def _rz_np(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class SpatialSystem:
+    """Two `SpatialArm` objects, the handle, friction and gravity.
+
+    Args:
+        left, right: the arms (same kind: both planar or both spatial).
+        handle: the object (mass, ``I_zz``, width ``w``, palm half-width ``a``).
+        mu: friction coefficient.
+        gravity: [m/s^2], along -z.
+        weight_share: left palm's share of the weight (planar arms, and the end grips).
+        palm_half_height: ``b``, half the palm's vertical extent [m].
+        source: how the system was made (for ``system.json``).
+    """
+
+    def __init__(
+        self,
+        left: SpatialArm,
+        right: SpatialArm,
+        handle: Handle | None = None,
+        mu: float = 1.0,
+        gravity: float = 9.81,
+        weight_share: float = 0.5,
+        palm_half_height: float = DEFAULT_PALM_HALF_HEIGHT,
+        source: dict[str, Any] | None = None,
+    ):
+        if left.planar != right.planar:
+            raise ModelError("one planar and one spatial arm: both arms must be of one kind")
+        for name, value in (("mu", mu), ("gravity", gravity), ("palm_half_height", palm_half_height)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise InputError(f"{name} must be a finite number >= 0, got {value!r}")
+        if not 0.0 <= weight_share <= 1.0:
+            raise InputError(f"weight_share must lie in [0, 1], got {weight_share!r}")
+        self.arms = {"left": left, "right": right}
+        self.handle = handle or Handle.named("light")
+        self.mu, self.gravity, self.weight_share = float(mu), float(gravity), float(weight_share)
+        self.palm_half_height = float(palm_half_height)
+        self.source = source or {}
+        self.planar = left.planar
+        self._functions: dict[str, ca.Function] = {}
+
+    # -- construction --------------------------------------------------------------------------
+
+    @classmethod
+    def from_planar(cls, system) -> SpatialSystem:
+        """The full-coordinate form of a planar `BimanualSystem` (same arms, handle, mu)."""
+        arms = {
+            side: SpatialArm(
+                side,
+                system.arms[side].model,
+                system.arms[side].palm_frame,
+                nominal=system.arms[side]._reference_configuration(),
+                gravity=system.gravity,
+                label=f"{side} arm",
+            )
+            for side in SIDES
+        }
+        return cls(
+            arms["left"],
+            arms["right"],
+            system.handle,
+            mu=system.mu,
+            gravity=system.gravity,
+            weight_share=system.weight_share,
+            source={"planar": system.describe()},
+        )
+
+    @classmethod
+    def from_robots(
+        cls,
+        left: str,
+        right: str | None = None,
+        bases=None,
+        handle: Handle | None = None,
+        mu: float = 1.0,
+        **kwargs: Any,
+    ) -> SpatialSystem:
+        """Arms from the robot registry (`bimanual.robots`): ``from_robots("baxter")`` takes
+        both arms of one robot; ``from_robots("panda", "panda", bases=[b_l, b_r])`` places two
+        single-arm robots at ``(x, y, z, yaw)`` each (their defaults when ``bases`` is None)."""
+        from ..robots import load_arm, robot_spec
+
+        right = left if right is None else right
+        specs = {"left": robot_spec(left), "right": robot_spec(right)}
+        if bases is not None:
+            if isinstance(bases, (str, bytes)) or len(bases) != 2:
+                raise InputError(f"bases must be two placements (left, right), got {bases!r}")
+        if not specs["left"].single_arm and left != right:
+            raise InputError(
+                f"{left!r} has two arms of its own: give it once (from_robot), or pair "
+                "single-arm robots"
+            )
+        arms, described = {}, {}
+        for k, side in enumerate(SIDES):
+            name = left if side == "left" else right
+            base = None if bases is None else bases[k]
+            robot_arm = load_arm(name, side, base)
+            arms[side] = SpatialArm(
+                side,
+                robot_arm.model,
+                "palm_contact",
+                nominal=robot_arm.nominal,
+                gravity=kwargs.get("gravity", 9.81),
+                label=f"{side} arm ({name})",
+            )
+            described[side] = {"robot": name, "base": list(robot_arm.base), "urdf": robot_arm.urdf}
+        return cls(arms["left"], arms["right"], handle, mu=mu, source={"robots": described}, **kwargs)
+
+    @classmethod
+    def from_robot(cls, name: str, subject=None, **kwargs: Any) -> SpatialSystem:
+        """Both arms of robot ``name`` (``"baxter"``, ``"human"``) or two copies of a single
+        arm at their default bases (``"panda"``)."""
+        if subject is not None:
+            raise InputError(
+                "subject scaling of the example-robot-data human model is not implemented; "
+                "the human model's own segment lengths are used (omit subject)"
+            )
+        return cls.from_robots(name, name, **kwargs)
+
+    def describe(self) -> dict[str, Any]:
+        """The ``system.json`` dictionary of a 3-D system."""
+        obj = self.handle.to_dict()
+        return {
+            "kind": "spatial",
+            "source": self.source,
+            "arms": {
+                side: {
+                    "joints": arm.joint_names,
+                    "palm_frame": arm.palm_frame,
+                    "active_rows": [["vx", "vy", "vz", "wx", "wy", "wz"][i] for i in arm.active_rows],
+                }
+                for side, arm in self.arms.items()
+            },
+            "object": obj,
+            "palm_half_height": self.palm_half_height,
+            "mu": self.mu,
+            "gravity": self.gravity,
+            "weight_share": self.weight_share,
+        }
+
+    # -- geometry ------------------------------------------------------------------------------
+
+    @property
+    def weight(self) -> float:
+        return self.handle.mass * self.gravity
+
+    @property
+    def sizes(self) -> tuple[int, int]:
+        return self.arms["left"].nq, self.arms["right"].nq
+
+    @property
+    def nx(self) -> int:
+        n = sum(self.sizes)
+        return 2 * (3 + n) + n
+
+    @property
+    def nu(self) -> int:
+        return sum(self.sizes)
+
+    def split(self, x):
+        """``x`` to ``p, q_l, q_r, pd, qd_l, qd_r, tau_l, tau_r`` (SX, MX or NumPy)."""
+        nl, nr = self.sizes
+        n = 3 + nl + nr
+        cuts = [0, 3, 3 + nl, n, n + 3, n + 3 + nl, 2 * n, 2 * n + nl, 2 * n + nl + nr]
+        return [x[cuts[k] : cuts[k + 1]] for k in range(8)]
+
+    def palm_target(self, p, side: str):
+        """Contact frame ``(R, c)`` that palm ``side`` must reach at pose ``p`` (SX or numbers)."""
+        lever = contact_point_in_object(side, self.handle.width)[0]
+        if isinstance(p, np.ndarray) or isinstance(p, (list, tuple)):
+            p = np.asarray(p, dtype=float)
+            rotation = _rz_np(p[2])
+            centre = np.array([p[0], p[1], 0.0]) + rotation @ np.array([lever, 0.0, 0.0])
+            return _rz_np(p[2] + palm_yaw_in_object(side)), centre
+        rotation = _rz(p[2])
+        centre = ca.vertcat(p[0], p[1], 0) + ca.mtimes(rotation, ca.DM([lever, 0.0, 0.0]))
+        return _rz(p[2] + palm_yaw_in_object(side)), centre
+
+    def palm_target_se3(self, p, side: str) -> pin.SE3:
+        rotation, centre = self.palm_target(np.asarray(p, dtype=float), side)
+        return pin.SE3(rotation, centre)
+
+    def contact_twist_map(self, p, side: str):
+        """``A_i(p)`` (6 x 3) and the factor of ``b_i = -phid^2 [r_x, r_y, 0, 0, 0, 0]``."""
+        lever = contact_point_in_object(side, self.handle.width)[0]
+        rx, ry = lever * ca.cos(p[2]), lever * ca.sin(p[2])
+        a = ca.vertcat(
+            ca.horzcat(1, 0, -ry),
+            ca.horzcat(0, 1, rx),
+            ca.horzcat(0, 0, 0),
+            ca.horzcat(0, 0, 0),
+            ca.horzcat(0, 0, 0),
+            ca.horzcat(0, 0, 1),
+        )
+        return a, (rx, ry)
+
+    def prescribed_wrench(self, side: str) -> np.ndarray:
+        """World wrench rows not carried by a planar arm: ``f_z`` = its weight share."""
+        share = self.weight_share if side == "left" else 1 - self.weight_share
+        wrench = np.zeros(6)
+        wrench[2] = share * self.weight
+        return wrench
+
+    # -- CasADi functions ----------------------------------------------------------------------
+
+    def function(self, name: str) -> ca.Function:
+        if not self._functions:
+            self._build()
+        return self._functions[name]
+
+    def _build(self) -> None:
+        x = ca.SX.sym("x", self.nx)
+        p, q_l, q_r, pd, qd_l, qd_r, tau_l, tau_r = self.split(x)
+        q = {"left": q_l, "right": q_r}
+        qd = {"left": qd_l, "right": qd_r}
+        tau = {"left": tau_l, "right": tau_r}
+        mass = self.handle.mass
+        lhs = ca.diag(ca.vertcat(mass, mass, self.handle.inertia_zz))
+        rhs = ca.SX.zeros(3, 1)
+        per_arm = {}
+        for side, arm in self.arms.items():
+            rows = arm.active_rows
+            mass_matrix, bias, drift6 = arm.dynamics_terms(q[side], qd[side])
+            _, _, jacobian6 = arm.kinematics(q[side])
+            jacobian, drift = jacobian6[rows, :], drift6[rows]
+            a6, (rx, ry) = self.contact_twist_map(p, side)
+            a = a6[rows, :]
+            b = (-(pd[2] ** 2) * ca.vertcat(rx, ry, 0, 0, 0, 0))[rows]
+            solved = ca.solve(mass_matrix, ca.horzcat(tau[side] - bias, jacobian.T))
+            free_acc, minv_jt = solved[:, 0], solved[:, 1:]
+            k = ca.mtimes(jacobian, minv_jt)
+            kinv = ca.solve(k, ca.horzcat(ca.mtimes(jacobian, free_acc) + drift - b, a))
+            lambda0, kinv_a = kinv[:, 0], kinv[:, 1:]
+            lhs = lhs + ca.mtimes(a.T, kinv_a)
+            rhs = rhs + ca.mtimes(a.T, lambda0)
+            per_arm[side] = (lambda0, kinv_a, free_acc, minv_jt, rows)
+        pdd = ca.solve(lhs, rhs)
+        qdd, wrenches = {}, {}
+        for side, (lambda0, kinv_a, free_acc, minv_jt, rows) in per_arm.items():
+            lam = lambda0 - ca.mtimes(kinv_a, pdd)
+            qdd[side] = free_acc - ca.mtimes(minv_jt, lam)
+            full = ca.SX(self.prescribed_wrench(side)) if self.planar else ca.SX.zeros(6, 1)
+            for k, row in enumerate(rows):
+                full[row] = lam[k]
+            wrenches[side] = full
+        acceleration = ca.vertcat(pdd, qdd["left"], qdd["right"])
+        self._functions["accelerations"] = ca.Function(
+            "accelerations",
+            [x],
+            [pdd, qdd["left"], qdd["right"], wrenches["left"], wrenches["right"]],
+            ["x"],
+            ["pdd", "qdd_left", "qdd_right", "wrench_left", "wrench_right"],
+        )
+        u = ca.SX.sym("u", self.nu)
+        n = 3 + sum(self.sizes)
+        xdot = ca.vertcat(x[n : 2 * n], acceleration, u)
+        self._functions["ode"] = ca.Function("ode", [x, u], [xdot], ["x", "u"], ["xdot"])
+        # closure (position and velocity, active rows) and the palm wrenches in palm axes
+        closure, palm_wrench = [], []
+        for side, arm in self.arms.items():
+            rows = arm.active_rows
+            rotation, position, jacobian6 = arm.kinematics(q[side])
+            rotation_d, centre_d = self.palm_target(p, side)
+            from .arm import rotation_error
+
+            pose_error = ca.vertcat(position - centre_d, rotation_error(rotation, rotation_d))
+            a6, _ = self.contact_twist_map(p, side)
+            velocity_error = ca.mtimes(jacobian6, qd[side]) - ca.mtimes(a6, pd)
+            closure += [pose_error[rows], velocity_error[rows]]
+            world = wrenches[side]
+            palm_wrench.append(
+                ca.vertcat(ca.mtimes(rotation_d.T, world[:3]), ca.mtimes(rotation_d.T, world[3:]))
+            )
+        self._functions["closure"] = ca.Function("closure", [x], [ca.vertcat(*closure)])
+        self._functions["closure_pose"] = ca.Function("closure_pose", [x], [ca.vertcat(*closure[::2])])
+        self._functions["palm_wrenches"] = ca.Function(
+            "palm_wrenches", [x], palm_wrench, ["x"], ["left", "right"]
+        )
+        self._functions["hold"] = ca.Function("hold", [x], [self.hold_residual(p, wrenches)])
+        # static grip torques at rest for given palm wrenches (world axes): g(q) + J^T w
+        grips = []
+        for side, arm in self.arms.items():
+            w = ca.SX.sym(f"w_{side}", 6)
+            _, _, jacobian6 = arm.kinematics(q[side])
+            gravity = arm.symbolic.rnea(q[side], ca.SX.zeros(arm.nq), ca.SX.zeros(arm.nq))
+            grips.append(ca.Function(f"grip_{side}", [q[side], w], [gravity + ca.mtimes(jacobian6.T, w)]))
+        self._functions["grip_left"], self._functions["grip_right"] = grips
+
+    def hold_residual(self, p, wrenches):
+        """``[sum f_z - m g, sum (m_P)_x, sum (m_P)_y]``: zero when the palms hold the handle
+        level by themselves (moments about the handle centre ``P``)."""
+        total_fz, moment = -self.weight, ca.SX.zeros(2, 1)
+        for side in SIDES:
+            w = wrenches[side]
+            lever = contact_point_in_object(side, self.handle.width)[0]
+            r = ca.vertcat(lever * ca.cos(p[2]), lever * ca.sin(p[2]), 0)
+            about_p = w[3:] + ca.cross(r, w[:3])
+            total_fz = total_fz + w[2]
+            moment = moment + about_p[:2]
+        return ca.vertcat(total_fz, moment)
+
+    # -- end grips -----------------------------------------------------------------------------
+
+    def end_wrenches(self, p, fint: float, shear: float, twist: float) -> dict[str, np.ndarray]:
+        """World wrenches of both palms holding the handle at rest at ``p``: the planar internal
+        components (`internal_palm_components`), the weight shared by ``weight_share`` and the
+        tilting moments that keep the handle level."""
+        p = np.asarray(p, dtype=float)
+        phi = p[2]
+        ex = np.array([math.cos(phi), math.sin(phi), 0.0])
+        ey = np.array([-math.sin(phi), math.cos(phi), 0.0])
+        ez = np.array([0.0, 0.0, 1.0])
+        palms = dict(zip(SIDES, internal_palm_components(fint, shear, twist, self.handle.width)))
+        shares = {"left": self.weight_share, "right": 1 - self.weight_share}
+        # palms' vertical forces at -+ (w/2) e_x turn the handle about e_y by (w/2)(fz_l - fz_r)
+        unbalanced = self.handle.width / 2 * (shares["left"] - shares["right"]) * self.weight
+        out = {}
+        for side in SIDES:
+            fn, ft, mz = palms[side]
+            force = PALM_SIGN[side] * fn * ex + ft * ey + shares[side] * self.weight * ez
+            moment = mz * ez - (unbalanced / 2) * ey
+            out[side] = np.r_[force, moment]
+        return out
+
+    def corner_map(self) -> np.ndarray:
+        return corner_map(self.handle.palm_half_width, self.palm_half_height)
