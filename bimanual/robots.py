@@ -124,7 +124,7 @@ ROBOTS: dict[str, RobotSpec] = {
             for side, sign in (("left", 1.0), ("right", -1.0))
         },
         # robot x forward -> world y; base 0.50 m behind the world origin, 0.22 m below the plane
-        placement=(0.0, -0.50, -0.22, -math.pi / 2),
+        placement=(0.0, -0.50, -0.22, math.pi / 2),
         note="handle plane 0.22 m above Baxter's base frame (0.10 m above the arm mounts), "
         "targets 0.85-1.05 m in front of its base",
     ),
@@ -166,7 +166,7 @@ ROBOTS: dict[str, RobotSpec] = {
                 nominal=(0.0, 0.0, 1.2, 0.8, 0.3, 0.0, 0.0),
             ),
         },
-        placement=(0.0, -0.008, -0.324, -math.pi / 2),
+        placement=(0.0, -0.008, -0.324, math.pi / 2),
         note="shoulder joint centres at x = -+0.21 m, y = 0, the handle at shoulder height",
     ),
 }

@@ -23,8 +23,6 @@ from ..errors import ModelError, UnreachablePoseError
 from ..symbolic import SymbolicModel
 
 ROW_NAMES = ("vx", "vy", "vz", "wx", "wy", "wz")
-IK_TOLERANCE = 1e-10  # norm of the 6-D pose error [m, rad] at which the IK stops
-IK_MAX_STEPS = 300
 
 
 def rotation_error(rotation, rotation_desired):
@@ -165,40 +163,68 @@ class SpatialArm:
 
     # -- inverse kinematics --------------------------------------------------------------------
 
-    def ik(self, placement: pin.SE3, start=None, what: str = "pose") -> np.ndarray:
-        """Joint values that put the palm frame at ``placement`` (damped least squares).
+    def _ik_solvers(self):
+        """Two small NLPs over ``q`` within the joint limits (CasADi's IPOPT):
 
-        ``dq = J^T (J J^T + l^2 I)^-1 e + (I - J^+ J) k (q_nominal - q)``, with ``e`` the 6-D pose
-        error (position, `rotation_error`) on the active rows, joints clamped to their limits.
-        Raises `UnreachablePoseError` naming the arm and the remaining error when it stalls.
+        - ``reach``: ``min |e(q)|^2 + 1e-6 |q - q_ref|^2`` (how close the palm can come);
+        - ``close``: ``min |q - q_ref|^2`` s.t. ``e(q) = 0`` (the nearest exact closure);
+
+        with ``e`` the pose error (position, `rotation_error`) on the active rows.
         """
-        q = np.array(self.nominal if start is None else start, dtype=float)
-        lower = np.where(np.isfinite(self.lower), self.lower, -1e9)
-        upper = np.where(np.isfinite(self.upper), self.upper, 1e9)
-        rows = self.active_rows
-        error = np.full(len(rows), np.inf)
-        for step in range(IK_MAX_STEPS):
-            current = self.palm_placement(q)
-            full = np.r_[
-                placement.translation - current.translation,
-                -rotation_error(current.rotation, placement.rotation),
-            ]
-            error = full[rows]
-            if np.linalg.norm(error) < IK_TOLERANCE:
+        if getattr(self, "_ik", None) is None:
+            q = ca.SX.sym("q", self.nq)
+            target = ca.SX.sym("target", 12 + self.nq)  # R (column-major), c, q_ref
+            rotation_d = ca.reshape(target[:9], 3, 3)
+            centre_d, q_ref = target[9:12], target[12:]
+            rotation, position, _ = self.kinematics(q)
+            error = ca.vertcat(position - centre_d, rotation_error(rotation, rotation_d))
+            error = error[self.active_rows]
+            options = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-12}
+            reach = {"x": q, "p": target, "f": ca.sumsqr(error) + 1e-6 * ca.sumsqr(q - q_ref)}
+            close = {"x": q, "p": target, "f": ca.sumsqr(q - q_ref), "g": error}
+            self._ik = (
+                ca.nlpsol(f"{self.side}_reach", "ipopt", reach, options),
+                ca.nlpsol(f"{self.side}_close", "ipopt", close, options),
+                ca.Function("error", [q, target], [error]),
+            )
+        return self._ik
+
+    def ik(self, placement: pin.SE3, start=None, what: str = "pose") -> np.ndarray:
+        """Joint values inside the limits that put the palm frame at ``placement``, nearest to
+        ``start`` (default the nominal configuration); see `_ik_solvers`.
+
+        Raises `UnreachablePoseError` naming the arm and how far the palm stays from the pose.
+        """
+        reach, close, error = self._ik_solvers()
+        reference = np.array(self.nominal if start is None else start, dtype=float)
+        target = np.r_[np.asarray(placement.rotation).ravel(order="F"), placement.translation, reference]
+        lower = np.where(np.isfinite(self.lower), self.lower, -1e6)
+        upper = np.where(np.isfinite(self.upper), self.upper, 1e6)
+        best, best_error = None, np.inf
+        starts = [reference, self.nominal, 0.5 * (lower + upper) if np.all(upper - lower < 1e3) else self.nominal]
+        for q0 in starts:
+            result = reach(x0=np.clip(q0, lower, upper), p=target, lbx=lower, ubx=upper)
+            q = np.array(result["x"]).ravel()
+            value = float(np.linalg.norm(np.array(error(q, target)).ravel()))
+            if value < best_error:
+                best, best_error = q, value
+            if best_error < 1e-4:
+                break
+        if best_error < 1e-4:  # reachable: the nearest exact closure from there
+            zero = np.zeros(len(self.active_rows))
+            result = close(x0=best, p=target, lbx=lower, ubx=upper, lbg=zero, ubg=zero)
+            q = np.array(result["x"]).ravel()
+            best_error = float(np.linalg.norm(np.array(error(q, target)).ravel()))
+            if best_error < 1e-9:
                 return q
-            jacobian = self.jacobian(q)[rows]
-            damping = 1e-6 if np.linalg.norm(error) < 1e-3 else 1e-3
-            jjt = jacobian @ jacobian.T + damping * np.eye(len(rows))
-            dq = jacobian.T @ np.linalg.solve(jjt, error)
-            null = np.eye(self.nq) - np.linalg.pinv(jacobian) @ jacobian
-            dq = dq + null @ (0.2 * (self.nominal - q))
-            scale = min(1.0, 0.5 / max(np.abs(dq).max(), 1e-12))
-            q = np.clip(q + scale * dq, lower, upper)
-        distance = float(np.linalg.norm(error[: min(3, len(rows))]))
-        raise UnreachablePoseError(
-            f"{what} is out of reach of the {self.label}: the closest palm placement the IK "
-            f"found is {distance:.3f} m (and {np.linalg.norm(error):.3g} in pose) away, with the "
-            "joints inside their limits",
-            self.side,
-            distance,
-        )
+        if best_error >= 1e-9:
+            e = np.array(error(best, target)).ravel()
+            distance = float(np.linalg.norm(e[: min(3, len(e))]))
+            raise UnreachablePoseError(
+                f"{what} is out of reach of the {self.label}: with its joints inside their limits "
+                f"its palm stays {distance:.3f} m (pose error {best_error:.3g}) from the handle's "
+                "side plate",
+                self.side,
+                distance,
+            )
+        raise AssertionError("unreachable")  # pragma: no cover

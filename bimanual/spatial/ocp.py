@@ -65,6 +65,8 @@ class SpatialOptions:
         max_iterations: IPOPT's iteration limit.
         hessian: ``"gauss-newton"`` (the cost's Hessian ``h I``, constraints' curvature dropped),
             ``"exact"`` or ``"limited-memory"``.
+        expand: expand the whole NLP to SX before solving (slower to build, faster to
+            evaluate).
         print_level: IPOPT's print level.
     """
 
@@ -78,6 +80,7 @@ class SpatialOptions:
     tolerance: float = 1e-8
     max_iterations: int = 1000
     hessian: str = "gauss-newton"
+    expand: bool = False
     print_level: int = 0
 
     def __post_init__(self) -> None:
@@ -173,7 +176,7 @@ class SpatialProblem:
             "ipopt.tol": options.tolerance,
             "ipopt.max_iter": options.max_iterations,
             "ipopt.mu_strategy": "adaptive",
-            "expand": True,  # the whole NLP as SX: about ten times faster to evaluate
+            "expand": options.expand,
             "ipopt.hessian_approximation": "limited-memory"
             if options.hessian == "limited-memory"
             else "exact",
