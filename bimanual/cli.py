@@ -96,6 +96,48 @@ def _add_system_options(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument("--mass", type=float, help="handle mass [kg] (inertia scales with it)")
     group.add_argument("--mu", type=float, help="friction coefficient palm-handle")
+    group.add_argument(
+        "--robot",
+        metavar="NAME[,NAME]",
+        help="arms in 3-D from example-robot-data: baxter, human, or panda,panda (see "
+        "bimanual.robots)",
+    )
+    group.add_argument(
+        "--bases",
+        metavar="X,Y,Z,YAW;X,Y,Z,YAW",
+        help="with --robot of single arms: the left and right base placements [m, rad]",
+    )
+
+
+def _robot_system_from_args(args: argparse.Namespace):
+    """The 3-D system of --robot and --bases (None without --robot)."""
+    if not getattr(args, "robot", None):
+        if getattr(args, "bases", None):
+            raise InputError("--bases needs --robot")
+        return None
+    if args.system or args.subject:
+        raise InputError("give --robot or --system/--subject, not both")
+    from .spatial.system import SpatialSystem
+
+    names = [n.strip() for n in args.robot.split(",")]
+    if len(names) not in (1, 2) or not all(names):
+        raise InputError(f"--robot must be NAME or LEFT,RIGHT, got {args.robot!r}")
+    bases = None
+    if args.bases:
+        parts = args.bases.split(";")
+        if len(parts) != 2:
+            raise InputError(f"--bases must be X,Y,Z,YAW;X,Y,Z,YAW, got {args.bases!r}")
+        bases = [_float_list(part, (4,), "--bases") for part in parts]
+    kwargs: dict[str, Any] = {}
+    if getattr(args, "mu", None) is not None:
+        kwargs["mu"] = args.mu
+    if getattr(args, "mass", None) is not None:
+        from .handle import Handle
+
+        if not (math.isfinite(args.mass) and args.mass > 0):
+            raise InputError(f"--mass must be a positive number of kg, got {args.mass}")
+        kwargs["handle"] = Handle.named("light").with_mass(args.mass)
+    return SpatialSystem.from_robots(names[0], names[-1], bases=bases, **kwargs)
 
 
 def _system_from_args(args: argparse.Namespace):
@@ -230,6 +272,18 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
     if args.out:
         check_output_dir(args.out)
+    robots = _robot_system_from_args(args)
+    if robots is not None:
+        from .spatial.inspection import describe_spatial_system
+
+        print(describe_spatial_system(robots))
+        if args.out:
+            with replace_dir(args.out) as folder:
+                (Path(folder) / "system.json").write_text(
+                    json.dumps(jsonable(robots.describe()), indent=2) + "\n"
+                )
+            print(f"\nwrote {Path(args.out) / 'system.json'}")
+        return EXIT_OK
     system = _system_from_args(args)
     print(describe_system(system))
     if args.out:
@@ -309,11 +363,43 @@ def cmd_solve(args: argparse.Namespace) -> int:
     task = _task_from_args(args)
     out = check_output_dir(args.out or Path("results") / task.name)
     json_path = check_output_file(args.json)
+    robots = _robot_system_from_args(args)
+    if robots is not None:
+        return _solve_spatial(robots, task, args, out, json_path)
     system = _system_from_args(args)
     solution = _progress_solve(system, task, args)
     solution.save(out)
     summary = jsonable(solution.summary())
     _report(args, _summary_table(summary))
+    _report(args, f"files in {out}/")
+    _write_json(json_path, summary)
+    if solution.status != "solved":
+        _say(f"bimanual: {solution.status}: {solution.message}")
+        return EXIT_PROBLEM
+    return EXIT_OK
+
+
+def _solve_spatial(system, task, args: argparse.Namespace, out: Path, json_path) -> int:
+    """``solve --robot``: the full-coordinate problem of `bimanual.spatial`."""
+    from .spatial.ocp import SpatialOptions
+    from .spatial.ocp import solve as solve_spatial
+
+    if args.cost not in ("torque_change", "min_torque_change"):
+        raise InputError(f"--robot supports --cost torque_change only, got {args.cost!r}")
+    _say(f"solving {task.name} in 3-D ({args.robot}, N = {args.nodes}) ...")
+    started = time.perf_counter()
+    solution = solve_spatial(system, task, options=SpatialOptions(nodes=args.nodes))
+    _say(
+        f"  build {solution.build_time:.2f} s, solve {solution.solve_time:.2f} s, "
+        f"{solution.iterations} iterations, total {time.perf_counter() - started:.2f} s"
+    )
+    with replace_dir(out) as folder:
+        solution.save(folder)
+    summary = jsonable(solution.summary())
+    rows = [("status", summary["status"]), ("objective", f"{summary['objective']:.6g}")]
+    rows += [(c["name"], f"{c['value']:.3g}") for c in summary["checks"]]
+    width = max(len(k) for k, _ in rows)
+    _report(args, "\n".join(f"{k:<{width}}  {v}" for k, v in rows))
     _report(args, f"files in {out}/")
     _write_json(json_path, summary)
     if solution.status != "solved":

@@ -733,6 +733,10 @@ def solve(
         InputError: free internal conditions that leave the optimum non-unique.
         InfeasibleProblemError: the end grips violate friction or centre-of-pressure limits.
     """
+    if type(system).__name__ == "SpatialSystem":  # arms in 3-D: the full-coordinate problem
+        from .spatial.ocp import solve as solve_spatial
+
+        return solve_spatial(system, task, cost=cost, nodes=nodes, options=options, **option_values)
     options = _checked_options(system, task, nodes, solver, options, option_values)
     weights = with_regularization(parse_cost(cost))
     check_unique(system, task)

@@ -16,9 +16,9 @@ Robots that work out of the box (`ROBOTS`):
 ============ ============================ ===================================================
 name         arms                         placement in the world (handle plane ``z = 0``)
 ============ ============================ ===================================================
-``baxter``   both arms of one robot       base 0.50 m behind the world origin, handle 0.10 m
-             (palm: ``*_hand_link``,      above the arm mounts' height (base frame
-             flange face, fingers locked)  ``z = 0.22``); robot x forward = world y
+``baxter``   both arms of one robot       base 0.20 m behind the world origin, handle plane
+             (palm: ``*_hand_link``,      0.10 m above the base frame (just below the arm
+             flange face, fingers locked)  mounts); robot x forward = world y
 ``panda``    one arm per robot; two are   default bases ``(-0.55, 0.25, -0.20, 0)`` (left)
              placed with ``bases``        and ``(0.55, 0.25, -0.20, pi)`` (right): each base
              (palm: ``panda_hand``, the   0.20 m below the handle plane, beside the targets
@@ -123,10 +123,10 @@ ROBOTS: dict[str, RobotSpec] = {
             )
             for side, sign in (("left", 1.0), ("right", -1.0))
         },
-        # robot x forward -> world y; base 0.50 m behind the world origin, 0.22 m below the plane
-        placement=(0.0, -0.50, -0.22, math.pi / 2),
-        note="handle plane 0.22 m above Baxter's base frame (0.10 m above the arm mounts), "
-        "targets 0.85-1.05 m in front of its base",
+        # robot x forward -> world y; base 0.20 m behind the world origin, 0.10 m below the plane
+        placement=(0.0, -0.20, -0.10, math.pi / 2),
+        note="handle plane 0.10 m above Baxter's base frame (just below the arm mounts), "
+        "targets 0.55-0.75 m in front of its base",
     ),
     "panda": RobotSpec(
         name="panda",

@@ -206,6 +206,22 @@ class BimanualSystem:
         return cls(left, right, handle or Handle.named("light"), mu=mu, subject=subject, **kwargs)
 
     @classmethod
+    def from_robot(cls, name: str, subject: Any = None, **kwargs: Any):
+        """Both arms of an example-robot-data robot (``"baxter"``, ``"human"``, or two copies
+        of ``"panda"``) as a 3-D `bimanual.spatial.SpatialSystem` (`bimanual.robots`)."""
+        from .spatial.system import SpatialSystem
+
+        return SpatialSystem.from_robot(name, subject=subject, **kwargs)
+
+    @classmethod
+    def from_robots(cls, left: str, right: str | None = None, bases=None, **kwargs: Any):
+        """Two single-arm robots placed at ``bases = [(x, y, z, yaw), (x, y, z, yaw)]``, as a
+        3-D `bimanual.spatial.SpatialSystem`."""
+        from .spatial.system import SpatialSystem
+
+        return SpatialSystem.from_robots(left, right, bases=bases, **kwargs)
+
+    @classmethod
     def from_json(cls, path: str | Path) -> BimanualSystem:
         """Read a ``system.json`` (URDF paths relative to the file)."""
         path = Path(path)

@@ -179,13 +179,18 @@ class SpatialArm:
             rotation, position, _ = self.kinematics(q)
             error = ca.vertcat(position - centre_d, rotation_error(rotation, rotation_d))
             error = error[self.active_rows]
+            # rotation_error vanishes at R = R_d and also at half turns from it: the reach
+            # objective uses |R - R_d|^2 (zero only at R_d), the closure asks trace(R_d^T R) >= 1
+            # (less than a quarter turn away)
+            frobenius = ca.sumsqr(position - centre_d) + 0.5 * ca.sumsqr(rotation - rotation_d)
+            alignment = ca.trace(ca.mtimes(rotation_d.T, rotation))
             options = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-12}
-            reach = {"x": q, "p": target, "f": ca.sumsqr(error) + 1e-6 * ca.sumsqr(q - q_ref)}
-            close = {"x": q, "p": target, "f": ca.sumsqr(q - q_ref), "g": error}
+            reach = {"x": q, "p": target, "f": frobenius + 1e-6 * ca.sumsqr(q - q_ref)}
+            close = {"x": q, "p": target, "f": ca.sumsqr(q - q_ref), "g": ca.vertcat(error, alignment)}
             self._ik = (
                 ca.nlpsol(f"{self.side}_reach", "ipopt", reach, options),
                 ca.nlpsol(f"{self.side}_close", "ipopt", close, options),
-                ca.Function("error", [q, target], [error]),
+                ca.Function("error", [q, target], [ca.vertcat(error, ca.sqrt(frobenius))]),
             )
         return self._ik
 
@@ -201,7 +206,9 @@ class SpatialArm:
         lower = np.where(np.isfinite(self.lower), self.lower, -1e6)
         upper = np.where(np.isfinite(self.upper), self.upper, 1e6)
         best, best_error = None, np.inf
-        starts = [reference, self.nominal, 0.5 * (lower + upper) if np.all(upper - lower < 1e3) else self.nominal]
+        rng = np.random.default_rng(0)  # then seeded restarts inside the limits
+        box_lower, box_upper = np.maximum(lower, -math.pi), np.minimum(upper, math.pi)
+        starts = [reference, self.nominal] + list(rng.uniform(box_lower, box_upper, (30, self.nq)))
         for q0 in starts:
             result = reach(x0=np.clip(q0, lower, upper), p=target, lbx=lower, ubx=upper)
             q = np.array(result["x"]).ravel()
@@ -212,12 +219,14 @@ class SpatialArm:
                 break
         if best_error < 1e-4:  # reachable: the nearest exact closure from there
             zero = np.zeros(len(self.active_rows))
-            result = close(x0=best, p=target, lbx=lower, ubx=upper, lbg=zero, ubg=zero)
-            q = np.array(result["x"]).ravel()
+            result = close(
+                x0=best, p=target, lbx=lower, ubx=upper, lbg=np.r_[zero, 1.0], ubg=np.r_[zero, 3.5]
+            )
+            q = np.clip(np.array(result["x"]).ravel(), lower, upper)  # IPOPT relaxes bounds
             best_error = float(np.linalg.norm(np.array(error(q, target)).ravel()))
-            if best_error < 1e-9:
+            if best_error < 1e-7:
                 return q
-        if best_error >= 1e-9:
+        if best_error >= 1e-7:
             e = np.array(error(best, target)).ravel()
             distance = float(np.linalg.norm(e[: min(3, len(e))]))
             raise UnreachablePoseError(

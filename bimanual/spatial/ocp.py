@@ -47,6 +47,8 @@ logger = logging.getLogger(__name__)
 
 MAX_STEP = 0.01  # s: longest RK4 step (as bimanual.ocp)
 HESSIANS = ("gauss-newton", "exact", "limited-memory")
+HESSIAN_REGULARIZATION = 1e-6  # [cost / N^2] on the corner forces in the Gauss-Newton Hessian
+STATE_REGULARIZATION = 1e-2  # on the states of spatial arms (their self-motion costs nothing in GN)
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,8 @@ class SpatialOptions:
             ``"exact"`` or ``"limited-memory"``.
         expand: expand the whole NLP to SX before solving (slower to build, faster to
             evaluate).
+        hold_level: spatial arms: the palms alone hold the handle level at every node (else
+            the plane's guide carries what they do not).
         print_level: IPOPT's print level.
     """
 
@@ -81,6 +85,7 @@ class SpatialOptions:
     max_iterations: int = 1000
     hessian: str = "gauss-newton"
     expand: bool = False
+    hold_level: bool = True
     print_level: int = 0
 
     def __post_init__(self) -> None:
@@ -122,8 +127,11 @@ class SpatialProblem:
         self.system, self.options = system, options
         n, nx, nu = options.nodes, system.nx, system.nu
         self.corners = 0 if system.planar else 24
-        x, u, h = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("h")
-        ode = system.function("ode")
+        # planar chains: the SX ode; longer chains: MX linear-solver nodes (half the cost of
+        # the step's Jacobian for a 7-joint arm, measured)
+        symbol = ca.SX if system.planar else ca.MX
+        x, u, h = symbol.sym("x", nx), symbol.sym("u", nu), symbol.sym("h")
+        ode = system.function("ode") if system.planar else system.ode_mx
         x_next, step = x, h / options.substeps
         for _ in range(options.substeps):
             k1 = ode(x_next, u)
@@ -132,19 +140,19 @@ class SpatialProblem:
             k4 = ode(x_next + step * k3, u)
             x_next = x_next + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         self.step = ca.Function("step", [x, u, h], [x_next])
-        c = ca.SX.sym("c", self.corners)
-        path, lower, upper, names = self._path(x, c)
-        self.path = ca.Function("path", [x, c], [path])
+        xs, c = ca.SX.sym("x", nx), ca.SX.sym("c", self.corners)
+        path, lower, upper, names = self._path(xs, c)
+        self.path = ca.Function("path", [xs, c], [path])
         self.path_lower, self.path_upper, self.path_names = lower, upper, names
         nl, nr = system.sizes
-        p, q_l, q_r, *_ = system.split(x)
-        tau_l, tau_r = system.split(x)[6:]
+        p, q_l, q_r, *_ = system.split(xs)
+        tau_l, tau_r = system.split(xs)[6:]
         w_l, w_r = ca.SX.sym("w_l", 6), ca.SX.sym("w_r", 6)
         grip = ca.vertcat(
             tau_l - system.function("grip_left")(q_l, w_l),
             tau_r - system.function("grip_right")(q_r, w_r),
         )
-        self.grip = ca.Function("grip", [x, w_l, w_r], [grip])
+        self.grip = ca.Function("grip", [xs, w_l, w_r], [grip])
 
         states = ca.MX.sym("X", nx, n + 1)
         controls = ca.MX.sym("U", nu, n)
@@ -182,7 +190,13 @@ class SpatialProblem:
             else "exact",
         }
         if options.hessian == "gauss-newton":
-            solver_options["hess_lag"] = _gauss_newton_hessian(nlp, residuals)
+            state_weight = 0.0 if system.planar else STATE_REGULARIZATION / HESSIAN_REGULARIZATION
+            regularized = ca.vertcat(
+                state_weight * ca.DM.ones(nx * (n + 1)),
+                ca.DM.zeros(nu * n),
+                ca.DM.ones(self.corners * (n - 1)),
+            )
+            solver_options["hess_lag"] = _gauss_newton_hessian(nlp, residuals, regularized)
         self.solver = ca.nlpsol("spatial_ocp", "ipopt", nlp, solver_options)
         self.layout = (nx, nu, n)
         self.build_time = time.perf_counter() - started
@@ -227,7 +241,7 @@ class SpatialProblem:
                 names += [f"wrench_cone_{side}"] * 4
             values.append(fn)
             lower, upper, names = lower + [options.fn_min], upper + [np.inf], names + [f"normal_force_{side}"]
-        if not system.planar:
+        if not system.planar and options.hold_level:
             values.append(system.function("hold")(x))
             lower, upper = lower + [0.0] * 3, upper + [0.0] * 3
             names += ["hold_level"] * 3
@@ -288,11 +302,15 @@ class SpatialProblem:
         return states, controls, corners
 
 
-def _gauss_newton_hessian(nlp: dict, residuals: ca.MX) -> ca.Function:
-    """``lam_f J_r^T J_r`` (the cost is ``1/2 |r|^2``; the constraints' curvature is dropped)."""
+def _gauss_newton_hessian(nlp: dict, residuals: ca.MX, regularized: ca.DM) -> ca.Function:
+    """``lam_f (J_r^T J_r + eps diag(regularized))`` (the cost is ``1/2 |r|^2``; the
+    constraints' curvature is dropped). The corner forces do not enter the cost, and six of
+    each palm's twelve are free for a given wrench: ``eps = HESSIAN_REGULARIZATION`` on them
+    keeps IPOPT's steps bounded; it changes the steps only, not the optimum."""
     jacobian = ca.jacobian(residuals, nlp["x"])
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp["g"].shape[0])
-    hessian = lam_f * ca.triu(ca.mtimes(jacobian.T, jacobian))
+    extra = ca.diag(HESSIAN_REGULARIZATION * regularized)
+    hessian = lam_f * ca.triu(ca.mtimes(jacobian.T, jacobian) + extra)
     return ca.Function(
         "nlp_hess_l",
         [nlp["x"], nlp["p"], lam_f, lam_g],

@@ -37,7 +37,6 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from ..task import Task
-from .arm import rotation_error
 from .contact import cone_certificate
 from .system import SIDES, SpatialSystem
 
@@ -195,9 +194,11 @@ class SpatialSolution:
                 pin.updateFramePlacements(model, data)
                 placement = data.oMf[arm.palm_id]
                 target = system.palm_target_se3(self.p[k], side)
+                # the true rotation angle (pin.log3), not the OCP's rotation_error, which also
+                # vanishes at half turns
+                angle = pin.log3(target.rotation.T @ placement.rotation)
                 pose_error = np.r_[
-                    placement.translation - target.translation,
-                    rotation_error(placement.rotation, target.rotation),
+                    placement.translation - target.translation, target.rotation @ angle
                 ][rows]
                 worst["pos"] = max(worst["pos"], np.abs(pose_error).max())
                 frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED

@@ -259,7 +259,7 @@ class SpatialSystem:
     # -- CasADi functions ----------------------------------------------------------------------
 
     def function(self, name: str) -> ca.Function:
-        if not self._functions:
+        if "ode" not in self._functions:
             self._build()
         return self._functions[name]
 
@@ -340,6 +340,44 @@ class SpatialSystem:
             gravity = arm.symbolic.rnea(q[side], ca.SX.zeros(arm.nq), ca.SX.zeros(arm.nq))
             grips.append(ca.Function(f"grip_{side}", [q[side], w], [gravity + ca.mtimes(jacobian6.T, w)]))
         self._functions["grip_left"], self._functions["grip_right"] = grips
+
+    def ode_mx(self, x, u):
+        """The same ``xdot`` as the ``ode`` function for MX arguments, with the linear solves
+        as MX linear-solver nodes: their derivatives reuse the factorisation, where the SX
+        form expands ``M^-1`` symbolically (cheaper for long chains)."""
+        if "blocks" not in self._functions:
+            xs = ca.SX.sym("x", self.nx)
+            p, q_l, q_r, pd, qd_l, qd_r, *_ = self.split(xs)
+            outputs = []
+            for side, q, qd in (("left", q_l, qd_l), ("right", q_r, qd_r)):
+                arm = self.arms[side]
+                rows = arm.active_rows
+                mass_matrix, bias, drift6 = arm.dynamics_terms(q, qd)
+                _, _, jacobian6 = arm.kinematics(q)
+                a6, (rx, ry) = self.contact_twist_map(p, side)
+                b = (-(pd[2] ** 2) * ca.vertcat(rx, ry, 0, 0, 0, 0))[rows]
+                outputs += [mass_matrix, bias, jacobian6[rows, :], drift6[rows] - b, a6[rows, :]]
+            self._functions["blocks"] = ca.Function("blocks", [xs], outputs)
+        blocks = self._functions["blocks"](x)
+        p, q_l, q_r, pd, qd_l, qd_r, tau_l, tau_r = self.split(x)
+        mass = self.handle.mass
+        lhs = ca.diag(ca.vertcat(mass, mass, self.handle.inertia_zz))
+        rhs = ca.MX.zeros(3, 1)
+        per_arm = []
+        for k, tau in enumerate((tau_l, tau_r)):
+            mass_matrix, bias, jacobian, drift, a = blocks[5 * k : 5 * k + 5]
+            solved = ca.solve(mass_matrix, ca.horzcat(tau - bias, jacobian.T), "ldl")
+            free_acc, minv_jt = solved[:, 0], solved[:, 1:]
+            kmat = ca.mtimes(jacobian, minv_jt)
+            kinv = ca.solve(kmat, ca.horzcat(ca.mtimes(jacobian, free_acc) + drift, a), "ldl")
+            lambda0, kinv_a = kinv[:, 0], kinv[:, 1:]
+            lhs = lhs + ca.mtimes(a.T, kinv_a)
+            rhs = rhs + ca.mtimes(a.T, lambda0)
+            per_arm.append((lambda0, kinv_a, free_acc, minv_jt))
+        pdd = ca.solve(lhs, rhs)
+        qdd = [f - ca.mtimes(m, l0 - ca.mtimes(ka, pdd)) for l0, ka, f, m in per_arm]
+        n = 3 + sum(self.sizes)
+        return ca.vertcat(x[n : 2 * n], pdd, qdd[0], qdd[1], u)
 
     def hold_residual(self, p, wrenches):
         """``[sum f_z - m g, sum (m_P)_x, sum (m_P)_y]``: zero when the palms hold the handle

@@ -1,0 +1,109 @@
+"""The robot registry: every shipped robot loads, its symbolic dynamics matches Pinocchio's
+numerics, its arms reach the targets, and bad input is a clear error."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from bimanual.errors import FrameNotFound, InputError, ModelError, UnreachablePoseError
+from bimanual.robots import ROBOTS, load_arm, reduce_to_chain
+from bimanual.spatial import SpatialSystem
+from bimanual.task import target_pose
+
+ARMS = [(name, side) for name in sorted(ROBOTS) for side in ("left", "right")]
+
+
+@pytest.fixture(scope="module")
+def systems():
+    return {name: SpatialSystem.from_robot(name) for name in sorted(ROBOTS)}
+
+
+@pytest.mark.parametrize("name,side", ARMS)
+def test_symbolic_dynamics_matches_pinocchio(systems, name, side):
+    """RNEA, frame placement, Jacobian and drift of the CasADi layer against Pinocchio."""
+    arm = systems[name].arms[side]
+    model, data = arm.model, arm.model.createData()
+    rng = np.random.default_rng(3)
+    q, qd, qdd = (rng.uniform(-1, 1, arm.nq) for _ in range(3))
+    sym_q, sym_v, sym_a = (ca.SX.sym(k, arm.nq) for k in "qva")
+    rnea = ca.Function("rnea", [sym_q, sym_v, sym_a], [arm.symbolic.rnea(sym_q, sym_v, sym_a)])
+    assert np.allclose(np.array(rnea(q, qd, qdd)).ravel(), pin.rnea(model, data, q, qd, qdd), atol=1e-9)
+    rotation, position, jacobian = (np.array(v) for v in arm.kinematics(q))
+    pin.framesForwardKinematics(model, data, q)
+    assert np.allclose(position.ravel(), data.oMf[arm.palm_id].translation, atol=1e-12)
+    assert np.allclose(rotation, data.oMf[arm.palm_id].rotation, atol=1e-12)
+    assert np.allclose(jacobian, arm.jacobian(q), atol=1e-12)
+    mass_matrix, bias, drift = (np.array(v) for v in arm.dynamics_terms(q, qd))
+    assert np.allclose(mass_matrix, pin.crba(model, data, q), atol=1e-9)
+    assert np.allclose(bias.ravel(), pin.nle(model, data, q, qd), atol=1e-9)
+    pin.forwardKinematics(model, data, q, qd, np.zeros(arm.nq))
+    pin.updateFramePlacements(model, data)
+    frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    reference = pin.getFrameClassicalAcceleration(model, data, arm.palm_id, frame).vector
+    assert np.allclose(drift.ravel(), reference, atol=1e-9)
+
+
+@pytest.mark.parametrize("name,side", ARMS)
+def test_arms_reach_every_target(systems, name, side):
+    """The IK puts the palm exactly on the handle's side plate at targets 1-4 (checked by
+    Pinocchio's forward kinematics), inside the joint limits."""
+    system = systems[name]
+    arm = system.arms[side]
+    assert arm.nq == 7 and arm.active_rows == [0, 1, 2, 3, 4, 5]
+    for target in "1234":
+        goal = system.palm_target_se3(target_pose(target), side)
+        q = arm.ik(goal)
+        reached = arm.palm_placement(q)
+        assert np.abs(reached.translation - goal.translation).max() < 1e-7
+        assert np.abs(reached.rotation - goal.rotation).max() < 1e-7
+        assert np.all(q >= arm.lower - 1e-9) and np.all(q <= arm.upper + 1e-9)
+        # contact frame: x the inward normal, z up
+        normal = np.array([1.0, 0, 0]) if side == "left" else np.array([-1.0, 0, 0])
+        assert np.allclose(reached.rotation[:, 0], normal, atol=1e-7)
+        assert np.allclose(reached.rotation[:, 2], [0, 0, 1], atol=1e-7)
+
+
+def test_locked_joints_keep_their_configuration():
+    """Baxter's left arm keeps exactly the 7 arm joints; the fingers and head are locked, and
+    the reduced model's palm is where the full model puts it."""
+    arm = load_arm("baxter", "left")
+    names = [arm.model.names[j] for j in range(1, arm.model.njoints)]
+    assert names == ["left_s0", "left_s1", "left_e0", "left_e1", "left_w0", "left_w1", "left_w2"]
+    import example_robot_data
+
+    full = example_robot_data.load("baxter").model
+    q_full = pin.neutral(full)
+    q_arm = np.linspace(-0.3, 0.3, 7)
+    for name, value in zip(names, q_arm):
+        q_full[full.joints[full.getJointId(name)].idx_q] = value
+    data_full = full.createData()
+    pin.framesForwardKinematics(full, data_full, q_full)
+    hand_full = data_full.oMf[full.getFrameId("left_hand_link")]
+    reduced = reduce_to_chain(full, "left_s0", "left_hand_link", pin.neutral(full), "baxter")
+    data = reduced.createData()
+    pin.framesForwardKinematics(reduced, data, q_arm)
+    assert np.allclose(data.oMf[reduced.getFrameId("left_hand_link")].homogeneous, hand_full.homogeneous)
+
+
+def test_bad_input_is_a_clear_error():
+    with pytest.raises(InputError, match="known robots: baxter, human, panda"):
+        SpatialSystem.from_robot("r2d2")
+    import example_robot_data
+
+    full = example_robot_data.load("panda").model
+    with pytest.raises(FrameNotFound, match="not found"):
+        reduce_to_chain(full, "panda_joint1", "palm_of_no_one", pin.neutral(full), "panda")
+    human = example_robot_data.load("human").model
+    with pytest.raises(ModelError, match="JointModelFreeFlyer"):
+        from bimanual.symbolic import joint_kinds
+
+        joint_kinds(human)
+    with pytest.raises(InputError, match="four finite numbers"):
+        SpatialSystem.from_robots("panda", "panda", bases=[(0, 0, 0), (1, 0, 0, 0)])
+    far = SpatialSystem.from_robots("panda", "panda", bases=[(-1.6, 0.3, -0.2, 0.0), None])
+    with pytest.raises(UnreachablePoseError, match="left arm") as error:
+        far.arms["left"].ik(far.palm_target_se3(target_pose(1), "left"))
+    assert error.value.arm == "left" and error.value.distance_m > 0.05
