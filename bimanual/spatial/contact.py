@@ -58,16 +58,48 @@ def corner_map(half_width: float, half_height: float) -> np.ndarray:
     return np.hstack(blocks)
 
 
-def corner_cone_margins(corner_forces, mu: float):
-    """``mu n_k - sqrt(t_k1^2 + t_k2^2)`` for each corner [N] (NumPy or CasADi, 12-vector in)."""
+def corner_cone_margins(corner_forces, mu: float, smoothing: float = SMOOTHING_N):
+    """``mu n_k - sqrt(t_k1^2 + t_k2^2)`` for each corner [N] (NumPy or CasADi, 12-vector in);
+    CasADi: ``sqrt(t^2 + smoothing^2)``, differentiable, a cone shrunk by ``smoothing``."""
     margins = []
     for k in range(4):
         n, t1, t2 = corner_forces[3 * k], corner_forces[3 * k + 1], corner_forces[3 * k + 2]
         if isinstance(corner_forces, np.ndarray):
             margins.append(mu * n - np.hypot(t1, t2))
         else:
-            margins.append(mu * n - ca.sqrt(t1**2 + t2**2 + SMOOTHING_N**2))
+            margins.append(mu * n - ca.sqrt(t1**2 + t2**2 + smoothing**2))
     return margins if isinstance(corner_forces, np.ndarray) else ca.vertcat(*margins)
+
+
+def pyramid_wrench_cone(wrench_palm, mu: float, half_width: float, half_height: float):
+    """Caron, Pham and Nakamura's closed form (16 linear rows, each ``>= 0``) of the wrench cone
+    of the rectangle with friction pyramids ``|f_y|, |f_z| <= mu f_x`` at every point, in our
+    axes (their ``x, y, z`` are our ``y, z, x``; ``X = a``, ``Y = b``):
+
+    ``mu f_x -+ f_y``, ``mu f_x -+ f_z``, ``b f_x -+ m_y``, ``a f_x -+ m_z``, and for the
+    four sign pairs ``(s1, s2)``: ``mu (a + b) f_x - m_x - s1 (b f_y + mu m_y) - s2 (a f_z + mu m_z)``
+    and ``mu (a + b) f_x + m_x - s1 (b f_y - mu m_y) - s2 (a f_z - mu m_z)``.
+    """
+    fx, fy, fz, mx, my, mz = (wrench_palm[i] for i in range(6))
+    a, b = half_width, half_height
+    rows = [mu * fx - fy, mu * fx + fy, mu * fx - fz, mu * fx + fz]
+    rows += [b * fx - my, b * fx + my, a * fx - mz, a * fx + mz]
+    for s1 in (1.0, -1.0):
+        for s2 in (1.0, -1.0):
+            rows.append(mu * (a + b) * fx - mx - s1 * (b * fy + mu * my) - s2 * (a * fz + mu * mz))
+            rows.append(mu * (a + b) * fx + mx - s1 * (b * fy - mu * my) - s2 * (a * fz - mu * mz))
+    return ca.vertcat(*rows) if isinstance(fx, (ca.SX, ca.MX)) else np.array(rows)
+
+
+def corner_cone_constraints(corner_forces, mu: float):
+    """Smooth form of the corner cones for the optimiser (CasADi, 12-vector in): per corner
+    ``mu^2 n^2 - t1^2 - t2^2 >= 0`` and ``n >= 0`` [N^2, N]; the same set as
+    `corner_cone_margins` without the kink of the square root at ``t = 0``."""
+    rows = []
+    for k in range(4):
+        n, t1, t2 = corner_forces[3 * k], corner_forces[3 * k + 1], corner_forces[3 * k + 2]
+        rows += [mu**2 * n**2 - t1**2 - t2**2, n]
+    return ca.vertcat(*rows)
 
 
 def cone_certificate(wrench_palm: np.ndarray, mu: float, half_width: float, half_height: float):
@@ -79,17 +111,22 @@ def cone_certificate(wrench_palm: np.ndarray, mu: float, half_width: float, half
     """
     g = corner_map(half_width, half_height)
     f, s = ca.SX.sym("f", 12), ca.SX.sym("s")
-    cone = corner_cone_margins(f, mu) - s
-    nlp = {"x": ca.vertcat(f, s), "f": -s + 1e-6 * ca.sumsqr(f), "g": ca.vertcat(ca.mtimes(g, f), cone)}
+    rows = []
+    for k in range(4):
+        slack = mu * f[3 * k] - s
+        rows += [slack, slack**2 - f[3 * k + 1] ** 2 - f[3 * k + 2] ** 2]
+    cone = ca.vertcat(*rows)  # (mu n - s)^2 >= |t|^2 with mu n - s >= 0: smooth
+    nlp = {"x": ca.vertcat(f, s), "f": -s + 1e-8 * ca.sumsqr(f), "g": ca.vertcat(ca.mtimes(g, f), cone)}
     solver = _certificate_solver(nlp, (mu, half_width, half_height))
     w = np.asarray(wrench_palm, dtype=float)
     start = np.linalg.lstsq(g, w, rcond=None)[0]
+    bound = 10.0 * (np.abs(w[:3]).max() + 1.0)  # corner forces beyond this cannot help
     result = solver(
-        x0=np.r_[start, 0.0],
-        lbg=np.r_[w, np.zeros(4)],
-        ubg=np.r_[w, np.full(4, np.inf)],
-        lbx=np.r_[np.full(12, -np.inf), -1e6],
-        ubx=np.r_[np.full(12, np.inf), 1e6],
+        x0=np.r_[start, min(corner_cone_margins(start, mu)) - 1.0],
+        lbg=np.r_[w, np.zeros(8)],
+        ubg=np.r_[w, np.full(8, np.inf)],
+        lbx=np.r_[np.full(12, -bound), -10 * bound],
+        ubx=np.r_[np.full(12, bound), 10 * bound],
     )
     forces = np.array(result["x"]).ravel()[:12]
     residual = np.abs(g @ forces - w).max()

@@ -10,7 +10,7 @@ State ``x = [p, q_l, q_r, pd, qd_l, qd_r, tau_l, tau_r]`` (`SpatialSystem`), con
           p fixed at both ends, pd_0 = 0, qd = 0 at both ends (rest)
           tau(x_0) = g(q_0) + J(q_0)^T w_start,  tau(x_N) = g(q_N) + J(q_N)^T w_goal  (end grips)
           at nodes 1..N-1, planar arms: mu fn - |(ft, fz)| >= 0, fn >= fn_min, a fn -+ mz >= 0;
-          spatial arms: w_i(x_k) = G f_ik, mu n - |t| >= 0 at each corner (exact wrench cone,
+          spatial arms: w_i(x_k) = G f_ik, mu^2 n^2 >= |t|^2, n >= 0 at each corner (exact cone,
           `bimanual.spatial.contact`), fn >= fn_min, and the palms hold the handle level
           q, qd, tau inside the URDF's position, velocity and effort limits
 
@@ -40,7 +40,7 @@ import numpy as np
 from ..errors import InputError, UnreachablePoseError
 from ..interrupts import watch_sigint
 from ..task import Task
-from .contact import corner_cone_margins
+from .contact import corner_cone_margins, pyramid_wrench_cone
 from .system import SIDES, SpatialSystem
 
 logger = logging.getLogger(__name__)
@@ -48,6 +48,7 @@ logger = logging.getLogger(__name__)
 MAX_STEP = 0.01  # s: longest RK4 step (as bimanual.ocp)
 HESSIANS = ("gauss-newton", "exact", "limited-memory")
 HESSIAN_REGULARIZATION = 1e-6  # [cost / N^2] on the corner forces in the Gauss-Newton Hessian
+CONE_SMOOTHING_N = 1e-3  # mu n_k >= sqrt(|t_k|^2 + eps^2): each corner carries >= eps / mu
 STATE_REGULARIZATION = 1e-2  # on the states of spatial arms (their self-motion costs nothing in GN)
 
 
@@ -69,6 +70,10 @@ class SpatialOptions:
             ``"exact"`` or ``"limited-memory"``.
         expand: expand the whole NLP to SX before solving (slower to build, faster to
             evaluate).
+        contact: spatial arms: ``"closed-form"`` (Caron et al.'s 16 rows with friction
+            pyramids, and the circular cone of the total tangential force) or ``"corners"``
+            (four circular corner cones, forces as variables: exact, but IPOPT stalls on
+            them, measured); either way the check certifies the exact cone.
         hold_level: spatial arms: the palms alone hold the handle level at every node (else
             the plane's guide carries what they do not).
         print_level: IPOPT's print level.
@@ -86,6 +91,7 @@ class SpatialOptions:
     hessian: str = "gauss-newton"
     expand: bool = False
     hold_level: bool = True
+    contact: str = "closed-form"
     print_level: int = 0
 
     def __post_init__(self) -> None:
@@ -95,6 +101,8 @@ class SpatialOptions:
             raise InputError(f"substeps must be a positive integer, got {self.substeps!r}")
         if self.hessian not in HESSIANS:
             raise InputError(f"hessian must be one of {HESSIANS}, got {self.hessian!r}")
+        if self.contact not in ("closed-form", "corners"):
+            raise InputError(f"contact must be 'closed-form' or 'corners', got {self.contact!r}")
         if not (math.isfinite(self.fn_min) and self.fn_min >= 0):
             raise InputError(f"fn_min must be >= 0 N, got {self.fn_min!r}")
 
@@ -126,7 +134,7 @@ class SpatialProblem:
         started = time.perf_counter()
         self.system, self.options = system, options
         n, nx, nu = options.nodes, system.nx, system.nu
-        self.corners = 0 if system.planar else 24
+        self.corners = 24 if (not system.planar and options.contact == "corners") else 0
         # planar chains: the SX ode; longer chains: MX linear-solver nodes (half the cost of
         # the step's Jacobian for a 7-joint arm, measured)
         symbol = ca.SX if system.planar else ca.MX
@@ -230,15 +238,22 @@ class SpatialProblem:
                     values += [a * fn - parts["mz"], a * fn + parts["mz"]]
                     lower, upper = lower + [0.0, 0.0], upper + [np.inf, np.inf]
                     names += [f"centre_of_pressure_{side}"] * 2
-            else:
+            elif options.contact == "corners":
                 offset = 0 if side == "left" else 12
                 forces = c[offset : offset + 12]
                 values += [ca.mtimes(ca.DM(system.corner_map()), forces) - wrench]
                 lower, upper = lower + [0.0] * 6, upper + [0.0] * 6
                 names += [f"cone_decomposition_{side}"] * 6
-                values += [corner_cone_margins(forces, system.mu)]
+                values += [corner_cone_margins(forces, system.mu, CONE_SMOOTHING_N)]
                 lower, upper = lower + [0.0] * 4, upper + [np.inf] * 4
                 names += [f"wrench_cone_{side}"] * 4
+            else:  # closed form (pyramids) and the exact circular cone of the total force
+                a, b = system.handle.palm_half_width, system.palm_half_height
+                values += [pyramid_wrench_cone(wrench, system.mu, a, b)]
+                lower, upper = lower + [0.0] * 16, upper + [np.inf] * 16
+                names += [f"wrench_cone_{side}"] * 16
+                values += [system.mu * fn - ca.sqrt(wrench[1] ** 2 + wrench[2] ** 2 + 1e-12)]
+                lower, upper, names = lower + [0.0], upper + [np.inf], names + [f"friction_{side}"]
             values.append(fn)
             lower, upper, names = lower + [options.fn_min], upper + [np.inf], names + [f"normal_force_{side}"]
         if not system.planar and options.hold_level:
