@@ -105,7 +105,8 @@ def _add_system_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--bases",
         metavar="X,Y,Z,YAW;X,Y,Z,YAW",
-        help="with --robot of single arms: the left and right base placements [m, rad]",
+        help="with --robot of single arms: the left and right base placements [m, rad] "
+        "(write --bases=... when the first number is negative)",
     )
 
 

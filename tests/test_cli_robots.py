@@ -1,0 +1,41 @@
+"""``--robot`` on the command line, as a user runs it (subprocess, exit status, files)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def run(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "bimanual.cli", *args], capture_output=True, text=True, timeout=900
+    )
+
+
+def test_inspect_robot_lists_joints_and_reach():
+    result = run("inspect", "--robot", "baxter")
+    assert result.returncode == 0, result.stderr
+    assert "left arm: baxter" in result.stdout and "right_w2" in result.stdout
+    for target in "1234":
+        line = next(s for s in result.stdout.splitlines() if s.startswith(f"  {target} ("))
+        assert line.count("reaches it") == 2
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (("--robot", "r2d2"), "unknown robot 'r2d2'; known robots: baxter, human, panda"),
+        (("--robot", "panda", "--bases", "1,2,3"), "--bases must be"),
+        (("--robot", "panda,panda", "--bases=1,2,3,4;1,2,3"), "--bases needs 4"),
+        (("--robot", "baxter", "--bases=0,0,0,0;1,0,0,0"), "bases cannot be given"),
+        (("--bases=0,0,0,0;1,0,0,0",), "--bases needs --robot"),
+        (("--robot", "panda,panda", "--bases=-3,0.3,-0.2,0;0.55,0.25,-0.2,3.1416"), "left arm"),
+    ],
+)
+def test_bad_robot_input_is_exit_2_without_traceback(args, message):
+    result = run("solve", "1-3", *args)
+    assert result.returncode == 2, result.stderr
+    assert message in result.stderr and "Traceback" not in result.stderr
