@@ -38,6 +38,7 @@ nav:
       - 5. Costs: tutorials/costs.md
       - 7. Sweeps: tutorials/sweeps.md
       - 6. Model against recording: tutorials/model-vs-recording.md
+      - 8. Robot arms in 3-D: tutorials/robot-arms.md
   - Concepts:
       - The model: concepts/model.md
       - Friction and the palm: concepts/contact.md

@@ -10,7 +10,8 @@ State ``x = [p, q_l, q_r, pd, qd_l, qd_r, tau_l, tau_r]`` (`SpatialSystem`), con
           p fixed at both ends, pd_0 = 0, qd = 0 at both ends (rest)
           tau(x_0) = g(q_0) + J(q_0)^T w_start,  tau(x_N) = g(q_N) + J(q_N)^T w_goal  (end grips)
           at nodes 1..N-1, planar arms: mu fn - |(ft, fz)| >= 0, fn >= fn_min, a fn -+ mz >= 0;
-          spatial arms: w_i(x_k) = G f_ik, mu^2 n^2 >= |t|^2, n >= 0 at each corner (exact cone,
+          spatial arms: Caron et al.'s closed-form wrench cone of the palm rectangle with friction
+          pyramids inscribed in the Coulomb cones (a subset of the exact cone,
           `bimanual.spatial.contact`), fn >= fn_min, and the palms hold the handle level
           q, qd, tau inside the URDF's position, velocity and effort limits
 
@@ -70,8 +71,9 @@ class SpatialOptions:
             ``"exact"`` or ``"limited-memory"``.
         expand: expand the whole NLP to SX before solving (slower to build, faster to
             evaluate).
-        contact: spatial arms: ``"closed-form"`` (Caron et al.'s 16 rows with friction
-            pyramids, and the circular cone of the total tangential force) or ``"corners"``
+        contact: spatial arms: ``"closed-form"`` (Caron et al.'s 16 rows with the friction
+            pyramids of ``mu / sqrt(2)`` inscribed in the Coulomb cones: every wrench it admits
+            lies in the exact cone, at the price of up to 29 % of the friction) or ``"corners"``
             (four circular corner cones, forces as variables: exact, but IPOPT stalls on
             them, measured); either way the check certifies the exact cone.
         hold_level: spatial arms: the palms alone hold the handle level at every node (else
@@ -247,9 +249,9 @@ class SpatialProblem:
                 values += [corner_cone_margins(forces, system.mu, CONE_SMOOTHING_N)]
                 lower, upper = lower + [0.0] * 4, upper + [np.inf] * 4
                 names += [f"wrench_cone_{side}"] * 4
-            else:  # closed form (pyramids) and the exact circular cone of the total force
+            else:  # closed form with pyramids inscribed in the Coulomb cones (a subset of it)
                 a, b = system.handle.palm_half_width, system.palm_half_height
-                values += [pyramid_wrench_cone(wrench, system.mu, a, b)]
+                values += [pyramid_wrench_cone(wrench, system.mu / math.sqrt(2), a, b)]
                 lower, upper = lower + [0.0] * 16, upper + [np.inf] * 16
                 names += [f"wrench_cone_{side}"] * 16
                 values += [system.mu * fn - ca.sqrt(wrench[1] ** 2 + wrench[2] ** 2 + 1e-12)]

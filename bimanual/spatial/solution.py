@@ -49,9 +49,10 @@ TOLERANCES = {
     "dynamics_residual": 1e-6,
     "wrench_cone": -1e-6,
     "hold_level": 1e-6,
-    "joint_limit_margin": -1e-8,
-    "velocity_limit_margin": -1e-8,
-    "torque_limit_margin": -1e-8,
+    # IPOPT relaxes bounds by 1e-8 relative (bound_relax_factor): a few 1e-8 rad at 3 rad
+    "joint_limit_margin": -1e-7,
+    "velocity_limit_margin": -1e-7,
+    "torque_limit_margin": -1e-7,
     "boundary_error": 1e-6,
 }
 LOWER_BOUNDS = {"wrench_cone", "joint_limit_margin", "velocity_limit_margin", "torque_limit_margin"}

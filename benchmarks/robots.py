@@ -1,0 +1,49 @@
+"""Build and solve times of the full-coordinate (3-D) problem on two 7-joint arms, motion 1-3.
+
+For each robot pair (Panda pair at its default bases, the human model's arms, Baxter) and
+N = 50: the time to load and reduce the models, to build the NLP (CasADi graph, IPOPT
+instance), to solve it (IK initial guess excluded), to run the Pinocchio checks, the iterations,
+and where IPOPT's time goes (its ``t_wall_*`` statistics: the constraint Jacobian dominates).
+The ends grip with fint = 15 N: the closed-form cone uses friction pyramids inscribed in the
+Coulomb cones, which need fn >= sqrt(2) fz per palm.
+
+    python benchmarks/robots.py [--robots panda human baxter] [--nodes 50] [--fint 15]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import bimanual as bm
+from bimanual.spatial import SpatialOptions, SpatialSystem
+from bimanual.spatial import ocp
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robots", nargs="+", default=["panda", "human", "baxter"])
+    parser.add_argument("--nodes", type=int, default=50)
+    parser.add_argument("--fint", type=float, default=15.0)
+    args = parser.parse_args()
+    for name in args.robots:
+        started = time.perf_counter()
+        system = SpatialSystem.from_robot(name)
+        load = time.perf_counter() - started
+        task = bm.Task.between_targets(1, 3, fint=args.fint)
+        solution = ocp.solve(system, task, options=SpatialOptions(nodes=args.nodes))
+        problem, _ = ocp.spatial_problem(system, SpatialOptions(nodes=args.nodes).with_substeps(1.0))
+        stats = problem.solver.stats()
+        share = {
+            k[7:]: v for k, v in stats.items() if k.startswith("t_wall_nlp") and v > 0.01
+        }
+        print(
+            f"{name}: {solution.status} ({solution.message}); load {load:.1f} s, build "
+            f"{solution.build_time:.1f} s, solve {solution.solve_time:.1f} s, "
+            f"{solution.iterations} iterations, checks {solution.check_time:.1f} s; "
+            + ", ".join(f"{k} {v:.1f} s" for k, v in sorted(share.items(), key=lambda kv: -kv[1]))
+        )
+
+
+if __name__ == "__main__":
+    main()
