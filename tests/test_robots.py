@@ -107,3 +107,23 @@ def test_bad_input_is_a_clear_error():
     with pytest.raises(UnreachablePoseError, match="left arm") as error:
         far.arms["left"].ik(far.palm_target_se3(target_pose(1), "left"))
     assert error.value.arm == "left" and error.value.distance_m > 0.05
+
+
+@pytest.mark.skipif(
+    not __import__("os").environ.get("BIMANUAL_SLOW"),
+    reason="a 3-D solve of two 7-joint arms takes one to two minutes: set BIMANUAL_SLOW=1",
+)
+def test_human_arms_move_the_handle_and_pass_every_check(tmp_path):
+    """The human model's 7-joint arms, 1-3, N = 25: solved, and every Pinocchio check holds
+    (closure, equations of motion, re-integration, exact wrench cone, hold, limits)."""
+    import bimanual as bm
+
+    system = bm.BimanualSystem.from_robot("human")
+    task = bm.Task.between_targets(1, 3, fint=15.0)
+    solution = bm.solve(system, task, nodes=25)
+    assert solution.status == "solved", solution.message
+    assert not solution.failed_checks()
+    assert np.abs(solution.p[0] - task.start).max() < 1e-9
+    assert np.abs(solution.p[-1] - task.goal).max() < 1e-9
+    solution.save(tmp_path / "human")
+    assert (tmp_path / "human" / "solution.csv").is_file()

@@ -107,7 +107,8 @@ def cone_certificate(wrench_palm: np.ndarray, mu: float, half_width: float, half
 
     Solves ``max s`` s.t. ``G f = w``, ``mu n_k - |t_k| >= s`` (a small second-order cone
     program, by CasADi's IPOPT, independent of the optimal control's graph). Returns
-    ``(margin [N], corner forces (12,))``: the wrench lies in the exact cone iff ``margin >= 0``.
+    ``(margin [N], corner forces (12,))``: the corner forces reproduce the wrench to rounding
+    (projected onto ``G f = w``), so ``margin >= 0`` proves the wrench is in the exact cone.
     """
     g = corner_map(half_width, half_height)
     f, s = ca.SX.sym("f", 12), ca.SX.sym("s")
@@ -129,8 +130,8 @@ def cone_certificate(wrench_palm: np.ndarray, mu: float, half_width: float, half
         ubx=np.r_[np.full(12, bound), 10 * bound],
     )
     forces = np.array(result["x"]).ravel()[:12]
-    residual = np.abs(g @ forces - w).max()
-    margin = min(corner_cone_margins(forces, mu)) - 1e3 * residual
+    forces = forces + np.linalg.pinv(g) @ (w - g @ forces)  # onto G f = w exactly
+    margin = min(corner_cone_margins(forces, mu))
     return float(margin), forces
 
 
