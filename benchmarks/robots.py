@@ -16,8 +16,7 @@ import argparse
 import time
 
 import bimanual as bm
-from bimanual.spatial import SpatialOptions, SpatialSystem
-from bimanual.spatial import ocp
+from bimanual.spatial import SpatialOptions, SpatialSystem, ocp
 
 
 def main() -> None:
@@ -32,11 +31,11 @@ def main() -> None:
         load = time.perf_counter() - started
         task = bm.Task.between_targets(1, 3, fint=args.fint)
         solution = ocp.solve(system, task, options=SpatialOptions(nodes=args.nodes))
-        problem, _ = ocp.spatial_problem(system, SpatialOptions(nodes=args.nodes).with_substeps(1.0))
+        problem, _ = ocp.spatial_problem(
+            system, SpatialOptions(nodes=args.nodes).with_substeps(1.0)
+        )
         stats = problem.solver.stats()
-        share = {
-            k[7:]: v for k, v in stats.items() if k.startswith("t_wall_nlp") and v > 0.01
-        }
+        share = {k[7:]: v for k, v in stats.items() if k.startswith("t_wall_nlp") and v > 0.01}
         print(
             f"{name}: {solution.status} ({solution.message}); load {load:.1f} s, build "
             f"{solution.build_time:.1f} s, solve {solution.solve_time:.1f} s, "

@@ -295,7 +295,9 @@ def load_arm(name: str, side: str, base=None) -> RobotArm:
 
     joint_kinds(reduced)  # an unsupported joint type is a ModelError naming it
     if reduced.nq != len(arm.nominal):
-        raise ModelError(f"{name} {side}: chain has {reduced.nq} joints, nominal {len(arm.nominal)}")
+        raise ModelError(
+            f"{name} {side}: chain has {reduced.nq} joints, nominal {len(arm.nominal)}"
+        )
     add_contact_frame(reduced, arm.palm_link, arm.contact_rotation, arm.contact_offset)
     placed = place_in_world(reduced, _placement(base))
     placed.name = f"{name}_{side}"

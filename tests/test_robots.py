@@ -30,7 +30,9 @@ def test_symbolic_dynamics_matches_pinocchio(systems, name, side):
     q, qd, qdd = (rng.uniform(-1, 1, arm.nq) for _ in range(3))
     sym_q, sym_v, sym_a = (ca.SX.sym(k, arm.nq) for k in "qva")
     rnea = ca.Function("rnea", [sym_q, sym_v, sym_a], [arm.symbolic.rnea(sym_q, sym_v, sym_a)])
-    assert np.allclose(np.array(rnea(q, qd, qdd)).ravel(), pin.rnea(model, data, q, qd, qdd), atol=1e-9)
+    assert np.allclose(
+        np.array(rnea(q, qd, qdd)).ravel(), pin.rnea(model, data, q, qd, qdd), atol=1e-9
+    )
     rotation, position, jacobian = (np.array(v) for v in arm.kinematics(q))
     pin.framesForwardKinematics(model, data, q)
     assert np.allclose(position.ravel(), data.oMf[arm.palm_id].translation, atol=1e-12)
@@ -85,7 +87,9 @@ def test_locked_joints_keep_their_configuration():
     reduced = reduce_to_chain(full, "left_s0", "left_hand_link", pin.neutral(full), "baxter")
     data = reduced.createData()
     pin.framesForwardKinematics(reduced, data, q_arm)
-    assert np.allclose(data.oMf[reduced.getFrameId("left_hand_link")].homogeneous, hand_full.homogeneous)
+    assert np.allclose(
+        data.oMf[reduced.getFrameId("left_hand_link")].homogeneous, hand_full.homogeneous
+    )
 
 
 def test_bad_input_is_a_clear_error():

@@ -152,7 +152,9 @@ class SpatialArm:
             ["q"],
             ["rotation", "position", "jacobian"],
         )
-        drift = self.symbolic.frame_classical_acceleration(q, qd, ca.SX.zeros(self.nq), self.palm_id)
+        drift = self.symbolic.frame_classical_acceleration(
+            q, qd, ca.SX.zeros(self.nq), self.palm_id
+        )
         self.dynamics_terms = ca.Function(
             f"{self.side}_dynamics_terms",
             [q, qd],
@@ -184,9 +186,19 @@ class SpatialArm:
             # (less than a quarter turn away)
             frobenius = ca.sumsqr(position - centre_d) + 0.5 * ca.sumsqr(rotation - rotation_d)
             alignment = ca.trace(ca.mtimes(rotation_d.T, rotation))
-            options = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-12}
+            options = {
+                "print_time": False,
+                "ipopt.print_level": 0,
+                "ipopt.sb": "yes",
+                "ipopt.tol": 1e-12,
+            }
             reach = {"x": q, "p": target, "f": frobenius + 1e-6 * ca.sumsqr(q - q_ref)}
-            close = {"x": q, "p": target, "f": ca.sumsqr(q - q_ref), "g": ca.vertcat(error, alignment)}
+            close = {
+                "x": q,
+                "p": target,
+                "f": ca.sumsqr(q - q_ref),
+                "g": ca.vertcat(error, alignment),
+            }
             self._ik = (
                 ca.nlpsol(f"{self.side}_reach", "ipopt", reach, options),
                 ca.nlpsol(f"{self.side}_close", "ipopt", close, options),
@@ -202,7 +214,9 @@ class SpatialArm:
         """
         reach, close, error = self._ik_solvers()
         reference = np.array(self.nominal if start is None else start, dtype=float)
-        target = np.r_[np.asarray(placement.rotation).ravel(order="F"), placement.translation, reference]
+        target = np.r_[
+            np.asarray(placement.rotation).ravel(order="F"), placement.translation, reference
+        ]
         lower = np.where(np.isfinite(self.lower), self.lower, -1e6)
         upper = np.where(np.isfinite(self.upper), self.upper, 1e6)
         best, best_error = None, np.inf

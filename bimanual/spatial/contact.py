@@ -117,7 +117,11 @@ def cone_certificate(wrench_palm: np.ndarray, mu: float, half_width: float, half
         slack = mu * f[3 * k] - s
         rows += [slack, slack**2 - f[3 * k + 1] ** 2 - f[3 * k + 2] ** 2]
     cone = ca.vertcat(*rows)  # (mu n - s)^2 >= |t|^2 with mu n - s >= 0: smooth
-    nlp = {"x": ca.vertcat(f, s), "f": -s + 1e-8 * ca.sumsqr(f), "g": ca.vertcat(ca.mtimes(g, f), cone)}
+    nlp = {
+        "x": ca.vertcat(f, s),
+        "f": -s + 1e-8 * ca.sumsqr(f),
+        "g": ca.vertcat(ca.mtimes(g, f), cone),
+    }
     solver = _certificate_solver(nlp, (mu, half_width, half_height))
     w = np.asarray(wrench_palm, dtype=float)
     start = np.linalg.lstsq(g, w, rcond=None)[0]

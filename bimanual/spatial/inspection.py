@@ -27,7 +27,8 @@ def describe_spatial_system(system: SpatialSystem) -> str:
             else "placed as in its model"
         )
         lines.append(f"{side} arm: {where.get('robot', 'model')} ({placed})")
-        lines.append(f"  palm frame {arm.palm_frame!r}, {arm.nq} joints (1 redundant)" if arm.redundancy else f"  palm frame {arm.palm_frame!r}, {arm.nq} joints")
+        redundant = " (1 redundant)" if arm.redundancy else ""
+        lines.append(f"  palm frame {arm.palm_frame!r}, {arm.nq} joints{redundant}")
         for j, name in enumerate(arm.joint_names):
             lines.append(
                 f"  {name:<20} [{math.degrees(arm.lower[j]):+7.1f}, {math.degrees(arm.upper[j]):+7.1f}] deg"
@@ -46,7 +47,9 @@ def describe_spatial_system(system: SpatialSystem) -> str:
             try:
                 q = arm.ik(system.palm_target_se3(np.array(pose), side))
                 margin = float(np.min(np.minimum(q - arm.lower, arm.upper - q)))
-                cells.append(f"{side} reaches it, joints >= {math.degrees(margin):.1f} deg from limits")
+                cells.append(
+                    f"{side} reaches it, joints >= {math.degrees(margin):.1f} deg from limits"
+                )
             except UnreachablePoseError as error:
                 cells.append(f"{side} does not reach it ({error.distance_m:.3f} m short)")
         lines.append(f"  {key} ({pose[0]:+.2f}, {pose[1]:+.2f}): " + "; ".join(cells))

@@ -257,7 +257,11 @@ class SpatialProblem:
                 values += [system.mu * fn - ca.sqrt(wrench[1] ** 2 + wrench[2] ** 2 + 1e-12)]
                 lower, upper, names = lower + [0.0], upper + [np.inf], names + [f"friction_{side}"]
             values.append(fn)
-            lower, upper, names = lower + [options.fn_min], upper + [np.inf], names + [f"normal_force_{side}"]
+            lower, upper, names = (
+                lower + [options.fn_min],
+                upper + [np.inf],
+                names + [f"normal_force_{side}"],
+            )
         if not system.planar and options.hold_level:
             values.append(system.function("hold")(x))
             lower, upper = lower + [0.0] * 3, upper + [0.0] * 3
@@ -368,7 +372,9 @@ def check_task(system: SpatialSystem, task: Task) -> None:
         raise InputError("3-D systems: only tasks at rest at both ends are supported")
     for key in ("fint", "shear", "twist"):
         if any(v is None for v in getattr(task, key)):
-            raise InputError(f"3-D systems: {key} must be given at both ends (free is not supported)")
+            raise InputError(
+                f"3-D systems: {key} must be given at both ends (free is not supported)"
+            )
 
 
 def initial_guess(system: SpatialSystem, problem: SpatialProblem, task: Task):
@@ -461,7 +467,9 @@ def solve(
     with watch_sigint() as interrupted:
         result = problem.solver(
             x0=problem.pack(states, controls, corners),
-            p=np.r_[task.duration / options.nodes, w_start, w_goal, null_directions(system, states)],
+            p=np.r_[
+                task.duration / options.nodes, w_start, w_goal, null_directions(system, states)
+            ],
             lbx=lbx,
             ubx=ubx,
             lbg=lbg,

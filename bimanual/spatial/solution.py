@@ -208,14 +208,18 @@ class SpatialSolution:
                 worst["vel"] = max(worst["vel"], np.abs((twist - a6 @ self.pd[k])[rows]).max())
                 acc = pin.getFrameClassicalAcceleration(model, data, arm.palm_id, frame).vector
                 drift = -(self.pd[k][2] ** 2) * np.array([rx, ry, 0, 0, 0, 0])
-                worst["acc"] = max(worst["acc"], np.abs((acc - a6 @ self.pdd[k] - drift)[rows]).max())
+                worst["acc"] = max(
+                    worst["acc"], np.abs((acc - a6 @ self.pdd[k] - drift)[rows]).max()
+                )
                 jacobian = arm.jacobian(q)
                 w = self.wrench_world[side][k]
                 residual = pin.rnea(model, data, q, qd, qdd) + jacobian.T @ w - self.tau[side][k]
                 worst["eom"] = max(worst["eom"], np.abs(residual).max())
                 generalized += a6.T @ w
                 world_sum[side] = w
-                margins["joint"] = min(margins["joint"], np.min(np.minimum(q - arm.lower, arm.upper - q)))
+                margins["joint"] = min(
+                    margins["joint"], np.min(np.minimum(q - arm.lower, arm.upper - q))
+                )
                 vlim = np.where(arm.velocity_limit > 0, arm.velocity_limit, np.inf)
                 margins["velocity"] = min(margins["velocity"], np.min(vlim - np.abs(qd)))
                 elim = np.where(arm.effort_limit > 0, arm.effort_limit, np.inf)
@@ -234,12 +238,13 @@ class SpatialSolution:
         self._add("wrench_cone", margins["cone"])
         if not system.planar:
             self._add("hold_level", worst["hold"])
-        use = options or type("O", (), {"joint_limits": True, "velocity_limits": True, "torque_limits": True})()
-        if use.joint_limits:
+        names = ("joint_limits", "velocity_limits", "torque_limits")
+        limits = {name: getattr(options, name, True) for name in names}
+        if limits["joint_limits"]:
             self._add("joint_limit_margin", margins["joint"])
-        if use.velocity_limits:
+        if limits["velocity_limits"]:
             self._add("velocity_limit_margin", margins["velocity"])
-        if use.torque_limits:
+        if limits["torque_limits"]:
             self._add("torque_limit_margin", margins["torque"])
         self._add("boundary_error", self.boundary_error())
         self.check_time = time.perf_counter() - started
@@ -324,7 +329,7 @@ class SpatialSolution:
         worst = 0.0
         for k in range(self.nodes):
             result = solve_ivp(
-                lambda _t, x: self._rhs(x, controls[k]),
+                lambda _t, x, u=controls[k]: self._rhs(x, u),
                 (self.t[k], self.t[k + 1]),
                 states[k],
                 method="DOP853",
@@ -393,8 +398,12 @@ class SpatialSolution:
         columns = self.columns()
         names = list(columns)
         rows = np.column_stack([columns[n] for n in names])
-        np.savetxt(out_dir / "solution.csv", rows, delimiter=",", header=",".join(names), comments="")
-        (out_dir / "summary.json").write_text(json.dumps(_jsonable(self.summary()), indent=2) + "\n")
+        np.savetxt(
+            out_dir / "solution.csv", rows, delimiter=",", header=",".join(names), comments=""
+        )
+        (out_dir / "summary.json").write_text(
+            json.dumps(_jsonable(self.summary()), indent=2) + "\n"
+        )
         (out_dir / "system.json").write_text(
             json.dumps(_jsonable(self.system.describe()), indent=2) + "\n"
         )

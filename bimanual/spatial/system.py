@@ -35,7 +35,12 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from ..contact import PALM_SIGN, contact_point_in_object, internal_palm_components, palm_yaw_in_object
+from ..contact import (
+    PALM_SIGN,
+    contact_point_in_object,
+    internal_palm_components,
+    palm_yaw_in_object,
+)
 from ..errors import InputError, ModelError
 from ..handle import Handle
 from .arm import SpatialArm
@@ -81,7 +86,11 @@ class SpatialSystem:
     ):
         if left.planar != right.planar:
             raise ModelError("one planar and one spatial arm: both arms must be of one kind")
-        for name, value in (("mu", mu), ("gravity", gravity), ("palm_half_height", palm_half_height)):
+        for name, value in (
+            ("mu", mu),
+            ("gravity", gravity),
+            ("palm_half_height", palm_half_height),
+        ):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise InputError(f"{name} must be a finite number >= 0, got {value!r}")
         if not 0.0 <= weight_share <= 1.0:
@@ -159,7 +168,9 @@ class SpatialSystem:
                 label=f"{side} arm ({name})",
             )
             described[side] = {"robot": name, "base": list(robot_arm.base), "urdf": robot_arm.urdf}
-        return cls(arms["left"], arms["right"], handle, mu=mu, source={"robots": described}, **kwargs)
+        return cls(
+            arms["left"], arms["right"], handle, mu=mu, source={"robots": described}, **kwargs
+        )
 
     @classmethod
     def from_robot(cls, name: str, subject=None, **kwargs: Any) -> SpatialSystem:
@@ -182,7 +193,9 @@ class SpatialSystem:
                 side: {
                     "joints": arm.joint_names,
                     "palm_frame": arm.palm_frame,
-                    "active_rows": [["vx", "vy", "vz", "wx", "wy", "wz"][i] for i in arm.active_rows],
+                    "active_rows": [
+                        ["vx", "vy", "vz", "wx", "wy", "wz"][i] for i in arm.active_rows
+                    ],
                 }
                 for side, arm in self.arms.items()
             },
@@ -327,7 +340,9 @@ class SpatialSystem:
                 ca.vertcat(ca.mtimes(rotation_d.T, world[:3]), ca.mtimes(rotation_d.T, world[3:]))
             )
         self._functions["closure"] = ca.Function("closure", [x], [ca.vertcat(*closure)])
-        self._functions["closure_pose"] = ca.Function("closure_pose", [x], [ca.vertcat(*closure[::2])])
+        self._functions["closure_pose"] = ca.Function(
+            "closure_pose", [x], [ca.vertcat(*closure[::2])]
+        )
         self._functions["palm_wrenches"] = ca.Function(
             "palm_wrenches", [x], palm_wrench, ["x"], ["left", "right"]
         )
@@ -338,7 +353,9 @@ class SpatialSystem:
             w = ca.SX.sym(f"w_{side}", 6)
             _, _, jacobian6 = arm.kinematics(q[side])
             gravity = arm.symbolic.rnea(q[side], ca.SX.zeros(arm.nq), ca.SX.zeros(arm.nq))
-            grips.append(ca.Function(f"grip_{side}", [q[side], w], [gravity + ca.mtimes(jacobian6.T, w)]))
+            grips.append(
+                ca.Function(f"grip_{side}", [q[side], w], [gravity + ca.mtimes(jacobian6.T, w)])
+            )
         self._functions["grip_left"], self._functions["grip_right"] = grips
 
     def ode_mx(self, x, u):
