@@ -83,3 +83,11 @@ def test_spatial_input_errors():
         solve_spatial(system, bm.Task.between_targets(1, 3), cost="min_jerk")
     with pytest.raises(bm.InputError, match="given at both ends"):
         solve_spatial(system, bm.Task.between_targets(1, 3, fint=(10.0, None)))
+
+
+def test_end_grip_outside_the_cone_is_refused_before_any_solve():
+    """fn >= sqrt(2) fz / mu per palm for the inscribed pyramids: with the 0.85 kg handle and
+    mu = 1, fint = 10 N (5 N a palm for 4.17 N of weight each) is refused, naming 11.79 N."""
+    system = bm.BimanualSystem.from_robot("human")
+    with pytest.raises(bm.InfeasibleProblemError, match=r"needs fint >= 11\.79 N"):
+        solve_spatial(system, bm.Task.between_targets(1, 3))

@@ -38,7 +38,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..errors import InputError, UnreachablePoseError
+from ..errors import InfeasibleProblemError, InputError, UnreachablePoseError
 from ..interrupts import watch_sigint
 from ..task import Task
 from .contact import corner_cone_margins, pyramid_wrench_cone
@@ -377,6 +377,29 @@ def check_task(system: SpatialSystem, task: Task) -> None:
             )
 
 
+def check_end_grips(system: SpatialSystem, task: Task, options: SpatialOptions) -> None:
+    """Refuse end grips outside the cone the problem uses (`InfeasibleProblemError`, naming the
+    interaction force the grip needs)."""
+    if system.planar or options.contact != "closed-form":
+        return
+    a, b = system.handle.palm_half_width, system.palm_half_height
+    mu = system.mu / math.sqrt(2)
+    for where, pose, wrench in zip(
+        ("start", "goal"), (task.start, task.goal), end_wrenches(system, task)
+    ):
+        for k, side in enumerate(SIDES):
+            rotation, _ = system.palm_target(np.asarray(pose), side)
+            w = wrench[6 * k : 6 * k + 6]
+            palm = np.r_[rotation.T @ w[:3], rotation.T @ w[3:]]
+            if pyramid_wrench_cone(palm, mu, a, b).min() < -1e-9:
+                needed = 2 * max(abs(palm[1]), abs(palm[2])) / mu
+                raise InfeasibleProblemError(
+                    f"wrench cone: with mu = {system.mu:g} the {side} palm's grip at the {where} "
+                    f"is outside its cone (friction pyramids inscribed in the Coulomb cone, "
+                    f"mu / sqrt(2)); it needs fint >= {needed:.2f} N (or a larger mu)"
+                )
+
+
 def initial_guess(system: SpatialSystem, problem: SpatialProblem, task: Task):
     """IK along the minimum-jerk path (each node from the previous one), joint rates from the
     palm twist (least-norm), static grip torques of the end wrenches blended along the path,
@@ -458,6 +481,7 @@ def solve(
     check_task(system, task)
     options = options or SpatialOptions(**({"nodes": nodes} if nodes else {}), **option_values)
     options = options.with_substeps(task.duration)
+    check_end_grips(system, task, options)
     problem, warm = spatial_problem(system, options)
     states, controls, corners = initial_guess(system, problem, task)
     w_start, w_goal = end_wrenches(system, task)
