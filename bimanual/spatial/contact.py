@@ -35,6 +35,8 @@ is the 3-D model whose palm moments ``m_x``, ``m_y`` are carried by the joints' 
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 import numpy as np
 
@@ -105,49 +107,41 @@ def corner_cone_constraints(corner_forces, mu: float):
 def cone_certificate(wrench_palm: np.ndarray, mu: float, half_width: float, half_height: float):
     """Corner forces for a palm wrench and the cone margin they prove.
 
-    Solves ``max s`` s.t. ``G f = w``, ``mu n_k - |t_k| >= s`` (a small second-order cone
-    program, by CasADi's IPOPT, independent of the optimal control's graph). Returns
-    ``(margin [N], corner forces (12,))``: the corner forces reproduce the wrench to rounding
-    (projected onto ``G f = w``), so ``margin >= 0`` proves the wrench is in the exact cone.
+    A linear program (SciPy's HiGHS, independent of the optimal control's graph):
+    ``max s`` s.t. ``G f = w`` and, at each corner, ``t_k`` inside the regular 32-gon inscribed
+    in the circle of radius ``mu n_k`` (vertices at multiples of 11.25 deg) by at least ``s``:
+    ``e_j . t_k <= mu cos(pi/32) n_k - s`` for its 32 facet normals ``e_j``. The polygon lies
+    inside the circle (at most 0.5 % short of it), so ``s >= 0`` proves the wrench is in the exact
+    cone; it contains the inscribed square, so every wrench of the closed-form cone with pyramids of
+    ``mu / sqrt(2)`` (`pyramid_wrench_cone`) passes. Returns ``(margin [N], corner forces
+    (12,))`` with the margin ``min_k mu n_k - |t_k|`` of the forces found (``>= s``).
     """
+    from scipy.optimize import linprog
+
     g = corner_map(half_width, half_height)
-    f, s = ca.SX.sym("f", 12), ca.SX.sym("s")
+    w = np.asarray(wrench_palm, dtype=float)
+    sides = 32
+    angles = (np.arange(sides) + 0.5) * 2 * np.pi / sides
     rows = []
     for k in range(4):
-        slack = mu * f[3 * k] - s
-        rows += [slack, slack**2 - f[3 * k + 1] ** 2 - f[3 * k + 2] ** 2]
-    cone = ca.vertcat(*rows)  # (mu n - s)^2 >= |t|^2 with mu n - s >= 0: smooth
-    nlp = {
-        "x": ca.vertcat(f, s),
-        "f": -s + 1e-8 * ca.sumsqr(f),
-        "g": ca.vertcat(ca.mtimes(g, f), cone),
-    }
-    solver = _certificate_solver(nlp, (mu, half_width, half_height))
-    w = np.asarray(wrench_palm, dtype=float)
-    start = np.linalg.lstsq(g, w, rcond=None)[0]
-    bound = 10.0 * (np.abs(w[:3]).max() + 1.0)  # corner forces beyond this cannot help
-    result = solver(
-        x0=np.r_[start, min(corner_cone_margins(start, mu)) - 1.0],
-        lbg=np.r_[w, np.zeros(8)],
-        ubg=np.r_[w, np.full(8, np.inf)],
-        lbx=np.r_[np.full(12, -bound), -10 * bound],
-        ubx=np.r_[np.full(12, bound), 10 * bound],
+        for angle in angles:
+            row = np.zeros(13)
+            row[3 * k] = -mu * math.cos(math.pi / sides)
+            row[3 * k + 1], row[3 * k + 2] = math.cos(angle), math.sin(angle)
+            row[12] = 1.0
+            rows.append(row)
+    scale = max(1.0, np.abs(w[:3]).max())
+    result = linprog(
+        c=np.r_[np.zeros(12), -1.0],
+        A_ub=np.array(rows),
+        b_ub=np.zeros(len(rows)),
+        A_eq=np.hstack([g, np.zeros((6, 1))]),
+        b_eq=w,
+        bounds=[(-100 * scale, 100 * scale)] * 12 + [(-100 * scale, 100 * scale)],
+        method="highs",
     )
-    forces = np.array(result["x"]).ravel()[:12]
+    if result.status != 0:
+        return -np.inf, np.zeros(12)
+    forces = result.x[:12]
     forces = forces + np.linalg.pinv(g) @ (w - g @ forces)  # onto G f = w exactly
-    margin = min(corner_cone_margins(forces, mu))
-    return float(margin), forces
-
-
-_SOLVERS: dict = {}
-
-
-def _certificate_solver(nlp, key):
-    if key not in _SOLVERS:
-        _SOLVERS[key] = ca.nlpsol(
-            "cone_certificate",
-            "ipopt",
-            nlp,
-            {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-10},
-        )
-    return _SOLVERS[key]
+    return float(min(corner_cone_margins(forces, mu))), forces
