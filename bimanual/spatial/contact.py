@@ -19,11 +19,13 @@ with ``G_k = [I; [r_k]_x]``: ``f = sum f_k``; ``m_x = sum (y_k t_k2 - z_k t_k1)`
 Caron et al. eliminate the ``f_k`` in closed form: ``|f_y|, |f_z| <= mu f_x``,
 ``|m_z| <= a f_x``, ``|m_y| <= b f_x`` and ``tau_min <= m_x <= tau_max`` with
 ``tau_min = -mu (a + b) f_x + |b f_y - mu m_y| + |a f_z - mu m_z|`` and
-``tau_max = mu (a + b) f_x - |b f_y + mu m_y| - |a f_z + mu m_z|`` (their eq. (13) with
-``X = a``, ``Y = b`` in our axes, up to the signs of the axis order). The optimal control keeps the
-exact (circular) corner cones: the four corner forces are variables at each node, tied to the
-palm wrench by ``w = G f``. The check (`cone_certificate`) re-solves that decomposition for the
-wrench Pinocchio computes.
+``tau_max = mu (a + b) f_x - |b f_y + mu m_y| - |a f_z + mu m_z|`` (their closed form, with
+``X = a``, ``Y = b`` in our axes: their ``x, y, z`` are our ``y, z, x``; `pyramid_wrench_cone`).
+The optimal control uses that closed form with pyramids of ``mu / sqrt(2)``, inscribed in the
+Coulomb cones: every wrench it admits lies in the exact cone (at the price of up to 29 % of the
+friction). Keeping the exact circular corner cones, with the corner forces as variables at each
+node (``contact="corners"``), made IPOPT stall (measured on the human arms). The check
+(`cone_certificate`) proves exact-cone membership of the wrench Pinocchio's numbers give.
 
 **The planar model** keeps ``sqrt(ft^2 + fz^2) <= mu fn`` and ``|mz| <= a fn`` and leaves
 ``m_x``, ``m_y`` free. That set is the projection of the exact cone onto ``(fn, ft, fz, mz)``:
