@@ -481,6 +481,9 @@ def solve(
     check_task(system, task)
     options = options or SpatialOptions(**({"nodes": nodes} if nodes else {}), **option_values)
     options = options.with_substeps(task.duration)
+    for where, pose in (("start", task.start), ("goal", task.goal)):  # reach first (exit 2)
+        for side in SIDES:
+            system.arms[side].ik(system.palm_target_se3(pose, side), what=f"the {where} pose")
     check_end_grips(system, task, options)
     problem, warm = spatial_problem(system, options)
     states, controls, corners = initial_guess(system, problem, task)
