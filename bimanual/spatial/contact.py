@@ -1,0 +1,149 @@
+"""The contact wrench cone of a flat rectangular palm with Coulomb friction.
+
+Palm frame (the docs' 3-D conventions): origin at the contact centre, ``x`` the inward normal,
+``y`` and ``z`` in the contact plane (``z`` up while holding); the palm is the rectangle
+``|y| <= a``, ``|z| <= b``. The wrench the palm exerts on the handle, at the contact centre in
+palm axes, is ``w = [f_x, f_y, f_z, m_x, m_y, m_z]``: ``f_x = fn`` pushes into the handle,
+``m_x`` is the torsion about the normal, ``m_y`` tilts the palm about its horizontal axis and
+``m_z`` (the planar model's ``mz``) turns it about the vertical.
+
+**The exact cone.** A pressure distribution on the rectangle whose every element obeys Coulomb's
+law ``|f_t| <= mu f_n`` generates exactly the wrenches of four Coulomb cones at the corners
+``r_k = (0, +-a, +-b)`` (the rectangle is the convex hull of its corners; Caron, Pham and
+Nakamura, "Stability of surface contacts for humanoid robots", ICRA 2015, section III):
+
+``w = sum_k G_k f_k``,  ``f_k = (n_k, t_k1, t_k2)``,  ``sqrt(t_k1^2 + t_k2^2) <= mu n_k``,
+
+with ``G_k = [I; [r_k]_x]``: ``f = sum f_k``; ``m_x = sum (y_k t_k2 - z_k t_k1)``,
+``m_y = sum z_k n_k``, ``m_z = -sum y_k n_k``. With the friction cones linearised to pyramids,
+Caron et al. eliminate the ``f_k`` in closed form: ``|f_y|, |f_z| <= mu f_x``,
+``|m_z| <= a f_x``, ``|m_y| <= b f_x`` and ``tau_min <= m_x <= tau_max`` with
+``tau_min = -mu (a + b) f_x + |b f_y - mu m_y| + |a f_z - mu m_z|`` and
+``tau_max = mu (a + b) f_x - |b f_y + mu m_y| - |a f_z + mu m_z|`` (their closed form, with
+``X = a``, ``Y = b`` in our axes: their ``x, y, z`` are our ``y, z, x``; `pyramid_wrench_cone`).
+The optimal control uses that closed form with pyramids of ``mu / sqrt(2)``, inscribed in the
+Coulomb cones: every wrench it admits lies in the exact cone (at the price of up to 29 % of the
+friction). Keeping the exact circular corner cones, with the corner forces as variables at each
+node (``contact="corners"``), made IPOPT stall (measured on the human arms). The check
+(`cone_certificate`) proves exact-cone membership of the wrench Pinocchio's numbers give.
+
+**The planar model** keeps ``sqrt(ft^2 + fz^2) <= mu fn`` and ``|mz| <= a fn`` and leaves
+``m_x``, ``m_y`` free. That set is the projection of the exact cone onto ``(fn, ft, fz, mz)``:
+a uniform pressure in ``z`` split in ``y`` to put the centre of pressure at ``-mz / fn``, with the
+same tangential ratio everywhere, reaches every such point (and the total tangential force of
+any distribution is at most ``mu fn``, its centre of pressure on the palm). So the planar model
+is the 3-D model whose palm moments ``m_x``, ``m_y`` are carried by the joints' bearings.
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+CORNER_SIGNS = ((1, 1), (1, -1), (-1, -1), (-1, 1))  # (y, z) signs of the four corners
+SMOOTHING_N = 1e-9  # N: sqrt(t^2 + eps^2) keeps the cone constraint differentiable at t = 0
+
+
+def corner_positions(half_width: float, half_height: float) -> np.ndarray:
+    """The four corners ``(0, +-a, +-b)`` of the palm in the palm frame [m] (4 x 3)."""
+    return np.array([[0.0, sy * half_width, sz * half_height] for sy, sz in CORNER_SIGNS])
+
+
+def corner_map(half_width: float, half_height: float) -> np.ndarray:
+    """``G`` (6 x 12): palm wrench ``[f; m]`` (palm axes) from the 4 stacked corner forces."""
+    blocks = []
+    for corner in corner_positions(half_width, half_height):
+        skew = np.array(
+            [[0, -corner[2], corner[1]], [corner[2], 0, -corner[0]], [-corner[1], corner[0], 0]]
+        )
+        blocks.append(np.vstack([np.eye(3), skew]))
+    return np.hstack(blocks)
+
+
+def corner_cone_margins(corner_forces, mu: float, smoothing: float = SMOOTHING_N):
+    """``mu n_k - sqrt(t_k1^2 + t_k2^2)`` for each corner [N] (NumPy or CasADi, 12-vector in);
+    CasADi: ``sqrt(t^2 + smoothing^2)``, differentiable, a cone shrunk by ``smoothing``."""
+    margins = []
+    for k in range(4):
+        n, t1, t2 = corner_forces[3 * k], corner_forces[3 * k + 1], corner_forces[3 * k + 2]
+        if isinstance(corner_forces, np.ndarray):
+            margins.append(mu * n - np.hypot(t1, t2))
+        else:
+            margins.append(mu * n - ca.sqrt(t1**2 + t2**2 + smoothing**2))
+    return margins if isinstance(corner_forces, np.ndarray) else ca.vertcat(*margins)
+
+
+def pyramid_wrench_cone(wrench_palm, mu: float, half_width: float, half_height: float):
+    """Caron, Pham and Nakamura's closed form (16 linear rows, each ``>= 0``) of the wrench cone
+    of the rectangle with friction pyramids ``|f_y|, |f_z| <= mu f_x`` at every point, in our
+    axes (their ``x, y, z`` are our ``y, z, x``; ``X = a``, ``Y = b``):
+
+    ``mu f_x -+ f_y``, ``mu f_x -+ f_z``, ``b f_x -+ m_y``, ``a f_x -+ m_z``, and for the
+    four sign pairs ``(s1, s2)``: ``mu (a + b) f_x - m_x - s1 (b f_y + mu m_y) - s2 (a f_z + mu m_z)``
+    and ``mu (a + b) f_x + m_x - s1 (b f_y - mu m_y) - s2 (a f_z - mu m_z)``.
+    """
+    fx, fy, fz, mx, my, mz = (wrench_palm[i] for i in range(6))
+    a, b = half_width, half_height
+    rows = [mu * fx - fy, mu * fx + fy, mu * fx - fz, mu * fx + fz]
+    rows += [b * fx - my, b * fx + my, a * fx - mz, a * fx + mz]
+    for s1 in (1.0, -1.0):
+        for s2 in (1.0, -1.0):
+            rows.append(mu * (a + b) * fx - mx - s1 * (b * fy + mu * my) - s2 * (a * fz + mu * mz))
+            rows.append(mu * (a + b) * fx + mx - s1 * (b * fy - mu * my) - s2 * (a * fz - mu * mz))
+    return ca.vertcat(*rows) if isinstance(fx, (ca.SX, ca.MX)) else np.array(rows)
+
+
+def corner_cone_constraints(corner_forces, mu: float):
+    """Smooth form of the corner cones for the optimiser (CasADi, 12-vector in): per corner
+    ``mu^2 n^2 - t1^2 - t2^2 >= 0`` and ``n >= 0`` [N^2, N]; the same set as
+    `corner_cone_margins` without the kink of the square root at ``t = 0``."""
+    rows = []
+    for k in range(4):
+        n, t1, t2 = corner_forces[3 * k], corner_forces[3 * k + 1], corner_forces[3 * k + 2]
+        rows += [mu**2 * n**2 - t1**2 - t2**2, n]
+    return ca.vertcat(*rows)
+
+
+def cone_certificate(wrench_palm: np.ndarray, mu: float, half_width: float, half_height: float):
+    """Corner forces for a palm wrench and the cone margin they prove.
+
+    A linear program (SciPy's HiGHS, independent of the optimal control's graph):
+    ``max s`` s.t. ``G f = w`` and, at each corner, ``t_k`` inside the regular 32-gon inscribed
+    in the circle of radius ``mu n_k`` (vertices at multiples of 11.25 deg) by at least ``s``:
+    ``e_j . t_k <= mu cos(pi/32) n_k - s`` for its 32 facet normals ``e_j``. The polygon lies
+    inside the circle (at most 0.5 % short of it), so ``s >= 0`` proves the wrench is in the exact
+    cone; it contains the inscribed square, so every wrench of the closed-form cone with pyramids of
+    ``mu / sqrt(2)`` (`pyramid_wrench_cone`) passes. Returns ``(margin [N], corner forces
+    (12,))`` with the margin ``min_k mu n_k - |t_k|`` of the forces found (``>= s``).
+    """
+    from scipy.optimize import linprog
+
+    g = corner_map(half_width, half_height)
+    w = np.asarray(wrench_palm, dtype=float)
+    sides = 32
+    angles = (np.arange(sides) + 0.5) * 2 * np.pi / sides
+    rows = []
+    for k in range(4):
+        for angle in angles:
+            row = np.zeros(13)
+            row[3 * k] = -mu * math.cos(math.pi / sides)
+            row[3 * k + 1], row[3 * k + 2] = math.cos(angle), math.sin(angle)
+            row[12] = 1.0
+            rows.append(row)
+    scale = max(1.0, np.abs(w[:3]).max())
+    result = linprog(
+        c=np.r_[np.zeros(12), -1.0],
+        A_ub=np.array(rows),
+        b_ub=np.zeros(len(rows)),
+        A_eq=np.hstack([g, np.zeros((6, 1))]),
+        b_eq=w,
+        bounds=[(-100 * scale, 100 * scale)] * 12 + [(-100 * scale, 100 * scale)],
+        method="highs",
+    )
+    if result.status != 0:
+        return -np.inf, np.zeros(12)
+    forces = result.x[:12]
+    forces = forces + np.linalg.pinv(g) @ (w - g @ forces)  # onto G f = w exactly
+    return float(min(corner_cone_margins(forces, mu))), forces
