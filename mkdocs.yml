@@ -36,8 +36,8 @@ nav:
       - 3. Local versus global: tutorials/local-versus-global.md
       - 4. Analyse an experiment: tutorials/analyse-experiment.md
       - 5. Costs: tutorials/costs.md
-      - 7. Sweeps: tutorials/sweeps.md
       - 6. Model against recording: tutorials/model-vs-recording.md
+      - 7. Sweeps: tutorials/sweeps.md
       - 8. Robot arms in 3-D: tutorials/robot-arms.md
   - Concepts:
       - The model: concepts/model.md
