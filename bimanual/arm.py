@@ -126,18 +126,24 @@ def check_urdf_inertials(urdf: Path, label: str) -> None:
             )
 
 
-def place_model(model: pin.Model, base: tuple[float, float, float]) -> pin.Model:
-    """Copy of ``model`` whose root joints (and root frames) are moved to ``base`` in the world."""
-    x, y, yaw = base
-    world_from_base = pin.SE3(pin.utils.rotate("z", yaw), np.array([x, y, 0.0]))
+def place_in_world(model: pin.Model, world_from_root: pin.SE3) -> pin.Model:
+    """A copy of ``model`` whose root (universe) sits at ``world_from_root``: its root joints and
+    root frames moved."""
     placed = pin.Model(model)
     for j in range(1, placed.njoints):
         if placed.parents[j] == 0:
-            placed.jointPlacements[j] = world_from_base * placed.jointPlacements[j]
+            placed.jointPlacements[j] = world_from_root * placed.jointPlacements[j]
     for frame in placed.frames:
         if frame.parentJoint == 0 and frame.name != "universe":
-            frame.placement = world_from_base * frame.placement
+            frame.placement = world_from_root * frame.placement
     return placed
+
+
+def place_model(model: pin.Model, base: tuple[float, float, float]) -> pin.Model:
+    """Copy of ``model`` whose root joints (and root frames) are moved to ``base = (x, y, yaw)``
+    in the world's horizontal plane."""
+    x, y, yaw = base
+    return place_in_world(model, pin.SE3(pin.utils.rotate("z", yaw), np.array([x, y, 0.0])))
 
 
 def _yaw(rotation) -> ca.SX:

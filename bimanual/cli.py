@@ -355,8 +355,26 @@ def _summary_table(summary: dict[str, Any]) -> str:
             + " N",
         ),
     ]
+    return _aligned(rows)
+
+
+def _aligned(rows: list[tuple[str, str]]) -> str:
+    """``name  value`` lines, the values in one column."""
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+def _finish_solve(
+    args: argparse.Namespace, solution, summary: dict, table: str, out: Path, json_path
+) -> int:
+    """Print the summary table, write the JSON ``summary``, and exit 3 unless solved."""
+    _report(args, table)
+    _report(args, f"files in {out}/")
+    _write_json(json_path, summary)
+    if solution.status != "solved":
+        _say(f"bimanual: {solution.status}: {solution.message}")
+        return EXIT_PROBLEM
+    return EXIT_OK
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
@@ -371,13 +389,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     solution = _progress_solve(system, task, args)
     solution.save(out, figures=not args.no_figures)
     summary = jsonable(solution.summary())
-    _report(args, _summary_table(summary))
-    _report(args, f"files in {out}/")
-    _write_json(json_path, summary)
-    if solution.status != "solved":
-        _say(f"bimanual: {solution.status}: {solution.message}")
-        return EXIT_PROBLEM
-    return EXIT_OK
+    return _finish_solve(args, solution, summary, _summary_table(summary), out, json_path)
 
 
 def _solve_spatial(system, task, args: argparse.Namespace, out: Path, json_path) -> int:
@@ -399,14 +411,7 @@ def _solve_spatial(system, task, args: argparse.Namespace, out: Path, json_path)
     summary = jsonable(solution.summary())
     rows = [("status", summary["status"]), ("objective", f"{summary['objective']:.6g}")]
     rows += [(c["name"], f"{c['value']:.3g}") for c in summary["checks"]]
-    width = max(len(k) for k, _ in rows)
-    _report(args, "\n".join(f"{k:<{width}}  {v}" for k, v in rows))
-    _report(args, f"files in {out}/")
-    _write_json(json_path, summary)
-    if solution.status != "solved":
-        _say(f"bimanual: {solution.status}: {solution.message}")
-        return EXIT_PROBLEM
-    return EXIT_OK
+    return _finish_solve(args, solution, summary, _aligned(rows), out, json_path)
 
 
 def _add_json_option(parser: argparse.ArgumentParser) -> None:

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from .arm import place_in_world
 from .errors import FrameNotFound, InputError, ModelError
 
 SIDES = ("left", "right")
@@ -233,18 +234,6 @@ def add_contact_frame(model: pin.Model, palm_link: str, rotation, offset) -> int
     placement = link.placement * pin.SE3(rotation, np.asarray(offset, dtype=float))
     frame = pin.Frame(PALM_CONTACT_FRAME, link.parentJoint, placement, pin.FrameType.OP_FRAME)
     return model.addFrame(frame)
-
-
-def place_in_world(model: pin.Model, world_from_root: pin.SE3) -> pin.Model:
-    """A copy of ``model`` whose root (universe) sits at ``world_from_root``."""
-    placed = pin.Model(model)
-    for j in range(1, placed.njoints):
-        if placed.parents[j] == 0:
-            placed.jointPlacements[j] = world_from_root * placed.jointPlacements[j]
-    for frame in placed.frames:
-        if frame.parentJoint == 0 and frame.name != "universe":
-            frame.placement = world_from_root * frame.placement
-    return placed
 
 
 @dataclass

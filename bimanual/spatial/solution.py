@@ -36,6 +36,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
+from ..solution import Check
 from ..task import Task
 from .contact import cone_certificate
 from .system import SIDES, SpatialSystem
@@ -56,15 +57,6 @@ TOLERANCES = {
     "boundary_error": 1e-6,
 }
 LOWER_BOUNDS = {"wrench_cone", "joint_limit_margin", "velocity_limit_margin", "torque_limit_margin"}
-
-
-@dataclass
-class Check:
-    name: str
-    value: float
-    tolerance: float
-    passed: bool
-    detail: str = ""
 
 
 @dataclass
