@@ -113,10 +113,6 @@ def test_bad_input_is_a_clear_error():
     assert error.value.arm == "left" and error.value.distance_m > 0.05
 
 
-@pytest.mark.skipif(
-    not __import__("os").environ.get("BIMANUAL_SLOW"),
-    reason="a 3-D solve of two 7-joint arms takes one to two minutes: set BIMANUAL_SLOW=1",
-)
 def test_human_arms_move_the_handle_and_pass_every_check(tmp_path):
     """The human model's 7-joint arms, 1-3, N = 25: solved, and every Pinocchio check holds
     (closure, equations of motion, re-integration, exact wrench cone, hold, limits)."""

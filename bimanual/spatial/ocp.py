@@ -42,6 +42,8 @@ from ..errors import InfeasibleProblemError, InputError, UnreachablePoseError
 from ..interrupts import watch_sigint
 from ..task import Task
 from .contact import corner_cone_margins, pyramid_wrench_cone
+from .kernels import compiled
+from .step import closed_chain_solution, rk4_step
 from .system import SIDES, SpatialSystem
 
 logger = logging.getLogger(__name__)
@@ -78,6 +80,13 @@ class SpatialOptions:
             them, measured); either way the check certifies the exact cone.
         hold_level: spatial arms: the palms alone hold the handle level at every node (else
             the plane's guide carries what they do not).
+        derivatives: spatial arms: ``"implicit"`` (the constraint Jacobian assembled from the
+            steps' and nodes' Jacobians by the implicit function theorem, `bimanual.spatial.step`;
+            first derivatives only) or ``"ad"`` (CasADi's AD through the explicit ODE, which
+            the exact Hessian needs; 5-10 times slower). ``None``: ``"ad"`` with the exact
+            Hessian, else ``"implicit"``.
+        compile: ``derivatives="implicit"``: compile the closed-chain kernels of the derivatives to C (a few seconds of
+            gcc per arm structure, cached; `bimanual.spatial.kernels`).
         print_level: IPOPT's print level.
     """
 
@@ -94,6 +103,8 @@ class SpatialOptions:
     expand: bool = False
     hold_level: bool = True
     contact: str = "closed-form"
+    derivatives: str | None = None
+    compile: bool = True
     print_level: int = 0
 
     def __post_init__(self) -> None:
@@ -103,6 +114,12 @@ class SpatialOptions:
             raise InputError(f"substeps must be a positive integer, got {self.substeps!r}")
         if self.hessian not in HESSIANS:
             raise InputError(f"hessian must be one of {HESSIANS}, got {self.hessian!r}")
+        if self.derivatives is None:
+            object.__setattr__(self, "derivatives", "ad" if self.hessian == "exact" else "implicit")
+        if self.derivatives not in ("implicit", "ad"):
+            raise InputError(f"derivatives must be 'implicit' or 'ad', got {self.derivatives!r}")
+        if self.derivatives == "implicit" and self.hessian == "exact":
+            raise InputError("the exact Hessian needs derivatives='ad' (second derivatives)")
         if self.contact not in ("closed-form", "corners"):
             raise InputError(f"contact must be 'closed-form' or 'corners', got {self.contact!r}")
         if not (math.isfinite(self.fn_min) and self.fn_min >= 0):
@@ -137,22 +154,27 @@ class SpatialProblem:
         self.system, self.options = system, options
         n, nx, nu = options.nodes, system.nx, system.nu
         self.corners = 24 if (not system.planar and options.contact == "corners") else 0
-        # planar chains: the SX ode; longer chains: MX linear-solver nodes (half the cost of
-        # the step's Jacobian for a 7-joint arm, measured)
-        symbol = ca.SX if system.planar else ca.MX
-        x, u, h = symbol.sym("x", nx), symbol.sym("u", nu), symbol.sym("h")
-        ode = system.function("ode") if system.planar else system.ode_mx
-        x_next, step = x, h / options.substeps
-        for _ in range(options.substeps):
-            k1 = ode(x_next, u)
-            k2 = ode(x_next + step / 2 * k1, u)
-            k3 = ode(x_next + step / 2 * k2, u)
-            k4 = ode(x_next + step * k3, u)
-            x_next = x_next + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        self.step = ca.Function("step", [x, u, h], [x_next])
+        # spatial arms: the step and its Jacobian by the implicit function theorem
+        # (`step.rk4_step`), assembled into IPOPT's constraint Jacobian; planar chains and
+        # derivatives="ad": the step differentiated by CasADi
+        self.implicit = not system.planar and options.derivatives == "implicit"
+        kernels = None  # the closed-chain kernels of the Jacobians, compiled to C if possible
+        if self.implicit:
+            kernels = compiled(system.closed_chain()) if options.compile else None
+            self.step = rk4_step(system, options.substeps, kernels)
+        else:
+            self.step = self._ad_step(options.substeps)
         xs, c = ca.SX.sym("x", nx), ca.SX.sym("c", self.corners)
-        path, lower, upper, names = self._path(xs, c)
-        self.path = ca.Function("path", [xs, c], [path])
+        if self.implicit:  # the palm wrenches from z(x), differentiated as z (`step`)
+            zs = ca.SX.sym("z", system.closed_chain()[0].size1_out(0))
+            *wrenches, hold = system.function("closed_chain_wrenches")(xs, zs)
+            path, lower, upper, names = self._path(xs, c, wrenches, hold)
+            self.path = ca.Function("path", [xs, zs, c], [path])
+            self.solution = closed_chain_solution(system, kernels)
+        else:
+            wrenches = system.function("palm_wrenches")(xs)
+            path, lower, upper, names = self._path(xs, c, wrenches, system.function("hold")(xs))
+            self.path = ca.Function("path", [xs, c], [path])
         self.path_lower, self.path_upper, self.path_names = lower, upper, names
         nl, nr = system.sizes
         p, q_l, q_r, *_ = system.split(xs)
@@ -174,15 +196,18 @@ class SpatialProblem:
         defects = states[:, 1:] - self.step.map(n, "thread", 2)(states[:, :n], controls, h_mx)
         # pose closure at the start (its twist closure holds there by the rest bounds)
         closure = system.function("closure_pose")(states[:, 0])
-        path_values = self.path.map(n - 1)(states[:, 1:n], corner_forces)
-        g = ca.vertcat(
-            ca.vec(defects),
+        if self.implicit:
+            z_nodes = self.solution.map(n - 1)(states[:, 1:n])
+            path_values = self.path.map(n - 1)(states[:, 1:n], z_nodes, corner_forces)
+        else:
+            path_values = self.path.map(n - 1)(states[:, 1:n], corner_forces)
+        ends = ca.vertcat(
             closure,
             self.grip(states[:, 0], w_start[:6], w_start[6:]),
             self.grip(states[:, n], w_goal[:6], w_goal[6:]),
             self._null_rest(states[:, n], directions),
-            ca.vec(path_values),
         )
+        g = ca.vertcat(ca.vec(defects), ends, ca.vec(path_values))
         self.closure_size = closure.numel()
         variables = ca.vertcat(ca.vec(states), ca.vec(controls), ca.vec(corner_forces))
         residuals = ca.sqrt(h_mx) * ca.vec(controls)
@@ -207,9 +232,86 @@ class SpatialProblem:
                 ca.DM.ones(self.corners * (n - 1)),
             )
             solver_options["hess_lag"] = _gauss_newton_hessian(nlp, residuals, regularized)
-        self.solver = ca.nlpsol("spatial_ocp", "ipopt", nlp, solver_options)
         self.layout = (nx, nu, n)
+        self.compiled = kernels is not None  # the Jacobians' kernels run compiled C
+        if self.implicit:
+            solver_options["jac_g"] = self._constraint_jacobian(
+                nlp, ends, states, controls, corner_forces, h_mx
+            )
+        self.solver = ca.nlpsol("spatial_ocp", "ipopt", nlp, solver_options)
         self.build_time = time.perf_counter() - started
+
+    def _ad_step(self, substeps: int) -> ca.Function:
+        """RK4 of the ODE through CasADi's AD: the SX ode for planar chains, MX linear-solver
+        nodes for longer ones (half the cost of the step's Jacobian for a 7-joint arm)."""
+        system = self.system
+        symbol = ca.SX if system.planar else ca.MX
+        x, u, h = symbol.sym("x", system.nx), symbol.sym("u", system.nu), symbol.sym("h")
+        ode = system.function("ode") if system.planar else system.ode_mx
+        x_next, step = x, h / substeps
+        for _ in range(substeps):
+            k1 = ode(x_next, u)
+            k2 = ode(x_next + step / 2 * k1, u)
+            k3 = ode(x_next + step / 2 * k2, u)
+            k4 = ode(x_next + step * k3, u)
+            x_next = x_next + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return ca.Function("step", [x, u, h], [x_next])
+
+    def _constraint_jacobian(self, nlp: dict, ends, states, controls, corners, h) -> ca.Function:
+        """IPOPT's ``jac_g`` assembled from per-interval and per-node Jacobians (no AD through
+        the closed-chain solves): continuity rows ``[.., -dF/dx_k, I, .., -dF/du_k, ..]`` from the
+        steps' Jacobians (`step.rk4_step`); path rows ``dP/dx + dP/dz dz/dx`` at node ``k``
+        (`step.closed_chain_solution`); the end rows (closure at node 0, end grips) by AD."""
+        nx, nu, n = self.layout
+        nc = self.corners
+        jac_x, jac_u, _ = self.step.jacobian().map(n, "thread", 2)(
+            states[:, :n], controls, h, ca.MX(nx, n)
+        )
+        identity = ca.MX(ca.DM.eye(nx))
+        continuity = [
+            ca.horzcat(
+                ca.MX(nx, nx * k),
+                -jac_x[:, k * nx : (k + 1) * nx],
+                identity,
+                ca.MX(nx, nx * (n - 1 - k) + nu * k),
+                -jac_u[:, k * nu : (k + 1) * nu],
+                ca.MX(nx, nu * (n - 1 - k) + nc * (n - 1)),
+            )
+            for k in range(n)
+        ]
+        path_x, path_c = self._path_jacobian().map(n - 1)(states[:, 1:n], corners)
+        rows = self.path_lower.size
+        path = [
+            ca.horzcat(
+                ca.MX(rows, nx * (k + 1)),
+                path_x[:, k * nx : (k + 1) * nx],
+                ca.MX(rows, nx * (n - 1 - k) + nu * n + nc * k),
+                path_c[:, k * nc : (k + 1) * nc],
+                ca.MX(rows, nc * (n - 2 - k)),
+            )
+            for k in range(n - 1)
+        ]
+        jacobian = ca.vertcat(*continuity, ca.jacobian(ends, nlp["x"]), *path)
+        return ca.Function(
+            "nlp_jac_g", [nlp["x"], nlp["p"]], [nlp["g"], jacobian], ["x", "p"], ["g", "jac_g_x"]
+        )
+
+    def _path_jacobian(self) -> ca.Function:
+        """``(x, c) -> (dP/dx + dP/dz dz/dx, dP/dc)`` of one node's path constraints."""
+        nx = self.system.nx
+        x, c = ca.MX.sym("x", nx), ca.MX.sym("c", self.corners)
+        xs, zs = ca.SX.sym("x", nx), ca.SX.sym("z", self.solution.size1_out(0))
+        cs = ca.SX.sym("c", self.corners)
+        path = self.path(xs, zs, cs)
+        partials = ca.Function(
+            "path_partials",
+            [xs, zs, cs],
+            [ca.jacobian(path, xs), ca.jacobian(path, zs), ca.jacobian(path, cs)],
+        )
+        z = self.solution(x)
+        dz_dx = self.solution.jacobian()(x, z)
+        p_x, p_z, p_c = partials(x, z, c)
+        return ca.Function("path_jacobian", [x, c], [p_x + ca.mtimes(p_z, dz_dx), p_c])
 
     def _null_rest(self, x_goal, directions):
         """``d_i^T qd_i = 0`` for each arm with one redundant joint (`null_directions`): with
@@ -225,9 +327,10 @@ class SpatialProblem:
         self.null_rest_size = len(rows)
         return ca.vertcat(*rows) if rows else ca.MX(0, 1)
 
-    def _path(self, x, c):
+    def _path(self, x, c, wrenches, hold):
+        """Path constraints of a node from its state ``x``, corner forces ``c``, palm wrenches
+        (palm axes) and hold-level residual."""
         system, options = self.system, self.options
-        wrenches = system.function("palm_wrenches")(x)
         values, lower, upper, names = [], [], [], []
         for side, wrench in zip(SIDES, wrenches):
             parts = palm_components(system, wrench, side)
@@ -263,7 +366,7 @@ class SpatialProblem:
                 names + [f"normal_force_{side}"],
             )
         if not system.planar and options.hold_level:
-            values.append(system.function("hold")(x))
+            values.append(hold)
             lower, upper = lower + [0.0] * 3, upper + [0.0] * 3
             names += ["hold_level"] * 3
         return ca.vertcat(*values), np.array(lower), np.array(upper), names

@@ -307,10 +307,7 @@ class SpatialSystem:
         for side, (lambda0, kinv_a, free_acc, minv_jt, rows) in per_arm.items():
             lam = lambda0 - ca.mtimes(kinv_a, pdd)
             qdd[side] = free_acc - ca.mtimes(minv_jt, lam)
-            full = ca.SX(self.prescribed_wrench(side)) if self.planar else ca.SX.zeros(6, 1)
-            for k, row in enumerate(rows):
-                full[row] = lam[k]
-            wrenches[side] = full
+            wrenches[side] = self._world_wrench(side, lam)
         acceleration = ca.vertcat(pdd, qdd["left"], qdd["right"])
         self._functions["accelerations"] = ca.Function(
             "accelerations",
@@ -324,7 +321,7 @@ class SpatialSystem:
         xdot = ca.vertcat(x[n : 2 * n], acceleration, u)
         self._functions["ode"] = ca.Function("ode", [x, u], [xdot], ["x", "u"], ["xdot"])
         # closure (position and velocity, active rows) and the palm wrenches in palm axes
-        closure, palm_wrench = [], []
+        closure = []
         for side, arm in self.arms.items():
             rows = arm.active_rows
             rotation, position, jacobian6 = arm.kinematics(q[side])
@@ -335,10 +332,7 @@ class SpatialSystem:
             a6, _ = self.contact_twist_map(p, side)
             velocity_error = ca.mtimes(jacobian6, qd[side]) - ca.mtimes(a6, pd)
             closure += [pose_error[rows], velocity_error[rows]]
-            world = wrenches[side]
-            palm_wrench.append(
-                ca.vertcat(ca.mtimes(rotation_d.T, world[:3]), ca.mtimes(rotation_d.T, world[3:]))
-            )
+        palm_wrench = self._palm_wrenches(p, wrenches)
         self._functions["closure"] = ca.Function("closure", [x], [ca.vertcat(*closure)])
         self._functions["closure_pose"] = ca.Function(
             "closure_pose", [x], [ca.vertcat(*closure[::2])]
@@ -357,6 +351,74 @@ class SpatialSystem:
                 ca.Function(f"grip_{side}", [q[side], w], [gravity + ca.mtimes(jacobian6.T, w)])
             )
         self._functions["grip_left"], self._functions["grip_right"] = grips
+
+    def _world_wrench(self, side: str, lam):
+        """The palm's world wrench (6) from its active rows ``lambda``; planar arms add the
+        prescribed rows (`prescribed_wrench`)."""
+        full = ca.SX(self.prescribed_wrench(side)) if self.planar else ca.SX.zeros(6, 1)
+        for k, row in enumerate(self.arms[side].active_rows):
+            full[row] = lam[k]
+        return full
+
+    def _palm_wrenches(self, p, world: dict) -> list:
+        """World wrenches at the contact centres in each palm's axes (``R_d(p)^T``)."""
+        out = []
+        for side in SIDES:
+            rotation_d, _ = self.palm_target(p, side)
+            w = world[side]
+            out.append(ca.vertcat(ca.mtimes(rotation_d.T, w[:3]), ca.mtimes(rotation_d.T, w[3:])))
+        return out
+
+    def closed_chain(self) -> tuple[ca.Function, ca.Function]:
+        """The closed-chain dynamics as a linear system ``G(z, x) = 0`` in
+        ``z = [pdd, qdd_l, qdd_r, lambda_l, lambda_r]`` (the module's three equations, with the
+        arm's inverse dynamics ``rnea(q, qd, qdd) = M qdd + h`` and the palm's classical
+        acceleration ``J qdd + d``): ``terms(x) -> (G_z, G(0, x))`` and
+        ``state_jacobian(z, x) -> G_x``. ``G_z`` is symmetric,
+        ``[[M_obj, 0, -A^T], [0, M, J^T], [-A, J, 0]]`` per arm."""
+        if "closed_chain_terms" not in self._functions:
+            self._build_closed_chain()
+        return self._functions["closed_chain_terms"], self._functions["closed_chain_jacobian"]
+
+    def _build_closed_chain(self) -> None:
+        x = ca.SX.sym("x", self.nx)
+        p, q_l, q_r, pd, qd_l, qd_r, tau_l, tau_r = self.split(x)
+        nl, nr = self.sizes
+        rows = {side: self.arms[side].active_rows for side in SIDES}
+        z = ca.SX.sym("z", 3 + nl + nr + len(rows["left"]) + len(rows["right"]))
+        pdd, qdd = z[:3], {"left": z[3 : 3 + nl], "right": z[3 + nl : 3 + nl + nr]}
+        start = 3 + nl + nr
+        lam = {"left": z[start : start + len(rows["left"])], "right": z[start + len(rows["left"]) :]}
+        states = {"left": (q_l, qd_l, tau_l), "right": (q_r, qd_r, tau_r)}
+        mass = self.handle.mass
+        handle = ca.mtimes(ca.diag(ca.vertcat(mass, mass, self.handle.inertia_zz)), pdd)
+        arms, closures = [], []
+        for side in SIDES:
+            arm, active, (q, qd, tau) = self.arms[side], rows[side], states[side]
+            _, _, jacobian6 = arm.kinematics(q)
+            acceleration6 = arm.symbolic.frame_classical_acceleration(q, qd, qdd[side], arm.palm_id)
+            a6, (rx, ry) = self.contact_twist_map(p, side)
+            b6 = -(pd[2] ** 2) * ca.vertcat(rx, ry, 0, 0, 0, 0)
+            jacobian, a = jacobian6[active, :], a6[active, :]
+            arms.append(arm.symbolic.rnea(q, qd, qdd[side]) - tau + ca.mtimes(jacobian.T, lam[side]))
+            closures.append(acceleration6[active] - b6[active] - ca.mtimes(a, pdd))
+            handle = handle - ca.mtimes(a.T, lam[side])
+        residual = ca.vertcat(handle, *arms, *closures)
+        zero = ca.substitute(residual, z, ca.SX.zeros(z.shape))
+        world = {side: self._world_wrench(side, lam[side]) for side in SIDES}
+        self._functions["closed_chain_wrenches"] = ca.Function(
+            "closed_chain_wrenches",
+            [x, z],
+            [*self._palm_wrenches(p, world), self.hold_residual(p, world)],
+            ["x", "z"],
+            ["left", "right", "hold"],
+        )
+        self._functions["closed_chain_terms"] = ca.Function(
+            "closed_chain_terms", [x], [ca.jacobian(residual, z), zero], ["x"], ["G_z", "G_0"]
+        )
+        self._functions["closed_chain_jacobian"] = ca.Function(
+            "closed_chain_jacobian", [z, x], [ca.jacobian(residual, x)], ["z", "x"], ["G_x"]
+        )
 
     def ode_mx(self, x, u):
         """The same ``xdot`` as the ``ode`` function for MX arguments, with the linear solves
