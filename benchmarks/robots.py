@@ -3,11 +3,16 @@
 For each robot pair (Panda pair at its default bases, the human model's arms, Baxter) and
 N = 50: the time to load and reduce the models, to build the NLP (CasADi graph, IPOPT
 instance), to solve it (IK initial guess excluded), to run the Pinocchio checks, the iterations,
-and where IPOPT's time goes (its ``t_wall_*`` statistics: the constraint Jacobian dominates).
+and where IPOPT's time goes (its ``t_wall_*`` statistics; the rest of the solve is IPOPT's own
+work, mostly MUMPS). ``--derivatives implicit`` (the default) assembles the constraint Jacobian
+by the implicit function theorem (`bimanual.spatial.step`, its kernels compiled to C: the build
+time includes that compile when the cache is cold); ``ad`` differentiates the explicit ODE by
+CasADi's AD, as before.
 The ends grip with fint = 15 N: the closed-form cone uses friction pyramids inscribed in the
 Coulomb cones, which need fn >= sqrt(2) fz per palm.
 
     python benchmarks/robots.py [--robots panda human baxter] [--nodes 50] [--fint 15]
+                                [--derivatives implicit|ad]
 """
 
 from __future__ import annotations
@@ -24,22 +29,23 @@ def main() -> None:
     parser.add_argument("--robots", nargs="+", default=["panda", "human", "baxter"])
     parser.add_argument("--nodes", type=int, default=50)
     parser.add_argument("--fint", type=float, default=15.0)
+    parser.add_argument("--derivatives", default="implicit", choices=("implicit", "ad"))
     args = parser.parse_args()
+    options = SpatialOptions(nodes=args.nodes, derivatives=args.derivatives)
     for name in args.robots:
         started = time.perf_counter()
         system = SpatialSystem.from_robot(name)
         load = time.perf_counter() - started
         task = bm.Task.between_targets(1, 3, fint=args.fint)
-        solution = ocp.solve(system, task, options=SpatialOptions(nodes=args.nodes))
-        problem, _ = ocp.spatial_problem(
-            system, SpatialOptions(nodes=args.nodes).with_substeps(1.0)
-        )
+        solution = ocp.solve(system, task, options=options)
+        problem, _ = ocp.spatial_problem(system, options.with_substeps(task.duration))
         stats = problem.solver.stats()
         share = {k[7:]: v for k, v in stats.items() if k.startswith("t_wall_nlp") and v > 0.01}
         print(
             f"{name}: {solution.status} ({solution.message}); load {load:.1f} s, build "
             f"{solution.build_time:.1f} s, solve {solution.solve_time:.1f} s, "
-            f"{solution.iterations} iterations, checks {solution.check_time:.1f} s; "
+            f"{solution.iterations} iterations, objective {solution.objective:.6g}, checks "
+            f"{solution.check_time:.1f} s; "
             + ", ".join(f"{k} {v:.1f} s" for k, v in sorted(share.items(), key=lambda kv: -kv[1]))
         )
 
