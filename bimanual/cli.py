@@ -116,8 +116,8 @@ def _robot_system_from_args(args: argparse.Namespace):
         if getattr(args, "bases", None):
             raise InputError("--bases needs --robot")
         return None
-    if args.system or args.subject:
-        raise InputError("give --robot or --system/--subject, not both")
+    if args.system:
+        raise InputError("give --robot or --system, not both")
     from .spatial.system import SpatialSystem
 
     names = [n.strip() for n in args.robot.split(",")]
@@ -130,6 +130,8 @@ def _robot_system_from_args(args: argparse.Namespace):
             raise InputError(f"--bases must be X,Y,Z,YAW;X,Y,Z,YAW, got {args.bases!r}")
         bases = [_float_list(part, (4,), "--bases") for part in parts]
     kwargs: dict[str, Any] = {}
+    if args.subject:  # resizes the human model (an InputError for other robots)
+        kwargs["subject"] = args.subject
     if getattr(args, "mu", None) is not None:
         kwargs["mu"] = args.mu
     if getattr(args, "mass", None) is not None:

@@ -255,14 +255,18 @@ class RobotArm:
     base: tuple[float, float, float, float]
 
 
-def load_arm(name: str, side: str, base=None) -> RobotArm:
-    """Arm ``side`` of robot ``name`` (single-arm robots: the robot placed at ``base``).
+def load_arm(name: str, side: str, base=None, subject=None) -> RobotArm:
+    """Arm ``side`` of robot ``name`` (single-arm robots: the robot placed at ``base``); the
+    human model resized to ``subject`` (a `Subject`, see `scale_human_arm`) when given.
 
     Raises:
-        InputError: unknown robot name (lists the known ones), a malformed base.
+        InputError: unknown robot name (lists the known ones), a malformed base, a subject for
+            a robot other than ``human``.
         ModelError: a palm frame or joint not in the model, an unsupported joint type.
     """
     spec = robot_spec(name)
+    if subject is not None and spec.name != "human":
+        raise InputError(f"a subject resizes the human model only, not robot {name!r}")
     if side not in SIDES:
         raise InputError(f"side must be 'left' or 'right', got {side!r}")
     robot = _load_full(spec)
@@ -289,5 +293,61 @@ def load_arm(name: str, side: str, base=None) -> RobotArm:
         )
     add_contact_frame(reduced, arm.palm_link, arm.contact_rotation, arm.contact_offset)
     placed = place_in_world(reduced, _placement(base))
+    if subject is not None:
+        placed = scale_human_arm(placed, side, subject)
     placed.name = f"{name}_{side}"
     return RobotArm(side, placed, np.array(arm.nominal, dtype=float), name, robot.urdf, base)
+
+
+# the human model's arm segments: (de Leva segment, joint whose body it is, distal joint or None
+# for the hand, whose distal end is the palm contact frame)
+HUMAN_SEGMENTS = (
+    ("upper_arm", "shoulder_Y", "elbow_Z"),
+    ("forearm", "elbow_Y", "wrist_Z"),
+    ("hand", "wrist_X", None),
+)
+
+
+def scale_human_arm(model: pin.Model, side: str, subject) -> pin.Model:
+    """A copy of the human model's placed arm resized to ``subject`` by de Leva (1996), as the
+    planar arms are (`bimanual.anthropometry`): each segment's length (the next joint's
+    placement, or the palm contact centre at ``palm_fraction`` of the hand), mass, centre of
+    mass on the segment's axis at de Leva's fraction from the proximal joint, and inertia
+    ``diag(I_sagittal, I_longitudinal, I_transverse)`` in the body axes (x forward, y along the
+    segment, z lateral at the neutral pose); the shoulder joint centres ``subject.shoulder_distance``
+    apart. The joint axes and the handle height (shoulder height) stay the model's."""
+    scaled = pin.Model(model)
+    segments = subject.segments()
+    contact = scaled.getFrameId(PALM_CONTACT_FRAME)
+    for name, body_joint, distal in HUMAN_SEGMENTS:
+        segment = segments[name]
+        body = scaled.getJointId(f"{side}_{body_joint}")
+        if distal is not None:
+            joint = scaled.getJointId(f"{side}_{distal}")
+            vector = scaled.jointPlacements[joint].translation
+        else:
+            vector = scaled.frames[contact].placement.translation
+        axis = vector / np.linalg.norm(vector)
+        if abs(abs(axis[1]) - 1.0) > 1e-6:
+            raise ModelError(f"human {side} {name}: the segment is not along its body's y axis")
+        length = segment.length if distal is not None else subject.palm_position_on_hand()
+        if distal is not None:
+            placement = scaled.jointPlacements[joint].copy()
+            placement.translation = axis * length
+            scaled.jointPlacements[joint] = placement
+        else:
+            frame = scaled.frames[contact]
+            frame.placement = pin.SE3(frame.placement.rotation, axis * length)
+            scaled.frames[contact] = frame
+        inertia = np.diag(
+            [segment.inertia_sagittal, segment.inertia_longitudinal, segment.inertia_transverse]
+        )
+        scaled.inertias[body] = pin.Inertia(segment.mass, axis * segment.com, inertia)
+    shoulder = scaled.getJointId(f"{side}_shoulder_Z")
+    placement = scaled.jointPlacements[shoulder].copy()
+    sign = -1.0 if side == "left" else 1.0
+    placement.translation = np.array(
+        [sign * subject.shoulder_distance / 2, *placement.translation[1:]]
+    )
+    scaled.jointPlacements[shoulder] = placement
+    return scaled

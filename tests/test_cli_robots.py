@@ -32,9 +32,27 @@ def test_inspect_robot_lists_joints_and_reach():
         (("--robot", "baxter", "--bases=0,0,0,0;1,0,0,0"), "bases cannot be given"),
         (("--bases=0,0,0,0;1,0,0,0",), "--bases needs --robot"),
         (("--robot", "panda,panda", "--bases=-3,0.3,-0.2,0;0.55,0.25,-0.2,3.1416"), "left arm"),
+        (("--robot", "baxter", "--subject", "models/subjects/default.toml"), "human model only"),
     ],
 )
 def test_bad_robot_input_is_exit_2_without_traceback(args, message):
     result = run("solve", "1-3", *args)
     assert result.returncode == 2, result.stderr
     assert message in result.stderr and "Traceback" not in result.stderr
+
+
+def test_inspect_human_resized_to_a_subject(tmp_path):
+    """``--robot human --subject FILE``: the shoulders are the subject's shoulder distance apart
+    (0.2 of 1.62 m) and the arms still reach every target."""
+    subject = tmp_path / "small.toml"
+    subject.write_text('name = "small"\nheight_m = 1.62\nmass_kg = 58.0\n')
+    out = tmp_path / "inspected"
+    result = run("inspect", "--robot", "human", "--subject", str(subject), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    for target in "1234":
+        line = next(s for s in result.stdout.splitlines() if s.startswith(f"  {target} ("))
+        assert line.count("reaches it") == 2
+    import json
+
+    described = json.loads((out / "system.json").read_text())
+    assert described["source"]["robots"]["left"]["subject"]["height_m"] == 1.62

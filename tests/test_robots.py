@@ -127,3 +127,43 @@ def test_human_arms_move_the_handle_and_pass_every_check(tmp_path):
     assert np.abs(solution.p[-1] - task.goal).max() < 1e-9
     solution.save(tmp_path / "human")
     assert (tmp_path / "human" / "solution.csv").is_file()
+
+
+def test_human_model_resized_to_a_subject():
+    """``from_robot("human", subject=...)``: segment lengths, masses and centres of mass of de
+    Leva's Table 4 (male, reference stature 1.741 m; values typed here from the paper) for a
+    1.62 m, 58 kg subject, measured on the Pinocchio model; shoulders 0.2 of stature apart."""
+    from bimanual.anthropometry import Subject
+
+    subject = Subject(height_m=1.62, mass_kg=58.0, name="small")
+    system = SpatialSystem.from_robot("human", subject=subject)
+    scale = 1.62 / 1.741
+    expected = {  # length [m], mass [kg], centre of mass from the proximal joint [m]
+        "upper_arm": (0.2817 * scale, 0.0271 * 58, 0.5772 * 0.2817 * scale),
+        "forearm": (0.2689 * scale, 0.0162 * 58, 0.4574 * 0.2689 * scale),
+    }
+    shoulders = []
+    for side in ("left", "right"):
+        model = system.arms[side].model
+        data = model.createData()
+        pin.forwardKinematics(model, data, np.zeros(model.nq))
+        joint = {name: model.getJointId(f"{side}_{name}") for name in
+                 ("shoulder_Z", "shoulder_Y", "elbow_Z", "elbow_Y", "wrist_Z", "wrist_X")}
+        origins = {name: data.oMi[j].translation for name, j in joint.items()}
+        for segment, (proximal, body, distal) in {
+            "upper_arm": ("shoulder_Z", "shoulder_Y", "elbow_Z"),
+            "forearm": ("elbow_Z", "elbow_Y", "wrist_Z"),
+        }.items():
+            length, mass, com = expected[segment]
+            assert np.linalg.norm(origins[distal] - origins[proximal]) == pytest.approx(length)
+            inertia = model.inertias[joint[body]]
+            assert inertia.mass == pytest.approx(mass)
+            centre = data.oMi[joint[body]].act(inertia.lever)
+            assert np.linalg.norm(centre - origins[proximal]) == pytest.approx(com)
+        assert pin.computeTotalMass(model) == pytest.approx((0.0271 + 0.0162 + 0.0061) * 58)
+        shoulders.append(origins["shoulder_Z"])
+        for target in "1234":  # still reaches every target
+            system.arms[side].ik(system.palm_target_se3(target_pose(target), side))
+    assert np.linalg.norm(shoulders[1] - shoulders[0]) == pytest.approx(0.2 * 1.62)
+    with pytest.raises(InputError, match="human model only"):
+        SpatialSystem.from_robot("baxter", subject=subject)

@@ -137,13 +137,18 @@ class SpatialSystem:
         bases=None,
         handle: Handle | None = None,
         mu: float = 1.0,
+        subject=None,
         **kwargs: Any,
     ) -> SpatialSystem:
         """Arms from the robot registry (`bimanual.robots`): ``from_robots("baxter")`` takes
         both arms of one robot; ``from_robots("panda", "panda", bases=[b_l, b_r])`` places two
-        single-arm robots at ``(x, y, z, yaw)`` each (their defaults when ``bases`` is None)."""
+        single-arm robots at ``(x, y, z, yaw)`` each (their defaults when ``bases`` is None);
+        ``subject`` resizes the human model (`from_robot`)."""
+        from ..anthropometry import Subject
         from ..robots import load_arm, robot_spec
 
+        if subject is not None and not isinstance(subject, Subject):
+            subject = Subject.from_toml(subject)
         right = left if right is None else right
         specs = {"left": robot_spec(left), "right": robot_spec(right)}
         if bases is not None:
@@ -158,7 +163,7 @@ class SpatialSystem:
         for k, side in enumerate(SIDES):
             name = left if side == "left" else right
             base = None if bases is None else bases[k]
-            robot_arm = load_arm(name, side, base)
+            robot_arm = load_arm(name, side, base, subject)
             arms[side] = SpatialArm(
                 side,
                 robot_arm.model,
@@ -168,6 +173,8 @@ class SpatialSystem:
                 label=f"{side} arm ({name})",
             )
             described[side] = {"robot": name, "base": list(robot_arm.base), "urdf": robot_arm.urdf}
+            if subject is not None:
+                described[side]["subject"] = subject.to_dict()
         return cls(
             arms["left"], arms["right"], handle, mu=mu, source={"robots": described}, **kwargs
         )
@@ -175,13 +182,9 @@ class SpatialSystem:
     @classmethod
     def from_robot(cls, name: str, subject=None, **kwargs: Any) -> SpatialSystem:
         """Both arms of robot ``name`` (``"baxter"``, ``"human"``) or two copies of a single
-        arm at their default bases (``"panda"``)."""
-        if subject is not None:
-            raise InputError(
-                "subject scaling of the example-robot-data human model is not implemented; "
-                "the human model's own segment lengths are used (omit subject)"
-            )
-        return cls.from_robots(name, name, **kwargs)
+        arm at their default bases (``"panda"``). ``subject`` (a `Subject` or a subject TOML
+        file) resizes the human model's arms by de Leva (1996) (`robots.scale_human_arm`)."""
+        return cls.from_robots(name, name, subject=subject, **kwargs)
 
     def describe(self) -> dict[str, Any]:
         """The ``system.json`` dictionary of a 3-D system."""
