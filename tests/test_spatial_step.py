@@ -154,3 +154,34 @@ def test_options_refuse_the_exact_hessian_with_implicit_derivatives():
     assert SpatialOptions().derivatives == "implicit"
     with pytest.raises(InputError, match="derivatives"):
         SpatialOptions(derivatives="numeric")
+
+
+def test_per_instant_distribution_in_3d(human):
+    """`bm.distribute` on a 3-D solution: every instant solved; the optimal control's own palm
+    wrenches satisfy the same handle and hold equations (an independent feasible point), so the
+    per-instant optimum has no more joint torque than they give (`pin.rnea` + ``J^T w``)."""
+    from bimanual.spatial.distribution import _handle_rows
+
+    solution = bm.solve(human, bm.Task.between_targets(1, 3, fint=15.0), nodes=12)
+    distribution = bm.distribute(human, solution)
+    assert distribution.solved and distribution.equality_residual.max() < 1e-8
+    assert distribution.cone_margin.min() > -1e-7
+    handle = human.handle
+    ocp_torque = np.zeros(len(solution.t))
+    for i in range(len(solution.t)):
+        rows, rhs = _handle_rows(human, solution.p[i])
+        rhs[:3] = np.diag([handle.mass, handle.mass, handle.inertia_zz]) @ solution.pdd[i]
+        z = np.r_[solution.wrench_world["left"][i], solution.wrench_world["right"][i]]
+        assert np.abs(rows @ z - rhs).max() < 1e-8
+        for side in ("left", "right"):
+            arm = human.arms[side]
+            model, data = arm.model, arm.model.createData()
+            q, qd, qdd = solution.q[side][i], solution.qd[side][i], solution.qdd[side][i]
+            jacobian = pin.computeFrameJacobian(
+                model, data, q, arm.palm_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            )
+            w = solution.wrench_world[side][i]
+            ocp_torque[i] += np.sum((pin.rnea(model, data, q, qd, qdd) + jacobian.T @ w) ** 2)
+    assert np.all(distribution.torque_squared() <= ocp_torque * (1 + 1e-9))
+    with pytest.raises(bm.errors.InputError, match="min_torque"):
+        bm.distribute(human, solution, objective="min_fint")

@@ -143,7 +143,17 @@ def distribute(
         fint_weight: ``lambda`` of ``min_torque_fint`` [(N m / N)^2].
         torque_limits: keep every joint torque within the URDF effort limit (where one is set);
             without a bound on the forces a friction cone can always be met by squeezing harder.
+
+    A 3-D system (`bimanual.spatial`) and its `SpatialSolution` go to
+    `bimanual.spatial.distribution.distribute_spatial` (``min_torque``; ``facets``,
+    ``cop_limit`` and the weights do not apply: the cone is the optimal control's).
     """
+    from ..spatial.system import SpatialSystem
+
+    if isinstance(system, SpatialSystem):  # 3-D arms: two palm wrenches per instant
+        from ..spatial.distribution import distribute_spatial
+
+        return distribute_spatial(system, trajectory, objective, fn_min, torque_limits)
     trajectory = as_trajectory(trajectory)
     settings = {
         "fn_min": fn_min,

@@ -1,0 +1,193 @@
+"""Per-instant force distribution of two spatial arms: at each node of a 3-D movement, the palm
+wrenches that carry the handle with the least joint torque, one QP per instant (ProxSuite).
+
+Unknowns ``z = [w_l, w_r]``: each palm's wrench on the handle (world axes, at its contact
+centre, 6 components). With the movement's ``q, qd, qdd`` and ``pdd`` given:
+
+    tau_i = M_i qdd_i + h_i + J_i^T w_i                      (arm i: pin.rnea, frame Jacobian)
+    sum_i A_i^T w_i = M_obj pdd                               (the handle in the plane)
+    sum_i f_z,i = m g,  sum_i (m_i + r_i x f_i)_{x,y} = 0     (the palms hold it level)
+    C_i R_i^T w_i >= 0                                        (palm i's wrench cone, palm axes)
+    f_n,i >= fn_min,  |tau_i| <= the URDF effort limits
+
+    min  1/2 sum_i |tau_i|^2 + 1/2 eps |z|^2                  (eps = `REGULARIZATION`)
+
+The cone ``C`` is the optimal control's (`bimanual.spatial.contact.pyramid_wrench_cone`: Caron,
+Pham and Nakamura's closed form with the friction pyramids inscribed in the Coulomb cones), so
+the per-instant optimum and the globally optimal movement share one feasible set of wrenches.
+Every result is checked (equalities, cone rows, limits) before it is returned.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import proxsuite
+
+from ..contact import contact_point_in_object
+from ..errors import InputError
+from .contact import pyramid_wrench_cone
+from .system import SIDES, SpatialSystem
+
+REGULARIZATION = 1e-8  # [N m / N]^2: keeps the Hessian positive definite on the null space
+TOLERANCE = 1e-7  # equality residual and row violation accepted [N, N m]
+BIG = 1e20
+
+
+@dataclass
+class SpatialDistribution:
+    """Palm wrenches (palm axes, as `SpatialSolution.wrench`) and joint torques per instant."""
+
+    t: np.ndarray
+    wrench: dict[str, np.ndarray]
+    tau: dict[str, np.ndarray]
+    status_per_instant: np.ndarray
+    equality_residual: np.ndarray
+    cone_margin: np.ndarray  # smallest cone row per instant [N or N m], >= 0 inside
+    objective: str
+    solve_time: float
+    system: SpatialSystem
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def fint(self) -> np.ndarray:
+        """Interaction force ``fn_left + fn_right`` [N]."""
+        return self.wrench["left"][:, 0] + self.wrench["right"][:, 0]
+
+    @property
+    def solved(self) -> bool:
+        return bool(np.all(self.status_per_instant == "solved"))
+
+    def torque_squared(self) -> np.ndarray:
+        """``|tau|^2`` per instant, both arms [N^2 m^2]."""
+        return np.sum(self.tau["left"] ** 2, axis=1) + np.sum(self.tau["right"] ** 2, axis=1)
+
+
+def _arm_terms(arm, q, qd, qdd):
+    """``tau_free = M qdd + h`` and ``J`` (LOCAL_WORLD_ALIGNED palm Jacobian) by Pinocchio."""
+    model, data = arm.model, arm.model.createData()
+    tau_free = pin.rnea(model, data, q, qd, qdd)
+    jacobian = pin.computeFrameJacobian(
+        model, data, q, arm.palm_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    )
+    return tau_free, jacobian
+
+
+def _handle_rows(system: SpatialSystem, p) -> tuple[np.ndarray, np.ndarray]:
+    """Equality rows on ``z`` (12) and their right-hand sides without the motion: the planar
+    Newton-Euler rows ``sum A_i^T w_i`` and the hold rows ``[sum f_z, sum moments_x,y]``."""
+    rows = np.zeros((6, 12))
+    for k, side in enumerate(SIDES):
+        lever = contact_point_in_object(side, system.handle.width)[0]
+        rx, ry = lever * math.cos(p[2]), lever * math.sin(p[2])
+        block = slice(6 * k, 6 * k + 6)
+        a = np.zeros((6, 3))
+        a[0], a[1], a[5] = [1, 0, -ry], [0, 1, rx], [0, 0, 1]
+        rows[:3, block] = a.T
+        rows[3, 6 * k + 2] = 1.0
+        # (m + r x f)_x = m_x + ry f_z, (m + r x f)_y = m_y - rx f_z  (r = [rx, ry, 0])
+        rows[4, 6 * k + 3], rows[4, 6 * k + 2] = 1.0, ry
+        rows[5, 6 * k + 4], rows[5, 6 * k + 2] = 1.0, -rx
+    return rows, np.array([0.0, 0.0, 0.0, system.weight, 0.0, 0.0])
+
+
+def _cone_rows(system: SpatialSystem, p) -> np.ndarray:
+    """``C R^T`` of both palms (32 x 12): the cone rows on the world wrenches."""
+    a, b = system.handle.palm_half_width, system.palm_half_height
+    mu = system.mu / math.sqrt(2)
+    cone = np.array([pyramid_wrench_cone(e, mu, a, b) for e in np.eye(6)]).T  # 16 x 6
+    rows = np.zeros((32, 12))
+    for k, side in enumerate(SIDES):
+        rotation, _ = system.palm_target(np.asarray(p, dtype=float), side)
+        to_palm = np.kron(np.eye(2), rotation.T)
+        rows[16 * k : 16 * k + 16, 6 * k : 6 * k + 6] = cone @ to_palm
+    return rows
+
+
+def distribute_spatial(
+    system: SpatialSystem,
+    solution,
+    objective: str = "min_torque",
+    fn_min: float = 0.0,
+    torque_limits: bool = True,
+) -> SpatialDistribution:
+    """The per-instant distribution along a `SpatialSolution` (its nodes' motion)."""
+    if objective != "min_torque":
+        raise InputError(f"3-D systems: objective 'min_torque' only, got {objective!r}")
+    if solution.system is not system:
+        raise InputError("the solution is of another system: distribute it with its own")
+    if system.planar:
+        raise InputError("planar arms: use bm.distribute on the BimanualSystem")
+    started = time.perf_counter()
+    n = len(solution.t)
+    nl, nr = system.sizes
+    wrench = {side: np.zeros((n, 6)) for side in SIDES}
+    tau = {side: np.zeros((n, size)) for side, size in zip(SIDES, (nl, nr))}
+    status = np.full(n, "solved", dtype=object)
+    residual, margin = np.zeros(n), np.zeros(n)
+    handle = system.handle
+    mass_matrix = np.diag([handle.mass, handle.mass, handle.inertia_zz])
+    for i in range(n):
+        p = solution.p[i]
+        free, maps, limits = [], [], []
+        for side in SIDES:
+            arm = system.arms[side]
+            tau_free, jacobian = _arm_terms(
+                arm, solution.q[side][i], solution.qd[side][i], solution.qdd[side][i]
+            )
+            free.append(tau_free), maps.append(jacobian.T)
+            limits.append(np.where(arm.effort_limit > 0, arm.effort_limit, BIG))
+        tau_free = np.concatenate(free)
+        torque_map = np.zeros((nl + nr, 12))
+        torque_map[:nl, :6], torque_map[nl:, 6:] = maps
+        equality, rhs = _handle_rows(system, p)
+        rhs[:3] = mass_matrix @ solution.pdd[i]
+        cone = _cone_rows(system, p)
+        normal = np.zeros((2, 12))
+        for k, side in enumerate(SIDES):
+            rotation, _ = system.palm_target(np.asarray(p, dtype=float), side)
+            normal[k, 6 * k : 6 * k + 3] = rotation[:, 0]  # f_n = e_x(palm) . f
+        rows, lower, upper = [cone, normal], [np.zeros(32), np.full(2, fn_min)], []
+        upper += [np.full(32, BIG), np.full(2, BIG)]
+        if torque_limits:
+            limit = np.concatenate(limits)
+            rows.append(torque_map), lower.append(-limit - tau_free), upper.append(limit - tau_free)
+        c, lo, up = np.vstack(rows), np.concatenate(lower), np.concatenate(upper)
+        hessian = torque_map.T @ torque_map + REGULARIZATION * np.eye(12)
+        gradient = torque_map.T @ tau_free
+        qp = proxsuite.proxqp.dense.QP(12, 6, c.shape[0])
+        qp.settings.eps_abs, qp.settings.eps_rel = 1e-10, 0.0
+        qp.settings.max_iter = 1000
+        qp.init(hessian, gradient, equality, rhs, c, lo, up)
+        qp.solve()
+        z = qp.results.x.copy()
+        residual[i] = np.abs(equality @ z - rhs).max()
+        violation = max(np.max(lo - c @ z), np.max(c @ z - up))
+        margin[i] = np.min(cone @ z)
+        if qp.results.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+            status[i] = "infeasible" if violation > TOLERANCE else "failed"
+        elif residual[i] > TOLERANCE or violation > TOLERANCE:
+            status[i] = "failed"
+        for k, side in enumerate(SIDES):
+            rotation, _ = system.palm_target(np.asarray(p, dtype=float), side)
+            w = z[6 * k : 6 * k + 6]
+            wrench[side][i] = np.r_[rotation.T @ w[:3], rotation.T @ w[3:]]
+        torques = tau_free + torque_map @ z
+        tau["left"][i], tau["right"][i] = torques[:nl], torques[nl:]
+    return SpatialDistribution(
+        t=np.asarray(solution.t),
+        wrench=wrench,
+        tau=tau,
+        status_per_instant=status,
+        equality_residual=residual,
+        cone_margin=margin,
+        objective=objective,
+        solve_time=time.perf_counter() - started,
+        system=system,
+        settings={"fn_min": fn_min, "torque_limits": torque_limits},
+    )
