@@ -67,60 +67,63 @@ def closed_chain_solution(system: SpatialSystem, kernels: Kernels | None = None)
 
 
 def rk4_step(system: SpatialSystem, substeps: int, kernels: Kernels | None = None) -> ca.Function:
-    """``step(x, u, h) -> x_next``: ``substeps`` RK4 steps of ``h / substeps`` [s], with the
-    Jacobian by the implicit function theorem (see the module), evaluated with ``kernels``
-    (`kernels.compiled`; default: the SX functions)."""
-    nx, nu = system.nx, system.nu
-    positions = 3 + sum(system.sizes)  # p, q_l, q_r; then their rates, then the torques
-    accelerations = positions
-
-    def rates(y, u, kernels=system.closed_chain()):
-        g_z, g_0 = kernels[0](y)
-        z = -ca.solve(g_z, g_0, LINEAR_SOLVER)
-        return ca.vertcat(y[positions : 2 * positions], z[:accelerations], u), z, g_z
-
-    x, u, h = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("h")
-    s = h / substeps
-    x_next = x
+    """``step(x, u, h) -> x_next``: ``substeps`` RK4 steps of ``h / substeps`` [s] of the
+    closed-chain dynamics, whose Jacobian is `rk4_jacobian` (evaluated with ``kernels``,
+    `kernels.compiled`; default: the SX functions)."""
+    x, u, h = ca.MX.sym("x", system.nx), ca.MX.sym("u", system.nu), ca.MX.sym("h")
+    terms, _ = system.closed_chain()
+    s, x_next = h / substeps, x
     for _ in range(substeps):
-        k1 = rates(x_next, u)[0]
-        k2 = rates(x_next + s / 2 * k1, u)[0]
-        k3 = rates(x_next + s / 2 * k2, u)[0]
-        k4 = rates(x_next + s * k3, u)[0]
+        k1 = _rates(system, terms, x_next, u)[0]
+        k2 = _rates(system, terms, x_next + s / 2 * k1, u)[0]
+        k3 = _rates(system, terms, x_next + s / 2 * k2, u)[0]
+        k4 = _rates(system, terms, x_next + s * k3, u)[0]
         x_next = x_next + s / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    jacobian = rk4_jacobian(system, substeps, kernels or system.closed_chain())
+    return _first_order("step", [x, u, h], [x_next], jacobian)
 
-    # the Jacobian: sensitivities d(.)/dw, w = [x, u, h]
-    xj, uj, hj = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("h")
-    out = ca.MX.sym("out_x_next", nx)  # the step's value (unused)
-    columns = nx + nu + 1
+
+def rk4_jacobian(system: SpatialSystem, substeps: int, kernels: Kernels) -> ca.Function:
+    """``jac_step(x, u, h, x_next) -> (dF/dx, dF/du, dF/dh)`` by the chain rule through the
+    RK4 stages: the sensitivities ``S = d(.)/dw`` of ``w = [x, u, h]`` start at ``[I, 0, 0]``;
+    a stage at ``y = x_i + c s k`` has ``dy = S_i + c s dk + c k ds`` and
+    ``dk = [dy_velocities; dacc/dy dy; du]`` with ``dacc/dy`` from ``dz/dy = -G_z^-1 G_x``."""
+    nx, nu = system.nx, system.nu
+    positions = 3 + sum(system.sizes)
+    x, u, h = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("h")
+    out = ca.MX.sym("out_x_next", nx)  # the step's value (not needed)
     du = ca.horzcat(ca.DM(nu, nx), ca.DM.eye(nu), ca.DM(nu, 1))
     ds = ca.horzcat(ca.DM(1, nx + nu), ca.DM([[1.0 / substeps]]))  # d(h / substeps)/dw
 
-    kernels = kernels or system.closed_chain()
-
     def stage(y, dy):
-        k, z, g_z = rates(y, uj, kernels)
+        k, z, g_z = _rates(system, kernels[0], y, u)
         dz_dy = -ca.solve(g_z, kernels[1](z, y), LINEAR_SOLVER)
-        dk = ca.vertcat(
-            dy[positions : 2 * positions, :], ca.mtimes(dz_dy[:accelerations, :], dy), du
-        )
+        dk = ca.vertcat(dy[positions : 2 * positions, :], ca.mtimes(dz_dy[:positions, :], dy), du)
         return k, dk
 
-    sj = hj / substeps
-    xi, si = xj, ca.MX(ca.horzcat(ca.DM.eye(nx), ca.DM(nx, columns - nx)))
+    s = h / substeps
+    xi, si = x, ca.MX(ca.horzcat(ca.DM.eye(nx), ca.DM(nx, nu + 1)))
     for _ in range(substeps):
         k1, d1 = stage(xi, si)
-        k2, d2 = stage(xi + sj / 2 * k1, si + sj / 2 * d1 + ca.mtimes(k1 / 2, ds))
-        k3, d3 = stage(xi + sj / 2 * k2, si + sj / 2 * d2 + ca.mtimes(k2 / 2, ds))
-        k4, d4 = stage(xi + sj * k3, si + sj * d3 + ca.mtimes(k3, ds))
+        k2, d2 = stage(xi + s / 2 * k1, si + s / 2 * d1 + ca.mtimes(k1 / 2, ds))
+        k3, d3 = stage(xi + s / 2 * k2, si + s / 2 * d2 + ca.mtimes(k2 / 2, ds))
+        k4, d4 = stage(xi + s * k3, si + s * d3 + ca.mtimes(k3, ds))
         k_sum = k1 + 2 * k2 + 2 * k3 + k4
-        xi = xi + sj / 6 * k_sum
-        si = si + sj / 6 * (d1 + 2 * d2 + 2 * d3 + d4) + ca.mtimes(k_sum / 6, ds)
-    jacobian = ca.Function(
+        xi = xi + s / 6 * k_sum
+        si = si + s / 6 * (d1 + 2 * d2 + 2 * d3 + d4) + ca.mtimes(k_sum / 6, ds)
+    return ca.Function(
         "jac_step",
-        [xj, uj, hj, out],
+        [x, u, h, out],
         [si[:, :nx], si[:, nx : nx + nu], si[:, nx + nu :]],
         ["x", "u", "h", "out_x_next"],
         ["jac_x_next_x", "jac_x_next_u", "jac_x_next_h"],
     )
-    return _first_order("step", [x, u, h], [x_next], jacobian)
+
+
+def _rates(system: SpatialSystem, terms: ca.Function, y, u):
+    """``xdot = [velocities, accelerations, u]`` at state ``y``, with ``z`` and ``G_z``: the
+    accelerations ``[pdd, qdd_l, qdd_r]`` are the first entries of ``z``."""
+    positions = 3 + sum(system.sizes)
+    g_z, g_0 = terms(y)
+    z = -ca.solve(g_z, g_0, LINEAR_SOLVER)
+    return ca.vertcat(y[positions : 2 * positions], z[:positions], u), z, g_z
