@@ -93,7 +93,14 @@ def compare(
     distribution_options: dict[str, Any] | None = None,
     **solve_options: Any,
 ) -> Comparison:
-    """Solve ``task`` globally, then distribute the forces per instant on its trajectory."""
+    """Solve ``task`` globally, then distribute the forces per instant on its trajectory (3-D
+    systems: a `bimanual.spatial.compare.SpatialComparison`)."""
     solution = solve(system, task, **solve_options)
     local = distribute(system, solution, objective=objective, **(distribution_options or {}))
+    from .spatial.system import SpatialSystem
+
+    if isinstance(system, SpatialSystem):
+        from .spatial.compare import SpatialComparison
+
+        return SpatialComparison(solution, local)
     return Comparison(solution, local)

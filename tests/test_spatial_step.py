@@ -185,3 +185,16 @@ def test_per_instant_distribution_in_3d(human):
     assert np.all(distribution.torque_squared() <= ocp_torque * (1 + 1e-9))
     with pytest.raises(bm.errors.InputError, match="min_torque"):
         bm.distribute(human, solution, objective="min_fint")
+
+
+def test_compare_in_3d_costs_by_hand(human):
+    """`bm.compare` on a 3-D system: the global torque-change cost by forward differences of the
+    torque states equals the optimiser's objective (the controls are those differences divided
+    by h, exactly, since tau is integrated exactly by RK4 with piecewise-constant taudot)."""
+    comparison = bm.compare(human, bm.Task.between_targets(1, 3, fint=15.0), nodes=12)
+    summary = comparison.summary()
+    assert summary["local_infeasible"] == 0
+    assert summary["torque_change_cost_global"] == pytest.approx(
+        comparison.global_solution.objective, rel=1e-9
+    )
+    assert summary["torque_change_cost_local"] > 0

@@ -1,0 +1,55 @@
+"""Local versus global in 3-D: the per-instant least-torque wrenches (`distribute_spatial`) on
+the movement of the full-coordinate optimal control (`bimanual.spatial.ocp.solve`), as
+`bimanual.compare` for planar arms."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .distribution import SpatialDistribution
+from .solution import SpatialSolution
+
+
+def torque_change_cost(t: np.ndarray, tau: np.ndarray) -> float:
+    """``1/2 sum_k |(tau_k+1 - tau_k) / dt_k|^2 dt_k`` [(N m)^2 / s] (forward differences)."""
+    dt = np.diff(t)
+    rates = np.diff(tau, axis=0) / dt[:, None]
+    return float(0.5 * np.sum(np.sum(rates**2, axis=1) * dt))
+
+
+@dataclass
+class SpatialComparison:
+    """The global 3-D solution and the per-instant distribution on its movement."""
+
+    global_solution: SpatialSolution
+    local: SpatialDistribution
+
+    @property
+    def fint_difference(self) -> np.ndarray:
+        return self.local.fint - self.global_solution.fint
+
+    def summary(self) -> dict[str, Any]:
+        """Differences over the instants solved; the torque-change costs of both torque
+        trajectories by the same forward differences (both arms' joints)."""
+        sol, local = self.global_solution, self.local
+        solved = local.status_per_instant == "solved"
+        both = {
+            "global": np.hstack([sol.tau["left"], sol.tau["right"]]),
+            "local": np.hstack([local.tau["left"], local.tau["right"]]),
+        }
+        difference = self.fint_difference[solved]
+        return {
+            "motion": sol.task.name,
+            "global_status": sol.status,
+            "local_objective": local.objective,
+            "local_infeasible": int(np.sum(~solved)),
+            "fint_rmse_N": float(np.sqrt(np.mean(difference**2))) if solved.any() else None,
+            "torque_change_cost_local": torque_change_cost(local.t, both["local"])
+            if solved.all()
+            else None,
+            "torque_change_cost_global": torque_change_cost(sol.t, both["global"]),
+            "global_objective": sol.objective,
+        }
