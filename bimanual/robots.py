@@ -28,6 +28,9 @@ name         arms                         placement in the world (handle plane `
              wrist 2; palm on ``*_hand``)  neck and clavicles locked at the neutral pose
 ============ ============================ ===================================================
 
+The human model's arms can be resized to a subject (`scale_human_arm`, de Leva 1996 as the
+planar arms): ``BimanualSystem.from_robot("human", subject="models/subjects/default.toml")``.
+
 To add a robot, add a `RobotSpec` to `ROBOTS`: the example-robot-data name, for each arm the
 first joint of its chain, the palm link, the contact frame on it (rotation whose columns are the
 contact axes in the link frame, and offset), a nominal configuration for the IK, and the
