@@ -8,6 +8,8 @@ per-instant force distribution (`distribute`) or experiment analysis
 from __future__ import annotations
 
 import importlib
+import sys
+import types
 from typing import Any
 
 # public name -> module that defines it; imported on first use (PEP 562), so that
@@ -55,6 +57,20 @@ def __getattr__(name: str) -> Any:
         globals()[name] = value
         return value
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+class _Package(types.ModuleType):
+    """The package, whose function ``compare`` keeps its name when the module
+    ``bimanual.compare`` that defines it is imported (the import system sets a package
+    attribute for every submodule it loads, which would shadow the function)."""
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if isinstance(value, types.ModuleType) and _EXPORTS.get(name) == name:
+            value = getattr(value, name)
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
 
 
 def __dir__() -> list[str]:

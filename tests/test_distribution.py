@@ -324,3 +324,18 @@ def test_solved_means_optimal_dual_residual_and_gap(system, solution):
         gradient = data.H[k] @ z + data.g[k]
         multipliers, *_ = np.linalg.lstsq(rows.T, -gradient, rcond=None)
         assert np.abs(rows.T @ multipliers + gradient).max() < 1e-6  # stationarity holds
+
+
+def test_bm_compare_stays_the_function_after_its_module_is_imported():
+    """Importing the module ``bimanual.compare`` (as this file does) must not shadow the
+    function ``bm.compare`` (fresh interpreter: the import order is the point)."""
+    import subprocess
+    import sys
+
+    code = (
+        "from bimanual.compare import torque_change_cost\n"
+        "import bimanual as bm\n"
+        "assert callable(bm.compare) and bm.compare.__module__ == 'bimanual.compare'\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
