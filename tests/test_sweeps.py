@@ -13,6 +13,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 import weakref
 from pathlib import Path
@@ -166,6 +167,81 @@ def test_library_plugin_puts_the_file_into_every_worker_cache(client, cache):
     assert len(workers) == 2
     for path in workers.values():
         assert Path(path).read_bytes() == payload
+
+
+def test_a_shipped_library_is_used_only_when_it_matches_its_checksum(client, cache):
+    """The plugin enters an NLP in the workers' `SHIPPED` only for a library whose bytes match
+    the ``.sha256`` shipped with it (`bimanual.nlp_cache.verified`, SHA-256 of the file)."""
+    import hashlib
+
+    from bimanual.sweeps.plugin import LibraryPlugin
+
+    def shipped():
+        from bimanual.sweeps.plugin import SHIPPED
+
+        return dict(SHIPPED)
+
+    good, bad = b"library bytes", b"other bytes"
+    files = {
+        "nlp_good.so": good,
+        "nlp_good.so.sha256": f"{hashlib.sha256(good).hexdigest()}  nlp_good.so\n".encode(),
+        "nlp_bad.so": bad,
+        "nlp_bad.so.sha256": f"{hashlib.sha256(good).hexdigest()}  nlp_bad.so\n".encode(),
+    }
+    nlps = {"good-nlp": "nlp_good.so", "bad-nlp": "nlp_bad.so"}
+    client.register_plugin(LibraryPlugin(files, nlps), name="bimanual-test-checksum")
+    for entries in client.run(shipped).values():
+        assert entries.get("good-nlp") == "nlp_good.so" and "bad-nlp" not in entries
+
+
+def test_workers_solve_while_the_client_compiles(client, tmp_path, monkeypatch):
+    """A compile that cannot end until released: rows of cases solved by the workers appear in
+    the table while it is blocked. The stand-in compiler then fails (no library), so every case
+    solves without compiling, the one on the client included, and the sweep is complete."""
+    started, release = tmp_path / "compiler-started", tmp_path / "release"
+    compiler = tmp_path / "cc"
+    compiler.write_text(
+        "#!/bin/sh\n"
+        f"touch {started}\n"
+        f"for i in $(seq 600); do [ -e {release} ] && exit 1; sleep 0.1; done\n"
+        "exit 1\n"
+    )
+    compiler.chmod(0o755)
+    monkeypatch.setenv("CC", str(compiler))
+    monkeypatch.setenv("BIMANUAL_CACHE", str(tmp_path / "client-cache"))
+    motions = ["1-3", "3-1", "2-3", "3-2"]
+    spec = bm.SweepSpec(motions=motions, nodes=20, compile=True)
+    results = tmp_path / "out" / "results.parquet"
+    outcome: dict = {}
+
+    def run() -> None:
+        try:
+            outcome["table"] = bm.sweep(None, spec, out=tmp_path / "out", client=client)
+        except BaseException as error:  # noqa: BLE001 - reported by the test below
+            outcome["error"] = error
+
+    sweeping = threading.Thread(target=run)
+    sweeping.start()
+    try:
+        deadline = time.monotonic() + 120
+        while not started.exists() and time.monotonic() < deadline and sweeping.is_alive():
+            time.sleep(0.1)
+        assert started.exists(), f"the compiler never ran: {outcome}"
+        rows = pd.DataFrame()
+        while time.monotonic() < deadline and len(rows) < len(motions) - 1:
+            if results.is_file():
+                rows = pd.read_parquet(results)
+            time.sleep(0.2)
+        # the compile is still blocked here: the workers' cases came without it
+        assert len(rows) == len(motions) - 1 and not release.exists()
+        assert set(rows["status"]) == {"solved"} and not rows["compiled"].any()
+    finally:
+        release.touch()
+        sweeping.join(timeout=120)
+    assert "error" not in outcome, outcome.get("error")
+    table = outcome["table"]
+    assert list(table["motion"]) == motions and set(table["status"]) == {"solved"}
+    assert not table["compiled"].any()  # no library came of the failed compile
 
 
 def test_a_dead_worker_leaves_its_cases_lost_and_the_sweep_complete(client, tmp_path):

@@ -31,7 +31,10 @@ from __future__ import annotations
 import logging
 import math
 import os
+import queue
 import shutil
+import threading
+import time
 from collections import defaultdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -50,6 +53,7 @@ logger = logging.getLogger(__name__)
 COMPILE_BREAK_EVEN = 25  # cases per NLP: 30 s of gcc / (1.5 s - 0.3 s) saved per solve
 MAX_GROUP = 12  # solves per Dask task at most
 CONNECT_TIMEOUT_S = 5.0
+POLL_S = 0.05  # how often the client looks for finished groups [s]
 
 
 # -- cases and groups ----------------------------------------------------------------------------
@@ -141,29 +145,35 @@ def local_client(workers: int):
     return Client(cluster, set_as_default=False), cluster
 
 
+def _nlp_id(library: tuple) -> str:
+    """A compiled NLP's identity (`_library_of`) as text: the key of `plugin.SHIPPED`."""
+    return "|".join(map(str, library))
+
+
 def _compile_and_ship(client, group: dict[str, Any]) -> list[dict[str, Any]]:
-    """Solve a group's first case on the client with compile=True; send the library."""
+    """Solve a group's (one) case on the client with compile=True; send the library.
+
+    Runs in a thread of the client while the workers solve without the library. The library
+    and its checksum go to every worker with a `LibraryPlugin`, which also enters the group's
+    NLP id in the workers' `plugin.SHIPPED`: their next cases of that NLP solve compiled.
+    Without a library (the compiler failed, say) nothing is sent and the workers go on
+    without it.
+    """
     from .. import ocp
+    from ..nlp_cache import cache_dir, checksum_path, verified
     from .plugin import LibraryPlugin
 
-    first = {
-        **group,
-        "cases": group["cases"][:1],
-        "settings": {**group["settings"], "compile": True},
-    }
-    rows = run_group(first)
+    rows = run_group(group)
     system = build_system(group["recipe"], group["mass"], group["mu"])  # cached: the same object
     problem = next(reversed(ocp._PROBLEMS.values()), None)  # the most recently used NLP
     if problem is not None and problem.system.structure_key == system.structure_key:
-        from ..nlp_cache import cache_dir
-
         library = cache_dir() / f"nlp_{problem.cache_key()}.so"
-        if problem.options.compile and library.is_file():
+        if problem.compiled and verified(library):
+            files = {path.name: path.read_bytes() for path in (library, checksum_path(library))}
             client.register_plugin(
-                LibraryPlugin({library.name: library.read_bytes()}), name=f"bimanual-{library.name}"
+                LibraryPlugin(files, {group["library"]: library.name}),
+                name=f"bimanual-{library.name}",
             )
-            return rows
-    group["settings"]["compile"] = False  # no library: the workers solve without compiling
     return rows
 
 
@@ -237,31 +247,30 @@ def sweep(
 
 
 def _run(client, todo, recipes, structures, spec, store, save_cases, progress, runner) -> None:
-    from distributed import as_completed
+    """Submit every group to the workers and record their rows as they come.
 
+    Each compiled NLP is compiled on the client, in a thread, by solving one of its cases
+    there with ``compile=True`` (`_compile_and_ship`, one NLP after the other). Meanwhile the
+    workers solve the other cases without the library; once it is shipped, their remaining
+    cases of that NLP solve compiled.
+    """
     workers = max(1, len(client.scheduler_info().get("workers", {})))
     has_compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
     library_of = {case.key: _library_of(case, structures, spec.nodes) for case in todo}
     counts: dict[tuple, int] = defaultdict(int)
     for library in library_of.values():
         counts[library] += 1
-    settings_of = {  # one dict per compiled NLP: _compile_and_ship may turn it off for all
-        library: {
-            **spec.settings(),
-            "compile": bool(
-                has_compiler
-                and (
-                    spec.compile is True or (spec.compile == "auto" and count >= COMPILE_BREAK_EVEN)
-                )
-            ),
-        }
+    to_compile = {
+        library
         for library, count in counts.items()
+        if has_compiler
+        and (spec.compile is True or (spec.compile == "auto" and count >= COMPILE_BREAK_EVEN))
     }
+    settings = {**spec.settings(), "compile": False}  # the workers never compile
     tasks: list[dict[str, Any]] = []
     for nlp, chunks in _groups(todo, workers).items():
         subject, mass, mu, _, _ = nlp
         library = library_of[chunks[0][0].key]
-        settings = settings_of[library]
         for chunk in chunks:
             tasks.append(
                 {
@@ -274,9 +283,17 @@ def _run(client, todo, recipes, structures, spec, store, save_cases, progress, r
                     if save_cases and store.out
                     else None,
                     "nlp": library,
+                    "library": _nlp_id(library) if library in to_compile else None,
                 }
             )
-    bar = _progress_bar(sum(len(t["cases"]) for t in tasks), progress)
+    on_client = []  # one case per compiled NLP, solved (and compiled) on the client
+    for task in tasks:
+        if task["nlp"] in to_compile and task["nlp"] not in [t["nlp"] for t in on_client]:
+            on_client.append(
+                {**task, "cases": task["cases"][:1], "settings": {**settings, "compile": True}}
+            )
+            task["cases"] = task["cases"][1:]
+    bar = _progress_bar(len(todo), progress)
     failed = 0
 
     def record(rows: list[dict[str, Any]]) -> None:
@@ -295,24 +312,34 @@ def _run(client, todo, recipes, structures, spec, store, save_cases, progress, r
             rows = [case_row(case, "lost", message) for case in task["cases"]]
         record(rows)
 
-    compiled: set[tuple] = set()
-    futures = {}
-    # workers busy while gcc runs: first the groups that are not compiled
-    tasks.sort(key=lambda task: task["settings"]["compile"])
+    compiled_rows: queue.Queue = queue.Queue()
+
+    def compile_all() -> None:
+        for group in on_client:
+            try:
+                rows = _compile_and_ship(client, group)
+            except Exception as error:  # noqa: BLE001 - the case's row, the sweep goes on
+                message = f"compile on the client: {type(error).__name__}: {error}"
+                rows = [case_row(case, "error", message) for case in group["cases"]]
+            compiled_rows.put(rows)
+
+    futures = {
+        client.submit(run_group, task, runner, pure=False): task for task in tasks if task["cases"]
+    }
+    # a daemon: Ctrl-C ends the sweep at once, not after gcc
+    compiler = threading.Thread(target=compile_all, name="bimanual-compile", daemon=True)
+    compiler.start()
+    waiting = len(on_client)
     try:
-        for task in tasks:
-            if task["settings"]["compile"] and task["nlp"] not in compiled:
-                compiled.add(task["nlp"])
-                for future in [f for f in futures if f.done()]:
-                    collect(future)  # rows finished meanwhile reach the table before gcc runs
-                record(_compile_and_ship(client, task))
-                task["cases"] = task["cases"][1:]
-                if not task["cases"]:
-                    continue
-            future = client.submit(run_group, task, runner, pure=False)
-            futures[future] = task
-        for future in as_completed(list(futures), loop=client.loop):
-            collect(future)
+        while futures or waiting:
+            done = [future for future in futures if future.done()]
+            for future in done:
+                collect(future)
+            while not compiled_rows.empty():
+                record(compiled_rows.get())
+                waiting -= 1
+            if not done:
+                time.sleep(POLL_S)
     finally:
         for future in futures:
             future.cancel()

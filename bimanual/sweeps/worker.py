@@ -111,9 +111,17 @@ def solve_case(system: BimanualSystem, case: Case, settings: dict[str, Any]):
 def run_group(group: dict[str, Any], runner=None) -> list[dict[str, Any]]:
     """Solve the cases of one group (one system, cost and duration: one NLP), a row each.
 
+    Each case solves compiled when ``settings["compile"]`` is true or when the group's
+    ``"library"`` (an NLP id) has been shipped to this process (`plugin.SHIPPED`), checked
+    case by case: cases that start while the client compiles solve without the library, the
+    ones after it arrives with it. The row's ``compiled`` says which (the solution's own
+    ``options["compiled"]`` when it got that far).
+
     Every error of a case becomes its row's status (``infeasible``, ``failed`` or ``error``)
     and message; nothing a case does ends the group.
     """
+    from .plugin import SHIPPED
+
     runner = runner or solve_case
     rows = []
     try:
@@ -122,8 +130,11 @@ def run_group(group: dict[str, Any], runner=None) -> list[dict[str, Any]]:
         return [case_row(c, "error", f"system: {error}") for c in group["cases"]]
     for case in group["cases"]:
         started = time.perf_counter()
+        shipped = group.get("library") is not None and group["library"] in SHIPPED
+        settings = {**group["settings"], "compile": bool(group["settings"]["compile"] or shipped)}
+        compiled = settings["compile"]
         try:
-            solution = runner(system, case, group["settings"])
+            solution = runner(system, case, settings)
         except InfeasibleProblemError as error:
             row = case_row(case, "infeasible", str(error))
         except ProblemError as error:
@@ -134,10 +145,11 @@ def run_group(group: dict[str, Any], runner=None) -> list[dict[str, Any]]:
             row = case_row(case, "error", f"{type(error).__name__}: {error}")
         else:
             row = case_row(case, solution.status, solution.message, solution.summary())
+            compiled = solution.options.get("compiled", compiled)
             if group.get("case_dir"):
                 solution.save(Path(group["case_dir"]) / case_slug(case), figures=False)
         row["wall_time_s"] = time.perf_counter() - started
-        row["compiled"] = bool(group["settings"]["compile"])
+        row["compiled"] = bool(compiled)
         rows.append(row)
     return rows
 
