@@ -9,12 +9,14 @@ written atomically (`bimanual.output`): a failure or a Ctrl-C leaves earlier res
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import logging
 import math
 import os
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -316,6 +318,25 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _import_in_background(module: str) -> threading.Thread:
+    """Import ``module`` in a thread while the caller goes on (join it before use).
+
+    The solver releases the GIL while it iterates, so matplotlib (some 0.4 s to import)
+    is imported during the solve on a second core. A failed import is left to the caller's
+    own import, which raises it where it belongs.
+    """
+
+    def run() -> None:
+        try:
+            importlib.import_module(module)
+        except Exception:  # noqa: BLE001 - the main thread's import reports it
+            pass
+
+    thread = threading.Thread(target=run, name=f"import {module}", daemon=True)
+    thread.start()
+    return thread
+
+
 def _progress_solve(system, task, args: argparse.Namespace, **extra):
     """Solve with a progress line per stage on stderr."""
     from .ocp import solve
@@ -386,7 +407,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if robots is not None:
         return _solve_spatial(robots, task, args, out, json_path)
     system = _system_from_args(args)
+    plotting = None if args.no_figures else _import_in_background("bimanual.plots")
     solution = _progress_solve(system, task, args)
+    if plotting is not None:
+        plotting.join()
     solution.save(out, figures=not args.no_figures)
     summary = jsonable(solution.summary())
     return _finish_solve(args, solution, summary, _summary_table(summary), out, json_path)

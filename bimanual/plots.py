@@ -202,13 +202,42 @@ def save_solution_figures(solution: Solution, out_dir: str | Path) -> list[Path]
     return [Path(out_dir) / name for name in figures]
 
 
+FIGURE_DPI = 110  # dots per inch of the PNG files
+
+
+def save_tight_png(fig, path: str | Path, dpi: int = FIGURE_DPI) -> Path:
+    """``fig.savefig(path, dpi=dpi, bbox_inches="tight")``, drawing the figure once, not twice.
+
+    With ``bbox_inches="tight"`` matplotlib first draws the whole figure with drawing turned
+    off, only to measure it, then draws it again into the file. The same box (the figure's
+    tight bounding box, padded by ``savefig.pad_inches``) measured with the renderer of that dpi
+    without the dry run is given to ``savefig`` instead: the file is the same, byte for byte
+    (the tests compare both ways on every figure of a solution). Other canvases than plain Agg
+    (interactive backends) and other formats take matplotlib's own way.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    path = Path(path)
+    if type(fig.canvas) is not FigureCanvasAgg or path.suffix.lower() != ".png":
+        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+        return path
+    screen_dpi = fig.dpi
+    fig.dpi = dpi
+    try:
+        box = fig.get_tightbbox(fig.canvas.get_renderer())
+    finally:
+        fig.dpi = screen_dpi
+    fig.savefig(path, dpi=dpi, bbox_inches=box.padded(plt.rcParams["savefig.pad_inches"]))
+    return path
+
+
 def draw_figures(makers: dict, subject, out_dir: str | Path | None = None) -> dict[str, object]:
     """``{file name: maker(subject)}``; each figure saved as ``out_dir/<file name>`` when given."""
     figures = {name: make(subject) for name, make in makers.items()}
     if out_dir is not None:
         Path(out_dir).mkdir(parents=True, exist_ok=True)
         for name, fig in figures.items():
-            fig.savefig(Path(out_dir) / name, dpi=110, bbox_inches="tight")
+            save_tight_png(fig, Path(out_dir) / name)
     return figures
 
 
@@ -280,7 +309,7 @@ def comparison_figure(comparison):
 
 def save_comparison_figure(comparison, path: str | Path) -> Path:
     fig = comparison_figure(comparison)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    save_tight_png(fig, path)
     plt.close(fig)
     return Path(path)
 

@@ -61,3 +61,16 @@ def test_interaction_force_axis_starts_at_zero(frontal):
     assert np.allclose(
         _line(ax, "fint").get_ydata(), frontal.forces.fn_left + frontal.forces.fn_right
     )
+
+
+def test_figures_are_saved_as_savefig_tight_saves_them(frontal, tmp_path):
+    """One draw instead of savefig's two, and the same PNG bytes (oracle: matplotlib's own
+    ``bbox_inches="tight"``) for every figure of a solution."""
+    import matplotlib.pyplot as plt
+
+    for name, make in plots.SOLUTION_FIGURES.items():
+        fig = make(frontal)
+        plots.save_tight_png(fig, tmp_path / f"fast_{name}")
+        fig.savefig(tmp_path / f"tight_{name}", dpi=plots.FIGURE_DPI, bbox_inches="tight")
+        plt.close(fig)
+        assert (tmp_path / f"fast_{name}").read_bytes() == (tmp_path / f"tight_{name}").read_bytes()
