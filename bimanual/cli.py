@@ -409,9 +409,13 @@ def cmd_solve(args: argparse.Namespace) -> int:
     system = _system_from_args(args)
     plotting = None if args.no_figures else _import_in_background("bimanual.plots")
     solution = _progress_solve(system, task, args)
-    if plotting is not None:
-        plotting.join()
-    solution.save(out, figures=not args.no_figures)
+    with replace_dir(out) as folder:
+        solution.write_into(folder, figures=False)
+        if plotting is not None:
+            plotting.join()
+            from .plots import save_solution_figures
+
+            save_solution_figures(solution, folder, processes=2)
     summary = jsonable(solution.summary())
     return _finish_solve(args, solution, summary, _summary_table(summary), out, json_path)
 

@@ -21,9 +21,11 @@ Compile policy (``compile = "auto"``): a compiled NLP solves in about 0.3 s inst
 cost and number of RK4 substeps (subjects, handle masses, ``mu`` and durations of one
 structure are NLP parameters and share it; see `bimanual.ocp.ShootingProblem.cache_key`). A
 compiled NLP is therefore made only when at least `COMPILE_BREAK_EVEN` cases of the sweep
-share it; it is then compiled once on the client (which solves its first case) and the library
-file is sent to every worker with a worker plugin. All other groups solve without compiling
-(``compile=False`` on the workers), so no worker ever waits for gcc.
+share it; it is then compiled once on the client, in a thread that solves one of its cases
+with ``compile=True``, while the workers solve the other cases without it (``compile=False``).
+The library file and its checksum are then sent to every worker with a worker plugin, and each
+worker's next cases of that NLP solve compiled (see `run_group`): no worker ever waits for gcc.
+The row's ``compiled`` says how its case was solved.
 """
 
 from __future__ import annotations
