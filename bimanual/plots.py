@@ -195,7 +195,7 @@ SOLUTION_FIGURES = {
 }
 
 
-FORKED_FIGURES = ("path.png", "velocity.png")
+FORKED_FIGURES = ("path.png", "palm_forces.png")
 """The figures a forked child draws with ``processes=2`` (about half of the drawing time)."""
 
 

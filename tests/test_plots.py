@@ -94,5 +94,5 @@ def test_figures_drawn_by_two_processes_are_the_same_files(frontal, tmp_path, mo
         return make_path(solution)
 
     monkeypatch.setitem(plots.SOLUTION_FIGURES, "path.png", only_in_the_parent)
-    plots.save_solution_figures(frontal, tmp_path / "retry", processes=2)
-    assert (tmp_path / "retry" / "path.png").read_bytes() == (tmp_path / "one" / "path.png").read_bytes()
+    retried = plots.save_solution_figures(frontal, tmp_path / "retry", processes=2)
+    assert retried[0].read_bytes() == alone[0].read_bytes()  # path.png, drawn by the parent
