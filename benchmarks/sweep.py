@@ -4,7 +4,8 @@ The subjects are made up (statures 1.55-1.95 m, BMI 23), written as TOML files i
 temporary folder; the results and the NLP cache go to fresh temporary folders, so the time
 includes whatever the compile policy compiles: with ``auto``, one library for all cases (the ten
 subjects, both masses and every motion share the arm structure, the cost and the substeps; their
-numbers are NLP parameters), compiled once on the client and shipped to the workers. The end
+numbers are NLP parameters), compiled once on the client while the workers solve without it,
+then shipped to the workers, whose remaining cases solve compiled. The end
 grip is 25 N: with 10 N (the default) friction at mu = 1 cannot hold the 1.95 kg handle
 (19.1 N), and those cases would end ``infeasible`` at once, before any iteration. Target:
 under 2 minutes on the 2-core machine.
@@ -67,6 +68,13 @@ def main() -> None:
         f"sum of worker wall times {table['wall_time_s'].sum():.1f} s; "
         f"compiled cases {int(table['compiled'].sum())}"
     )
+    for compiled, rows in solved.groupby("compiled"):
+        print(
+            f"  {'compiled' if compiled else 'not compiled'}: {len(rows)} cases, solve "
+            f"{rows['solve_time_s'].median():.2f} s median"
+        )
+    if table["build_time_s"].notna().any():  # the client's case: its build holds the compile
+        print(f"compile on the client (its case's build): {table['build_time_s'].max():.1f} s")
     print(f"target: under 120 s -> {'met' if wall < 120 else f'missed by {wall - 120:.0f} s'}")
     print(f"table: {root / 'out' / 'results.parquet'}")
 

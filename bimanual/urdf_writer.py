@@ -11,11 +11,11 @@ arm is the mirror image of the left, so mirrored postures have ``q_right = -q_le
 
 A subject's arms (`write_arm_urdfs`, which every ``--subject`` solve calls) are written directly
 with lxml, element for element and number for number as yourdfpy writes them (the tests hold
-the two byte for byte), because importing yourdfpy (and trimesh with it) costs about 0.7 s of a
-1-2 s command. `arm_robot` and `write_urdf` keep yourdfpy for robots built by hand; its
-validation checks only that required attributes exist, which the description here always
-gives. The written file is read back (its links and joints, by name) and then loaded by
-Pinocchio when the system is built.
+the two byte for byte): importing yourdfpy (and trimesh with it) took 0.7 s of a 3-4 s
+command (measured with ``python -X importtime``). `arm_robot` and `write_urdf` keep yourdfpy
+for robots built by hand. Its validation checks only that required attributes exist, which the
+description here always gives; the written file is read back (its links and joints, by name)
+and then loaded by Pinocchio when the system is built.
 """
 
 from __future__ import annotations
