@@ -198,12 +198,14 @@ def test_workers_solve_while_the_client_compiles(client, tmp_path, monkeypatch):
     """A compile that cannot end until released: rows of cases solved by the workers appear in
     the table while it is blocked. The stand-in compiler then fails (no library), so every case
     solves without compiling, the one on the client included, and the sweep is complete."""
-    started, release = tmp_path / "compiler-started", tmp_path / "release"
+    started, ended = tmp_path / "compiler-started", tmp_path / "compiler-ended"
+    release = tmp_path / "release"
     compiler = tmp_path / "cc"
-    compiler.write_text(
+    compiler.write_text(  # waits for the release (at most 300 s, longer than the test's wait)
         "#!/bin/sh\n"
         f"touch {started}\n"
-        f"for i in $(seq 600); do [ -e {release} ] && exit 1; sleep 0.1; done\n"
+        f"for i in $(seq 3000); do [ -e {release} ] && break; sleep 0.1; done\n"
+        f"touch {ended}\n"
         "exit 1\n"
     )
     compiler.chmod(0o755)
@@ -232,8 +234,8 @@ def test_workers_solve_while_the_client_compiles(client, tmp_path, monkeypatch):
             if results.is_file():
                 rows = pd.read_parquet(results)
             time.sleep(0.2)
-        # the compile is still blocked here: the workers' cases came without it
-        assert len(rows) == len(motions) - 1 and not release.exists()
+        # the compile is still under way here: the workers' cases came without it
+        assert len(rows) == len(motions) - 1 and not ended.exists()
         assert set(rows["status"]) == {"solved"} and not rows["compiled"].any()
     finally:
         release.touch()
