@@ -340,7 +340,7 @@ def test_cli_sweep_killed_then_resumed(tmp_path):
     assert 2 <= len(before) <= 6
     done = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=180)
     assert done.returncode == 0, done.stderr
-    assert "6 cases (3 infeasible, 3 solved)" in done.stdout
+    assert "6 cases (3 infeasible, 3 solved), 0 ran compiled" in done.stdout
     after = pd.read_parquet(results).set_index("case_key")
     assert len(after) == 6
     # the rows finished before the kill were kept as they were, not solved again

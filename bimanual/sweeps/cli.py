@@ -58,7 +58,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     counts = Counter(table["status"])
     listed = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
     stored = sorted(p.name for p in Path(args.out).glob("results.*"))[0]
-    print(f"{len(table)} cases ({listed}); table {args.out}/{stored}")
+    compiled = int(table["compiled"].fillna(False).astype(bool).sum()) if "compiled" in table else 0
+    print(f"{len(table)} cases ({listed}), {compiled} ran compiled; table {args.out}/{stored}")
     return 0
 
 
