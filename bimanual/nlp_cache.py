@@ -64,6 +64,7 @@ def source_fingerprint() -> str:
         "symbolic.py",
         "contact.py",
         "parameters.py",
+        "nlp_cache.py",
     )
     for name in names:
         digest.update((package / name).read_bytes())
@@ -99,21 +100,32 @@ def verified(library: Path) -> bool:
         return False
 
 
-def generate_code(
-    solver: ca.Function, folder: Path, given: frozenset[str] = frozenset(), name: str = "nlp"
-) -> Path:
+def generate_code(solver: ca.Function, folder: Path, name: str = "nlp") -> Path:
     """Write the C code of the solver's functions to ``folder/<name>.c``; returns its path.
 
     The same code as ``solver.generate_dependencies`` (the oracle and every function the solver
-    derives from it; not the functions ``given`` in its options, such as ``hess_lag``), written
+    derives from it or is given in its options, such as ``jac_g`` and ``hess_lag``), written
     into ``folder`` without changing the working directory.
     """
     generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
     generator.add(solver.oracle())
     for function in solver.get_function():
-        if function not in given:
-            generator.add(solver.get_function(function))
+        generator.add(solver.get_function(function))
     return Path(generator.generate(str(folder) + os.sep))
+
+
+def load_solver(library: Path, plugin: str, options: dict[str, Any]) -> ca.Function:
+    """The solver whose functions are those compiled into ``library``.
+
+    The functions given in ``options`` (``jac_g``, ``hess_lag``) are replaced by their compiled
+    code in the library (by name); ``RuntimeError`` when the library cannot be loaded or lacks
+    one of them.
+    """
+    compiled = {
+        key: ca.external(value.name(), str(library)) if isinstance(value, ca.Function) else value
+        for key, value in options.items()
+    }
+    return ca.nlpsol("ocp", plugin, str(library), compiled)
 
 
 def _writable(folder: Path) -> str:
@@ -131,16 +143,12 @@ def _compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
 
 
-def _given_functions(options: dict[str, Any]) -> frozenset[str]:
-    return frozenset(f.name() for f in options.values() if isinstance(f, ca.Function))
-
-
 def _first_line(text: str) -> str:
     text = text.strip()
     return text.splitlines()[0] if text else "no reason given"
 
 
-def build_library(solver: ca.Function, given: frozenset[str], library: Path) -> str:
+def build_library(solver: ca.Function, library: Path) -> str:
     """Generate and compile ``solver``'s functions into ``library`` (with its checksum).
 
     Returns an empty string on success, else why it failed. The files are made in a private
@@ -152,7 +160,7 @@ def build_library(solver: ca.Function, given: frozenset[str], library: Path) -> 
     with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-") as build:
         build = Path(build)
         try:
-            source = generate_code(solver, build, given)
+            source = generate_code(solver, build)
         except RuntimeError as error:
             return f"CasADi cannot generate C code for this NLP ({_first_line(str(error))})"
         partial = build / "nlp.so"
@@ -262,7 +270,7 @@ class BackgroundLibrary:
         if not self.ready():
             return None
         try:
-            return ca.nlpsol("ocp", self.plugin, str(self.library), self.options)
+            return load_solver(self.library, self.plugin, self.options)
         except RuntimeError as error:
             logger.warning("cannot load compiled NLP %s (%s)", self.library, error)
             return None
@@ -328,7 +336,7 @@ def _background_main(job: Path, library: Path) -> int:
             options[path.stem[len("option_") :]] = ca.Function.load(str(path))
         oracle = ca.Function.load(str(job / "nlp.casadi"))
         solver = ca.nlpsol("ocp", spec["plugin"], oracle, options)
-        problem = build_library(solver, _given_functions(options), library)
+        problem = build_library(solver, library)
         if problem:
             print(problem, file=sys.stderr)
         return 1 if problem else 0
@@ -355,7 +363,7 @@ def compiled_solver(
     library = cache_dir() / f"nlp_{key}.so"
     if verified(library):
         try:
-            return ca.nlpsol("ocp", plugin, str(library), options), None
+            return load_solver(library, plugin, options), None
         except RuntimeError as error:  # intact but unusable (built by another CasADi, say)
             logger.warning("cannot load compiled NLP %s (%s): rebuilding", library, error)
     if library.exists():
@@ -380,11 +388,11 @@ def compiled_solver(
     logger.warning(
         "compiling the NLP once for this arm structure, cost and N (about 60 s) into %s", library
     )
-    problem = build_library(uncompiled, _given_functions(options), library)
+    problem = build_library(uncompiled, library)
     if problem:
         logger.warning("%s: solving without compiled derivatives", problem)
         return uncompiled, None
-    return ca.nlpsol("ocp", plugin, str(library), options), None
+    return load_solver(library, plugin, options), None
 
 
 if __name__ == "__main__":  # the background compile: python -m bimanual.nlp_cache JOB LIBRARY

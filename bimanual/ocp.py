@@ -222,6 +222,19 @@ class IntervalModel:
             _differentiable(True, True, False, False, False),
         )
         self.path, self.path_bounds = self._path_constraints(system, options, x, palm, theta)
+        # the Jacobians of one interval, by SX AD of its own expressions (the NLP assembles its
+        # constraint Jacobian from these blocks: `ShootingProblem.constraint_jacobian`)
+        self.step_jacobian = ca.Function(
+            "step_jacobian",
+            [x, u, h, theta],
+            [ca.jacobian(x_next, ca.vertcat(x, u))],
+            ["x", "u", "h", "theta"],
+            ["jac_x_next_xu"],
+        )
+        self.path_jacobian = ca.Function(
+            "path_jacobian", [x, theta], [ca.jacobian(self.path(x, theta), x)], ["x", "theta"],
+            ["jac_g_x"],
+        )
         column = {name: palm[index] for name, index in PALM_INDEX.items()}
         internal = ca.vertcat(  # squeeze, internal shear, internal twist
             column["fint"],
@@ -237,6 +250,10 @@ class IntervalModel:
             _differentiable(True, False),
         )
         self.end_size = 6 + self.path_bounds[0].size
+        self.end_jacobian = ca.Function(
+            "end_jacobian", [x, theta], [ca.jacobian(self.end(x, theta), x)], ["x", "theta"],
+            ["jac_g_x"],
+        )
 
     def path_limits(self, system: BimanualSystem) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds of `path` for ``system`` (its joint limits; the rest fixed)."""
@@ -397,8 +414,50 @@ class ShootingProblem:
             "f": 0.5 * ca.sumsqr(residuals),
             "g": g,
         }
+        jacobian = self._constraint_jacobian(states, controls, h, theta)
+        self.constraint_jacobian = ca.Function(
+            "nlp_jac_g", [nlp["x"], nlp["p"]], [g, jacobian], ["x", "p"], ["g", "jac_g_x"]
+        )
         self.solver = self._make_solver(nlp, residuals)
         self.build_time = time.perf_counter() - started
+
+    def _constraint_jacobian(self, states: ca.MX, controls: ca.MX, h: ca.MX, theta: ca.MX) -> ca.MX:
+        """The constraint Jacobian ``dg/dw``, assembled from the Jacobians of each interval.
+
+        With stage ``s_k = [x_k, u_k]`` and ``w = [s_0, ..., s_{N-1}, x_N]``, the rows of stage
+        ``k`` are the defect ``x_{k+1} - F(x_k, u_k)`` and the node's path (or, at ``k = 0``,
+        end) constraints ``c(x_k)``, so
+
+            d(stage k)/d s_k     = [-dF/d(x, u) (x_k, u_k);  dc/dx (x_k)  0]
+            d(stage k)/d x_{k+1} = [I; 0]
+
+        and the goal's end constraints give ``d e/dx (x_N)``. The blocks are the SX Jacobians of
+        one interval (`IntervalModel.step_jacobian`, ...) evaluated through ``map``: a dense
+        12 x 18 Jacobian per interval at a fraction of the cost of CasADi's AD through the
+        NLP's MX graph (which seeds the whole mapped step once per colour of ``dg/dw``).
+        """
+        n, interval = self.options.nodes, self.interval
+        n_path, n_end = interval.path_bounds[0].size, interval.end_size
+        step = interval.step_jacobian.map(n, "thread", 2)(states[:, :n], controls, h, theta)
+        path = interval.path_jacobian.map(n - 1)(states[:, 1:n], theta)
+        steps = ca.horzsplit(step, NX + NU)
+        paths = ca.horzsplit(path, NX)
+        ends = [interval.end_jacobian(states[:, k], theta) for k in (0, n)]
+        blocks = [ca.vertcat(-steps[0], ca.horzcat(ends[0], ca.MX(n_end, NU)))]
+        blocks += [
+            ca.vertcat(-steps[k], ca.horzcat(paths[k - 1], ca.MX(n_path, NU))) for k in range(1, n)
+        ]
+        blocks.append(ends[1])
+        # the identities of x_{k+1} in the defects of stage k
+        rows, cols = [], []
+        for k in range(n):
+            first_row = 0 if k == 0 else NX + n_end + (k - 1) * (NX + n_path)
+            rows += range(first_row, first_row + NX)
+            cols += range((NX + NU) * (k + 1), (NX + NU) * (k + 1) + NX)
+        n_rows = n * NX + 2 * n_end + (n - 1) * n_path
+        n_cols = (NX + NU) * n + NX
+        identities = ca.DM.triplet(rows, cols, ca.DM.ones(len(rows)), n_rows, n_cols)
+        return ca.diagcat(*blocks) + identities
 
     def _solver_options(self) -> dict[str, Any]:
         o = self.options
@@ -443,6 +502,8 @@ class ShootingProblem:
     def _make_solver(self, nlp: dict, residuals: ca.MX) -> ca.Function:
         options = self._solver_options()
         self.background: BackgroundLibrary | None = None  # a library compiled for later solves
+        if self.options.solver == "ipopt":
+            options["jac_g"] = self.constraint_jacobian
         if self.options.hessian == "gauss-newton" and self.options.solver == "ipopt":
             options["hess_lag"] = gauss_newton_hessian(nlp, residuals)
         if not self.options.compile:

@@ -276,3 +276,33 @@ def test_one_library_compiled_in_the_background_serves_every_system_of_the_struc
     assert not uncompiled.options["compiled"]
     for result in (loaded, uncompiled):
         assert result.objective == pytest.approx(sol.objective, rel=1e-9)
+
+
+@pytest.mark.parametrize("cop_limit, joint_limits", [(True, True), (False, False)])
+def test_block_sparse_constraint_jacobian_equals_automatic_differentiation(
+    system, cop_limit, joint_limits
+):
+    """The Jacobian IPOPT is given (assembled from per-interval SX Jacobians) against CasADi's
+    own AD of the NLP's constraints, at a point off the initial guess."""
+    import casadi as ca
+
+    from bimanual.costs import parse_cost, with_regularization
+    from bimanual.ocp import ShootingProblem, initial_guess
+
+    weights = with_regularization(parse_cost("torque_change"))
+    options = OcpOptions(
+        nodes=12, substeps=2, compile=False, cop_limit=cop_limit, joint_limits=joint_limits
+    )
+    problem = ShootingProblem(system, weights, options)
+    task = Task.between_targets(1, 3)
+    guess = problem._flatten(initial_guess(system, task, options.nodes))
+    w = guess + 1e-3 * np.random.default_rng(1).standard_normal(guess.size)
+    params = np.r_[task.duration / options.nodes, list(weights.values()), system.theta]
+    constraints = problem.solver.get_function("nlp_g")
+    x = ca.MX.sym("x", guess.size)
+    p = ca.MX.sym("p", params.size)
+    reference = ca.Function("reference", [x, p], [ca.jacobian(constraints(x, p), x)])
+    g, jacobian = problem.constraint_jacobian(w, params)
+    expected = reference(w, params).full()
+    assert np.allclose(g.full(), constraints(w, params).full(), rtol=0, atol=1e-12)
+    assert np.abs(jacobian.full() - expected).max() <= 1e-9 * np.abs(expected).max()
