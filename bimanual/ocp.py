@@ -152,6 +152,21 @@ def _is_integer(value: Any) -> bool:
     return isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
 
 
+def _with_jacobian(function: ca.Function, *inputs: ca.SX) -> ca.Function:
+    """``(inputs) -> (y, dy/dz)`` of ``function``'s one output ``y``, with ``z`` its
+    differentiated inputs (``x``, and ``u`` for the step): one SX graph for both, so that the
+    value comes with the Jacobian at no extra cost."""
+    value = function(*inputs)
+    differentiated = [z for z, diff in zip(inputs, function.is_diff_in()) if diff]
+    return ca.Function(
+        f"{function.name()}_jacobian",
+        list(inputs),
+        [value, ca.jacobian(value, ca.vertcat(*differentiated))],
+        function.name_in(),
+        [function.name_out(0), "jacobian"],
+    )
+
+
 class IntervalModel:
     """Dynamics, running cost and path constraints of one shooting interval.
 
@@ -165,7 +180,10 @@ class IntervalModel:
         interval's cost with weights ``w`` (exact for control-only costs, else the midpoint rule
         on each RK4 substep);
         ``path(x, theta) -> g``: path constraint values at a node, bounded by `path_bounds`
-        (names and sizes; the numbers, the joint limits, come from `path_limits` of a system).
+        (names and sizes; the numbers, the joint limits, come from `path_limits` of a system);
+        ``end(x, theta) -> g``: the end constraints ``[pdd, fint, shear, twist, path]``;
+        ``step_jacobian``, ``path_jacobian``, ``end_jacobian``: the same inputs, the value and
+        its Jacobian with respect to ``(x, u)`` (step) or ``x`` (path, end).
     """
 
     def __init__(self, system: BimanualSystem, weights: dict[str, float], options: OcpOptions):
@@ -222,19 +240,10 @@ class IntervalModel:
             _differentiable(True, True, False, False, False),
         )
         self.path, self.path_bounds = self._path_constraints(system, options, x, palm, theta)
-        # the Jacobians of one interval, by SX AD of its own expressions (the NLP assembles its
-        # constraint Jacobian from these blocks: `ShootingProblem.constraint_jacobian`)
-        self.step_jacobian = ca.Function(
-            "step_jacobian",
-            [x, u, h, theta],
-            [ca.jacobian(x_next, ca.vertcat(x, u))],
-            ["x", "u", "h", "theta"],
-            ["jac_x_next_xu"],
-        )
-        self.path_jacobian = ca.Function(
-            "path_jacobian", [x, theta], [ca.jacobian(self.path(x, theta), x)], ["x", "theta"],
-            ["jac_g_x"],
-        )
+        # value and Jacobian of each of them, by SX AD of one interval's expressions (the NLP
+        # assembles its constraint Jacobian from these blocks: `ShootingProblem`)
+        self.step_jacobian = _with_jacobian(self.step, x, u, h, theta)
+        self.path_jacobian = _with_jacobian(self.path, x, theta)
         column = {name: palm[index] for name, index in PALM_INDEX.items()}
         internal = ca.vertcat(  # squeeze, internal shear, internal twist
             column["fint"],
@@ -250,10 +259,7 @@ class IntervalModel:
             _differentiable(True, False),
         )
         self.end_size = 6 + self.path_bounds[0].size
-        self.end_jacobian = ca.Function(
-            "end_jacobian", [x, theta], [ca.jacobian(self.end(x, theta), x)], ["x", "theta"],
-            ["jac_g_x"],
-        )
+        self.end_jacobian = _with_jacobian(self.end, x, theta)
 
     def path_limits(self, system: BimanualSystem) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds of `path` for ``system`` (its joint limits; the rest fixed)."""
@@ -394,35 +400,33 @@ class ShootingProblem:
         states = ca.horzcat(stages[:NX, :], x_last)
         controls = stages[NX:, :]
         h, weights, theta = params[0], params[1 : 1 + n_weights], params[1 + n_weights :]
-        x_next = self.interval.step.map(n, "thread", 2)(states[:, :n], controls, h, theta)
+        x_next = self.interval.step.map(n)(states[:, :n], controls, h, theta)
         residuals = ca.vec(
             self.interval.cost_residual.map(n)(states[:, :n], controls, h, weights, theta)
         )
         path = self.interval.path.map(n - 1)(states[:, 1:n], theta)
-        defects = states[:, 1:] - x_next  # fatrop wants x_{k+1} - F(x_k, u_k)
-        # constraints stage by stage too: stage k holds defect k, then the path constraints of
-        # node k; the end constraints are those of the first and the last stage
-        g = ca.vertcat(
-            defects[:, 0],
-            self.interval.end(states[:, 0], theta),
-            ca.vec(ca.vertcat(defects[:, 1:], path)),
-            self.interval.end(states[:, n], theta),
-        )
+        ends = [self.interval.end(states[:, k], theta) for k in (0, n)]
+        g = _stage_order(states[:, 1:] - x_next, path, ends)
         nlp = {
             "x": ca.vertcat(ca.vec(stages), x_last),
             "p": params,
             "f": 0.5 * ca.sumsqr(residuals),
             "g": g,
         }
-        jacobian = self._constraint_jacobian(states, controls, h, theta)
         self.constraint_jacobian = ca.Function(
-            "nlp_jac_g", [nlp["x"], nlp["p"]], [g, jacobian], ["x", "p"], ["g", "jac_g_x"]
+            "nlp_jac_g",
+            [nlp["x"], nlp["p"]],
+            list(self._constraints_and_jacobian(states, controls, h, theta)),
+            ["x", "p"],
+            ["g", "jac_g_x"],
         )
         self.solver = self._make_solver(nlp, residuals)
         self.build_time = time.perf_counter() - started
 
-    def _constraint_jacobian(self, states: ca.MX, controls: ca.MX, h: ca.MX, theta: ca.MX) -> ca.MX:
-        """The constraint Jacobian ``dg/dw``, assembled from the Jacobians of each interval.
+    def _constraints_and_jacobian(
+        self, states: ca.MX, controls: ca.MX, h: ca.MX, theta: ca.MX
+    ) -> tuple[ca.MX, ca.MX]:
+        """The constraints ``g`` and their Jacobian ``dg/dw``, from the Jacobians of each interval.
 
         With stage ``s_k = [x_k, u_k]`` and ``w = [s_0, ..., s_{N-1}, x_N]``, the rows of stage
         ``k`` are the defect ``x_{k+1} - F(x_k, u_k)`` and the node's path (or, at ``k = 0``,
@@ -431,33 +435,36 @@ class ShootingProblem:
             d(stage k)/d s_k     = [-dF/d(x, u) (x_k, u_k);  dc/dx (x_k)  0]
             d(stage k)/d x_{k+1} = [I; 0]
 
-        and the goal's end constraints give ``d e/dx (x_N)``. The blocks are the SX Jacobians of
-        one interval (`IntervalModel.step_jacobian`, ...) evaluated through ``map``: a dense
-        12 x 18 Jacobian per interval at a fraction of the cost of CasADi's AD through the
-        NLP's MX graph (which seeds the whole mapped step once per colour of ``dg/dw``).
+        and the goal's end constraints give ``de/dx (x_N)``. The blocks are the SX Jacobians of
+        one interval (`IntervalModel.step_jacobian`, ...) evaluated through ``map``, each with
+        its value: a 12 x 18 Jacobian per interval at a fraction of the cost of CasADi's AD
+        through the NLP's MX graph (which seeds the whole mapped step once per colour of
+        ``dg/dw``).
         """
         n, interval = self.options.nodes, self.interval
         n_path, n_end = interval.path_bounds[0].size, interval.end_size
-        step = interval.step_jacobian.map(n, "thread", 2)(states[:, :n], controls, h, theta)
-        path = interval.path_jacobian.map(n - 1)(states[:, 1:n], theta)
-        steps = ca.horzsplit(step, NX + NU)
-        paths = ca.horzsplit(path, NX)
+        x_next, step = interval.step_jacobian.map(n, "thread", 2)(
+            states[:, :n], controls, h, theta
+        )
+        path, path_jacobian = interval.path_jacobian.map(n - 1)(states[:, 1:n], theta)
         ends = [interval.end_jacobian(states[:, k], theta) for k in (0, n)]
-        blocks = [ca.vertcat(-steps[0], ca.horzcat(ends[0], ca.MX(n_end, NU)))]
+        g = _stage_order(states[:, 1:] - x_next, path, [value for value, _ in ends])
+        steps = ca.horzsplit(step, NX + NU)
+        paths = ca.horzsplit(path_jacobian, NX)
+        blocks = [ca.vertcat(-steps[0], ca.horzcat(ends[0][1], ca.MX(n_end, NU)))]
         blocks += [
             ca.vertcat(-steps[k], ca.horzcat(paths[k - 1], ca.MX(n_path, NU))) for k in range(1, n)
         ]
-        blocks.append(ends[1])
+        blocks.append(ends[1][1])
         # the identities of x_{k+1} in the defects of stage k
         rows, cols = [], []
         for k in range(n):
             first_row = 0 if k == 0 else NX + n_end + (k - 1) * (NX + n_path)
             rows += range(first_row, first_row + NX)
             cols += range((NX + NU) * (k + 1), (NX + NU) * (k + 1) + NX)
-        n_rows = n * NX + 2 * n_end + (n - 1) * n_path
-        n_cols = (NX + NU) * n + NX
-        identities = ca.DM.triplet(rows, cols, ca.DM.ones(len(rows)), n_rows, n_cols)
-        return ca.diagcat(*blocks) + identities
+        shape = (g.numel(), (NX + NU) * n + NX)
+        identities = ca.DM.triplet(rows, cols, ca.DM.ones(len(rows)), *shape)
+        return g, ca.diagcat(*blocks) + identities
 
     def _solver_options(self) -> dict[str, Any]:
         o = self.options
@@ -638,6 +645,13 @@ class ShootingProblem:
 
     def path_constraint_names(self) -> list[str]:
         return self.interval.path_bounds[2]
+
+
+def _stage_order(defects: ca.MX, path: ca.MX, ends: list[ca.MX]) -> ca.MX:
+    """The constraints stage by stage: stage ``k`` holds defect ``k`` (``x_{k+1} - F(x_k,
+    u_k)``, the sign fatrop wants), then the path constraints of node ``k``; the end
+    constraints are those of the first stage and of the last (node ``N``)."""
+    return ca.vertcat(defects[:, 0], ends[0], ca.vec(ca.vertcat(defects[:, 1:], path)), ends[1])
 
 
 def gauss_newton_hessian(nlp: dict, residuals: ca.MX) -> ca.Function:
