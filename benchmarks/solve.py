@@ -5,21 +5,34 @@ cached: the CasADi graph, and with ``compile`` the C code generation and gcc) an
 compiled library loaded from the disk cache), the median solve time over repeated runs, and
 the iterations. Then the warm-started re-solve of a goal moved by 1 cm.
 
-    python benchmarks/solve.py [--nodes 50 100 200] [--repeats 5] [--quick]
+With ``--breakdown``, only the default solve (compiled library, N = 100) through the public API,
+repeated: the minimum over the repeats of the solver call's wall time, of each NLP function's
+evaluation time (IPOPT's ``solver.stats()``: ``t_wall_nlp_jac_g`` and so on, with their call
+counts) and of the rest of the solver call (IPOPT's own work, MUMPS included), with the load
+average of the machine. Minima of a shared machine: upper bounds.
+
+    python benchmarks/solve.py [--nodes 50 100 200] [--repeats 5] [--breakdown]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import time
 import statistics
 import tempfile
-import time
 
 import numpy as np
 
 from bimanual.costs import parse_cost, with_regularization
-from bimanual.ocp import OcpOptions, ShootingProblem, end_states, initial_guess, solve
+from bimanual.ocp import (
+    _PROBLEMS,
+    OcpOptions,
+    ShootingProblem,
+    end_states,
+    initial_guess,
+    solve,
+)
 from bimanual.system import BimanualSystem
 from bimanual.task import Task
 
@@ -61,14 +74,46 @@ def measure(system, task, nodes: int, config: dict, repeats: int) -> dict:
     }
 
 
+FUNCTIONS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l")
+
+
+def breakdown(system, task, repeats: int) -> None:
+    """Where the default solve's time goes (minima over ``repeats`` solves)."""
+    solve(system, task, compile=True)  # compiles the library once if it is missing
+    rows = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        solution = solve(system, task, compile=True)
+        api = time.perf_counter() - started
+        stats = next(reversed(_PROBLEMS.values())).solver.stats()
+        row = {"bm.solve (API)": api, "solver call": solution.solve_time}
+        for name in FUNCTIONS:
+            row[name] = stats.get(f"t_wall_{name}", 0.0)
+        row["rest: IPOPT + MUMPS"] = solution.solve_time - sum(row[n] for n in FUNCTIONS)
+        rows.append(row)
+    calls = {name: stats.get(f"n_call_{name}", 0) for name in FUNCTIONS}
+    print(f"load average {os.getloadavg()[0]:.2f} (1 min); minima over {repeats} solves:")
+    for name in rows[0]:
+        count = f"  ({calls[name]} calls)" if name in calls else ""
+        print(f"  {name:<22} {min(r[name] for r in rows):.4f} s{count}")
+    print(
+        f"  objective {solution.objective!r}, {solution.iterations} iterations, "
+        f"{solution.status}, compiled: {solution.options['compiled']}"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--nodes", type=int, nargs="+", default=[50, 100, 200])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--configurations", nargs="+", default=list(CONFIGURATIONS))
+    parser.add_argument("--breakdown", action="store_true", help="only the default solve's times")
     args = parser.parse_args()
     system = BimanualSystem.default()
     task = Task.between_targets(1, 3)
+    if args.breakdown:
+        breakdown(system, task, args.repeats)
+        return
     print(
         f"{'configuration':<30} {'N':>4} {'cold build':>11} {'warm build':>11} {'solve':>8} "
         f"{'iter':>5}  objective"
