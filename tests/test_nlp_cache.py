@@ -170,3 +170,34 @@ def test_one_background_compile_at_a_time_the_next_starts_when_it_is_over(
     monkeypatch.delenv("CC")
     assert second.start() and second.started
     assert wait_until(second.ready) and is_compiled(second.load())
+
+
+def test_functions_given_in_the_options_are_compiled_and_loaded_from_the_library(cache):
+    """A given ``jac_g`` and ``hess_lag`` (here the exact ones, written by hand) go into the
+    library; the loaded solver evaluates them as compiled code, with the values of the given
+    functions and the same optimum."""
+    nlp = toy_nlp()
+    x, p = nlp["x"], nlp["p"]
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g")
+    jac_g = ca.Function(
+        "nlp_jac_g", [x, p], [nlp["g"], ca.DM.ones(1, 2)], ["x", "p"], ["g", "jac_g_x"]
+    )
+    hess_lag = ca.Function(
+        "nlp_hess_l",
+        [x, p, lam_f, lam_g],
+        [ca.triu(lam_f * 2 * ca.DM.eye(2))],
+        ["x", "p", "lam_f", "lam_g"],
+        ["hess_gamma_x_x"],
+    )
+    options = {**OPTIONS, "jac_g": jac_g, "hess_lag": hess_lag}
+    solver = nlp_cache.compiled_solver(nlp, "ipopt", options, "given")[0]
+    assert is_compiled(solver)
+    for name, given, args in (
+        ("nlp_jac_g", jac_g, ([0.3, -1.0], 0.5)),
+        ("nlp_hess_l", hess_lag, ([0.3, -1.0], 0.5, 2.0, 1.0)),
+    ):
+        loaded = solver.get_function(name)
+        assert loaded.class_name() == "External"
+        for ours, theirs in zip(loaded.call(list(args)), given.call(list(args))):
+            assert np.allclose(ca.DM(ours).full(), ca.DM(theirs).full())
+    assert np.allclose(solved_x(solver), [0.5, 2.0])
