@@ -480,8 +480,8 @@ class ShootingProblem:
                 else "exact",
                 "ipopt.mu_strategy": "adaptive",
                 "ipopt.linear_solver": "mumps",
-                # no MC64 permutation in MUMPS's analysis: it costs about 0.04 s per solve
-                # (once, at the first factorization), more than the 19 factorizations gain
+                # no MC64 permutation in MUMPS's analysis: it took about 0.04 s of each solve
+                # (once, at the first factorization); the factorizations are no slower without
                 "ipopt.mumps_permuting_scaling": 0,
             }
         return {
