@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 import statistics
 import tempfile
+import time
 
 import numpy as np
 

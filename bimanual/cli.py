@@ -417,7 +417,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             plotting.join()
             from .plots import save_solution_figures
 
-            save_solution_figures(solution, folder, processes=2)
+            save_solution_figures(solution, folder)
     summary = jsonable(solution.summary())
     return _finish_solve(args, solution, summary, _summary_table(summary), out, json_path)
 

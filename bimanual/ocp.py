@@ -443,9 +443,7 @@ class ShootingProblem:
         """
         n, interval = self.options.nodes, self.interval
         n_path, n_end = interval.path_bounds[0].size, interval.end_size
-        x_next, step = interval.step_jacobian.map(n, "thread", 2)(
-            states[:, :n], controls, h, theta
-        )
+        x_next, step = interval.step_jacobian.map(n, "thread", 2)(states[:, :n], controls, h, theta)
         path, path_jacobian = interval.path_jacobian.map(n - 1)(states[:, 1:n], theta)
         ends = [interval.end_jacobian(states[:, k], theta) for k in (0, n)]
         g = _stage_order(states[:, 1:] - x_next, path, [value for value, _ in ends])

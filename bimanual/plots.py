@@ -5,7 +5,6 @@ Every function returns the matplotlib figure; `save_solution_figures` writes the
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -195,46 +194,14 @@ SOLUTION_FIGURES = {
 }
 
 
-FORKED_FIGURES = ("path.png", "palm_forces.png")
-"""The figures a forked child draws with ``processes=2`` (about half of the drawing time)."""
-
-
-def _save_figures(solution: Solution, out_dir: Path, names) -> None:
-    for name in names:
-        fig = SOLUTION_FIGURES[name](solution)
-        save_tight_png(fig, out_dir / name)
-        plt.close(fig)
-
-
-def save_solution_figures(
-    solution: Solution, out_dir: str | Path, processes: int = 1
-) -> list[Path]:
-    """Write every figure of `SOLUTION_FIGURES` into ``out_dir``.
-
-    ``processes=2`` draws `FORKED_FIGURES` in a forked child process while this one draws the
-    rest (POSIX; some 0.5 s less on two free cores). It is meant for a command-line process
-    that writes its files and exits: forking a process that runs other threads or a GUI is not
-    safe in general. Figures a child fails to write are drawn here afterwards.
-    """
+def save_solution_figures(solution: Solution, out_dir: str | Path) -> list[Path]:
+    """Write every figure of `SOLUTION_FIGURES` into ``out_dir``."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    forked = FORKED_FIGURES if processes > 1 and hasattr(os, "fork") else ()
-    child = os.fork() if forked else 0
-    if forked and child == 0:  # the child: its figures, then out without any clean-up
-        status = 1
-        try:
-            _save_figures(solution, out_dir, forked)
-            status = 0
-        finally:
-            os._exit(status)
-    failed = False
-    try:
-        _save_figures(solution, out_dir, [n for n in SOLUTION_FIGURES if n not in forked])
-    finally:
-        if child:
-            failed = os.waitpid(child, 0)[1] != 0
-    if failed:
-        _save_figures(solution, out_dir, forked)
+    for name, make in SOLUTION_FIGURES.items():
+        fig = make(solution)
+        save_tight_png(fig, out_dir / name)
+        plt.close(fig)
     return [out_dir / name for name in SOLUTION_FIGURES]
 
 

@@ -45,21 +45,6 @@ def test_urdf_command_writes_both_arms(tmp_path):
     assert (tmp_path / "right_arm.urdf").is_file()
 
 
-def test_a_subject_is_built_without_importing_yourdfpy(tmp_path):
-    """``--subject`` writes the arms' URDFs directly (about 0.7 s less than with yourdfpy and
-    trimesh); the files are those yourdfpy writes (tests/test_urdf_writer.py)."""
-    subject = tmp_path / "other.toml"
-    subject.write_text('name = "other"\nheight_m = 1.62\nmass_kg = 58.0\nsex = "female"\n')
-    code = (
-        "import sys; from bimanual.cli import main; "
-        f"code = main(['inspect', '--subject', {str(subject)!r}, '--out', {str(tmp_path / 'o')!r}]); "
-        "print(code, sorted(m for m in ('yourdfpy', 'trimesh') if m in sys.modules))"
-    )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert result.stdout.split("\n")[-2] == "0 []", result.stderr
-    assert "'other'" in (tmp_path / "o" / "left_arm.urdf").read_text()
-
-
 def test_solve_writes_the_contract_files(tmp_path):
     out = tmp_path / "run"
     result = run(

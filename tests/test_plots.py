@@ -74,25 +74,3 @@ def test_figures_are_saved_as_savefig_tight_saves_them(frontal, tmp_path):
         fig.savefig(tmp_path / f"tight_{name}", dpi=plots.FIGURE_DPI, bbox_inches="tight")
         plt.close(fig)
         assert (tmp_path / f"fast_{name}").read_bytes() == (tmp_path / f"tight_{name}").read_bytes()
-
-
-def test_figures_drawn_by_two_processes_are_the_same_files(frontal, tmp_path, monkeypatch):
-    """``processes=2`` (the command line's): the same PNG bytes as one process; a child that
-    fails (here: its maker raises outside the parent) leaves its figures to the parent."""
-    import os
-
-    alone = plots.save_solution_figures(frontal, tmp_path / "one")
-    both = plots.save_solution_figures(frontal, tmp_path / "two", processes=2)
-    assert [p.name for p in both] == [p.name for p in alone] == list(plots.SOLUTION_FIGURES)
-    for one, two in zip(alone, both):
-        assert one.read_bytes() == two.read_bytes()
-    parent, make_path = os.getpid(), plots.SOLUTION_FIGURES["path.png"]
-
-    def only_in_the_parent(solution):
-        if os.getpid() != parent:
-            raise RuntimeError("the child fails")
-        return make_path(solution)
-
-    monkeypatch.setitem(plots.SOLUTION_FIGURES, "path.png", only_in_the_parent)
-    retried = plots.save_solution_figures(frontal, tmp_path / "retry", processes=2)
-    assert retried[0].read_bytes() == alone[0].read_bytes()  # path.png, drawn by the parent

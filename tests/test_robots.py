@@ -147,8 +147,10 @@ def test_human_model_resized_to_a_subject():
         model = system.arms[side].model
         data = model.createData()
         pin.forwardKinematics(model, data, np.zeros(model.nq))
-        joint = {name: model.getJointId(f"{side}_{name}") for name in
-                 ("shoulder_Z", "shoulder_Y", "elbow_Z", "elbow_Y", "wrist_Z", "wrist_X")}
+        joint = {
+            name: model.getJointId(f"{side}_{name}")
+            for name in ("shoulder_Z", "shoulder_Y", "elbow_Z", "elbow_Y", "wrist_Z", "wrist_X")
+        }
         origins = {name: data.oMi[j].translation for name, j in joint.items()}
         for segment, (proximal, body, distal) in {
             "upper_arm": ("shoulder_Z", "shoulder_Y", "elbow_Z"),

@@ -69,7 +69,7 @@ def test_closed_chain_solution_satisfies_pinocchio_dynamics(human):
         a[0] = [1, 0, -ry]
         a[1] = [0, 1, rx]
         a[5] = [0, 0, 1]
-        b = -pd[2] ** 2 * np.array([rx, ry, 0, 0, 0, 0])
+        b = -(pd[2] ** 2) * np.array([rx, ry, 0, 0, 0, 0])
         pin.forwardKinematics(model, data, q, qd, qdd[side])
         pin.updateFramePlacements(model, data)
         palm = pin.getFrameClassicalAcceleration(
@@ -100,8 +100,13 @@ def test_step_jacobian_matches_ad_and_finite_differences(human):
         k3 = ode(y + s / 2 * k2, us)
         k4 = ode(y + s * k3, us)
         y = y + s / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    assert np.abs(np.array(ca.Function("f", [xs, us, hs], [y])(x, u, h)).ravel()
-                  - np.array(step(x, u, h)).ravel()).max() < 1e-12
+    assert (
+        np.abs(
+            np.array(ca.Function("f", [xs, us, hs], [y])(x, u, h)).ravel()
+            - np.array(step(x, u, h)).ravel()
+        ).max()
+        < 1e-12
+    )
     reference = ca.Function("j", [xs, us, hs], [ca.jacobian(y, ca.vertcat(xs, us, hs))])
     ad = np.array(reference(x, u, h))
     ours = np.hstack(jacobian)
@@ -111,7 +116,7 @@ def test_step_jacobian_matches_ad_and_finite_differences(human):
         direction = rng.standard_normal(human.nx + human.nu + 1)
         eps = 1e-6
 
-        def value(t):
+        def value(t, direction=direction):
             w = np.r_[x, u, h] + t * direction
             return np.array(step(w[: human.nx], w[human.nx : -1], w[-1])).ravel()
 
@@ -138,7 +143,8 @@ def test_constraint_jacobian_equals_ad_of_the_nlp():
     params = np.r_[0.1, w_start, w_goal, null_directions(system, states)]
     point = problems["ad"].pack(states, controls, corners)
     (g_ad, j_ad), (g_new, j_new) = (
-        problems[kind].solver.get_function("nlp_jac_g")(point, params) for kind in ("ad", "implicit")
+        problems[kind].solver.get_function("nlp_jac_g")(point, params)
+        for kind in ("ad", "implicit")
     )
     assert np.abs(np.array(g_ad) - np.array(g_new)).max() < 1e-10
     j_ad, j_new = np.array(ca.densify(j_ad)), np.array(ca.densify(j_new))

@@ -92,8 +92,9 @@ class SpatialOptions:
             first derivatives only) or ``"ad"`` (CasADi's AD through the explicit ODE, which
             the exact Hessian needs; 5-10 times slower). ``None``: ``"ad"`` with the exact
             Hessian, else ``"implicit"``.
-        compile: ``derivatives="implicit"``: compile the closed-chain kernels of the derivatives to C (a few seconds of
-            gcc per arm structure, cached; `bimanual.spatial.kernels`).
+        compile: ``derivatives="implicit"``: compile the closed-chain kernels of the
+            derivatives to C (a few seconds of gcc per arm structure, cached;
+            `bimanual.spatial.kernels`).
         print_level: IPOPT's print level.
     """
 

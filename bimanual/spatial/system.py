@@ -307,7 +307,7 @@ class SpatialSystem:
             per_arm[side] = (lambda0, kinv_a, free_acc, minv_jt, rows)
         pdd = ca.solve(lhs, rhs)
         qdd, wrenches = {}, {}
-        for side, (lambda0, kinv_a, free_acc, minv_jt, rows) in per_arm.items():
+        for side, (lambda0, kinv_a, free_acc, minv_jt, _rows) in per_arm.items():
             lam = lambda0 - ca.mtimes(kinv_a, pdd)
             qdd[side] = free_acc - ca.mtimes(minv_jt, lam)
             wrenches[side] = self._world_wrench(side, lam)
@@ -391,7 +391,10 @@ class SpatialSystem:
         z = ca.SX.sym("z", 3 + nl + nr + len(rows["left"]) + len(rows["right"]))
         pdd, qdd = z[:3], {"left": z[3 : 3 + nl], "right": z[3 + nl : 3 + nl + nr]}
         start = 3 + nl + nr
-        lam = {"left": z[start : start + len(rows["left"])], "right": z[start + len(rows["left"]) :]}
+        lam = {
+            "left": z[start : start + len(rows["left"])],
+            "right": z[start + len(rows["left"]) :],
+        }
         states = {"left": (q_l, qd_l, tau_l), "right": (q_r, qd_r, tau_r)}
         mass = self.handle.mass
         handle = ca.mtimes(ca.diag(ca.vertcat(mass, mass, self.handle.inertia_zz)), pdd)
@@ -403,7 +406,9 @@ class SpatialSystem:
             a6, (rx, ry) = self.contact_twist_map(p, side)
             b6 = -(pd[2] ** 2) * ca.vertcat(rx, ry, 0, 0, 0, 0)
             jacobian, a = jacobian6[active, :], a6[active, :]
-            arms.append(arm.symbolic.rnea(q, qd, qdd[side]) - tau + ca.mtimes(jacobian.T, lam[side]))
+            arms.append(
+                arm.symbolic.rnea(q, qd, qdd[side]) - tau + ca.mtimes(jacobian.T, lam[side])
+            )
             closures.append(acceleration6[active] - b6[active] - ca.mtimes(a, pdd))
             handle = handle - ca.mtimes(a.T, lam[side])
         residual = ca.vertcat(handle, *arms, *closures)
