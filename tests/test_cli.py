@@ -438,13 +438,13 @@ def test_ctrl_c_exits_130_and_keeps_the_earlier_result(solved, tmp_path):
     shutil.copytree(out, earlier)
     before = (earlier / "summary.json").read_text()
     process = subprocess.Popen(
-        [sys.executable, "-m", "bimanual.cli", "solve", "1-3", "--nodes", "100", "--no-compile"]
+        [sys.executable, "-m", "bimanual.cli", "solve", "1-3", "--nodes", "1000", "--no-compile"]
         + ["--out", str(earlier)],
         stderr=subprocess.PIPE,
         text=True,
     )
     assert process.stderr.readline().startswith("solving")  # past the input checks
-    time.sleep(2.0)  # building or in IPOPT
+    time.sleep(1.5)  # building or in IPOPT (N = 1000 uncompiled: about 9 s of solve)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, stderr
