@@ -50,7 +50,7 @@ from ..interrupts import watch_sigint
 from ..task import Task
 from .contact import corner_cone_margins, pyramid_wrench_cone
 from .kernels import compiled
-from .step import closed_chain_solution, rk4_step
+from .step import closed_chain_solution, rk4_step, rk4_step_ad
 from .system import SIDES, SpatialSystem
 
 logger = logging.getLogger(__name__)
@@ -171,7 +171,7 @@ class SpatialProblem:
             kernels = compiled(system.closed_chain()) if options.compile else None
             self.step = rk4_step(system, options.substeps, kernels)
         else:
-            self.step = self._ad_step(options.substeps)
+            self.step = rk4_step_ad(system, options.substeps)
         xs, c = ca.SX.sym("x", nx), ca.SX.sym("c", self.corners)
         if self.implicit:  # the palm wrenches from z(x), differentiated as z (`step`)
             zs = ca.SX.sym("z", system.closed_chain()[0].size1_out(0))
@@ -248,22 +248,6 @@ class SpatialProblem:
             )
         self.solver = ca.nlpsol("spatial_ocp", "ipopt", nlp, solver_options)
         self.build_time = time.perf_counter() - started
-
-    def _ad_step(self, substeps: int) -> ca.Function:
-        """RK4 of the ODE through CasADi's AD: the SX ode for planar chains, MX linear-solver
-        nodes for longer ones (half the cost of the step's Jacobian for a 7-joint arm)."""
-        system = self.system
-        symbol = ca.SX if system.planar else ca.MX
-        x, u, h = symbol.sym("x", system.nx), symbol.sym("u", system.nu), symbol.sym("h")
-        ode = system.function("ode") if system.planar else system.ode_mx
-        x_next, step = x, h / substeps
-        for _ in range(substeps):
-            k1 = ode(x_next, u)
-            k2 = ode(x_next + step / 2 * k1, u)
-            k3 = ode(x_next + step / 2 * k2, u)
-            k4 = ode(x_next + step * k3, u)
-            x_next = x_next + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        return ca.Function("step", [x, u, h], [x_next])
 
     def _constraint_jacobian(self, nlp: dict, ends, states, controls, corners, h) -> ca.Function:
         """IPOPT's ``jac_g`` assembled from per-interval and per-node Jacobians (no AD through

@@ -83,6 +83,23 @@ def rk4_step(system: SpatialSystem, substeps: int, kernels: Kernels | None = Non
     return _first_order("step", [x, u, h], [x_next], jacobian)
 
 
+def rk4_step_ad(system: SpatialSystem, substeps: int) -> ca.Function:
+    """The same RK4 step for CasADi's AD (``derivatives="ad"``, the exact Hessian): the SX ODE
+    for planar chains, MX linear-solver nodes for longer ones (`SpatialSystem.ode_mx`: half the
+    cost of the step's Jacobian of a 7-joint arm against the SX form's symbolic ``M^-1``)."""
+    symbol = ca.SX if system.planar else ca.MX
+    x, u, h = symbol.sym("x", system.nx), symbol.sym("u", system.nu), symbol.sym("h")
+    ode = system.function("ode") if system.planar else system.ode_mx
+    x_next, s = x, h / substeps
+    for _ in range(substeps):
+        k1 = ode(x_next, u)
+        k2 = ode(x_next + s / 2 * k1, u)
+        k3 = ode(x_next + s / 2 * k2, u)
+        k4 = ode(x_next + s * k3, u)
+        x_next = x_next + s / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("step", [x, u, h], [x_next])
+
+
 def rk4_jacobian(system: SpatialSystem, substeps: int, kernels: Kernels) -> ca.Function:
     """``jac_step(x, u, h, x_next) -> (dF/dx, dF/du, dF/dh)`` by the chain rule through the
     RK4 stages: the sensitivities ``S = d(.)/dw`` of ``w = [x, u, h]`` start at ``[I, 0, 0]``;

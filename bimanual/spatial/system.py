@@ -64,7 +64,8 @@ class SpatialSystem:
     """Two `SpatialArm` objects, the handle, friction and gravity.
 
     Args:
-        left, right: the arms (same kind: both planar or both spatial).
+        left: the left arm.
+        right: the right arm (of the same kind as the left: both planar or both spatial).
         handle: the object (mass, ``I_zz``, width ``w``, palm half-width ``a``).
         mu: friction coefficient.
         gravity: [m/s^2], along -z.
