@@ -154,15 +154,33 @@ def build_library(solver: ca.Function, library: Path) -> str:
     Returns an empty string on success, else why it failed. The files are made in a private
     ``.build-*`` folder beside ``library`` and moved into place, library first.
     """
+    return _compile_library(library, lambda build: generate_code(solver, build), "the NLP")
+
+
+def build_functions_library(functions, library: Path, what: str) -> str:
+    """`build_library` for a list of CasADi ``functions`` (``what`` names them in a failure)."""
+
+    def source(build: Path) -> Path:
+        generator = ca.CodeGenerator("nlp.c", {"with_header": False})
+        for function in functions:
+            generator.add(function)
+        return Path(generator.generate(str(build) + os.sep))
+
+    return _compile_library(library, source, what)
+
+
+def _compile_library(library: Path, write_source, what: str) -> str:
+    """``write_source(build_folder)`` then gcc into ``library`` and its checksum (see
+    `build_library`); empty string on success, else why it failed."""
     compiler = _compiler()
     if compiler is None:
         return "no C compiler found"
     with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-") as build:
         build = Path(build)
         try:
-            source = generate_code(solver, build)
+            source = write_source(build)
         except RuntimeError as error:
-            return f"CasADi cannot generate C code for this NLP ({_first_line(str(error))})"
+            return f"CasADi cannot generate C code for {what} ({_first_line(str(error))})"
         partial = build / "nlp.so"
         command = [compiler, "-fPIC", "-shared", *COMPILER_FLAGS, str(source), "-o", str(partial)]
         try:
@@ -170,14 +188,14 @@ def build_library(solver: ca.Function, library: Path) -> str:
                 [*command, "-lm"], capture_output=True, text=True, timeout=COMPILE_TIMEOUT_S
             )
         except (OSError, subprocess.TimeoutExpired) as error:
-            return f"compiling the NLP failed ({error})"
+            return f"compiling {what} failed ({error})"
         if result.returncode != 0 or not partial.is_file():
             reason = next(
                 (line for line in result.stderr.splitlines() if "error" in line.lower()),
                 _first_line(result.stderr),
             )
             return (
-                f"compiling the NLP failed ({Path(compiler).name} exit status "
+                f"compiling {what} failed ({Path(compiler).name} exit status "
                 f"{result.returncode}: {reason.strip()})"
             )
         checksum = build / "nlp.so.sha256"

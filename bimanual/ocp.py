@@ -655,8 +655,9 @@ def _stage_order(defects: ca.MX, path: ca.MX, ends: list[ca.MX]) -> ca.MX:
     return ca.vertcat(defects[:, 0], ends[0], ca.vec(ca.vertcat(defects[:, 1:], path)), ends[1])
 
 
-def gauss_newton_hessian(nlp: dict, residuals: ca.MX) -> ca.Function:
-    """IPOPT's ``hess_lag`` as ``lam_f J_r^T J_r``: the cost is ``1/2 |r(w)|^2``.
+def gauss_newton_hessian(nlp: dict, residuals: ca.MX, diagonal: ca.DM | None = None) -> ca.Function:
+    """IPOPT's ``hess_lag`` as ``lam_f (J_r^T J_r + diag(diagonal))``: the cost is
+    ``1/2 |r(w)|^2`` (``diagonal``: an optional regularisation of the steps).
 
     The curvature of the constraints is dropped, so the Hessian is positive semi-definite and
     cheap; where the multipliers of curved constraints are small the iterations converge to
@@ -665,7 +666,10 @@ def gauss_newton_hessian(nlp: dict, residuals: ca.MX) -> ca.Function:
     jacobian = ca.jacobian(residuals, nlp["x"])
     lam_f = ca.MX.sym("lam_f")
     lam_g = ca.MX.sym("lam_g", nlp["g"].shape[0])
-    hessian = lam_f * ca.triu(ca.mtimes(jacobian.T, jacobian))
+    gauss_newton = ca.mtimes(jacobian.T, jacobian)
+    if diagonal is not None:
+        gauss_newton = gauss_newton + ca.diag(diagonal)
+    hessian = lam_f * ca.triu(gauss_newton)
     return ca.Function(
         "nlp_hess_l",
         [nlp["x"], nlp["p"], lam_f, lam_g],

@@ -9,15 +9,9 @@ from typing import Any
 
 import numpy as np
 
+from ..compare import torque_change_cost
 from .distribution import SpatialDistribution
 from .solution import SpatialSolution
-
-
-def torque_change_cost(t: np.ndarray, tau: np.ndarray) -> float:
-    """``1/2 sum_k |(tau_k+1 - tau_k) / dt_k|^2 dt_k`` [(N m)^2 / s] (forward differences)."""
-    dt = np.diff(t)
-    rates = np.diff(tau, axis=0) / dt[:, None]
-    return float(0.5 * np.sum(np.sum(rates**2, axis=1) * dt))
 
 
 @dataclass

@@ -70,7 +70,7 @@ class SpatialDistribution:
 
 def _arm_terms(arm, q, qd, qdd):
     """``tau_free = M qdd + h`` and ``J`` (LOCAL_WORLD_ALIGNED palm Jacobian) by Pinocchio."""
-    model, data = arm.model, arm.model.createData()
+    model, data = arm.model, arm.data
     tau_free = pin.rnea(model, data, q, qd, qdd)
     jacobian = pin.computeFrameJacobian(
         model, data, q, arm.palm_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -96,15 +96,12 @@ def _handle_rows(system: SpatialSystem, p) -> tuple[np.ndarray, np.ndarray]:
     return rows, np.array([0.0, 0.0, 0.0, system.weight, 0.0, 0.0])
 
 
-def _cone_rows(system: SpatialSystem, p) -> np.ndarray:
-    """``C R^T`` of both palms (32 x 12): the cone rows on the world wrenches."""
-    a, b = system.handle.palm_half_width, system.palm_half_height
-    mu = system.mu / math.sqrt(2)
-    cone = np.array([pyramid_wrench_cone(e, mu, a, b) for e in np.eye(6)]).T  # 16 x 6
+def _cone_rows(cone: np.ndarray, rotations: dict[str, np.ndarray]) -> np.ndarray:
+    """``C R^T`` of both palms (32 x 12): the cone rows ``cone`` (16 x 6, palm axes) on the
+    world wrenches, ``R`` each palm's axes in the world."""
     rows = np.zeros((32, 12))
     for k, side in enumerate(SIDES):
-        rotation, _ = system.palm_target(np.asarray(p, dtype=float), side)
-        to_palm = np.kron(np.eye(2), rotation.T)
+        to_palm = np.kron(np.eye(2), rotations[side].T)
         rows[16 * k : 16 * k + 16, 6 * k : 6 * k + 6] = cone @ to_palm
     return rows
 
@@ -132,8 +129,14 @@ def distribute_spatial(
     residual, margin = np.zeros(n), np.zeros(n)
     handle = system.handle
     mass_matrix = np.diag([handle.mass, handle.mass, handle.inertia_zz])
+    a, b = handle.palm_half_width, system.palm_half_height
+    mu = system.mu / math.sqrt(2)
+    cone = np.array([pyramid_wrench_cone(e, mu, a, b) for e in np.eye(6)]).T  # 16 x 6
     for i in range(n):
         p = solution.p[i]
+        rotations = {
+            side: system.palm_target(np.asarray(p, dtype=float), side)[0] for side in SIDES
+        }
         free, maps, limits = [], [], []
         for side in SIDES:
             arm = system.arms[side]
@@ -147,12 +150,11 @@ def distribute_spatial(
         torque_map[:nl, :6], torque_map[nl:, 6:] = maps
         equality, rhs = _handle_rows(system, p)
         rhs[:3] = mass_matrix @ solution.pdd[i]
-        cone = _cone_rows(system, p)
+        cone_rows = _cone_rows(cone, rotations)
         normal = np.zeros((2, 12))
         for k, side in enumerate(SIDES):
-            rotation, _ = system.palm_target(np.asarray(p, dtype=float), side)
-            normal[k, 6 * k : 6 * k + 3] = rotation[:, 0]  # f_n = e_x(palm) . f
-        rows, lower, upper = [cone, normal], [np.zeros(32), np.full(2, fn_min)], []
+            normal[k, 6 * k : 6 * k + 3] = rotations[side][:, 0]  # f_n = e_x(palm) . f
+        rows, lower, upper = [cone_rows, normal], [np.zeros(32), np.full(2, fn_min)], []
         upper += [np.full(32, BIG), np.full(2, BIG)]
         if torque_limits:
             limit = np.concatenate(limits)
@@ -168,14 +170,13 @@ def distribute_spatial(
         z = qp.results.x.copy()
         residual[i] = np.abs(equality @ z - rhs).max()
         violation = max(np.max(lo - c @ z), np.max(c @ z - up))
-        margin[i] = np.min(cone @ z)
+        margin[i] = np.min(cone_rows @ z)
         if qp.results.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
             status[i] = "infeasible" if violation > TOLERANCE else "failed"
         elif residual[i] > TOLERANCE or violation > TOLERANCE:
             status[i] = "failed"
         for k, side in enumerate(SIDES):
-            rotation, _ = system.palm_target(np.asarray(p, dtype=float), side)
-            w = z[6 * k : 6 * k + 6]
+            w, rotation = z[6 * k : 6 * k + 6], rotations[side]
             wrench[side][i] = np.r_[rotation.T @ w[:3], rotation.T @ w[3:]]
         torques = tau_free + torque_map @ z
         tau["left"][i], tau["right"][i] = torques[:nl], torques[nl:]

@@ -18,20 +18,14 @@ from __future__ import annotations
 
 import hashlib
 import logging
-import shutil
-import subprocess
-import tempfile
 import time
-from pathlib import Path
 
 import casadi as ca
 
-from ..nlp_cache import cache_dir, checksum_path, file_checksum, verified
+from ..nlp_cache import COMPILER_FLAGS, build_functions_library, cache_dir, verified
 
 logger = logging.getLogger(__name__)
 
-COMPILER_FLAGS = ("-O1",)
-COMPILE_TIMEOUT_S = 600
 _VERIFIED: set[str] = set()  # libraries checked in this process
 
 
@@ -50,7 +44,11 @@ def compiled(functions: tuple[ca.Function, ...]) -> tuple[ca.Function, ...] | No
     library = cache_dir() / f"spatial_{key}.so"
     if key not in _VERIFIED and not verified(library):
         started = time.perf_counter()
-        reason = _build(functions, library)
+        try:
+            library.parent.mkdir(parents=True, exist_ok=True)
+            reason = build_functions_library(functions, library, "the closed-chain kernels")
+        except OSError as error:
+            reason = str(error)
         names = ", ".join(f.name() for f in functions)
         if reason:
             logger.warning("%s not compiled (%s): uncompiled, slower", names, reason)
@@ -58,32 +56,3 @@ def compiled(functions: tuple[ca.Function, ...]) -> tuple[ca.Function, ...] | No
         logger.info("compiled %s in %.1f s", names, time.perf_counter() - started)
     _VERIFIED.add(key)
     return tuple(ca.external(f.name(), str(library)) for f in functions)
-
-
-def _build(functions: tuple[ca.Function, ...], library: Path) -> str:
-    """Generate and compile ``functions`` into ``library`` and its checksum; empty string on
-    success, else why it failed. Built in a private folder, moved into place library first."""
-    compiler = shutil.which("gcc") or shutil.which("cc")
-    if compiler is None:
-        return "no C compiler found"
-    try:
-        library.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-") as build:
-            generator = ca.CodeGenerator("kernels.c", {"with_header": False})
-            for function in functions:
-                generator.add(function)
-            source = generator.generate(build + "/")
-            partial = Path(build) / "kernels.so"
-            command = [compiler, "-fPIC", "-shared", *COMPILER_FLAGS, source, "-o", str(partial)]
-            result = subprocess.run(
-                [*command, "-lm"], capture_output=True, text=True, timeout=COMPILE_TIMEOUT_S
-            )
-            if result.returncode != 0 or not partial.is_file():
-                return f"{Path(compiler).name} exit status {result.returncode}"
-            checksum = Path(build) / "kernels.so.sha256"
-            checksum.write_text(f"{file_checksum(partial)}  {library.name}\n")
-            partial.replace(library)
-            checksum.replace(checksum_path(library))
-    except (OSError, subprocess.TimeoutExpired) as error:
-        return str(error)
-    return ""

@@ -47,6 +47,7 @@ import numpy as np
 
 from ..errors import InfeasibleProblemError, InputError, UnreachablePoseError
 from ..interrupts import watch_sigint
+from ..ocp import gauss_newton_hessian
 from ..task import Task
 from .contact import corner_cone_margins, pyramid_wrench_cone
 from .kernels import compiled
@@ -239,9 +240,12 @@ class SpatialProblem:
                 ca.DM.zeros(nu * n),
                 ca.DM.ones(self.corners * (n - 1)),
             )
-            solver_options["hess_lag"] = _gauss_newton_hessian(nlp, residuals, regularized)
+            # the corner forces do not enter the cost, and six of each palm's twelve are free
+            # for a given wrench: eps on them keeps IPOPT's steps bounded (not the optimum)
+            solver_options["hess_lag"] = gauss_newton_hessian(
+                nlp, residuals, HESSIAN_REGULARIZATION * regularized
+            )
         self.layout = (nx, nu, n)
-        self.compiled = kernels is not None  # the Jacobians' kernels run compiled C
         if self.implicit:
             solver_options["jac_g"] = self._constraint_jacobian(
                 nlp, ends, states, controls, corner_forces, h_mx
@@ -416,24 +420,6 @@ class SpatialProblem:
         controls = vector[nx * (n + 1) : nx * (n + 1) + nu * n].reshape((nu, n), order="F")
         corners = vector[nx * (n + 1) + nu * n :].reshape((self.corners, n - 1), order="F")
         return states, controls, corners
-
-
-def _gauss_newton_hessian(nlp: dict, residuals: ca.MX, regularized: ca.DM) -> ca.Function:
-    """``lam_f (J_r^T J_r + eps diag(regularized))`` (the cost is ``1/2 |r|^2``; the
-    constraints' curvature is dropped). The corner forces do not enter the cost, and six of
-    each palm's twelve are free for a given wrench: ``eps = HESSIAN_REGULARIZATION`` on them
-    keeps IPOPT's steps bounded; it changes the steps only, not the optimum."""
-    jacobian = ca.jacobian(residuals, nlp["x"])
-    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp["g"].shape[0])
-    extra = ca.diag(HESSIAN_REGULARIZATION * regularized)
-    hessian = lam_f * ca.triu(ca.mtimes(jacobian.T, jacobian) + extra)
-    return ca.Function(
-        "nlp_hess_l",
-        [nlp["x"], nlp["p"], lam_f, lam_g],
-        [hessian],
-        ["x", "p", "lam_f", "lam_g"],
-        ["hess_gamma_x_x"],
-    )
 
 
 _PROBLEMS: dict = {}

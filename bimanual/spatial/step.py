@@ -72,13 +72,7 @@ def rk4_step(system: SpatialSystem, substeps: int, kernels: Kernels | None = Non
     `kernels.compiled`; default: the SX functions)."""
     x, u, h = ca.MX.sym("x", system.nx), ca.MX.sym("u", system.nu), ca.MX.sym("h")
     terms, _ = system.closed_chain()
-    s, x_next = h / substeps, x
-    for _ in range(substeps):
-        k1 = _rates(system, terms, x_next, u)[0]
-        k2 = _rates(system, terms, x_next + s / 2 * k1, u)[0]
-        k3 = _rates(system, terms, x_next + s / 2 * k2, u)[0]
-        k4 = _rates(system, terms, x_next + s * k3, u)[0]
-        x_next = x_next + s / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    x_next = _rk4(lambda y: _rates(system, terms, y, u)[0], x, h, substeps)
     jacobian = rk4_jacobian(system, substeps, kernels or system.closed_chain())
     return _first_order("step", [x, u, h], [x_next], jacobian)
 
@@ -90,14 +84,19 @@ def rk4_step_ad(system: SpatialSystem, substeps: int) -> ca.Function:
     symbol = ca.SX if system.planar else ca.MX
     x, u, h = symbol.sym("x", system.nx), symbol.sym("u", system.nu), symbol.sym("h")
     ode = system.function("ode") if system.planar else system.ode_mx
-    x_next, s = x, h / substeps
+    return ca.Function("step", [x, u, h], [_rk4(lambda y: ode(y, u), x, h, substeps)])
+
+
+def _rk4(rate, x, h, substeps: int):
+    """``substeps`` classical RK4 steps of ``h / substeps`` from ``x`` with ``xdot = rate(x)``."""
+    s = h / substeps
     for _ in range(substeps):
-        k1 = ode(x_next, u)
-        k2 = ode(x_next + s / 2 * k1, u)
-        k3 = ode(x_next + s / 2 * k2, u)
-        k4 = ode(x_next + s * k3, u)
-        x_next = x_next + s / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("step", [x, u, h], [x_next])
+        k1 = rate(x)
+        k2 = rate(x + s / 2 * k1)
+        k3 = rate(x + s / 2 * k2)
+        k4 = rate(x + s * k3)
+        x = x + s / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
 
 
 def rk4_jacobian(system: SpatialSystem, substeps: int, kernels: Kernels) -> ca.Function:
