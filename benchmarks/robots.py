@@ -8,11 +8,12 @@ work, mostly MUMPS). ``--derivatives implicit`` (the default) assembles the cons
 by the implicit function theorem (`bimanual.spatial.step`, its kernels compiled to C: the build
 time includes that compile when the cache is cold); ``ad`` differentiates the explicit ODE by
 CasADi's AD, as before.
-The ends grip with fint = 15 N: the closed-form cone uses friction pyramids inscribed in the
-Coulomb cones, which need fn >= sqrt(2) fz per palm.
+The ends grip with the paper's fint = 10 N; ``--contact`` chooses the cone's form
+(`SpatialOptions.contact`: the default ``rays``, ``polyhedral``, ``closed-form``, which needs
+fint >= 11.8 N).
 
-    python benchmarks/robots.py [--robots panda human baxter] [--nodes 50] [--fint 15]
-                                [--derivatives implicit|ad]
+    python benchmarks/robots.py [--robots panda human baxter] [--nodes 50] [--fint 10]
+                                [--derivatives implicit|ad] [--contact rays|polyhedral|closed-form]
 """
 
 from __future__ import annotations
@@ -28,10 +29,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", nargs="+", default=["panda", "human", "baxter"])
     parser.add_argument("--nodes", type=int, default=50)
-    parser.add_argument("--fint", type=float, default=15.0)
+    parser.add_argument("--fint", type=float, default=10.0)
     parser.add_argument("--derivatives", default="implicit", choices=("implicit", "ad"))
+    parser.add_argument("--contact", default="rays", choices=ocp.CONTACTS)
     args = parser.parse_args()
-    options = SpatialOptions(nodes=args.nodes, derivatives=args.derivatives)
+    options = SpatialOptions(nodes=args.nodes, derivatives=args.derivatives, contact=args.contact)
     for name in args.robots:
         started = time.perf_counter()
         system = SpatialSystem.from_robot(name)

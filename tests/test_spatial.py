@@ -3,6 +3,8 @@ Pinocchio's, and the rectangular palm's wrench cone is the corner-cone set."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -86,8 +88,61 @@ def test_spatial_input_errors():
 
 
 def test_end_grip_outside_the_cone_is_refused_before_any_solve():
-    """fn >= sqrt(2) fz / mu per palm for the inscribed pyramids: with the 0.85 kg handle and
-    mu = 1, fint = 10 N (5 N a palm for 4.17 N of weight each) is refused, naming 11.79 N."""
+    """A level static grip loads each palm's corners with ``fn / 4`` and ``fz / 4`` (vertical).
+    The default 8-gon pyramids have a vertex on the vertical, so they hold it iff
+    ``fz <= mu fn``: with the 0.85 kg handle, mu = 1 and the weight shared, ``fint >= m g`` =
+    8.34 N. Caron's pyramids of ``mu / sqrt(2)`` need ``fn >= sqrt(2) fz``: 11.79 N."""
     system = bm.BimanualSystem.from_robot("human")
-    with pytest.raises(bm.InfeasibleProblemError, match=r"needs fint >= 11\.79 N"):
-        solve_spatial(system, bm.Task.between_targets(1, 3))
+    needed = 0.85 * 9.81
+    with pytest.raises(bm.InfeasibleProblemError, match=rf"needs fint >= {needed:.2f} N"):
+        solve_spatial(system, bm.Task.between_targets(1, 3, fint=8.0))
+    with pytest.raises(
+        bm.InfeasibleProblemError, match=rf"needs fint >= {math.sqrt(2) * needed:.2f} N"
+    ):
+        solve_spatial(system, bm.Task.between_targets(1, 3), contact="closed-form")
+
+
+@pytest.mark.parametrize("facets", [4, 8])
+def test_polyhedral_cone_face_form_is_its_span_form(facets):
+    """The face form by Qhull against two independent references: Caron et al.'s closed form
+    (the square pyramids of ``mu / sqrt(2)`` are the 4-gon's turned by 45 deg), and membership
+    in the span form ``{V l : l >= 0}`` by non-negative least squares, on random wrenches."""
+    from scipy.optimize import nnls
+
+    from bimanual.spatial.contact import (
+        polyhedral_wrench_cone,
+        pyramid_rays,
+    )
+
+    mu, a, b = 0.8, 0.04, 0.03
+    faces, rays = polyhedral_wrench_cone(mu, a, b, facets), pyramid_rays(mu, a, b, facets)
+    rng = np.random.default_rng(facets)
+    wrenches = rng.normal(size=(3000, 6)) * [1, 0.6, 0.6, 0.03, 0.03, 0.03]
+    wrenches[:, 0] = np.abs(wrenches[:, 0]) + 0.5
+    inside_faces = (wrenches @ faces.T).min(axis=1) >= -1e-10
+    inside_span = np.array([nnls(rays, w)[1] < 1e-9 for w in wrenches])
+    assert 0.1 < inside_faces.mean() < 0.9  # the sample straddles the boundary
+    assert np.array_equal(inside_faces, inside_span)
+    # every edge of the pyramids lies on the cone: some face is tight on each
+    assert np.allclose((faces @ rays).min(axis=0), 0.0, atol=1e-12)
+
+
+def test_caron_closed_form_is_the_span_of_the_square_pyramids():
+    """Caron et al.'s 16 rows against the cone spanned by the edges of the square pyramids of
+    ``mu / sqrt(2)`` at the four corners (NNLS membership, random wrenches)."""
+    from scipy.optimize import nnls
+
+    from bimanual.spatial.contact import closed_form_cone_matrix
+
+    mu, a, b = 0.8, 0.04, 0.03
+    caron = closed_form_cone_matrix(mu / math.sqrt(2), a, b)
+    square = np.c_[np.ones(4), np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * mu / math.sqrt(2)]
+    rays = corner_map(a, b) @ np.kron(np.eye(4), square.T)  # 6 x 16 edges
+    assert caron.shape == (16, 6) and (caron @ rays).min() >= -1e-12
+    rng = np.random.default_rng(4)
+    wrenches = rng.normal(size=(3000, 6)) * [1, 0.5, 0.5, 0.03, 0.03, 0.03]
+    wrenches[:, 0] = np.abs(wrenches[:, 0]) + 0.5
+    inside_faces = (wrenches @ caron.T).min(axis=1) >= -1e-10
+    inside_span = np.array([nnls(rays, w)[1] < 1e-9 for w in wrenches])
+    assert 0.1 < inside_faces.mean() < 0.9
+    assert np.array_equal(inside_faces, inside_span)

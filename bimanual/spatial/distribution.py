@@ -12,9 +12,9 @@ centre, 6 components). With the movement's ``q, qd, qdd`` and ``pdd`` given:
 
     min  1/2 sum_i |tau_i|^2 + 1/2 eps |z|^2                  (eps = `REGULARIZATION`)
 
-The cone ``C`` is the optimal control's (`bimanual.spatial.contact.pyramid_wrench_cone`: Caron,
-Pham and Nakamura's closed form with the friction pyramids inscribed in the Coulomb cones), so
-the per-instant optimum and the globally optimal movement share one feasible set of wrenches.
+The cone ``C`` is the optimal control's, in face form (`bimanual.spatial.contact.wrench_cone_matrix`:
+by default the wrench cone of 8-gon friction pyramids inscribed in the corners' Coulomb cones),
+so the per-instant optimum and the globally optimal movement share one feasible set of wrenches.
 Every result is checked (equalities, cone rows, limits) before it is returned.
 """
 
@@ -31,7 +31,7 @@ import proxsuite
 
 from ..contact import contact_point_in_object
 from ..errors import InputError
-from .contact import pyramid_wrench_cone
+from .contact import wrench_cone_matrix
 from .system import SIDES, SpatialSystem
 
 REGULARIZATION = 1e-8  # [N m / N]^2: keeps the Hessian positive definite on the null space
@@ -97,12 +97,13 @@ def _handle_rows(system: SpatialSystem, p) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _cone_rows(cone: np.ndarray, rotations: dict[str, np.ndarray]) -> np.ndarray:
-    """``C R^T`` of both palms (32 x 12): the cone rows ``cone`` (16 x 6, palm axes) on the
+    """``C R^T`` of both palms (2 r x 12): the cone rows ``cone`` (r x 6, palm axes) on the
     world wrenches, ``R`` each palm's axes in the world."""
-    rows = np.zeros((32, 12))
+    r = len(cone)
+    rows = np.zeros((2 * r, 12))
     for k, side in enumerate(SIDES):
         to_palm = np.kron(np.eye(2), rotations[side].T)
-        rows[16 * k : 16 * k + 16, 6 * k : 6 * k + 6] = cone @ to_palm
+        rows[r * k : r * (k + 1), 6 * k : 6 * k + 6] = cone @ to_palm
     return rows
 
 
@@ -130,8 +131,8 @@ def distribute_spatial(
     handle = system.handle
     mass_matrix = np.diag([handle.mass, handle.mass, handle.inertia_zz])
     a, b = handle.palm_half_width, system.palm_half_height
-    mu = system.mu / math.sqrt(2)
-    cone = np.array([pyramid_wrench_cone(e, mu, a, b) for e in np.eye(6)]).T  # 16 x 6
+    contact = solution.options.get("contact", "rays")
+    cone = wrench_cone_matrix(system.mu, a, b, contact, solution.options.get("friction_facets", 8))
     for i in range(n):
         p = solution.p[i]
         rotations = {
@@ -154,8 +155,9 @@ def distribute_spatial(
         normal = np.zeros((2, 12))
         for k, side in enumerate(SIDES):
             normal[k, 6 * k : 6 * k + 3] = rotations[side][:, 0]  # f_n = e_x(palm) . f
-        rows, lower, upper = [cone_rows, normal], [np.zeros(32), np.full(2, fn_min)], []
-        upper += [np.full(32, BIG), np.full(2, BIG)]
+        cones = len(cone_rows)
+        rows, lower, upper = [cone_rows, normal], [np.zeros(cones), np.full(2, fn_min)], []
+        upper += [np.full(cones, BIG), np.full(2, BIG)]
         if torque_limits:
             limit = np.concatenate(limits)
             rows.append(torque_map), lower.append(-limit - tau_free), upper.append(limit - tau_free)
@@ -190,5 +192,10 @@ def distribute_spatial(
         objective=objective,
         solve_time=time.perf_counter() - started,
         system=system,
-        settings={"fn_min": fn_min, "torque_limits": torque_limits},
+        settings={
+            "fn_min": fn_min,
+            "torque_limits": torque_limits,
+            "contact": contact,
+            "cone_rows": len(cone),
+        },
     )

@@ -10,8 +10,8 @@ State ``x = [p, q_l, q_r, pd, qd_l, qd_r, tau_l, tau_r]`` (`SpatialSystem`), con
           p fixed at both ends, pd_0 = 0, qd = 0 at both ends (rest)
           tau(x_0) = g(q_0) + J(q_0)^T w_start,  tau(x_N) = g(q_N) + J(q_N)^T w_goal  (end grips)
           at nodes 1..N-1, planar arms: mu fn - |(ft, fz)| >= 0, fn >= fn_min, a fn -+ mz >= 0;
-          spatial arms: Caron et al.'s closed-form wrench cone of the palm rectangle with friction
-          pyramids inscribed in the Coulomb cones (a subset of the exact cone,
+          spatial arms: the palm rectangle's wrench cone with the corners' Coulomb cones
+          replaced by inscribed 8-gon pyramids, in face form (a subset of the exact cone,
           `bimanual.spatial.contact`), fn >= fn_min, and the palms hold the handle level
           q, qd, tau inside the URDF's position, velocity and effort limits
 
@@ -49,7 +49,8 @@ from ..errors import InfeasibleProblemError, InputError, UnreachablePoseError
 from ..interrupts import watch_sigint
 from ..ocp import gauss_newton_hessian
 from ..task import Task
-from .contact import corner_cone_margins, pyramid_wrench_cone
+from .contact import corner_cone_margins, pyramid_rays
+from .contact import wrench_cone_matrix as face_form
 from .kernels import compiled
 from .step import closed_chain_solution, rk4_step, rk4_step_ad
 from .system import SIDES, SpatialSystem
@@ -58,6 +59,7 @@ logger = logging.getLogger(__name__)
 
 MAX_STEP = 0.01  # s: longest RK4 step (as bimanual.ocp)
 HESSIANS = ("gauss-newton", "exact", "limited-memory")
+CONTACTS = ("rays", "polyhedral", "closed-form", "corners")
 HESSIAN_REGULARIZATION = 1e-6  # [cost / N^2] on the corner forces in the Gauss-Newton Hessian
 CONE_SMOOTHING_N = 1e-3  # mu n_k >= sqrt(|t_k|^2 + eps^2): each corner carries >= eps / mu
 STATE_REGULARIZATION = 1e-2  # on the states of spatial arms (their self-motion costs nothing in GN)
@@ -81,11 +83,15 @@ class SpatialOptions:
             ``"exact"`` or ``"limited-memory"``.
         expand: expand the whole NLP to SX before solving (slower to build, faster to
             evaluate).
-        contact: spatial arms: ``"closed-form"`` (Caron et al.'s 16 rows with the friction
-            pyramids of ``mu / sqrt(2)`` inscribed in the Coulomb cones: every wrench it admits
-            lies in the exact cone, at the price of up to 29 % of the friction) or ``"corners"``
-            (four circular corner cones, forces as variables: exact, but IPOPT stalls on
-            them, measured); either way the check certifies the exact cone.
+        contact: spatial arms: ``"polyhedral"`` (the face form of the wrench cone with
+            ``friction_facets``-gon pyramids inscribed in the corners' Coulomb cones,
+            `contact.polyhedral_wrench_cone`: every wrench it admits lies in the exact cone, at
+            the price of at most ``1 - cos(pi / k)`` of the friction, 7.6 % for ``k = 8``),
+            ``"closed-form"`` (Caron et al.'s 16 rows with the pyramids of ``mu / sqrt(2)``: up
+            to 29 % of the friction lost) or ``"corners"`` (four circular corner cones, forces
+            as variables: exact, but IPOPT stalls on them, measured); either way the check
+            certifies the exact cone.
+        friction_facets: ``contact="polyhedral"``: facets ``k`` of each corner's pyramid (>= 4).
         hold_level: spatial arms: the palms alone hold the handle level at every node (else
             the plane's guide carries what they do not).
         derivatives: spatial arms: ``"implicit"`` (the constraint Jacobian assembled from the
@@ -111,7 +117,8 @@ class SpatialOptions:
     hessian: str = "gauss-newton"
     expand: bool = False
     hold_level: bool = True
-    contact: str = "closed-form"
+    contact: str = "rays"
+    friction_facets: int = 8
     derivatives: str | None = None
     compile: bool = True
     print_level: int = 0
@@ -129,8 +136,11 @@ class SpatialOptions:
             raise InputError(f"derivatives must be 'implicit' or 'ad', got {self.derivatives!r}")
         if self.derivatives == "implicit" and self.hessian == "exact":
             raise InputError("the exact Hessian needs derivatives='ad' (second derivatives)")
-        if self.contact not in ("closed-form", "corners"):
-            raise InputError(f"contact must be 'closed-form' or 'corners', got {self.contact!r}")
+        if self.contact not in CONTACTS:
+            raise InputError(f"contact must be one of {CONTACTS}, got {self.contact!r}")
+        facets = self.friction_facets
+        if not isinstance(facets, int) or isinstance(facets, bool) or not 4 <= facets <= 32:
+            raise InputError(f"friction_facets must be an integer in [4, 32], got {facets!r}")
         if not (math.isfinite(self.fn_min) and self.fn_min >= 0):
             raise InputError(f"fn_min must be >= 0 N, got {self.fn_min!r}")
 
@@ -162,7 +172,7 @@ class SpatialProblem:
         started = time.perf_counter()
         self.system, self.options = system, options
         n, nx, nu = options.nodes, system.nx, system.nu
-        self.corners = 24 if (not system.planar and options.contact == "corners") else 0
+        self.corners = corner_variables(system, options)
         # spatial arms: the step and its Jacobian by the implicit function theorem
         # (`step.rk4_step`), assembled into IPOPT's constraint Jacobian; planar chains and
         # derivatives="ad": the step differentiated by CasADi
@@ -339,6 +349,14 @@ class SpatialProblem:
                     values += [a * fn - parts["mz"], a * fn + parts["mz"]]
                     lower, upper = lower + [0.0, 0.0], upper + [np.inf, np.inf]
                     names += [f"centre_of_pressure_{side}"] * 2
+            elif options.contact == "rays":  # w = V l, l >= 0 (bounds): the span form
+                size = self.corners // 2
+                weights = c[
+                    (0 if side == "left" else size) : (size if side == "left" else 2 * size)
+                ]
+                values += [ca.mtimes(ca.DM(ray_matrix(system, options)), weights) - wrench]
+                lower, upper = lower + [0.0] * 6, upper + [0.0] * 6
+                names += [f"cone_decomposition_{side}"] * 6
             elif options.contact == "corners":
                 offset = 0 if side == "left" else 12
                 forces = c[offset : offset + 12]
@@ -348,11 +366,11 @@ class SpatialProblem:
                 values += [corner_cone_margins(forces, system.mu, CONE_SMOOTHING_N)]
                 lower, upper = lower + [0.0] * 4, upper + [np.inf] * 4
                 names += [f"wrench_cone_{side}"] * 4
-            else:  # closed form with pyramids inscribed in the Coulomb cones (a subset of it)
-                a, b = system.handle.palm_half_width, system.palm_half_height
-                values += [pyramid_wrench_cone(wrench, system.mu / math.sqrt(2), a, b)]
-                lower, upper = lower + [0.0] * 16, upper + [np.inf] * 16
-                names += [f"wrench_cone_{side}"] * 16
+            else:  # a polyhedral subset of the exact cone, in face form
+                cone = wrench_cone_matrix(system, options)
+                values += [ca.mtimes(ca.DM(cone), wrench)]
+                lower, upper = lower + [0.0] * len(cone), upper + [np.inf] * len(cone)
+                names += [f"wrench_cone_{side}"] * len(cone)
                 values += [system.mu * fn - ca.sqrt(wrench[1] ** 2 + wrench[2] ** 2 + 1e-12)]
                 lower, upper, names = lower + [0.0], upper + [np.inf], names + [f"friction_{side}"]
             values.append(fn)
@@ -398,8 +416,9 @@ class SpatialProblem:
             lower[rest, node] = upper[rest, node] = 0.0
         control = np.full((nu, n), np.inf)
         corner = np.full((self.corners, n - 1), np.inf)
+        corner_lower = np.zeros_like(corner) if self.options.contact == "rays" else -corner
         return (
-            np.r_[lower.ravel(order="F"), -control.ravel(order="F"), -corner.ravel(order="F")],
+            np.r_[lower.ravel(order="F"), -control.ravel(order="F"), corner_lower.ravel(order="F")],
             np.r_[upper.ravel(order="F"), control.ravel(order="F"), corner.ravel(order="F")],
         )
 
@@ -458,27 +477,61 @@ def check_task(system: SpatialSystem, task: Task) -> None:
             )
 
 
+def corner_variables(system: SpatialSystem, options: SpatialOptions) -> int:
+    """Contact variables per node: the corner forces (``"corners"``, 2 x 12) or the ray weights
+    (``"rays"``, 2 x 4 k); none for the face forms."""
+    if system.planar:
+        return 0
+    if options.contact == "corners":
+        return 24
+    if options.contact == "rays":
+        return 8 * options.friction_facets
+    return 0
+
+
+def ray_matrix(system: SpatialSystem, options: SpatialOptions) -> np.ndarray:
+    """``V`` (6 x 4 k): palm wrenches of the corner pyramids' edges (`contact.pyramid_rays`)."""
+    a, b = system.handle.palm_half_width, system.palm_half_height
+    return pyramid_rays(system.mu, a, b, options.friction_facets)
+
+
+def wrench_cone_matrix(system: SpatialSystem, options: SpatialOptions) -> np.ndarray:
+    """The face form ``C`` (rows x 6, palm axes) of the palm wrench cone the problem keeps
+    (`contact.wrench_cone_matrix`)."""
+    a, b = system.handle.palm_half_width, system.palm_half_height
+    return face_form(system.mu, a, b, options.contact, options.friction_facets)
+
+
+def _cone_name(options: SpatialOptions) -> str:
+    if options.contact == "closed-form":
+        return "friction pyramids of mu / sqrt(2) inscribed in the corners' Coulomb cones"
+    return f"{options.friction_facets}-gon pyramids inscribed in the corners' Coulomb cones"
+
+
 def check_end_grips(system: SpatialSystem, task: Task, options: SpatialOptions) -> None:
     """Refuse end grips outside the cone the problem uses (`InfeasibleProblemError`, naming the
-    interaction force the grip needs)."""
-    if system.planar or options.contact != "closed-form":
+    interaction force the grip needs). A grip's wrench is affine in ``fint``,
+    ``w = w_0 + fint w_1``, so each cone row gives the least ``fint`` in closed form."""
+    if system.planar or options.contact == "corners":
         return
-    a, b = system.handle.palm_half_width, system.palm_half_height
-    mu = system.mu / math.sqrt(2)
-    for where, pose, wrench in zip(
-        ("start", "goal"), (task.start, task.goal), end_wrenches(system, task)
-    ):
-        for k, side in enumerate(SIDES):
+    cone = wrench_cone_matrix(system, options)
+    for k, where in enumerate(("start", "goal")):
+        pose = (task.start, task.goal)[k]
+        fint, shear, twist = (getattr(task, key)[k] for key in ("fint", "shear", "twist"))
+        grips = [system.end_wrenches(pose, f, shear, twist) for f in (fint, 0.0, 1.0)]
+        for side in SIDES:
             rotation, _ = system.palm_target(np.asarray(pose), side)
-            w = wrench[6 * k : 6 * k + 6]
-            palm = np.r_[rotation.T @ w[:3], rotation.T @ w[3:]]
-            if pyramid_wrench_cone(palm, mu, a, b).min() < -1e-9:
-                needed = 2 * max(abs(palm[1]), abs(palm[2])) / mu
-                raise InfeasibleProblemError(
-                    f"wrench cone: with mu = {system.mu:g} the {side} palm's grip at the {where} "
-                    f"is outside its cone (friction pyramids inscribed in the Coulomb cone, "
-                    f"mu / sqrt(2)); it needs fint >= {needed:.2f} N (or a larger mu)"
-                )
+            palm = [np.r_[rotation.T @ g[side][:3], rotation.T @ g[side][3:]] for g in grips]
+            if (cone @ palm[0]).min() >= -1e-9:
+                continue
+            base, slope = cone @ palm[1], cone @ (palm[2] - palm[1])
+            rising = slope > 1e-12
+            needed = np.max(-base[rising] / slope[rising]) if rising.any() else np.inf
+            raise InfeasibleProblemError(
+                f"wrench cone: with mu = {system.mu:g} the {side} palm's grip at the {where} "
+                f"(fint = {fint:g} N) is outside its cone ({_cone_name(options)}); it needs "
+                f"fint >= {needed:.2f} N (or a larger mu)"
+            )
 
 
 def initial_guess(system: SpatialSystem, problem: SpatialProblem, task: Task):
@@ -494,7 +547,9 @@ def initial_guess(system: SpatialSystem, problem: SpatialProblem, task: Task):
     corners = np.zeros((problem.corners, n - 1))
     q_prev = {side: None for side in SIDES}
     grip = {side: system.function(f"grip_{side}") for side in SIDES}
-    g_map = system.corner_map()
+    g_map = ray_matrix(system, problem.options) if problem.options.contact == "rays" else None
+    g_map = system.corner_map() if g_map is None else g_map
+    size = problem.corners // 2
     for k in range(n + 1):
         q, qd, tau = {}, {}, {}
         wrench = (1 - s[k]) * w_start + s[k] * w_goal
@@ -519,13 +574,23 @@ def initial_guess(system: SpatialSystem, problem: SpatialProblem, task: Task):
             if problem.corners and 0 < k < n:
                 rotation, _ = system.palm_target(p[k], side)
                 w_palm = np.r_[rotation.T @ w[:3], rotation.T @ w[3:]]
-                corners[12 * j : 12 * j + 12, k - 1] = np.linalg.lstsq(g_map, w_palm, rcond=None)[0]
+                corners[size * j : size * (j + 1), k - 1] = _decompose(g_map, w_palm, problem)
         states[:, k] = np.r_[
             p[k], q["left"], q["right"], pd[k], qd["left"], qd["right"], tau["left"], tau["right"]
         ]
     tau_rows = np.arange(nx)[2 * (3 + sum(system.sizes)) :]
     controls = np.gradient(states[tau_rows], times, axis=1)[:, :n]
     return states, controls, corners
+
+
+def _decompose(g_map: np.ndarray, w_palm: np.ndarray, problem: SpatialProblem) -> np.ndarray:
+    """Contact variables for a palm wrench: least-norm corner forces, or non-negative ray
+    weights (SciPy's NNLS, the residual left to IPOPT when the guess is outside the cone)."""
+    if problem.options.contact != "rays":
+        return np.linalg.lstsq(g_map, w_palm, rcond=None)[0]
+    from scipy.optimize import nnls
+
+    return nnls(g_map, w_palm)[0]
 
 
 def null_directions(system: SpatialSystem, states: np.ndarray) -> np.ndarray:
