@@ -8,8 +8,10 @@ most the groups in flight; ``DIR/sweep.json`` records the spec.
 
 Statuses: ``solved``, ``failed`` and ``infeasible`` come from the solve (`Solution.status`, or
 an end grip that friction cannot hold); ``error`` is a case whose input is bad (an unreachable
-target, say); ``lost`` is a case whose worker died (Dask retries a group whose worker dies on
-another worker before giving up).
+target, say); ``lost`` is a case whose worker died: Dask retries a group whose worker dies on
+other workers; when it gives up, each of the group's cases gets a second chance alone, one at a
+time after the other groups (a case that kills its worker cannot take the cases queued beside it
+down with it), and a case whose second chance fails too is ``lost``.
 
 Re-running with the same ``out``: finished cases are skipped (``lost`` ones run again). A spec
 whose grid changed adds only its new cases; the table keeps the old rows as well, and the
@@ -305,11 +307,18 @@ def _run(client, todo, recipes, structures, spec, store, save_cases, progress, r
         bar.update(len(rows))
         bar.set_postfix(failed=failed)
 
+    second_chance: list[dict[str, Any]] = []  # the cases of lost groups, one task each
+
     def collect(future) -> None:
         task = futures.pop(future)
         try:
             rows = future.result()
         except Exception as error:  # noqa: BLE001 - a dead worker (KilledWorker) and the like
+            if not task.get("alone"):
+                second_chance.extend(
+                    {**task, "cases": [case], "alone": True} for case in task["cases"]
+                )
+                return
             message = f"worker lost: {type(error).__name__}: {error}"
             rows = [case_row(case, "lost", message) for case in task["cases"]]
         record(rows)
@@ -333,7 +342,10 @@ def _run(client, todo, recipes, structures, spec, store, save_cases, progress, r
     compiler.start()
     waiting = len(on_client)
     try:
-        while futures or waiting:
+        while futures or waiting or second_chance:
+            if second_chance and not futures:  # one at a time, after every other group
+                task = second_chance.pop(0)
+                futures[client.submit(run_group, task, runner, pure=False)] = task
             done = [future for future in futures if future.done()]
             for future in done:
                 collect(future)
