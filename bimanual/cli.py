@@ -110,13 +110,20 @@ def _add_system_options(parser: argparse.ArgumentParser) -> None:
         help="with --robot of single arms: the left and right base placements [m, rad] "
         "(write --bases=... when the first number is negative)",
     )
+    group.add_argument(
+        "--object-motion",
+        choices=("plane", "se3"),
+        help="with --robot: the handle in the horizontal plane (default, held level by the "
+        "palms) or free in SE(3), lifting and tilting (bimanual.spatial.motion)",
+    )
 
 
 def _robot_system_from_args(args: argparse.Namespace):
     """The 3-D system of --robot and --bases (None without --robot)."""
     if not getattr(args, "robot", None):
-        if getattr(args, "bases", None):
-            raise InputError("--bases needs --robot")
+        for option in ("bases", "object_motion"):
+            if getattr(args, option, None):
+                raise InputError(f"--{option.replace('_', '-')} needs --robot")
         return None
     if args.system:
         raise InputError("give --robot or --system, not both")
@@ -136,6 +143,8 @@ def _robot_system_from_args(args: argparse.Namespace):
         kwargs["subject"] = args.subject
     if getattr(args, "mu", None) is not None:
         kwargs["mu"] = args.mu
+    if getattr(args, "object_motion", None):
+        kwargs["object_motion"] = args.object_motion
     if getattr(args, "mass", None) is not None:
         from .handle import Handle
 

@@ -28,6 +28,8 @@ def _handle_values(name: str) -> dict:
         sensor_left=tuple(row["sensor_left_m"]),
         sensor_right=tuple(row["sensor_right_m"]),
         name=name,
+        inertia_xx=row.get("inertia_xx_kgm2"),
+        inertia_yy=row.get("inertia_yy_kgm2"),
     )
 
 
@@ -47,6 +49,9 @@ class Handle:
         sensor_left: origin of the left F/T sensor frame in the object frame [m].
         sensor_right: origin of the right F/T sensor frame in the object frame [m].
         name: label.
+        inertia_xx: inertia about the object's x axis (left to right palm) through ``P``
+            [kg m^2]; only the handle free in SE(3) needs it (`bimanual.spatial.motion`).
+        inertia_yy: inertia about the object's y axis through ``P`` [kg m^2]; idem.
     """
 
     mass: float = _DEFAULT["mass"]
@@ -56,10 +61,14 @@ class Handle:
     sensor_left: tuple[float, float] = _DEFAULT["sensor_left"]
     sensor_right: tuple[float, float] = _DEFAULT["sensor_right"]
     name: str = _DEFAULT["name"]
+    inertia_xx: float | None = _DEFAULT["inertia_xx"]
+    inertia_yy: float | None = _DEFAULT["inertia_yy"]
 
     def __post_init__(self) -> None:
-        for key in ("mass", "inertia_zz", "width", "palm_half_width"):
+        for key in ("mass", "inertia_zz", "width", "palm_half_width", "inertia_xx", "inertia_yy"):
             value = getattr(self, key)
+            if value is None and key in ("inertia_xx", "inertia_yy"):
+                continue
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise InputError(f"object.{key} must be a positive number, got {value!r}")
 
@@ -69,9 +78,12 @@ class Handle:
         return cls(**_handle_values(name))
 
     def with_mass(self, mass: float) -> Handle:
-        """The same handle with another mass; the inertia scales with it."""
+        """The same handle with another mass; the inertias scale with it."""
         values = asdict(self)
-        values.update(mass=mass, inertia_zz=self.inertia_zz * mass / self.mass)
+        for key in ("inertia_zz", "inertia_xx", "inertia_yy"):
+            if values[key] is not None:
+                values[key] = values[key] * mass / self.mass
+        values.update(mass=mass)
         return Handle(**values)
 
     def to_dict(self) -> dict:

@@ -31,6 +31,7 @@ def test_inspect_robot_lists_joints_and_reach():
         (("--robot", "panda,panda", "--bases=1,2,3,4;1,2,3"), "--bases needs 4"),
         (("--robot", "baxter", "--bases=0,0,0,0;1,0,0,0"), "bases cannot be given"),
         (("--bases=0,0,0,0;1,0,0,0",), "--bases needs --robot"),
+        (("--object-motion", "se3"), "--object-motion needs --robot"),
         (("--robot", "panda,panda", "--bases=-3,0.3,-0.2,0;0.55,0.25,-0.2,3.1416"), "left arm"),
         (("--robot", "baxter", "--subject", "models/subjects/default.toml"), "human model only"),
     ],
@@ -56,3 +57,22 @@ def test_inspect_human_resized_to_a_subject(tmp_path):
 
     described = json.loads((out / "system.json").read_text())
     assert described["source"]["robots"]["left"]["subject"]["height_m"] == 1.62
+
+
+def test_solve_with_the_handle_free_in_se3(tmp_path):
+    """``--object-motion se3``: the files carry the lift and tilt coordinates, the system says
+    how the handle moves, and the handle is level at z = 0 at both ends."""
+    import json
+
+    import numpy as np
+
+    out = tmp_path / "free"
+    args = ("solve", "1-3", "--robot", "human", "--object-motion", "se3", "--nodes", "12")
+    result = run(*args, "--out", str(out), "--no-figures")
+    assert result.returncode == 0, result.stderr
+    table = np.genfromtxt(out / "solution.csv", delimiter=",", names=True)
+    for name in ("x", "y", "phi", "z", "pitch", "roll"):
+        assert name in table.dtype.names
+    assert max(abs(table[name][[0, -1]]).max() for name in ("z", "pitch", "roll")) < 1e-6
+    assert json.loads((out / "system.json").read_text())["object_motion"] == "se3"
+    assert json.loads((out / "summary.json").read_text())["status"] == "solved"

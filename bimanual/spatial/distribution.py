@@ -7,10 +7,15 @@ centre, 6 components). With the movement's ``q, qd, qdd`` and ``pdd`` given:
     tau_i = M_i qdd_i + h_i + J_i^T w_i                      (arm i: pin.rnea, frame Jacobian)
     sum_i A_i^T w_i = M_obj pdd                               (the handle in the plane)
     sum_i f_z,i = m g,  sum_i (m_i + r_i x f_i)_{x,y} = 0     (the palms hold it level)
+
     C_i R_i^T w_i >= 0                                        (palm i's wrench cone, palm axes)
     f_n,i >= fn_min,  |tau_i| <= the URDF effort limits
 
     min  1/2 sum_i |tau_i|^2 + 1/2 eps |z|^2                  (eps = `REGULARIZATION`)
+
+For the handle free in SE(3) (``object_motion="se3"``) its six Newton-Euler rows
+``sum_i A_i^T w_i = M(p) pdd + bias(p, pd)`` (`bimanual.spatial.motion`) replace the planar and
+hold rows.
 
 The cone ``C`` is the optimal control's, in face form (`bimanual.spatial.contact.wrench_cone_matrix`:
 by default the wrench cone of 8-gon friction pyramids inscribed in the corners' Coulomb cones),
@@ -130,6 +135,7 @@ def distribute_spatial(
     residual, margin = np.zeros(n), np.zeros(n)
     handle = system.handle
     mass_matrix = np.diag([handle.mass, handle.mass, handle.inertia_zz])
+    kinematics = system.function("handle_kinematics")
     a, b = handle.palm_half_width, system.palm_half_height
     contact = solution.options.get("contact", "rays")
     cone = wrench_cone_matrix(system.mu, a, b, contact, solution.options.get("friction_facets", 8))
@@ -149,8 +155,13 @@ def distribute_spatial(
         tau_free = np.concatenate(free)
         torque_map = np.zeros((nl + nr, 12))
         torque_map[:nl, :6], torque_map[nl:, 6:] = maps
-        equality, rhs = _handle_rows(system, p)
-        rhs[:3] = mass_matrix @ solution.pdd[i]
+        if system.motion.name == "plane":
+            equality, rhs = _handle_rows(system, p)
+            rhs[:3] = mass_matrix @ solution.pdd[i]
+        else:
+            a_l, _, a_r, _, mass, bias = (np.array(v) for v in kinematics(p, solution.pd[i]))
+            equality = np.hstack([a_l.T, a_r.T])
+            rhs = mass @ solution.pdd[i] + bias.ravel()
         cone_rows = _cone_rows(cone, rotations)
         normal = np.zeros((2, 12))
         for k, side in enumerate(SIDES):

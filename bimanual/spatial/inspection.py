@@ -39,13 +39,18 @@ def describe_spatial_system(system: SpatialSystem) -> str:
         f"handle: {handle.mass:.2f} kg, palms {handle.width:.3f} m apart, palm rectangle "
         f"{2 * handle.palm_half_width:.3f} x {2 * system.palm_half_height:.3f} m, mu = {system.mu:g}"
     )
+    moves = {
+        "plane": "in the horizontal plane, held level by the palms (p = x, y, phi)",
+        "se3": "free in SE(3), gravity along -z (p = x, y, phi, z, pitch, roll)",
+    }
+    lines.append(f"handle motion: {moves[system.motion.name]}")
     lines.append("targets (handle plane z = 0):")
     for key, pose in sorted(target_set()["targets"].items()):
         cells = []
         for side in SIDES:
             arm = system.arms[side]
             try:
-                q = arm.ik(system.palm_target_se3(np.array(pose), side))
+                q = arm.ik(system.palm_target_se3(system.motion.embed(pose), side))
                 margin = float(np.min(np.minimum(q - arm.lower, arm.upper - q)))
                 cells.append(
                     f"{side} reaches it, joints >= {math.degrees(margin):.1f} deg from limits"

@@ -13,6 +13,8 @@ State ``x = [p, q_l, q_r, pd, qd_l, qd_r, tau_l, tau_r]`` (`SpatialSystem`), con
           spatial arms: the palm rectangle's wrench cone with the corners' Coulomb cones
           replaced by inscribed 8-gon pyramids, in face form (a subset of the exact cone,
           `bimanual.spatial.contact`), fn >= fn_min, and the palms hold the handle level
+          (the handle free in SE(3), ``object_motion="se3"``: no hold rows, its Newton-Euler
+          equation is part of the dynamics; p fixed level at z = 0 at both ends)
           q, qd, tau inside the URDF's position, velocity and effort limits
 
 **Closure at every node.** The dynamics keeps the closure's acceleration ``J qdd + d = A pdd + b``
@@ -92,8 +94,8 @@ class SpatialOptions:
             as variables: exact, but IPOPT stalls on them, measured); either way the check
             certifies the exact cone.
         friction_facets: ``contact="polyhedral"``: facets ``k`` of each corner's pyramid (>= 4).
-        hold_level: spatial arms: the palms alone hold the handle level at every node (else
-            the plane's guide carries what they do not).
+        hold_level: spatial arms, the handle in the plane: the palms alone hold the handle
+            level at every node (else the plane's guide carries what they do not).
         derivatives: spatial arms: ``"implicit"`` (the constraint Jacobian assembled from the
             steps' and nodes' Jacobians by the implicit function theorem, `bimanual.spatial.step`;
             first derivatives only) or ``"ad"`` (CasADi's AD through the explicit ODE, which
@@ -379,7 +381,7 @@ class SpatialProblem:
                 upper + [np.inf],
                 names + [f"normal_force_{side}"],
             )
-        if not system.planar and options.hold_level:
+        if not system.planar and options.hold_level and system.motion.name == "plane":
             values.append(hold)
             lower, upper = lower + [0.0] * 3, upper + [0.0] * 3
             names += ["hold_level"] * 3
@@ -410,8 +412,8 @@ class SpatialProblem:
                 lower[idx, :], upper[idx, :] = -limit[:, None], limit[:, None]
         # start: pose, rest; goal: pose, handle at rest, and (in `end_null_rest`) the self-motion
         # at rest: fixing all of qd_N would repeat the closure, which the dynamics keeps
-        lower[p_i, 0] = upper[p_i, 0] = task.start
-        lower[p_i, n] = upper[p_i, n] = task.goal
+        lower[p_i, 0] = upper[p_i, 0] = system.motion.embed(task.start)
+        lower[p_i, n] = upper[p_i, n] = system.motion.embed(task.goal)
         for node, rest in ((0, np.r_[pd_i, qdl_i, qdr_i]), (n, pd_i)):
             lower[rest, node] = upper[rest, node] = 0.0
         control = np.full((nu, n), np.inf)
@@ -520,7 +522,7 @@ def check_end_grips(system: SpatialSystem, task: Task, options: SpatialOptions) 
         fint, shear, twist = (getattr(task, key)[k] for key in ("fint", "shear", "twist"))
         grips = [system.end_wrenches(pose, f, shear, twist) for f in (fint, 0.0, 1.0)]
         for side in SIDES:
-            rotation, _ = system.palm_target(np.asarray(pose), side)
+            rotation, _ = system.palm_target(system.motion.embed(pose), side)
             palm = [np.r_[rotation.T @ g[side][:3], rotation.T @ g[side][3:]] for g in grips]
             if (cone @ palm[0]).min() >= -1e-9:
                 continue
@@ -540,7 +542,10 @@ def initial_guess(system: SpatialSystem, problem: SpatialProblem, task: Task):
     torque rates by finite differences, corner forces by least-norm decomposition."""
     nx, nu, n = problem.layout
     times = np.linspace(0.0, task.duration, n + 1)
-    p, pd, _ = task.minimum_jerk(times)
+    planar_p, planar_pd, _ = task.minimum_jerk(times)
+    p = np.array([system.motion.embed(row) for row in planar_p])  # level, at z = 0
+    pd = np.array([system.motion.embed(row) for row in planar_pd])
+    kinematics = system.function("handle_kinematics")
     s = times / task.duration
     w_start, w_goal = end_wrenches(system, task)
     states = np.zeros((nx, n + 1))
@@ -566,8 +571,8 @@ def initial_guess(system: SpatialSystem, problem: SpatialProblem, task: Task):
                 raise
             q_prev[side] = q[side]
             jacobian = arm.jacobian(q[side])[arm.active_rows]
-            a6, _ = system.contact_twist_map(ca.DM(p[k]), side)
-            twist = (np.array(a6) @ pd[k])[arm.active_rows]
+            a6 = np.array(kinematics(p[k], pd[k])[2 * j])
+            twist = (a6 @ pd[k])[arm.active_rows]
             qd[side] = np.linalg.lstsq(jacobian, twist, rcond=None)[0]
             w = wrench[6 * j : 6 * j + 6]
             tau[side] = np.array(grip[side](q[side], w)).ravel()
@@ -578,7 +583,7 @@ def initial_guess(system: SpatialSystem, problem: SpatialProblem, task: Task):
         states[:, k] = np.r_[
             p[k], q["left"], q["right"], pd[k], qd["left"], qd["right"], tau["left"], tau["right"]
         ]
-    tau_rows = np.arange(nx)[2 * (3 + sum(system.sizes)) :]
+    tau_rows = np.arange(nx)[2 * system.positions :]
     controls = np.gradient(states[tau_rows], times, axis=1)[:, :n]
     return states, controls, corners
 
@@ -629,7 +634,8 @@ def solve(
     options = options.with_substeps(task.duration)
     for where, pose in (("start", task.start), ("goal", task.goal)):  # reach first (exit 2)
         for side in SIDES:
-            system.arms[side].ik(system.palm_target_se3(pose, side), what=f"the {where} pose")
+            target = system.palm_target_se3(system.motion.embed(pose), side)
+            system.arms[side].ik(target, what=f"the {where} pose")
     check_end_grips(system, task, options)
     problem, warm = spatial_problem(system, options)
     states, controls, corners = initial_guess(system, problem, task)

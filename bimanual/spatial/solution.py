@@ -9,7 +9,9 @@ measures, with Pinocchio:
 - ``equation_of_motion``: ``|pin.rnea(q, qd, qdd) + J^T w - tau|`` [N m], ``J`` by
   ``pin.getFrameJacobian``, with the solution's accelerations and palm wrenches ``w``;
 - ``closure_acceleration``: ``pin.getFrameClassicalAcceleration`` against ``A pdd + b``;
-- ``handle_dynamics``: ``M_obj pdd - sum A^T w`` [N, N m];
+- ``handle_dynamics``: in the plane ``M_obj pdd - sum A^T w``; free in SE(3), Pinocchio's RNEA
+  of the handle as a free flyer (`motion.handle_model`) against the palms' wrenches about its
+  centre, in its axes [N, N m];
 - ``dynamics_residual``: the states re-integrated over each interval by SciPy's DOP853 with the
   closed-chain dynamics assembled from Pinocchio's ``crba``, ``nle`` and frame Jacobians, against
   the next node [state units];
@@ -31,7 +33,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import casadi as ca
 import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
@@ -174,9 +175,13 @@ class SpatialSolution:
         self.checks = []
         worst = {k: 0.0 for k in ("pos", "vel", "acc", "eom", "obj", "hold", "bound")}
         margins = {"cone": np.inf, "joint": np.inf, "velocity": np.inf, "torque": np.inf}
-        mass = np.diag([system.handle.mass, system.handle.mass, system.handle.inertia_zz])
+        kinematics = system.function("handle_kinematics")
         for k in range(self.nodes + 1):
-            generalized = np.zeros(3)
+            a_l, b_l, a_r, b_r, mass, bias = (
+                np.array(v) for v in kinematics(self.p[k], self.pd[k])
+            )
+            maps = {"left": (a_l, b_l.ravel()), "right": (a_r, b_r.ravel())}
+            generalized = np.zeros(system.dof)
             world_sum = {}
             for side in SIDES:
                 arm = system.arms[side]
@@ -196,10 +201,9 @@ class SpatialSolution:
                 worst["pos"] = max(worst["pos"], np.abs(pose_error).max())
                 frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
                 twist = pin.getFrameVelocity(model, data, arm.palm_id, frame).vector
-                a6, (rx, ry) = _twist_map(system, self.p[k], side)
+                a6, drift = maps[side]
                 worst["vel"] = max(worst["vel"], np.abs((twist - a6 @ self.pd[k])[rows]).max())
                 acc = pin.getFrameClassicalAcceleration(model, data, arm.palm_id, frame).vector
-                drift = -(self.pd[k][2] ** 2) * np.array([rx, ry, 0, 0, 0, 0])
                 worst["acc"] = max(
                     worst["acc"], np.abs((acc - a6 @ self.pdd[k] - drift)[rows]).max()
                 )
@@ -217,8 +221,12 @@ class SpatialSolution:
                 elim = np.where(arm.effort_limit > 0, arm.effort_limit, np.inf)
                 margins["torque"] = min(margins["torque"], np.min(elim - np.abs(self.tau[side][k])))
                 margins["cone"] = min(margins["cone"], self._cone_margin(side, k))
-            worst["obj"] = max(worst["obj"], np.abs(mass @ self.pdd[k] - generalized).max())
-            if not system.planar and 0 < k < self.nodes:
+            if system.motion.name == "plane":
+                residual = mass @ self.pdd[k] - generalized
+            else:
+                residual = self._free_handle_residual(k, world_sum)
+            worst["obj"] = max(worst["obj"], np.abs(residual).max())
+            if not system.planar and system.motion.name == "plane" and 0 < k < self.nodes:
                 hold = _hold(system, self.p[k], world_sum)
                 worst["hold"] = max(worst["hold"], np.abs(hold).max())
         self._add("closure_position", worst["pos"])
@@ -228,7 +236,7 @@ class SpatialSolution:
         self._add("handle_dynamics", worst["obj"])
         self._add("dynamics_residual", self.dynamics_residual())
         self._add("wrench_cone", margins["cone"])
-        if not system.planar:
+        if not system.planar and system.motion.name == "plane":
             self._add("hold_level", worst["hold"])
         names = ("joint_limits", "velocity_limits", "torque_limits")
         limits = {name: getattr(options, name, True) for name in names}
@@ -241,6 +249,41 @@ class SpatialSolution:
         self._add("boundary_error", self.boundary_error())
         self.check_time = time.perf_counter() - started
         return self.checks
+
+    def _free_handle_residual(self, k: int, world: dict[str, np.ndarray]) -> np.ndarray:
+        """``pin.rnea`` of the handle as a free flyer (`motion.handle_model`) minus the palms'
+        wrenches about ``P`` in the handle's axes, at node ``k`` [N, N m]. The free flyer's
+        velocity is ``[R^T v_P, R^T omega]`` and its acceleration
+        ``[R^T a_P - (R^T omega) x (R^T v_P), R^T alpha]`` (Pinocchio's local spatial terms)."""
+        system = self.system
+        model = self._handle_model
+        p, pd, pdd = self.p[k], self.pd[k], self.pdd[k]
+        twist, acceleration, rotation, centre = (
+            np.array(v).ravel() if i < 2 or i == 3 else np.array(v)
+            for i, v in enumerate(system.function("handle_motion")(p, pd, pdd))
+        )
+        v_local = np.r_[rotation.T @ twist[:3], rotation.T @ twist[3:]]
+        a_local = np.r_[
+            rotation.T @ acceleration[:3] - np.cross(v_local[3:], v_local[:3]),
+            rotation.T @ acceleration[3:],
+        ]
+        q = np.r_[centre, pin.Quaternion(rotation).coeffs()]
+        needed = pin.rnea(model, model.createData(), q, v_local, a_local)
+        total = np.zeros(6)
+        for side in SIDES:
+            w = world[side]
+            _, contact = system.palm_target(p, side)
+            moment = w[3:] + np.cross(contact - centre, w[:3])
+            total += np.r_[rotation.T @ w[:3], rotation.T @ moment]
+        return needed - total
+
+    @property
+    def _handle_model(self):
+        from .motion import handle_model
+
+        if not hasattr(self, "_handle_pin"):
+            self._handle_pin = handle_model(self.system.handle, self.system.gravity)
+        return self._handle_pin
 
     def _cone_margin(self, side: str, k: int) -> float:
         system = self.system
@@ -258,9 +301,10 @@ class SpatialSolution:
     def boundary_error(self) -> float:
         """Largest error of the end poses, rest (velocities) and end torques against the static
         grips ``pin.computeGeneralizedGravity + J^T w`` [m, rad, m/s, N m]."""
+        embed = self.system.motion.embed
         errors = [
-            np.abs(self.p[0] - self.task.start).max(),
-            np.abs(self.p[-1] - self.task.goal).max(),
+            np.abs(self.p[0] - embed(self.task.start)).max(),
+            np.abs(self.p[-1] - embed(self.task.goal)).max(),
             np.abs(self.pd[[0, -1]]).max(),
         ]
         for k, wrenches in ((0, self.wrenches_at_ends[0]), (-1, self.wrenches_at_ends[1])):
@@ -279,8 +323,11 @@ class SpatialSolution:
         p, q_l, q_r, pd, qd_l, qd_r, *_ = system.split(x)
         q, qd = {"left": q_l, "right": q_r}, {"left": qd_l, "right": qd_r}
         tau = dict(zip(SIDES, system.split(x)[6:]))
-        lhs = np.diag([system.handle.mass, system.handle.mass, system.handle.inertia_zz])
-        rhs = np.zeros(3)
+        a_l, b_l, a_r, b_r, lhs, bias = (
+            np.array(v) for v in system.function("handle_kinematics")(p, pd)
+        )
+        maps = {"left": (a_l, b_l.ravel()), "right": (a_r, b_r.ravel())}
+        rhs = -bias.ravel()
         per = {}
         for side in SIDES:
             arm = system.arms[side]
@@ -294,9 +341,8 @@ class SpatialSolution:
             frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
             drift = pin.getFrameClassicalAcceleration(model, data, arm.palm_id, frame).vector[rows]
             jacobian = arm.jacobian(q[side])[rows]
-            a6, (rx, ry) = _twist_map(system, p, side)
-            a = a6[rows]
-            b = (-(pd[2] ** 2) * np.array([rx, ry, 0, 0, 0, 0]))[rows]
+            a6, b6 = maps[side]
+            a, b = a6[rows], b6[rows]
             free = np.linalg.solve(mass, tau[side] - bias)
             minv_jt = np.linalg.solve(mass, jacobian.T)
             k = jacobian @ minv_jt
@@ -309,8 +355,7 @@ class SpatialSolution:
         qdd = {}
         for side, (lambda0, kinv_a, free, minv_jt) in per.items():
             qdd[side] = free - minv_jt @ (lambda0 - kinv_a @ pdd)
-        nl, nr = system.sizes
-        n = 3 + nl + nr
+        n = system.positions
         return np.r_[x[n : 2 * n], pdd, qdd["left"], qdd["right"], u]
 
     def dynamics_residual(self) -> float:
@@ -352,6 +397,7 @@ class SpatialSolution:
             "status": self.status,
             "message": self.message,
             "kind": "spatial",
+            "object_motion": self.system.motion.name,
             "task": self.task.to_dict(),
             "objective": self.objective,
             "iterations": self.iterations,
@@ -372,7 +418,7 @@ class SpatialSolution:
     def columns(self) -> dict[str, np.ndarray]:
         """``solution.csv`` columns: time, pose, joints, torques and palm wrench components."""
         out = {"t": self.t}
-        for j, name in enumerate(("x", "y", "phi")):
+        for j, name in enumerate(self.system.motion.coordinates):
             out[name] = self.p[:, j]
         for side in SIDES:
             for j, joint in enumerate(self.system.arms[side].joint_names):
@@ -414,11 +460,6 @@ def _jsonable(value):
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value
-
-
-def _twist_map(system: SpatialSystem, p, side: str):
-    a6, (rx, ry) = system.contact_twist_map(ca.DM(np.asarray(p, dtype=float)), side)
-    return np.array(a6), (float(rx), float(ry))
 
 
 def _hold(system: SpatialSystem, p, wrenches: dict[str, np.ndarray]) -> np.ndarray:

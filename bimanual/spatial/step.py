@@ -105,7 +105,7 @@ def rk4_jacobian(system: SpatialSystem, substeps: int, kernels: Kernels) -> ca.F
     a stage at ``y = x_i + c s k`` has ``dy = S_i + c s dk + c k ds`` and
     ``dk = [dy_velocities; dacc/dy dy; du]`` with ``dacc/dy`` from ``dz/dy = -G_z^-1 G_x``."""
     nx, nu = system.nx, system.nu
-    positions = 3 + sum(system.sizes)
+    positions = system.positions
     x, u, h = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("h")
     out = ca.MX.sym("out_x_next", nx)  # the step's value (not needed)
     du = ca.horzcat(ca.DM(nu, nx), ca.DM.eye(nu), ca.DM(nu, 1))
@@ -139,7 +139,7 @@ def rk4_jacobian(system: SpatialSystem, substeps: int, kernels: Kernels) -> ca.F
 def _rates(system: SpatialSystem, terms: ca.Function, y, u):
     """``xdot = [velocities, accelerations, u]`` at state ``y``, with ``z`` and ``G_z``: the
     accelerations ``[pdd, qdd_l, qdd_r]`` are the first entries of ``z``."""
-    positions = 3 + sum(system.sizes)
+    positions = system.positions
     g_z, g_0 = terms(y)
     z = -ca.solve(g_z, g_0, LINEAR_SOLVER)
     return ca.vertcat(y[positions : 2 * positions], z[:positions], u), z, g_z

@@ -12,11 +12,13 @@ wrench (active rows, world axes, at the contact centre) that palm ``i`` exerts o
 
 - arm: ``M_i qdd_i + h_i = tau_i - J_i^T lambda_i``;
 - closure (acceleration): ``J_i qdd_i + d_i = A_i pdd + b_i``;
-- handle: ``M_obj pdd = sum A_i^T lambda_i`` (``M_obj = diag(m, m, I_zz)``).
+- handle: ``M_obj pdd + h_obj = sum A_i^T lambda_i`` (in the plane ``M_obj = diag(m, m, I_zz)``,
+  ``h_obj = 0``; `bimanual.spatial.motion`).
 
 Eliminating ``qdd`` with ``K_i = J_i M_i^-1 J_i^T``:
 ``lambda_i = K_i^-1 (J_i M_i^-1 (tau_i - h_i) + d_i - b_i) - K_i^-1 A_i pdd`` and
-``(M_obj + sum A_i^T K_i^-1 A_i) pdd = sum A_i^T K_i^-1 (J_i M_i^-1 (tau_i - h_i) + d_i - b_i)``.
+``(M_obj + sum A_i^T K_i^-1 A_i) pdd = sum A_i^T K_i^-1 (J_i M_i^-1 (tau_i - h_i) + d_i - b_i)
+- h_obj``.
 For planar 3-joint arms ``J_i`` is square and this is the planar model's ``pdd = A + B tau``.
 
 **Out of the plane.** Spatial arms carry the handle: the out-of-plane rows of ``lambda`` come
@@ -24,6 +26,11 @@ out of the dynamics, and the optimal control asks at every node that the palms h
 level by themselves (`hold_residual`: vertical force ``m g`` and zero tilting moments about
 ``P``). For planar arms those rows are carried by the joints' bearings; the palms' vertical
 forces are then the planar model's weight share ``fz_l = s m g``, ``fz_r = (1 - s) m g``.
+
+**Free in SE(3)** (``object_motion="se3"``, spatial arms): ``p = [x, y, phi, z, pitch, roll]``,
+the closure holds on all six rows of each palm and the handle's Newton-Euler equation carries its
+weight and tilting moments (`bimanual.spatial.motion.FreeMotion`): no hold-level constraint, the
+handle lifts and tilts as the optimum finds best.
 """
 
 from __future__ import annotations
@@ -43,8 +50,9 @@ from ..contact import (
 )
 from ..errors import InputError, ModelError
 from ..handle import Handle
-from .arm import SpatialArm
+from .arm import SpatialArm, rotation_error
 from .contact import corner_map
+from .motion import motion as motion_model
 
 SIDES = ("left", "right")
 DEFAULT_PALM_HALF_HEIGHT = 0.04  # m: half the palm's vertical extent on the side plate
@@ -71,6 +79,9 @@ class SpatialSystem:
         gravity: [m/s^2], along -z.
         weight_share: left palm's share of the weight (planar arms, and the end grips).
         palm_half_height: ``b``, half the palm's vertical extent [m].
+        object_motion: ``"plane"`` (the handle in the horizontal plane, 3 DoF, as the paper) or
+            ``"se3"`` (free, 6 DoF, gravity along ``-z``: lift and tilt; spatial arms only),
+            `bimanual.spatial.motion`.
         source: how the system was made (for ``system.json``).
     """
 
@@ -83,6 +94,7 @@ class SpatialSystem:
         gravity: float = 9.81,
         weight_share: float = 0.5,
         palm_half_height: float = DEFAULT_PALM_HALF_HEIGHT,
+        object_motion: str = "plane",
         source: dict[str, Any] | None = None,
     ):
         if left.planar != right.planar:
@@ -102,6 +114,12 @@ class SpatialSystem:
         self.palm_half_height = float(palm_half_height)
         self.source = source or {}
         self.planar = left.planar
+        if self.planar and object_motion != "plane":
+            raise InputError(
+                f"object_motion {object_motion!r} needs spatial arms: planar arms keep the handle "
+                "in the plane"
+            )
+        self.motion = motion_model(object_motion, self.handle, self.gravity)
         self._functions: dict[str, ca.Function] = {}
 
     # -- construction --------------------------------------------------------------------------
@@ -205,6 +223,8 @@ class SpatialSystem:
             },
             "object": obj,
             "palm_half_height": self.palm_half_height,
+            "object_motion": self.motion.name,
+            "coordinates": list(self.motion.coordinates),
             "mu": self.mu,
             "gravity": self.gravity,
             "weight_share": self.weight_share,
@@ -221,9 +241,18 @@ class SpatialSystem:
         return self.arms["left"].nq, self.arms["right"].nq
 
     @property
+    def dof(self) -> int:
+        """The handle's coordinates (3 in the plane, 6 free)."""
+        return self.motion.dof
+
+    @property
+    def positions(self) -> int:
+        """Configuration coordinates ``[p, q_l, q_r]``."""
+        return self.dof + sum(self.sizes)
+
+    @property
     def nx(self) -> int:
-        n = sum(self.sizes)
-        return 2 * (3 + n) + n
+        return 2 * self.positions + sum(self.sizes)
 
     @property
     def nu(self) -> int:
@@ -232,39 +261,57 @@ class SpatialSystem:
     def split(self, x):
         """``x`` to ``p, q_l, q_r, pd, qd_l, qd_r, tau_l, tau_r`` (SX, MX or NumPy)."""
         nl, nr = self.sizes
-        n = 3 + nl + nr
-        cuts = [0, 3, 3 + nl, n, n + 3, n + 3 + nl, 2 * n, 2 * n + nl, 2 * n + nl + nr]
+        d, n = self.dof, self.positions
+        cuts = [0, d, d + nl, n, n + d, n + d + nl, 2 * n, 2 * n + nl, 2 * n + nl + nr]
         return [x[cuts[k] : cuts[k + 1]] for k in range(8)]
 
     def palm_target(self, p, side: str):
         """Contact frame ``(R, c)`` that palm ``side`` must reach at pose ``p`` (SX or numbers)."""
         lever = contact_point_in_object(side, self.handle.width)[0]
-        if isinstance(p, np.ndarray) or isinstance(p, (list, tuple)):
+        numeric = isinstance(p, (np.ndarray, list, tuple))
+        if numeric and self.motion.name == "plane":
             p = np.asarray(p, dtype=float)
             rotation = _rz_np(p[2])
             centre = np.array([p[0], p[1], 0.0]) + rotation @ np.array([lever, 0.0, 0.0])
             return _rz_np(p[2] + palm_yaw_in_object(side)), centre
-        rotation = _rz(p[2])
-        centre = ca.vertcat(p[0], p[1], 0) + ca.mtimes(rotation, ca.DM([lever, 0.0, 0.0]))
-        return _rz(p[2] + palm_yaw_in_object(side)), centre
+        if numeric:
+            targets = self.function("palm_targets")(np.asarray(p, dtype=float))
+            rotation, centre = targets[:2] if side == "left" else targets[2:]
+            return np.array(rotation), np.array(centre).ravel()
+        if self.motion.name == "plane":
+            rotation = _rz(p[2])
+            centre = ca.vertcat(p[0], p[1], 0) + ca.mtimes(rotation, ca.DM([lever, 0.0, 0.0]))
+            return _rz(p[2] + palm_yaw_in_object(side)), centre
+        rotation = self.motion.rotation(p)
+        centre = self.motion.centre(p) + ca.mtimes(rotation, ca.DM([lever, 0.0, 0.0]))
+        return ca.mtimes(rotation, _rz(palm_yaw_in_object(side))), centre
 
     def palm_target_se3(self, p, side: str) -> pin.SE3:
         rotation, centre = self.palm_target(np.asarray(p, dtype=float), side)
         return pin.SE3(rotation, centre)
 
-    def contact_twist_map(self, p, side: str):
-        """``A_i(p)`` (6 x 3) and the factor of ``b_i = -phid^2 [r_x, r_y, 0, 0, 0, 0]``."""
+    def contact_twist_map(self, p, side: str, pd=None):
+        """``A_i(p)`` (6 x dof): the contact centre's twist ``[v_c; omega] = A_i pd`` (world
+        axes), and its drift ``b_i = (d A_i / dt) pd`` (given ``pd``; else None)."""
         lever = contact_point_in_object(side, self.handle.width)[0]
-        rx, ry = lever * ca.cos(p[2]), lever * ca.sin(p[2])
-        a = ca.vertcat(
-            ca.horzcat(1, 0, -ry),
-            ca.horzcat(0, 1, rx),
-            ca.horzcat(0, 0, 0),
-            ca.horzcat(0, 0, 0),
-            ca.horzcat(0, 0, 0),
-            ca.horzcat(0, 0, 1),
-        )
-        return a, (rx, ry)
+        if self.motion.name == "plane":
+            rx, ry = lever * ca.cos(p[2]), lever * ca.sin(p[2])
+            a = ca.vertcat(
+                ca.horzcat(1, 0, -ry),
+                ca.horzcat(0, 1, rx),
+                ca.horzcat(0, 0, 0),
+                ca.horzcat(0, 0, 0),
+                ca.horzcat(0, 0, 0),
+                ca.horzcat(0, 0, 1),
+            )
+            drift = None if pd is None else -(pd[2] ** 2) * ca.vertcat(rx, ry, 0, 0, 0, 0)
+            return a, drift
+        r = ca.mtimes(self.motion.rotation(p), ca.DM([lever, 0.0, 0.0]))
+        transfer = ca.SX.eye(6)
+        transfer[:3, 3:] = -ca.skew(r)
+        a = ca.mtimes(transfer, self.motion.twist_map(p))
+        drift = None if pd is None else ca.mtimes(ca.jacobian(ca.mtimes(a, pd), p), pd)
+        return a, drift
 
     def prescribed_wrench(self, side: str) -> np.ndarray:
         """World wrench rows not carried by a planar arm: ``f_z`` = its weight share."""
@@ -276,9 +323,42 @@ class SpatialSystem:
     # -- CasADi functions ----------------------------------------------------------------------
 
     def function(self, name: str) -> ca.Function:
-        if "ode" not in self._functions:
+        if name in ("palm_targets", "handle_kinematics", "handle_motion") and (
+            name not in self._functions
+        ):
+            self._build_handle_kinematics()
+        if name not in self._functions:
             self._build()
         return self._functions[name]
+
+    def _build_handle_kinematics(self) -> None:
+        """Numeric helpers: ``palm_targets(p)`` (both palms' ``R, c``) and
+        ``handle_kinematics(p, pd)``: ``A_l, b_l, A_r, b_r, M(p), bias(p, pd)``;
+        ``handle_motion(p, pd, pdd)``: the centre's twist ``[v_P; omega]`` and acceleration
+        ``[a_P; alpha]`` (world axes), ``R`` and ``P``."""
+        p, pd = ca.SX.sym("p", self.dof), ca.SX.sym("pd", self.dof)
+        pdd = ca.SX.sym("pdd", self.dof)
+        twist = ca.mtimes(self.motion.twist_map(p), pd)
+        acceleration = ca.mtimes(self.motion.twist_map(p), pdd) + ca.mtimes(
+            ca.jacobian(twist, p), pd
+        )
+        self._functions["handle_motion"] = ca.Function(
+            "handle_motion",
+            [p, pd, pdd],
+            [twist, acceleration, self.motion.rotation(p), self.motion.centre(p)],
+        )
+        targets, maps = [], []
+        for side in SIDES:
+            targets += list(self.palm_target(p, side))
+            maps += list(self.contact_twist_map(p, side, pd))
+        self._functions["palm_targets"] = ca.Function("palm_targets", [p], targets)
+        self._functions["handle_kinematics"] = ca.Function(
+            "handle_kinematics",
+            [p, pd],
+            [*maps, self.motion.mass_matrix(p), self.motion.bias(p, pd)],
+            ["p", "pd"],
+            ["A_left", "b_left", "A_right", "b_right", "M", "bias"],
+        )
 
     def _build(self) -> None:
         x = ca.SX.sym("x", self.nx)
@@ -286,18 +366,16 @@ class SpatialSystem:
         q = {"left": q_l, "right": q_r}
         qd = {"left": qd_l, "right": qd_r}
         tau = {"left": tau_l, "right": tau_r}
-        mass = self.handle.mass
-        lhs = ca.diag(ca.vertcat(mass, mass, self.handle.inertia_zz))
-        rhs = ca.SX.zeros(3, 1)
+        lhs = self.motion.mass_matrix(p)
+        rhs = -self.motion.bias(p, pd)
         per_arm = {}
         for side, arm in self.arms.items():
             rows = arm.active_rows
             mass_matrix, bias, drift6 = arm.dynamics_terms(q[side], qd[side])
             _, _, jacobian6 = arm.kinematics(q[side])
             jacobian, drift = jacobian6[rows, :], drift6[rows]
-            a6, (rx, ry) = self.contact_twist_map(p, side)
-            a = a6[rows, :]
-            b = (-(pd[2] ** 2) * ca.vertcat(rx, ry, 0, 0, 0, 0))[rows]
+            a6, b6 = self.contact_twist_map(p, side, pd)
+            a, b = a6[rows, :], b6[rows]
             solved = ca.solve(mass_matrix, ca.horzcat(tau[side] - bias, jacobian.T))
             free_acc, minv_jt = solved[:, 0], solved[:, 1:]
             k = ca.mtimes(jacobian, minv_jt)
@@ -321,7 +399,7 @@ class SpatialSystem:
             ["pdd", "qdd_left", "qdd_right", "wrench_left", "wrench_right"],
         )
         u = ca.SX.sym("u", self.nu)
-        n = 3 + sum(self.sizes)
+        n = self.positions
         xdot = ca.vertcat(x[n : 2 * n], acceleration, u)
         self._functions["ode"] = ca.Function("ode", [x, u], [xdot], ["x", "u"], ["xdot"])
         # closure (position and velocity, active rows) and the palm wrenches in palm axes
@@ -330,8 +408,6 @@ class SpatialSystem:
             rows = arm.active_rows
             rotation, position, jacobian6 = arm.kinematics(q[side])
             rotation_d, centre_d = self.palm_target(p, side)
-            from .arm import rotation_error
-
             pose_error = ca.vertcat(position - centre_d, rotation_error(rotation, rotation_d))
             a6, _ = self.contact_twist_map(p, side)
             velocity_error = ca.mtimes(jacobian6, qd[side]) - ca.mtimes(a6, pd)
@@ -389,23 +465,22 @@ class SpatialSystem:
         p, q_l, q_r, pd, qd_l, qd_r, tau_l, tau_r = self.split(x)
         nl, nr = self.sizes
         rows = {side: self.arms[side].active_rows for side in SIDES}
-        z = ca.SX.sym("z", 3 + nl + nr + len(rows["left"]) + len(rows["right"]))
-        pdd, qdd = z[:3], {"left": z[3 : 3 + nl], "right": z[3 + nl : 3 + nl + nr]}
-        start = 3 + nl + nr
+        d = self.dof
+        z = ca.SX.sym("z", d + nl + nr + len(rows["left"]) + len(rows["right"]))
+        pdd, qdd = z[:d], {"left": z[d : d + nl], "right": z[d + nl : d + nl + nr]}
+        start = d + nl + nr
         lam = {
             "left": z[start : start + len(rows["left"])],
             "right": z[start + len(rows["left"]) :],
         }
         states = {"left": (q_l, qd_l, tau_l), "right": (q_r, qd_r, tau_r)}
-        mass = self.handle.mass
-        handle = ca.mtimes(ca.diag(ca.vertcat(mass, mass, self.handle.inertia_zz)), pdd)
+        handle = ca.mtimes(self.motion.mass_matrix(p), pdd) + self.motion.bias(p, pd)
         arms, closures = [], []
         for side in SIDES:
             arm, active, (q, qd, tau) = self.arms[side], rows[side], states[side]
             _, _, jacobian6 = arm.kinematics(q)
             acceleration6 = arm.symbolic.frame_classical_acceleration(q, qd, qdd[side], arm.palm_id)
-            a6, (rx, ry) = self.contact_twist_map(p, side)
-            b6 = -(pd[2] ** 2) * ca.vertcat(rx, ry, 0, 0, 0, 0)
+            a6, b6 = self.contact_twist_map(p, side, pd)
             jacobian, a = jacobian6[active, :], a6[active, :]
             arms.append(
                 arm.symbolic.rnea(q, qd, qdd[side]) - tau + ca.mtimes(jacobian.T, lam[side])
@@ -442,15 +517,14 @@ class SpatialSystem:
                 rows = arm.active_rows
                 mass_matrix, bias, drift6 = arm.dynamics_terms(q, qd)
                 _, _, jacobian6 = arm.kinematics(q)
-                a6, (rx, ry) = self.contact_twist_map(p, side)
-                b = (-(pd[2] ** 2) * ca.vertcat(rx, ry, 0, 0, 0, 0))[rows]
+                a6, b6 = self.contact_twist_map(p, side, pd)
+                b = b6[rows]
                 outputs += [mass_matrix, bias, jacobian6[rows, :], drift6[rows] - b, a6[rows, :]]
+            outputs += [self.motion.mass_matrix(p), self.motion.bias(p, pd)]
             self._functions["blocks"] = ca.Function("blocks", [xs], outputs)
         blocks = self._functions["blocks"](x)
         p, q_l, q_r, pd, qd_l, qd_r, tau_l, tau_r = self.split(x)
-        mass = self.handle.mass
-        lhs = ca.diag(ca.vertcat(mass, mass, self.handle.inertia_zz))
-        rhs = ca.MX.zeros(3, 1)
+        lhs, rhs = blocks[10], -blocks[11]
         per_arm = []
         for k, tau in enumerate((tau_l, tau_r)):
             mass_matrix, bias, jacobian, drift, a = blocks[5 * k : 5 * k + 5]
@@ -464,12 +538,15 @@ class SpatialSystem:
             per_arm.append((lambda0, kinv_a, free_acc, minv_jt))
         pdd = ca.solve(lhs, rhs)
         qdd = [f - ca.mtimes(m, l0 - ca.mtimes(ka, pdd)) for l0, ka, f, m in per_arm]
-        n = 3 + sum(self.sizes)
+        n = self.positions
         return ca.vertcat(x[n : 2 * n], pdd, qdd[0], qdd[1], u)
 
     def hold_residual(self, p, wrenches):
         """``[sum f_z - m g, sum (m_P)_x, sum (m_P)_y]``: zero when the palms hold the handle
-        level by themselves (moments about the handle centre ``P``)."""
+        level by themselves (moments about the handle centre ``P``). None (0 rows) for the free
+        handle, whose dynamics carries its weight."""
+        if self.motion.name != "plane":
+            return ca.SX(0, 1)
         total_fz, moment = -self.weight, ca.SX.zeros(2, 1)
         for side in SIDES:
             w = wrenches[side]
