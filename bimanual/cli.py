@@ -447,6 +447,10 @@ def _solve_spatial(system, task, args: argparse.Namespace, out: Path, json_path)
     )
     with replace_dir(out) as folder:
         solution.save(folder)
+        if not args.no_figures:
+            from .spatial.plots import save_spatial_figures
+
+            save_spatial_figures(solution, folder)
     summary = jsonable(solution.summary())
     rows = [("status", summary["status"]), ("objective", f"{summary['objective']:.6g}")]
     rows += [(c["name"], f"{c['value']:.3g}") for c in summary["checks"]]
@@ -504,11 +508,51 @@ def _report_infeasible(distribution) -> int:
     return EXIT_PROBLEM
 
 
+def _is_spatial_result(result_dir: str | Path) -> bool:
+    """Whether ``result_dir`` holds a 3-D solve (its ``system.json`` says ``kind: spatial``)."""
+    path = Path(result_dir) / "system.json"
+    try:
+        return json.loads(path.read_text()).get("kind") == "spatial"
+    except (OSError, ValueError, AttributeError):
+        return False  # the planar loader says what is wrong with the folder
+
+
+def _distribute_spatial(args: argparse.Namespace) -> int:
+    """``distribute`` on a 3-D result folder: the least-torque palm wrenches per instant."""
+    from .distribution import distribute
+    from .spatial.solution import SpatialSolution
+
+    if args.objective != "min_torque":
+        raise InputError(f"3-D results: --objective min_torque only, got {args.objective!r}")
+    solution = SpatialSolution.load(args.result_dir)
+    if solution.status != "solved":
+        raise InputError(
+            f"{args.result_dir}: the solve there did not succeed (status {solution.status}); "
+            "distribute needs a solved trajectory"
+        )
+    out = check_output_dir(args.out or args.result_dir, replace=False)
+    json_path = check_output_file(args.json)
+    distribution = distribute(solution.system, solution, fn_min=args.fn_min)
+    distribution.save(out)
+    summary = jsonable(distribution.summary())
+    _report(
+        args,
+        f"{summary['qps']} QPs ({summary['objective']}, 3-D), {summary['infeasible']} "
+        f"infeasible, {summary['failed']} failed, {summary['qps_per_s']:.0f} QPs/s, max "
+        f"equality residual {_number(summary['max_equality_residual_N'], '.1e')} N, min cone "
+        f"margin {_number(summary['min_cone_margin'], '.2e')}; files in {out}/",
+    )
+    _write_json(json_path, summary)
+    return EXIT_OK if distribution.solved else EXIT_PROBLEM
+
+
 def cmd_distribute(args: argparse.Namespace) -> int:
     """Per-instant force distribution on the trajectory of a solve."""
     from .distribution import distribute
     from .solution import Solution
 
+    if _is_spatial_result(args.result_dir):
+        return _distribute_spatial(args)
     solution = Solution.load(args.result_dir)
     if solution.status != "solved":
         raise InputError(
@@ -543,21 +587,35 @@ def cmd_compare(args: argparse.Namespace) -> int:
     task = _task_from_args(args)
     out = check_output_dir(args.out or Path("results") / f"compare-{task.name}")
     json_path = check_output_file(args.json)
-    system = _system_from_args(args)
-    _say(f"solving {task.name} globally, then {args.objective} per instant ...")
-    comparison = compare(
-        system,
-        task,
-        cost=args.cost,
-        **_ocp_values(args),
-        **{
-            "distribution_options": {
-                k: v for k, v in _distribution_values(args).items() if k != "objective"
-            }
-            | {"fn_min": args.fn_min},
-            "objective": args.objective,
-        },
-    )
+    robots = _robot_system_from_args(args)
+    if robots is not None:
+        if args.objective != "min_torque" or args.cost not in (
+            "torque_change",
+            "min_torque_change",
+        ):
+            raise InputError(
+                "--robot compares --cost torque_change with --objective min_torque only"
+            )
+        _say(f"solving {task.name} globally in 3-D ({args.robot}), then min_torque per instant ...")
+        comparison = compare(
+            robots, task, nodes=args.nodes, distribution_options={"fn_min": args.fn_min}
+        )
+    else:
+        system = _system_from_args(args)
+        _say(f"solving {task.name} globally, then {args.objective} per instant ...")
+        comparison = compare(
+            system,
+            task,
+            cost=args.cost,
+            **_ocp_values(args),
+            **{
+                "distribution_options": {
+                    k: v for k, v in _distribution_values(args).items() if k != "objective"
+                }
+                | {"fn_min": args.fn_min},
+                "objective": args.objective,
+            },
+        )
     comparison.save(out)
     summary = jsonable(comparison.summary())
     for key in (
@@ -572,6 +630,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if comparison.global_solution.status != "solved":
         _say(f"bimanual: {comparison.global_solution.status}: {comparison.global_solution.message}")
         return EXIT_PROBLEM
+    if robots is not None:
+        return EXIT_OK if comparison.local.solved else EXIT_PROBLEM
     return _report_infeasible(comparison.local)
 
 

@@ -76,3 +76,36 @@ def test_solve_with_the_handle_free_in_se3(tmp_path):
     assert max(abs(table[name][[0, -1]]).max() for name in ("z", "pitch", "roll")) < 1e-6
     assert json.loads((out / "system.json").read_text())["object_motion"] == "se3"
     assert json.loads((out / "summary.json").read_text())["status"] == "solved"
+
+
+def test_distribute_and_compare_a_3d_result(tmp_path):
+    """``solve --robot`` writes figures and a reloadable result; ``distribute RESULT_DIR`` on it
+    finds, at every node, torques no larger than the movement's own (its wrenches are feasible
+    for each per-instant QP); ``compare --robot`` writes both sides and the comparison."""
+    import json
+
+    import numpy as np
+
+    result = tmp_path / "human"
+    solved = run("solve", "1-3", "--robot", "human", "--nodes", "12", "--out", str(result))
+    assert solved.returncode == 0, solved.stderr
+    for name in ("path.png", "joints.png", "wrenches.png", "nodes.npz"):
+        assert (result / name).is_file()
+    distributed = run("distribute", str(result))
+    assert distributed.returncode == 0, distributed.stderr
+    assert "13 QPs (min_torque, 3-D), 0 infeasible" in distributed.stdout
+    table = np.genfromtxt(result / "distribution.csv", delimiter=",", names=True, dtype=None)
+    solution = np.genfromtxt(result / "solution.csv", delimiter=",", names=True)
+    torque = lambda t: sum(t[n] ** 2 for n in t.dtype.names if n.startswith("tau_"))  # noqa: E731
+    assert np.all(torque(table) <= torque(solution) * (1 + 1e-6) + 1e-9)
+    assert json.loads((result / "dist_summary.json").read_text())["kind"] == "spatial"
+    compared = tmp_path / "compare"
+    args = ("compare", "1-3", "--robot", "human", "--nodes", "12", "--out", str(compared))
+    result = run(*args)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((compared / "compare.json").read_text())
+    assert summary["global_status"] == "solved" and summary["local_infeasible"] == 0
+    for name in ("compare.png", "global/nodes.npz", "local/distribution.csv"):
+        assert (compared / name).is_file()
+    bad = run("distribute", str(tmp_path / "human"), "--objective", "min_fint")
+    assert bad.returncode == 2 and "min_torque only" in bad.stderr

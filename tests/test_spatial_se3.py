@@ -109,3 +109,28 @@ def test_free_handle_solve_lifts_tilts_and_does_no_worse_than_the_level_one(huma
 
 def _torque_squared(solution) -> np.ndarray:
     return np.sum(solution.tau["left"] ** 2, axis=1) + np.sum(solution.tau["right"] ** 2, axis=1)
+
+
+def test_a_saved_3d_solution_reloads_exactly(human_se3, tmp_path):
+    """``SpatialSolution.load`` rebuilds the system from ``system.json`` (robots, subject, handle,
+    friction, motion) and the nodes from ``nodes.npz``: the same arrays and the same per-instant
+    distribution as the solution in memory."""
+    from bimanual.spatial.solution import SpatialSolution
+
+    subject = bm.Subject(height_m=1.62, mass_kg=58.0, sex="female", name="small")
+    system = SpatialSystem.from_robot("human", subject=subject, object_motion="se3", mu=0.9)
+    solution = bm.solve(system, bm.Task.between_targets(1, 3), nodes=10)
+    solution.save(tmp_path / "result")
+    loaded = SpatialSolution.load(tmp_path / "result")
+    assert loaded.system.describe() == solution.system.describe()
+    assert loaded.system.sizes == solution.system.sizes and loaded.status == solution.status
+    for name in ("p", "pd", "pdd"):
+        assert np.array_equal(getattr(loaded, name), getattr(solution, name))
+    for side in ("left", "right"):
+        assert np.array_equal(loaded.q[side], solution.q[side])
+        assert np.array_equal(loaded.wrench[side], solution.wrench[side])
+    assert loaded.objective == solution.objective
+    assert [c.name for c in loaded.checks] == [c.name for c in solution.checks]
+    again = bm.distribute(loaded.system, loaded)
+    first = bm.distribute(system, solution)
+    assert np.allclose(again.fint, first.fint, atol=1e-9)

@@ -5,6 +5,7 @@ the movement of the full-coordinate optimal control (`bimanual.spatial.ocp.solve
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -41,9 +42,24 @@ class SpatialComparison:
             "local_objective": local.objective,
             "local_infeasible": int(np.sum(~solved)),
             "fint_rmse_N": float(np.sqrt(np.mean(difference**2))) if solved.any() else None,
+            "fint_max_abs_diff_N": float(np.abs(difference).max()) if solved.any() else None,
             "torque_change_cost_local": torque_change_cost(local.t, both["local"])
             if solved.all()
             else None,
             "torque_change_cost_global": torque_change_cost(sol.t, both["global"]),
             "global_objective": sol.objective,
         }
+
+    def save(self, out_dir) -> Path:
+        """``global/`` (the solve's files), ``local/`` (the distribution's), ``compare.json`` and
+        ``compare.png``, written into a temporary sibling that replaces ``out_dir`` at the end
+        (`bimanual.output.replace_dir`)."""
+        from ..output import json_text, replace_dir
+        from .plots import save_comparison_figure
+
+        with replace_dir(out_dir) as folder:
+            self.global_solution.save(folder / "global")
+            self.local.save(folder / "local")
+            save_comparison_figure(self, folder / "compare.png")
+            (folder / "compare.json").write_text(json_text(self.summary()))
+        return Path(out_dir)

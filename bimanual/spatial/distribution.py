@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -71,6 +72,59 @@ class SpatialDistribution:
     def torque_squared(self) -> np.ndarray:
         """``|tau|^2`` per instant, both arms [N^2 m^2]."""
         return np.sum(self.tau["left"] ** 2, axis=1) + np.sum(self.tau["right"] ** 2, axis=1)
+
+    def summary(self) -> dict[str, Any]:
+        """Counts, times and the extremes over the solved instants (``dist_summary.json``)."""
+        solved = self.status_per_instant == "solved"
+        qps = len(self.t)
+        extreme = lambda values, pick: float(pick(values[solved])) if solved.any() else None  # noqa: E731
+        return {
+            "kind": "spatial",
+            "objective": self.objective,
+            "qps": qps,
+            "infeasible": int(np.sum(self.status_per_instant == "infeasible")),
+            "failed": int(np.sum(self.status_per_instant == "failed")),
+            "solve_time_s": self.solve_time,
+            "qps_per_s": qps / self.solve_time if self.solve_time > 0 else None,
+            "max_equality_residual_N": extreme(self.equality_residual, np.max),
+            "min_cone_margin": extreme(self.cone_margin, np.min),
+            "fint_N": {"min": extreme(self.fint, np.min), "max": extreme(self.fint, np.max)},
+            "settings": self.settings,
+        }
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """``distribution.csv`` columns: time, each palm's wrench components (palm axes, as
+        `SpatialSolution.columns`), the interaction force and every joint torque."""
+        from .ocp import palm_components
+
+        out = {"t": self.t}
+        for side in SIDES:
+            for key, values in palm_components(self.system, self.wrench[side].T, side).items():
+                out[f"{key}_{side}"] = np.asarray(values)
+        out["fint"] = self.fint
+        for side in SIDES:
+            for j, joint in enumerate(self.system.arms[side].joint_names):
+                out[f"tau_{side}_{joint}"] = self.tau[side][:, j]
+        out["cone_margin"] = self.cone_margin
+        return out
+
+    def save(self, out_dir) -> Path:
+        """Write ``distribution.csv`` and ``dist_summary.json`` into ``out_dir`` (a new folder
+        or one the toolkit wrote, such as the solve's; all or none)."""
+        from ..output import check_output_dir, json_text, write_files
+        from ..solution import csv_text
+
+        out_dir = check_output_dir(out_dir, "--out", replace=False)
+        columns = self.columns()
+        table = np.column_stack(list(columns.values()))
+        files = {
+            "distribution.csv": csv_text(
+                list(columns), table, extra={"status": list(self.status_per_instant)}
+            ),
+            "dist_summary.json": json_text(self.summary()),
+        }
+        write_files(out_dir, files)
+        return Path(out_dir)
 
 
 def _arm_terms(arm, q, qd, qdd):

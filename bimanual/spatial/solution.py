@@ -27,6 +27,7 @@ measures, with Pinocchio:
 
 from __future__ import annotations
 
+import io
 import json
 import math
 from dataclasses import dataclass, field
@@ -429,23 +430,89 @@ class SpatialSolution:
         out["fint"] = self.fint
         return out
 
-    def save(self, out_dir: str | Path) -> Path:
-        """Write ``solution.csv``, ``summary.json`` and ``system.json`` to ``out_dir``."""
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
+    def files(self) -> dict[str, str | bytes]:
+        """``solution.csv`` (the columns), ``nodes.npz`` (states, controls, contact variables
+        and end wrenches, to reload the solution exactly), ``summary.json``, ``system.json``."""
         columns = self.columns()
         names = list(columns)
         rows = np.column_stack([columns[n] for n in names])
-        np.savetxt(
-            out_dir / "solution.csv", rows, delimiter=",", header=",".join(names), comments=""
+        table = io.StringIO()
+        np.savetxt(table, rows, delimiter=",", header=",".join(names), comments="")
+        nodes = io.BytesIO()
+        np.savez(
+            nodes,
+            states=self.state_matrix().T,
+            controls=np.hstack([self.taudot["left"], self.taudot["right"]]).T,
+            corners=self.corner_forces.T,
+            wrench_start=self.wrenches_at_ends[0],
+            wrench_goal=self.wrenches_at_ends[1],
         )
-        (out_dir / "summary.json").write_text(
-            json.dumps(_jsonable(self.summary()), indent=2) + "\n"
+        return {
+            "solution.csv": table.getvalue(),
+            "nodes.npz": nodes.getvalue(),
+            "summary.json": json.dumps(_jsonable(self.summary()), indent=2) + "\n",
+            "system.json": json.dumps(_jsonable(self.system.describe()), indent=2) + "\n",
+        }
+
+    def save(self, out_dir: str | Path) -> Path:
+        """Write `files` to ``out_dir`` (all or none, `bimanual.output.write_files`)."""
+        from ..output import write_files
+
+        write_files(out_dir, self.files())
+        return Path(out_dir)
+
+    @classmethod
+    def load(cls, result_dir: str | Path) -> SpatialSolution:
+        """Read a result folder of a 3-D solve (`save`): the system rebuilt from
+        ``system.json``, the nodes from ``nodes.npz``, status, checks and solver figures from
+        ``summary.json`` (the checks are not re-run)."""
+        from ..errors import InputError
+        from .system import SpatialSystem
+
+        result_dir = Path(result_dir)
+        for name in ("system.json", "summary.json", "nodes.npz"):
+            if not (result_dir / name).is_file():
+                raise InputError(
+                    f"{result_dir}: {name} not found (not a result folder of bimanual solve "
+                    "--robot)"
+                )
+        system = SpatialSystem.from_description(
+            json.loads((result_dir / "system.json").read_text()), result_dir
         )
-        (out_dir / "system.json").write_text(
-            json.dumps(_jsonable(self.system.describe()), indent=2) + "\n"
+        summary = json.loads((result_dir / "summary.json").read_text())
+        nodes = np.load(result_dir / "nodes.npz")
+        states = nodes["states"]
+        if states.shape[0] != system.nx:
+            raise InputError(
+                f"{result_dir}: nodes.npz holds {states.shape[0]} states per node, the system "
+                f"of system.json has {system.nx}"
+            )
+        solution = cls.from_nodes(
+            system,
+            Task(**summary["task"]),
+            states,
+            nodes["controls"],
+            nodes["corners"],
+            objective=summary["objective"],
+            iterations=summary["iterations"],
+            solver_status=summary["solver_status"],
+            build_time=summary["build_time_s"],
+            solve_time=summary["solve_time_s"],
+            options=summary["options"],
+            wrenches_at_ends=(nodes["wrench_start"], nodes["wrench_goal"]),
         )
-        return out_dir
+        solution.status, solution.message = summary["status"], summary["message"]
+        solution.check_time = summary.get("check_time_s", 0.0)
+        solution.checks = [
+            Check(
+                c["name"],
+                math.nan if c["value"] is None else c["value"],
+                c["tolerance"],
+                c["passed"],
+            )
+            for c in summary["checks"]
+        ]
+        return solution
 
 
 def _jsonable(value):

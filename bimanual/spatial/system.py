@@ -205,6 +205,50 @@ class SpatialSystem:
         file) resizes the human model's arms by de Leva (1996) (`robots.scale_human_arm`)."""
         return cls.from_robots(name, name, subject=subject, **kwargs)
 
+    @classmethod
+    def from_description(cls, description: dict[str, Any], folder=None) -> SpatialSystem:
+        """Rebuild a system from its ``system.json`` dictionary (`describe`): the robots, their
+        bases and the subject of its source (or the planar system it was made from, its paths
+        relative to ``folder``), the handle, friction, gravity, weight share, palm height and
+        the handle's motion. A description that is not of a 3-D system is an `InputError`."""
+        from ..robots import robot_spec
+
+        if not isinstance(description, dict) or description.get("kind") != "spatial":
+            raise InputError("system.json: not the description of a 3-D system (kind 'spatial')")
+        source = description.get("source", {})
+        if "planar" in source:
+            from pathlib import Path
+
+            from ..system import BimanualSystem
+
+            planar = BimanualSystem.from_description(source["planar"], Path(folder or "."))
+            return cls.from_planar(planar)
+        robots = source.get("robots")
+        if not isinstance(robots, dict) or set(robots) != set(SIDES):
+            raise InputError("system.json: source.robots must name the left and right robots")
+        obj = dict(description["object"])
+        for key in ("sensor_left", "sensor_right"):
+            obj[key] = tuple(obj[key])
+        names = [robots[side]["robot"] for side in SIDES]
+        single = robot_spec(names[0]).single_arm
+        subject = robots["left"].get("subject")
+        if subject is not None:
+            from ..anthropometry import Subject
+
+            subject = Subject(**subject)
+        return cls.from_robots(
+            names[0],
+            names[1],
+            bases=[robots[side]["base"] for side in SIDES] if single else None,
+            handle=Handle(**obj),
+            mu=description["mu"],
+            subject=subject,
+            gravity=description["gravity"],
+            weight_share=description["weight_share"],
+            palm_half_height=description["palm_half_height"],
+            object_motion=description.get("object_motion", "plane"),
+        )
+
     def describe(self) -> dict[str, Any]:
         """The ``system.json`` dictionary of a 3-D system."""
         obj = self.handle.to_dict()
