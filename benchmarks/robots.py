@@ -14,6 +14,7 @@ fint >= 11.8 N).
 
     python benchmarks/robots.py [--robots panda human baxter] [--nodes 50] [--fint 10]
                                 [--derivatives implicit|ad] [--contact rays|polyhedral|closed-form]
+                                [--object-motion plane|se3]
 """
 
 from __future__ import annotations
@@ -32,11 +33,12 @@ def main() -> None:
     parser.add_argument("--fint", type=float, default=10.0)
     parser.add_argument("--derivatives", default="implicit", choices=("implicit", "ad"))
     parser.add_argument("--contact", default="rays", choices=ocp.CONTACTS)
+    parser.add_argument("--object-motion", default="plane", choices=("plane", "se3"))
     args = parser.parse_args()
     options = SpatialOptions(nodes=args.nodes, derivatives=args.derivatives, contact=args.contact)
     for name in args.robots:
         started = time.perf_counter()
-        system = SpatialSystem.from_robot(name)
+        system = SpatialSystem.from_robot(name, object_motion=args.object_motion)
         load = time.perf_counter() - started
         task = bm.Task.between_targets(1, 3, fint=args.fint)
         solution = ocp.solve(system, task, options=options)
