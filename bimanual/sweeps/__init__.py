@@ -3,10 +3,36 @@
 `SweepSpec` holds the grid (subjects x motions x masses x mu x durations x costs), `sweep`
 runs it and returns a pandas DataFrame, `plot_sweep` draws any column against any swept
 parameter. The command line's ``bimanual sweep SPEC.toml --out DIR`` is `cli.cmd_sweep`.
+
+The names are imported on first use (PEP 562), as the package's: the command line registers
+``bimanual sweep`` (`bimanual.sweeps.cli`) for every command, and importing `run` would load
+the system's modules (CasADi, Pinocchio) before any command needs them.
 """
 
-from .figures import plot_sweep
-from .run import COMPILE_BREAK_EVEN, sweep
-from .spec import Case, SweepSpec, all_motions
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "COMPILE_BREAK_EVEN": "run",
+    "sweep": "run",
+    "Case": "spec",
+    "SweepSpec": "spec",
+    "all_motions": "spec",
+    "plot_sweep": "figures",
+}
 
 __all__ = ["COMPILE_BREAK_EVEN", "Case", "SweepSpec", "all_motions", "plot_sweep", "sweep"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
