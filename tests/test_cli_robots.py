@@ -59,38 +59,26 @@ def test_inspect_human_resized_to_a_subject(tmp_path):
     assert described["source"]["robots"]["left"]["subject"]["height_m"] == 1.62
 
 
-def test_solve_with_the_handle_free_in_se3(tmp_path):
-    """``--object-motion se3``: the files carry the lift and tilt coordinates, the system says
-    how the handle moves, and the handle is level at z = 0 at both ends."""
-    import json
-
-    import numpy as np
-
-    out = tmp_path / "free"
-    args = ("solve", "1-3", "--robot", "human", "--object-motion", "se3", "--nodes", "12")
-    result = run(*args, "--out", str(out), "--no-figures")
-    assert result.returncode == 0, result.stderr
-    table = np.genfromtxt(out / "solution.csv", delimiter=",", names=True)
-    for name in ("x", "y", "phi", "z", "pitch", "roll"):
-        assert name in table.dtype.names
-    assert max(abs(table[name][[0, -1]]).max() for name in ("z", "pitch", "roll")) < 1e-6
-    assert json.loads((out / "system.json").read_text())["object_motion"] == "se3"
-    assert json.loads((out / "summary.json").read_text())["status"] == "solved"
-
-
 def test_distribute_and_compare_a_3d_result(tmp_path):
-    """``solve --robot`` writes figures and a reloadable result; ``distribute RESULT_DIR`` on it
-    finds, at every node, torques no larger than the movement's own (its wrenches are feasible
-    for each per-instant QP); ``compare --robot`` writes both sides and the comparison."""
+    """``solve --robot --object-motion se3`` writes the lift and tilt coordinates (level at
+    z = 0 at both ends), figures and a reloadable result; ``distribute RESULT_DIR`` on it finds,
+    at every node, torques no larger than the movement's own (its wrenches are feasible for
+    each per-instant QP); ``compare --robot`` writes both sides and the comparison."""
     import json
 
     import numpy as np
 
     result = tmp_path / "human"
-    solved = run("solve", "1-3", "--robot", "human", "--nodes", "12", "--out", str(result))
+    args = ("solve", "1-3", "--robot", "human", "--object-motion", "se3", "--nodes", "12")
+    solved = run(*args, "--out", str(result))
     assert solved.returncode == 0, solved.stderr
-    for name in ("path.png", "joints.png", "wrenches.png", "nodes.npz"):
+    for name in ("path.png", "joints.png", "wrenches.png", "handle_pose.png", "nodes.npz"):
         assert (result / name).is_file()
+    table = np.genfromtxt(result / "solution.csv", delimiter=",", names=True)
+    for name in ("x", "y", "phi", "z", "pitch", "roll"):
+        assert name in table.dtype.names
+    assert max(abs(table[name][[0, -1]]).max() for name in ("z", "pitch", "roll")) < 1e-6
+    assert json.loads((result / "system.json").read_text())["object_motion"] == "se3"
     distributed = run("distribute", str(result))
     assert distributed.returncode == 0, distributed.stderr
     assert "13 QPs (min_torque, 3-D), 0 infeasible" in distributed.stdout

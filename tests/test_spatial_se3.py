@@ -87,14 +87,20 @@ def test_free_handle_needs_spatial_arms_and_its_inertias():
         SpatialSystem.from_robot("human", object_motion="free")
 
 
-def test_free_handle_solve_lifts_tilts_and_does_no_worse_than_the_level_one(human_se3):
+@pytest.fixture(scope="module")
+def free_solution(human_se3):
+    return bm.solve(human_se3, bm.Task.between_targets(1, 3), nodes=12)
+
+
+def test_free_handle_solve_lifts_tilts_and_does_no_worse_than_the_level_one(
+    human_se3, free_solution
+):
     """Every level movement held by the palms is a movement of the free handle, so the free
     optimum costs no more (both from the same initial guess). The solution passes every
     check, the handle's dynamics by Pinocchio's free flyer; the per-instant QPs on it find
     torques no larger than the movement's own (its wrenches are feasible for each QP)."""
-    task = bm.Task.between_targets(1, 3)
-    level = bm.solve(SpatialSystem.from_robot("human"), task, nodes=12)
-    free = bm.solve(human_se3, task, nodes=12)
+    level = bm.solve(SpatialSystem.from_robot("human"), bm.Task.between_targets(1, 3), nodes=12)
+    free = free_solution
     assert level.status == "solved" and free.status == "solved", free.message
     assert {c.name for c in free.checks} >= {"handle_dynamics", "closure_position"}
     assert "hold_level" not in {c.name for c in free.checks}
@@ -111,26 +117,40 @@ def _torque_squared(solution) -> np.ndarray:
     return np.sum(solution.tau["left"] ** 2, axis=1) + np.sum(solution.tau["right"] ** 2, axis=1)
 
 
-def test_a_saved_3d_solution_reloads_exactly(human_se3, tmp_path):
-    """``SpatialSolution.load`` rebuilds the system from ``system.json`` (robots, subject, handle,
-    friction, motion) and the nodes from ``nodes.npz``: the same arrays and the same per-instant
-    distribution as the solution in memory."""
+def test_a_saved_3d_solution_reloads_exactly(free_solution, tmp_path):
+    """``SpatialSolution.load`` rebuilds the system from ``system.json`` and the nodes from
+    ``nodes.npz``: the same arrays and the same per-instant distribution as in memory."""
     from bimanual.spatial.solution import SpatialSolution
 
+    free_solution.save(tmp_path / "result")
+    loaded = SpatialSolution.load(tmp_path / "result")
+    assert loaded.system.describe() == free_solution.system.describe()
+    assert loaded.status == free_solution.status == "solved"
+    for name in ("p", "pd", "pdd"):
+        assert np.array_equal(getattr(loaded, name), getattr(free_solution, name))
+    for side in ("left", "right"):
+        assert np.array_equal(loaded.q[side], free_solution.q[side])
+        assert np.array_equal(loaded.wrench[side], free_solution.wrench[side])
+    assert loaded.objective == free_solution.objective
+    assert [c.name for c in loaded.checks] == [c.name for c in free_solution.checks]
+    again = bm.distribute(loaded.system, loaded)
+    first = bm.distribute(free_solution.system, free_solution)
+    assert np.allclose(again.fint, first.fint, atol=1e-9)
+
+
+def test_a_resized_system_is_rebuilt_from_its_description():
+    """The subject, friction and motion of ``system.json`` rebuild the same arms: every joint
+    placement and body inertia of the rebuilt Pinocchio models equals the original's."""
     subject = bm.Subject(height_m=1.62, mass_kg=58.0, sex="female", name="small")
     system = SpatialSystem.from_robot("human", subject=subject, object_motion="se3", mu=0.9)
-    solution = bm.solve(system, bm.Task.between_targets(1, 3), nodes=10)
-    solution.save(tmp_path / "result")
-    loaded = SpatialSolution.load(tmp_path / "result")
-    assert loaded.system.describe() == solution.system.describe()
-    assert loaded.system.sizes == solution.system.sizes and loaded.status == solution.status
-    for name in ("p", "pd", "pdd"):
-        assert np.array_equal(getattr(loaded, name), getattr(solution, name))
+    rebuilt = SpatialSystem.from_description(system.describe())
+    assert rebuilt.describe() == system.describe()
     for side in ("left", "right"):
-        assert np.array_equal(loaded.q[side], solution.q[side])
-        assert np.array_equal(loaded.wrench[side], solution.wrench[side])
-    assert loaded.objective == solution.objective
-    assert [c.name for c in loaded.checks] == [c.name for c in solution.checks]
-    again = bm.distribute(loaded.system, loaded)
-    first = bm.distribute(system, solution)
-    assert np.allclose(again.fint, first.fint, atol=1e-9)
+        model, other = system.arms[side].model, rebuilt.arms[side].model
+        for j in range(1, model.njoints):
+            assert np.allclose(
+                model.jointPlacements[j].homogeneous, other.jointPlacements[j].homogeneous
+            )
+            assert np.allclose(
+                model.inertias[j].toDynamicParameters(), other.inertias[j].toDynamicParameters()
+            )
