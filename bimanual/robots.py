@@ -39,6 +39,7 @@ robot's placement in the world.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -183,13 +184,16 @@ def robot_spec(name: str) -> RobotSpec:
     return ROBOTS[name]
 
 
-def _load_full(spec: RobotSpec):
+@functools.lru_cache(maxsize=4)
+def _load_full(loader: str):
+    """example-robot-data's robot, loaded once per process: its loader also builds the visual
+    and collision meshes (about 3 s for Baxter), and both arms of a robot come from one load."""
     import example_robot_data
 
     try:
-        return example_robot_data.load(spec.loader)
+        return example_robot_data.load(loader)
     except Exception as error:  # noqa: BLE001 - loader errors are of many kinds
-        raise ModelError(f"example-robot-data cannot load {spec.loader!r}: {error}") from None
+        raise ModelError(f"example-robot-data cannot load {loader!r}: {error}") from None
 
 
 def _placement(values) -> pin.SE3:
@@ -272,8 +276,8 @@ def load_arm(name: str, side: str, base=None, subject=None) -> RobotArm:
         raise InputError(f"a subject resizes the human model only, not robot {name!r}")
     if side not in SIDES:
         raise InputError(f"side must be 'left' or 'right', got {side!r}")
-    robot = _load_full(spec)
-    model = robot.model
+    robot = _load_full(spec.loader)
+    model = pin.Model(robot.model)  # a copy: the cached robot's model stays as loaded
     reference = pin.neutral(model)
     for joint, value in spec.locked.items():
         if model.existJointName(joint):
