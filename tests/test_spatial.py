@@ -104,9 +104,9 @@ def test_end_grip_outside_the_cone_is_refused_before_any_solve():
 
 @pytest.mark.parametrize("facets", [4, 8])
 def test_polyhedral_cone_face_form_is_its_span_form(facets):
-    """The face form by Qhull against two independent references: Caron et al.'s closed form
-    (the square pyramids of ``mu / sqrt(2)`` are the 4-gon's turned by 45 deg), and membership
-    in the span form ``{V l : l >= 0}`` by non-negative least squares, on random wrenches."""
+    """The face form by Qhull against membership in the span form ``{V l : l >= 0}`` by
+    non-negative least squares (SciPy's NNLS, independent of Qhull), on random wrenches; and
+    every pyramid edge lies on the cone's boundary."""
     from scipy.optimize import nnls
 
     from bimanual.spatial.contact import (

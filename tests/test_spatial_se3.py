@@ -85,6 +85,9 @@ def test_free_handle_needs_spatial_arms_and_its_inertias():
         SpatialSystem.from_robot("human", handle=flat, object_motion="se3")
     with pytest.raises(bm.InputError, match="object_motion must be one of"):
         SpatialSystem.from_robot("human", object_motion="free")
+    free = SpatialSystem.from_robot("human", object_motion="se3")
+    with pytest.raises(bm.InputError, match="got 3 numbers"):
+        free.palm_target([0.0, 0.35, 0.0], "left")
 
 
 @pytest.fixture(scope="module")
@@ -153,4 +156,24 @@ def test_a_resized_system_is_rebuilt_from_its_description():
             )
             assert np.allclose(
                 model.inertias[j].toDynamicParameters(), other.inertias[j].toDynamicParameters()
+            )
+
+
+def test_a_planar_system_from_a_relative_path_is_rebuilt_from_any_folder(tmp_path, monkeypatch):
+    """``from_planar`` records absolute URDF paths: a system read as
+    ``models/default_system.json`` (relative to the working folder) is rebuilt from its
+    description in another folder, with the same arms."""
+    from pathlib import Path
+
+    root = Path(bm.__file__).resolve().parents[1]
+    monkeypatch.chdir(root)
+    planar = bm.BimanualSystem.from_json("models/default_system.json")
+    system = SpatialSystem.from_planar(planar)
+    monkeypatch.chdir(tmp_path)
+    rebuilt = SpatialSystem.from_description(system.describe(), tmp_path)
+    for side in ("left", "right"):
+        model, other = system.arms[side].model, rebuilt.arms[side].model
+        for j in range(1, model.njoints):
+            assert np.allclose(
+                model.jointPlacements[j].homogeneous, other.jointPlacements[j].homogeneous
             )

@@ -262,6 +262,25 @@ def test_a_dead_worker_leaves_its_cases_lost_and_the_sweep_complete(client, tmp_
     assert len(solves(retry)) == 1
 
 
+def test_a_task_that_raises_is_an_error_row_not_a_lost_worker(client, tmp_path):
+    """An exception other than a dead worker is the case's ``error`` row, naming it, and is
+    not run a second time."""
+    spec = bm.SweepSpec(motions=["1-3"], mu=[0.6, 1.0], nodes=20, compile=False)
+    log = tmp_path / "solves.log"
+
+    def runner(system, case, settings):
+        with open(log, "a") as stream:
+            stream.write(case.key + "\n")
+        if case.mu == 1.0:
+            raise RuntimeError("a bug in the runner")
+        return solve_case(system, case, settings)
+
+    table = bm.sweep(None, spec, out=tmp_path / "out", client=client, _runner=runner)
+    assert list(table["status"]) == ["infeasible", "error"]
+    assert "RuntimeError: a bug in the runner" in table["message"].iloc[1]
+    assert len(solves(log)) == 2
+
+
 def test_spec_file_defaults_and_all_motions(tmp_path):
     (tmp_path / "spec.toml").write_text('[grid]\nmotion = ["all"]\nsubject = ["s/*.toml"]\n')
     (tmp_path / "s").mkdir()

@@ -21,12 +21,13 @@ Caron et al. eliminate the ``f_k`` in closed form: ``|f_y|, |f_z| <= mu f_x``,
 ``tau_min = -mu (a + b) f_x + |b f_y - mu m_y| + |a f_z - mu m_z|`` and
 ``tau_max = mu (a + b) f_x - |b f_y + mu m_y| - |a f_z + mu m_z|`` (their closed form, with
 ``X = a``, ``Y = b`` in our axes: their ``x, y, z`` are our ``y, z, x``; `pyramid_wrench_cone`).
-**The cone the optimal control uses** (`polyhedral_wrench_cone`, ``contact="polyhedral"``, the
-default): each corner's Coulomb cone is replaced by the pyramid over the regular ``k``-gon
-inscribed in it with a vertex on the vertical (``k = 8``: every friction direction keeps at least
-``cos(pi/8) = 92.4 %`` of ``mu``, the pure vertical and pure horizontal ones all of it), and the
-wrench cone those ``4 k`` corner rays generate is turned into its face form ``C w >= 0``
-numerically (Qhull through SciPy, on the rays' section ``f_x = 1``; 108 rows for ``k = 8``).
+**The cone the optimal control uses**: each corner's Coulomb cone is replaced by the pyramid
+over the regular ``k``-gon inscribed in it with a vertex on the vertical (``k = 8``: every
+friction direction keeps at least ``cos(pi/8) = 92.4 %`` of ``mu``, the pure vertical and pure
+horizontal ones all of it). The wrench cone those ``4 k`` corner rays generate enters either in
+span form, ``w = V l`` with ``l >= 0`` (`pyramid_rays`, ``contact="rays"``, the default), or in
+face form ``C w >= 0``, found numerically (`polyhedral_wrench_cone`, ``contact="polyhedral"``:
+Qhull through SciPy on the rays' section ``f_x = 1``; 108 rows for ``k = 8``).
 For ``k = 4`` with the square's vertices on the diagonals (pyramids of ``mu / sqrt(2)``) that face
 form is Caron et al.'s closed form, 16 rows (tests/test_spatial.py), which ``contact="closed-form"``
 keeps: it loses up to 29 % of the friction, so a static hold needs ``fn >= sqrt(2) fz`` and the

@@ -11,7 +11,7 @@ State ``x = [p, q_l, q_r, pd, qd_l, qd_r, tau_l, tau_r]`` (`SpatialSystem`), con
           tau(x_0) = g(q_0) + J(q_0)^T w_start,  tau(x_N) = g(q_N) + J(q_N)^T w_goal  (end grips)
           at nodes 1..N-1, planar arms: mu fn - |(ft, fz)| >= 0, fn >= fn_min, a fn -+ mz >= 0;
           spatial arms: the palm rectangle's wrench cone with the corners' Coulomb cones
-          replaced by inscribed 8-gon pyramids, in face form (a subset of the exact cone,
+          replaced by inscribed 8-gon pyramids, w = V l with l >= 0 (a subset of the exact cone,
           `bimanual.spatial.contact`), fn >= fn_min, and the palms hold the handle level
           (the handle free in SE(3), ``object_motion="se3"``: no hold rows, its Newton-Euler
           equation is part of the dynamics; p fixed level at z = 0 at both ends)
@@ -85,15 +85,19 @@ class SpatialOptions:
             ``"exact"`` or ``"limited-memory"``.
         expand: expand the whole NLP to SX before solving (slower to build, faster to
             evaluate).
-        contact: spatial arms: ``"polyhedral"`` (the face form of the wrench cone with
-            ``friction_facets``-gon pyramids inscribed in the corners' Coulomb cones,
-            `contact.polyhedral_wrench_cone`: every wrench it admits lies in the exact cone, at
-            the price of at most ``1 - cos(pi / k)`` of the friction, 7.6 % for ``k = 8``),
+        contact: spatial arms: ``"rays"`` (the default: the wrench cone of
+            ``friction_facets``-gon pyramids inscribed in the corners' Coulomb cones, in span
+            form, each palm's wrench ``V l`` with the edges' weights ``l >= 0`` as variables,
+            `contact.pyramid_rays`: every wrench it admits lies in the exact cone, at the price
+            of at most ``1 - cos(pi / k)`` of the friction, 7.6 % for ``k = 8``),
+            ``"polyhedral"`` (the same cone in face form, `contact.polyhedral_wrench_cone`;
+            three times the cost per iteration, measured),
             ``"closed-form"`` (Caron et al.'s 16 rows with the pyramids of ``mu / sqrt(2)``: up
             to 29 % of the friction lost) or ``"corners"`` (four circular corner cones, forces
             as variables: exact, but IPOPT stalls on them, measured); either way the check
             certifies the exact cone.
-        friction_facets: ``contact="polyhedral"``: facets ``k`` of each corner's pyramid (>= 4).
+        friction_facets: ``contact="rays"`` or ``"polyhedral"``: facets ``k`` of each corner's
+            pyramid (4 to 32).
         hold_level: spatial arms, the handle in the plane: the palms alone hold the handle
             level at every node (else the plane's guide carries what they do not).
         derivatives: spatial arms: ``"implicit"`` (the constraint Jacobian assembled from the

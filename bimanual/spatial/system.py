@@ -36,6 +36,7 @@ handle lifts and tilts as the optimum finds best.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -145,7 +146,12 @@ class SpatialSystem:
             mu=system.mu,
             gravity=system.gravity,
             weight_share=system.weight_share,
-            source={"planar": system.describe()},
+            # absolute URDF paths: the description must rebuild the arms from any folder
+            source={
+                "planar": system.describe(
+                    {side: str(Path(system.arms[side].urdf).resolve()) for side in SIDES}
+                )
+            },
         )
 
     @classmethod
@@ -217,8 +223,6 @@ class SpatialSystem:
             raise InputError("system.json: not the description of a 3-D system (kind 'spatial')")
         source = description.get("source", {})
         if "planar" in source:
-            from pathlib import Path
-
             from ..system import BimanualSystem
 
             planar = BimanualSystem.from_description(source["planar"], Path(folder or "."))
@@ -230,7 +234,7 @@ class SpatialSystem:
         for key in ("sensor_left", "sensor_right"):
             obj[key] = tuple(obj[key])
         names = [robots[side]["robot"] for side in SIDES]
-        single = robot_spec(names[0]).single_arm
+        single = all(robot_spec(name).single_arm for name in names)  # placed by their bases
         subject = robots["left"].get("subject")
         if subject is not None:
             from ..anthropometry import Subject
@@ -319,7 +323,14 @@ class SpatialSystem:
             centre = np.array([p[0], p[1], 0.0]) + rotation @ np.array([lever, 0.0, 0.0])
             return _rz_np(p[2] + palm_yaw_in_object(side)), centre
         if numeric:
-            targets = self.function("palm_targets")(np.asarray(p, dtype=float))
+            p = np.asarray(p, dtype=float)
+            if p.shape != (self.dof,):
+                raise InputError(
+                    f"the handle free in SE(3) has the pose {self.motion.coordinates}, got "
+                    f"{p.shape[0] if p.ndim == 1 else p.shape} numbers (system.motion.embed "
+                    "turns a planar pose into one)"
+                )
+            targets = self.function("palm_targets")(p)
             rotation, centre = targets[:2] if side == "left" else targets[2:]
             return np.array(rotation), np.array(centre).ravel()
         if self.motion.name == "plane":

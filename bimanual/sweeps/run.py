@@ -8,10 +8,11 @@ most the groups in flight; ``DIR/sweep.json`` records the spec.
 
 Statuses: ``solved``, ``failed`` and ``infeasible`` come from the solve (`Solution.status`, or
 an end grip that friction cannot hold); ``error`` is a case whose input is bad (an unreachable
-target, say); ``lost`` is a case whose worker died: Dask retries a group whose worker dies on
-other workers; when it gives up, each of the group's cases gets a second chance alone, one at a
-time after the other groups (a case that kills its worker cannot take the cases queued beside it
-down with it), and a case whose second chance fails too is ``lost``.
+target, say) or whose task raised anything else (the message names it); ``lost`` is a case
+whose worker died: Dask retries a group whose worker dies on other workers; when it gives up,
+each of the group's cases gets a second chance alone, one at a time after the other groups (a
+case that kills its worker cannot take the cases queued beside it down with it), and a case
+whose second chance fails too is ``lost``.
 
 Re-running with the same ``out``: finished cases are skipped (``lost`` ones run again). A spec
 whose grid changed adds only its new cases; the table keeps the old rows as well, and the
@@ -258,6 +259,8 @@ def _run(client, todo, recipes, structures, spec, store, save_cases, progress, r
     workers solve the other cases without the library; once it is shipped, their remaining
     cases of that NLP solve compiled.
     """
+    from distributed import KilledWorker
+
     workers = max(1, len(client.scheduler_info().get("workers", {})))
     has_compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
     library_of = {case.key: _library_of(case, structures, spec.nodes) for case in todo}
@@ -313,7 +316,7 @@ def _run(client, todo, recipes, structures, spec, store, save_cases, progress, r
         task = futures.pop(future)
         try:
             rows = future.result()
-        except Exception as error:  # noqa: BLE001 - a dead worker (KilledWorker) and the like
+        except KilledWorker as error:  # the worker died (Dask gave up retrying the group)
             if not task.get("alone"):
                 second_chance.extend(
                     {**task, "cases": [case], "alone": True} for case in task["cases"]
@@ -321,6 +324,9 @@ def _run(client, todo, recipes, structures, spec, store, save_cases, progress, r
                 return
             message = f"worker lost: {type(error).__name__}: {error}"
             rows = [case_row(case, "lost", message) for case in task["cases"]]
+        except Exception as error:  # noqa: BLE001 - any other failure is the group's row
+            message = f"{type(error).__name__}: {error}"
+            rows = [case_row(case, "error", message) for case in task["cases"]]
         record(rows)
 
     compiled_rows: queue.Queue = queue.Queue()
