@@ -30,6 +30,30 @@ def torque_change_cost(t: np.ndarray, tau: np.ndarray) -> float:
     return float(0.5 * np.sum(np.sum(rates**2, axis=1) * dt))
 
 
+def comparison_summary(
+    global_solution, local, fint_difference: np.ndarray, tau_global, tau_local
+) -> dict[str, Any]:
+    """What every local-versus-global comparison reports: statuses, the interaction-force
+    differences over the instants the local QPs solved, and both torque-change costs by the
+    same forward differences (`torque_change_cost`; the local one only if every instant
+    solved, else None)."""
+    solved = local.status_per_instant == "solved"
+    difference = fint_difference[solved]
+    return {
+        "motion": global_solution.task.name,
+        "global_status": global_solution.status,
+        "local_objective": local.objective,
+        "local_infeasible": int(np.sum(~solved)),
+        "fint_rmse_N": float(np.sqrt(np.mean(difference**2))) if solved.any() else None,
+        "fint_max_abs_diff_N": float(np.max(np.abs(difference))) if solved.any() else None,
+        "torque_change_cost_local": torque_change_cost(local.t, tau_local)
+        if solved.all()
+        else None,
+        "torque_change_cost_global": torque_change_cost(global_solution.t, tau_global),
+        "global_objective": global_solution.objective,
+    }
+
+
 @dataclass
 class Comparison:
     """The global optimal control solution and the local QP distribution on its trajectory."""
@@ -42,27 +66,16 @@ class Comparison:
         return self.local.forces.fint - self.global_solution.forces.fint
 
     def summary(self) -> dict[str, Any]:
-        """Differences over the instants the local QPs solved; the local torque-change cost only
-        if they solved every instant (None otherwise)."""
+        """Differences over the instants the local QPs solved (`comparison_summary`), and each
+        palm's largest normal-force difference."""
         sol, local = self.global_solution, self.local
         solved = local.status_per_instant == "solved"
 
         def largest(difference: np.ndarray) -> float | None:
             return float(np.max(np.abs(difference[solved]))) if solved.any() else None
 
-        difference = self.fint_difference[solved]
         return {
-            "motion": sol.task.name,
-            "global_status": sol.status,
-            "local_objective": local.objective,
-            "local_infeasible": int(np.sum(~solved)),
-            "fint_rmse_N": float(np.sqrt(np.mean(difference**2))) if solved.any() else None,
-            "fint_max_abs_diff_N": largest(self.fint_difference),
-            "torque_change_cost_local": torque_change_cost(local.t, local.tau)
-            if solved.all()
-            else None,
-            "torque_change_cost_global": torque_change_cost(sol.t, sol.tau),
-            "global_objective": sol.objective,
+            **comparison_summary(sol, local, self.fint_difference, sol.tau, local.tau),
             "fn_left_max_abs_diff_N": largest(local.forces.fn_left - sol.forces.fn_left),
             "fn_right_max_abs_diff_N": largest(local.forces.fn_right - sol.forces.fn_right),
         }

@@ -198,11 +198,9 @@ def save_solution_figures(solution: Solution, out_dir: str | Path) -> list[Path]
     """Write every figure of `SOLUTION_FIGURES` into ``out_dir``."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    for name, make in SOLUTION_FIGURES.items():
-        fig = make(solution)
-        save_tight_png(fig, out_dir / name)
-        plt.close(fig)
-    return [out_dir / name for name in SOLUTION_FIGURES]
+    return [
+        save_and_close(make(solution), out_dir / name) for name, make in SOLUTION_FIGURES.items()
+    ]
 
 
 FIGURE_DPI = 110  # dots per inch of the PNG files
@@ -232,6 +230,13 @@ def save_tight_png(fig, path: str | Path, dpi: int = FIGURE_DPI) -> Path:
         fig.dpi = screen_dpi
     fig.savefig(path, dpi=dpi, bbox_inches=box.padded(plt.rcParams["savefig.pad_inches"]))
     return path
+
+
+def save_and_close(fig, path: str | Path) -> Path:
+    """`save_tight_png`, then close the figure (its memory is freed)."""
+    save_tight_png(fig, path)
+    plt.close(fig)
+    return Path(path)
 
 
 def draw_figures(makers: dict, subject, out_dir: str | Path | None = None) -> dict[str, object]:
@@ -311,10 +316,7 @@ def comparison_figure(comparison):
 
 
 def save_comparison_figure(comparison, path: str | Path) -> Path:
-    fig = comparison_figure(comparison)
-    save_tight_png(fig, path)
-    plt.close(fig)
-    return Path(path)
+    return save_and_close(comparison_figure(comparison), path)
 
 
 def figure_html(fig, dpi: int = 90) -> str:

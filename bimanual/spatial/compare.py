@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ..compare import torque_change_cost
+from ..compare import comparison_summary
 from .distribution import SpatialDistribution
 from .solution import SpatialSolution
 
@@ -27,28 +27,15 @@ class SpatialComparison:
         return self.local.fint - self.global_solution.fint
 
     def summary(self) -> dict[str, Any]:
-        """Differences over the instants solved; the torque-change costs of both torque
-        trajectories by the same forward differences (both arms' joints)."""
+        """`bimanual.compare.comparison_summary` over both arms' joints."""
         sol, local = self.global_solution, self.local
-        solved = local.status_per_instant == "solved"
-        both = {
-            "global": np.hstack([sol.tau["left"], sol.tau["right"]]),
-            "local": np.hstack([local.tau["left"], local.tau["right"]]),
-        }
-        difference = self.fint_difference[solved]
-        return {
-            "motion": sol.task.name,
-            "global_status": sol.status,
-            "local_objective": local.objective,
-            "local_infeasible": int(np.sum(~solved)),
-            "fint_rmse_N": float(np.sqrt(np.mean(difference**2))) if solved.any() else None,
-            "fint_max_abs_diff_N": float(np.abs(difference).max()) if solved.any() else None,
-            "torque_change_cost_local": torque_change_cost(local.t, both["local"])
-            if solved.all()
-            else None,
-            "torque_change_cost_global": torque_change_cost(sol.t, both["global"]),
-            "global_objective": sol.objective,
-        }
+        return comparison_summary(
+            sol,
+            local,
+            self.fint_difference,
+            np.hstack([sol.tau["left"], sol.tau["right"]]),
+            np.hstack([local.tau["left"], local.tau["right"]]),
+        )
 
     def save(self, out_dir) -> Path:
         """``global/`` (the solve's files), ``local/`` (the distribution's), ``compare.json`` and

@@ -562,6 +562,7 @@ def initial_guess(system: SpatialSystem, problem: SpatialProblem, task: Task):
     for k in range(n + 1):
         q, qd, tau = {}, {}, {}
         wrench = (1 - s[k]) * w_start + s[k] * w_goal
+        contact_maps = kinematics(p[k], pd[k])  # A_left, b_left, A_right, b_right, ...
         for j, side in enumerate(SIDES):
             arm = system.arms[side]
             try:
@@ -575,7 +576,7 @@ def initial_guess(system: SpatialSystem, problem: SpatialProblem, task: Task):
                 raise
             q_prev[side] = q[side]
             jacobian = arm.jacobian(q[side])[arm.active_rows]
-            a6 = np.array(kinematics(p[k], pd[k])[2 * j])
+            a6 = np.array(contact_maps[2 * j])
             twist = (a6 @ pd[k])[arm.active_rows]
             qd[side] = np.linalg.lstsq(jacobian, twist, rcond=None)[0]
             w = wrench[6 * j : 6 * j + 6]

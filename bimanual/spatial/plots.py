@@ -11,7 +11,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt  # the backend is the user's; the command line picks Agg
 import numpy as np
 
-from ..plots import draw_deviation, save_tight_png
+from ..plots import draw_deviation, save_and_close
 from ..task import target_set
 from .contact import cone_certificate
 from .solution import SpatialSolution
@@ -136,11 +136,7 @@ def solution_figures(solution: SpatialSolution) -> dict[str, object]:
 def save_spatial_figures(solution: SpatialSolution, out_dir: str | Path) -> list[Path]:
     """Write `solution_figures` into ``out_dir``."""
     out_dir = Path(out_dir)
-    paths = []
-    for name, fig in solution_figures(solution).items():
-        paths.append(save_tight_png(fig, out_dir / name))
-        plt.close(fig)
-    return paths
+    return [save_and_close(fig, out_dir / name) for name, fig in solution_figures(solution).items()]
 
 
 def comparison_figure(comparison):
@@ -161,7 +157,4 @@ def comparison_figure(comparison):
 
 
 def save_comparison_figure(comparison, path: str | Path) -> Path:
-    fig = comparison_figure(comparison)
-    save_tight_png(fig, path)
-    plt.close(fig)
-    return Path(path)
+    return save_and_close(comparison_figure(comparison), path)

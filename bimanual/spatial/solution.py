@@ -177,6 +177,11 @@ class SpatialSolution:
         worst = {k: 0.0 for k in ("pos", "vel", "acc", "eom", "obj", "hold", "bound")}
         margins = {"cone": np.inf, "joint": np.inf, "velocity": np.inf, "torque": np.inf}
         kinematics = system.function("handle_kinematics")
+        if system.motion.name != "plane":  # the handle as a Pinocchio free flyer, and its data
+            from .motion import handle_model
+
+            model = handle_model(system.handle, system.gravity)
+            handle = (model, model.createData())
         for k in range(self.nodes + 1):
             a_l, b_l, a_r, b_r, mass, bias = (
                 np.array(v) for v in kinematics(self.p[k], self.pd[k])
@@ -225,7 +230,7 @@ class SpatialSolution:
             if system.motion.name == "plane":
                 residual = mass @ self.pdd[k] - generalized
             else:
-                residual = self._free_handle_residual(k, world_sum)
+                residual = self._free_handle_residual(k, world_sum, handle)
             worst["obj"] = max(worst["obj"], np.abs(residual).max())
             if not system.planar and system.motion.name == "plane" and 0 < k < self.nodes:
                 hold = _hold(system, self.p[k], world_sum)
@@ -251,25 +256,24 @@ class SpatialSolution:
         self.check_time = time.perf_counter() - started
         return self.checks
 
-    def _free_handle_residual(self, k: int, world: dict[str, np.ndarray]) -> np.ndarray:
-        """``pin.rnea`` of the handle as a free flyer (`motion.handle_model`) minus the palms'
-        wrenches about ``P`` in the handle's axes, at node ``k`` [N, N m]. The free flyer's
+    def _free_handle_residual(self, k: int, world: dict[str, np.ndarray], handle) -> np.ndarray:
+        """``pin.rnea`` of the handle as a free flyer (``handle``: `motion.handle_model` and its
+        data) minus the palms' wrenches about ``P`` in the handle's axes, at node ``k`` [N, N m].
+        The free flyer's
         velocity is ``[R^T v_P, R^T omega]`` and its acceleration
         ``[R^T a_P - (R^T omega) x (R^T v_P), R^T alpha]`` (Pinocchio's local spatial terms)."""
         system = self.system
-        model = self._handle_model
         p, pd, pdd = self.p[k], self.pd[k], self.pdd[k]
-        twist, acceleration, rotation, centre = (
-            np.array(v).ravel() if i < 2 or i == 3 else np.array(v)
-            for i, v in enumerate(system.function("handle_motion")(p, pd, pdd))
-        )
+        twist, acceleration, rotation, centre = system.function("handle_motion")(p, pd, pdd)
+        twist, acceleration, centre = (np.array(v).ravel() for v in (twist, acceleration, centre))
+        rotation = np.array(rotation)
         v_local = np.r_[rotation.T @ twist[:3], rotation.T @ twist[3:]]
         a_local = np.r_[
             rotation.T @ acceleration[:3] - np.cross(v_local[3:], v_local[:3]),
             rotation.T @ acceleration[3:],
         ]
         q = np.r_[centre, pin.Quaternion(rotation).coeffs()]
-        needed = pin.rnea(model, model.createData(), q, v_local, a_local)
+        needed = pin.rnea(*handle, q, v_local, a_local)
         total = np.zeros(6)
         for side in SIDES:
             w = world[side]
@@ -277,14 +281,6 @@ class SpatialSolution:
             moment = w[3:] + np.cross(contact - centre, w[:3])
             total += np.r_[rotation.T @ w[:3], rotation.T @ moment]
         return needed - total
-
-    @property
-    def _handle_model(self):
-        from .motion import handle_model
-
-        if not hasattr(self, "_handle_pin"):
-            self._handle_pin = handle_model(self.system.handle, self.system.gravity)
-        return self._handle_pin
 
     def _cone_margin(self, side: str, k: int) -> float:
         system = self.system
