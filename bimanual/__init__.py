@@ -8,8 +8,6 @@ per-instant force distribution (`distribute`) or experiment analysis
 from __future__ import annotations
 
 import importlib
-import sys
-import types
 from typing import Any
 
 # public name -> module that defines it; imported on first use (PEP 562), so that
@@ -17,12 +15,16 @@ from typing import Any
 _EXPORTS = {
     "Subject": "anthropometry",
     "Arm": "arm",
-    "Comparison": "compare",
-    "compare": "compare",
+    "Comparison": "comparison",
+    "compare": "api",
+    "load_solution": "api",
+    "from_robot": "api",
+    "from_robots": "api",
+    "OcpOptions": "options",
     "ContactForces": "contact",
     "Distribution": "distribution",
     "Trajectory": "distribution",
-    "distribute": "distribution",
+    "distribute": "api",
     "BimanualError": "errors",
     "FrameNotFound": "errors",
     "InfeasibleProblemError": "errors",
@@ -31,14 +33,14 @@ _EXPORTS = {
     "ProblemError": "errors",
     "UnreachablePoseError": "errors",
     "Handle": "handle",
-    "OcpOptions": "ocp",
-    "solve": "ocp",
+    "solve": "api",
     "Solution": "solution",
     "BimanualSystem": "system",
     "Task": "task",
     "SpatialSystem": "spatial",
     "SpatialSolution": "spatial",
     "SpatialOptions": "spatial",
+    "MODELS": "models",
     "TrialFit": "fit",
     "predict_trial": "fit",
     "Identification": "identification",
@@ -57,20 +59,6 @@ def __getattr__(name: str) -> Any:
         globals()[name] = value
         return value
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-class _Package(types.ModuleType):
-    """The package, whose function ``compare`` keeps its name when the module
-    ``bimanual.compare`` that defines it is imported (the import system sets a package
-    attribute for every submodule it loads, which would shadow the function)."""
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        if isinstance(value, types.ModuleType) and _EXPORTS.get(name) == name:
-            value = getattr(value, name)
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package
 
 
 def __dir__() -> list[str]:
@@ -95,6 +83,9 @@ __all__ = [
     "Identification",
     "compare",
     "distribute",
+    "from_robot",
+    "from_robots",
+    "load_solution",
     "experiment",
     "plot_sweep",
     "identify",

@@ -14,11 +14,15 @@ Solver = Literal["ipopt", "fatrop"]
 Hessian = Literal["gauss-newton", "exact", "limited-memory"]
 Objective = Literal["min_torque", "min_fint", "min_torque_fint"]
 Kinematics = Literal["encoders", "pose"]
+Contact = Literal["rays", "polyhedral", "closed-form", "corners"]
+Derivatives = Literal["implicit", "ad"]
 
 SOLVERS: tuple[str, ...] = get_args(Solver)
 HESSIANS: tuple[str, ...] = get_args(Hessian)
 OBJECTIVES: tuple[str, ...] = get_args(Objective)
 KINEMATICS: tuple[str, ...] = get_args(Kinematics)
+CONTACTS: tuple[str, ...] = get_args(Contact)
+DERIVATIVES: tuple[str, ...] = get_args(Derivatives)
 
 INFEASIBLE_SOLVER_STATUSES = frozenset({"Infeasible_Problem_Detected"})
 """Solver return statuses that mean the NLP is infeasible (IPOPT's), not that it failed."""

@@ -453,7 +453,7 @@ def _solve_spatial(system, task, args: argparse.Namespace, out: Path, json_path)
             save_spatial_figures(solution, folder)
     summary = jsonable(solution.summary())
     rows = [("status", summary["status"]), ("objective", f"{summary['objective']:.6g}")]
-    rows += [(c["name"], f"{c['value']:.3g}") for c in summary["checks"]]
+    rows += [(c["name"], f"{c['value']:.3g}") for c in summary["checks"].values()]
     return _finish_solve(args, solution, summary, _aligned(rows), out, json_path)
 
 
@@ -519,7 +519,7 @@ def _is_spatial_result(result_dir: str | Path) -> bool:
 
 def _distribute_spatial(args: argparse.Namespace) -> int:
     """``distribute`` on a 3-D result folder: the least-torque palm wrenches per instant."""
-    from .distribution import distribute
+    from .api import distribute
     from .spatial.solution import SpatialSolution
 
     if args.objective != "min_torque":
@@ -548,7 +548,7 @@ def _distribute_spatial(args: argparse.Namespace) -> int:
 
 def cmd_distribute(args: argparse.Namespace) -> int:
     """Per-instant force distribution on the trajectory of a solve."""
-    from .distribution import distribute
+    from .api import distribute
     from .solution import Solution
 
     if _is_spatial_result(args.result_dir):
@@ -582,7 +582,7 @@ def cmd_distribute(args: argparse.Namespace) -> int:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """Global optimal control against local QPs on the same trajectory."""
-    from .compare import compare
+    from .api import compare
 
     task = _task_from_args(args)
     out = check_output_dir(args.out or Path("results") / f"compare-{task.name}")

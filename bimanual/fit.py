@@ -26,7 +26,6 @@ Fit measures (`fit.json`), model minus trial on normalised time:
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,7 +33,7 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
-from .errors import InfeasibleProblemError
+from .errors import InfeasibleProblemError, InputError
 from .experiment.analysis import COMPONENTS, TrialResult
 from .experiment.trials import TrialError
 from .path_metrics import (
@@ -382,9 +381,9 @@ class TrialFit:
 
 def substeps_for(durations, nodes: int) -> int:
     """RK4 steps per interval for the longest duration (one NLP for every trial)."""
-    from .ocp import MAX_STEP
+    from .options import default_substeps
 
-    return max(1, math.ceil(max(durations) / nodes / MAX_STEP - 1e-9))
+    return default_substeps(max(durations), nodes)
 
 
 def predict_trial(
@@ -416,8 +415,15 @@ def predict_trial(
             ``fint="measured"`` without force columns.
         InfeasibleProblemError: the measured boundary grip is outside a friction cone.
     """
-    from .ocp import solve
+    from .api import solve
+    from .models import model_of
 
+    if model_of(system).name != "planar":
+        raise InputError(
+            f"predict_trial is not supported by the {model_of(system).name} model: it solves "
+            "tasks at rest with given internal forces only, and a recorded trial's boundary "
+            "state (its velocities and measured grip at onset and offset) needs the planar model"
+        )
     check_recording(trial)
     if fint == "auto":
         fint = "measured" if trial.normalized_forces else "free"

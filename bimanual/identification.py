@@ -59,6 +59,7 @@ from .fit import (
     trial_profiles,
 )
 from .ocp import NX, solve
+from .protocols import stacked
 from .solution import Solution, _jsonable
 from .system import BimanualSystem
 from .task import Task
@@ -209,8 +210,8 @@ class _TermValues:
 
     def __call__(self, solution: Solution) -> dict[str, float]:
         n = solution.nodes
-        states = np.hstack([solution.p, solution.pd, solution.tau]).T
-        controls = solution.taudot[:n].T
+        states = np.hstack([solution.p, solution.pd, stacked(solution.tau)]).T
+        controls = stacked(solution.taudot)[:n].T
         h = solution.t[1] - solution.t[0]
         mapped = self.interval.cost_residual.map(n)
         out = {}

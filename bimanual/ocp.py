@@ -37,18 +37,16 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import math
-import numbers
 import shutil
 import time
 from collections import OrderedDict
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from .choices import HESSIANS, INFEASIBLE_SOLVER_STATUSES, SOLVERS, Hessian, Solver
+from .choices import INFEASIBLE_SOLVER_STATUSES, Solver
 from .contact import PALM_INDEX
 from .costs import (
     CONTROL_ONLY_COSTS,
@@ -60,6 +58,8 @@ from .costs import (
 from .errors import InfeasibleProblemError, InputError, UnreachablePoseError
 from .interrupts import watch_sigint
 from .nlp_cache import COMPILER_FLAGS, BackgroundLibrary, compiled_solver, source_fingerprint
+from .options import PLANAR, OcpOptions, default_substeps, gather_options
+from .protocols import stacked
 from .solution import Solution
 from .system import BimanualSystem, system_parameter
 from .task import Task
@@ -67,89 +67,33 @@ from .task import Task
 logger = logging.getLogger(__name__)
 
 NX, NU = 12, 6
-MAX_STEP = 0.01  # s: longest RK4 step chosen automatically (dynamics residual ~1e-8 at 0.01 s)
-MAX_NODES = 2000  # the NLP of 2000 intervals takes about 1 GB to build
-MAX_INTEGRATION_STEPS = 20_000  # nodes x substeps: RK4 steps over the whole movement
 DURATION_RANGE_S = (0.05, 60.0)  # movement times the model is meant for
 MAX_FINT_N = 5000.0  # interaction force at the ends: far above any human grip
 GRAPH_OPTIONS = ("nodes", "solver", "substeps", "cop_limit", "joint_limits", "hessian")
 """The fields of `OcpOptions` that shape the NLP's graph (the rest are bounds or settings)."""
 
 
-@dataclass(frozen=True)
-class OcpOptions:
-    """Options of the optimal control problem.
+def planar_options(options: OcpOptions | None) -> OcpOptions:
+    """``options`` with every option of the planar model set (`bimanual.options.PLANAR`).
 
-    Attributes:
-        nodes: number of shooting intervals ``N`` (>= 10).
-        solver: ``"ipopt"`` or ``"fatrop"``.
-        substeps: RK4 steps per interval; ``None`` picks the fewest that keep each step at
-            most `MAX_STEP` seconds long.
-        fn_min: lower bound of each palm's normal force [N].
-        cop_limit: keep the centre of pressure on the palm, ``|mz| <= a fn``.
-        joint_limits: keep the URDF joint limits.
-        torque_limit: optional bound ``|tau_j| <= torque_limit`` [N m].
-        tolerance: IPOPT's convergence tolerance.
-        max_iterations: iteration limit of the solver.
-        hessian: ``"gauss-newton"`` (``J_r^T J_r`` of the least-squares cost residuals; the
-            constraints' curvature is left out), ``"exact"`` or ``"limited-memory"`` (L-BFGS).
-        compile: evaluate the NLP as compiled C code, a library cached on disk per arm
-            structure, cost terms and graph options (see `ShootingProblem.cache_key`).
-            ``True``: compile now when the library is missing (some 60 s of gcc) and wait.
-            ``"auto"`` (the first-solve policy): use the library when it exists; else solve
-            without it now and compile it in a background process for the next solves (of
-            any subject, handle, ``mu`` or duration of that structure), in this process or
-            another. ``False``: never. Without a C compiler ``"auto"`` is ``False``.
-        print_level: IPOPT's print level (0 silent).
+    Not given, the Hessian is the solver's own: Gauss-Newton's for IPOPT, the exact one for
+    fatrop (which takes no custom Hessian: given with fatrop, ``"gauss-newton"`` is refused).
     """
-
-    nodes: int = 100
-    solver: Solver = "ipopt"
-    substeps: int | None = None
-    fn_min: float = 0.0
-    cop_limit: bool = True
-    joint_limits: bool = True
-    torque_limit: float | None = None
-    tolerance: float = 1e-8
-    max_iterations: int = 500
-    hessian: Hessian = "gauss-newton"
-    compile: bool | str = "auto"
-    print_level: int = 0
-
-    def __post_init__(self) -> None:
-        if not _is_integer(self.nodes) or not 10 <= self.nodes <= MAX_NODES:
+    options = options or OcpOptions()
+    if options.solver == "fatrop":
+        if options.hessian == "gauss-newton":
             raise InputError(
-                f"nodes must be an integer >= 10 and <= {MAX_NODES}, got {self.nodes!r}"
+                "option hessian='gauss-newton' is not supported with solver='fatrop' (fatrop "
+                "takes no custom Hessian): give hessian='exact' or 'limited-memory'"
             )
-        object.__setattr__(self, "nodes", int(self.nodes))
-        if self.solver not in SOLVERS:
-            raise InputError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
-        if self.substeps is not None:
-            if not _is_integer(self.substeps) or self.substeps < 1:
-                raise InputError(f"substeps must be a positive integer, got {self.substeps!r}")
-            object.__setattr__(self, "substeps", int(self.substeps))
-            if self.nodes * self.substeps > MAX_INTEGRATION_STEPS:
-                raise InputError(
-                    f"nodes x substeps = {self.nodes * self.substeps} RK4 steps is more than "
-                    f"{MAX_INTEGRATION_STEPS}; use fewer nodes or a shorter duration"
-                )
-        if not np.isfinite(self.fn_min) or self.fn_min < 0:
-            raise InputError(f"fn_min must be >= 0 N, got {self.fn_min!r}")
-        if self.torque_limit is not None and not self.torque_limit > 0:
-            raise InputError(f"torque_limit must be positive, got {self.torque_limit!r}")
-        if self.compile not in (True, False, "auto"):
-            raise InputError(f"compile must be True, False or 'auto', got {self.compile!r}")
-        if self.hessian not in HESSIANS:
-            raise InputError(f"hessian must be one of {HESSIANS}, got {self.hessian!r}")
+        if options.hessian is None:
+            options = replace(options, hessian="exact")
+    return PLANAR.resolve(options)
 
 
 def _differentiable(*inputs: bool) -> dict[str, Any]:
     """Function options marking which inputs are differentiated (the parameters are not)."""
     return {"is_diff_in": list(inputs)}
-
-
-def _is_integer(value: Any) -> bool:
-    return isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
 
 
 def _with_jacobian(function: ca.Function, *inputs: ca.SX) -> ca.Function:
@@ -389,6 +333,7 @@ class ShootingProblem:
         end_patterns: tuple = ((False,) * 3, (False,) * 3),
     ):
         started = time.perf_counter()
+        options = planar_options(options)
         self.system, self.weights, self.options = system, dict(weights), options
         self.end_patterns = end_patterns  # free internal conditions (fatrop's equality flags)
         self.interval = IntervalModel(system, self.weights, options)
@@ -701,6 +646,7 @@ def shooting_problem(
     constraints are equalities when it is built, a new pattern of free internal conditions
     does). Returns the problem and whether it was already built (a warm build).
     """
+    options = planar_options(options)
     patterns = end_patterns if options.solver == "fatrop" else ((False,) * 3, (False,) * 3)
     key = (system.structure_key, tuple(weights), options, patterns)
     if key in _PROBLEMS:
@@ -845,23 +791,12 @@ def _resampled_guess(previous: Solution, nodes: int) -> np.ndarray:
     """States and controls of a previous solution at ``nodes`` intervals (normalised time)."""
     s_old = previous.t / previous.t[-1]
     s_new = np.linspace(0.0, 1.0, nodes + 1)
-    states = np.hstack([previous.p, previous.pd, previous.tau])
+    states = np.hstack([previous.p, previous.pd, stacked(previous.tau)])
     resample = lambda values: np.column_stack(  # noqa: E731
         [np.interp(s_new, s_old, values[:, j]) for j in range(values.shape[1])]
     )
     scale = previous.t[-1]
-    return np.vstack([resample(states).T, resample(previous.taudot * scale).T])
-
-
-def default_substeps(duration: float, nodes: int) -> int:
-    """RK4 steps per interval when ``substeps`` is not given: the fewest that keep each step at
-    most `MAX_STEP` long, ``ceil(T / (N MAX_STEP))``.
-
-    The substeps shape the NLP's graph (they are in its cache key), the duration does not (it
-    is the parameter ``h = T / N``): one NLP serves every duration of the same count, e.g. with
-    ``N = 100`` all durations up to 1 s (1 step), those in (1, 2] s (2 steps), and so on.
-    """
-    return max(1, math.ceil(duration / nodes / MAX_STEP - 1e-9))
+    return np.vstack([resample(states).T, resample(stacked(previous.taudot) * scale).T])
 
 
 def _checked_options(
@@ -883,8 +818,6 @@ def _checked_options(
         raise InputError(
             f"task must be a Task (e.g. Task.parse_motion('1-3')), got {type(task).__name__}"
         )
-    if options is not None and not isinstance(options, OcpOptions):
-        raise InputError(f"options must be an OcpOptions, got {type(options).__name__}")
     low, high = DURATION_RANGE_S
     if not low <= task.duration <= high:
         raise InputError(f"duration must lie in [{low:g}, {high:g}] s, got {task.duration:g} s")
@@ -893,36 +826,12 @@ def _checked_options(
         raise InputError(f"fint must be <= {MAX_FINT_N:g} N, got {max(given_fint):g} N")
     if task.at_rest and np.allclose(task.start, task.goal, rtol=0.0, atol=1e-9):
         raise InputError(f"start and goal are the same pose {list(task.start)}: nothing to move")
-    unknown = sorted(set(option_values) - set(OcpOptions.__dataclass_fields__))
-    if unknown:
-        raise InputError(
-            f"unknown option(s) {', '.join(unknown)}; options: "
-            f"{', '.join(OcpOptions.__dataclass_fields__)}"
-        )
-    given = dict(option_values)
-    for name, value in (("nodes", nodes), ("solver", solver)):
-        if value is not None:
-            given[name] = value
-    if options is None:
-        values = {**asdict(OcpOptions()), **given}
-    else:
-        values = asdict(options)
-        for name, value in given.items():
-            if value != values[name]:
-                raise InputError(
-                    f"{name}={value!r} conflicts with options.{name}={values[name]!r}; "
-                    "give it in one place"
-                )
-    if values["solver"] == "fatrop" and values["hessian"] == "gauss-newton":
-        values["hessian"] = "exact"  # fatrop takes no custom Hessian; it uses the exact one
-    nodes = values["nodes"]
-    if not _is_integer(nodes) or nodes < 10:
-        OcpOptions(**{**values, "substeps": None})  # raises the message on nodes
-    if values.get("substeps") is None:
-        values["substeps"] = default_substeps(task.duration, nodes)
-    if values.get("compile") == "auto" and not (shutil.which("gcc") or shutil.which("cc")):
-        values["compile"] = False
-    return OcpOptions(**values)
+    options = planar_options(gather_options(options, nodes=nodes, solver=solver, **option_values))
+    if options.substeps is None:
+        options = replace(options, substeps=default_substeps(task.duration, options.nodes))
+    if options.compile == "auto" and not (shutil.which("gcc") or shutil.which("cc")):
+        options = replace(options, compile=False)
+    return options
 
 
 def solve(
@@ -958,10 +867,6 @@ def solve(
         InputError: free internal conditions that leave the optimum non-unique.
         InfeasibleProblemError: the end grips violate friction or centre-of-pressure limits.
     """
-    if type(system).__name__ == "SpatialSystem":  # arms in 3-D: the full-coordinate problem
-        from .spatial.ocp import solve as solve_spatial
-
-        return solve_spatial(system, task, cost=cost, nodes=nodes, options=options, **option_values)
     options = _checked_options(system, task, nodes, solver, options, option_values)
     weights = with_regularization(parse_cost(cost))
     check_unique(system, task)
@@ -987,7 +892,7 @@ def solve(
         solve_time=raw.solve_time,
         solver_status=raw.return_status,
         options={
-            **asdict(options),
+            **PLANAR.recorded(options),
             "warm_build": warm,
             "cold_build_time_s": problem.build_time,
             "compiled": raw.compiled,
@@ -999,7 +904,7 @@ def solve(
             f"{options.solver}: {raw.return_status}; its last iterate is not finite (not checked)"
         )
         return solution
-    solution.check(options.fn_min, options.cop_limit)
+    solution.check(options)
     failed = solution.failed_checks()
     if raw.success and not failed:
         solution.status, solution.message = "solved", f"{options.solver}: {raw.return_status}"

@@ -174,9 +174,9 @@ def torque_figure(solution: Solution):
     """Joint torques of both arms."""
     fig, axes = plt.subplots(1, 2, figsize=(8, 3.5), sharey=True)
     joints = ("shoulder", "elbow", "wrist")
-    for k, (ax, side) in enumerate(zip(axes, ("left", "right"))):
+    for ax, side in zip(axes, ("left", "right")):
         for j in range(3):
-            ax.plot(solution.t, solution.tau[:, 3 * k + j], lw=1.5, label=joints[j])
+            ax.plot(solution.t, solution.tau[side][:, j], lw=1.5, label=joints[j])
         ax.set(xlabel="t [s]", title=f"{side} arm")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("torque [N m]")

@@ -29,7 +29,7 @@ name         arms                         placement in the world (handle plane `
 ============ ============================ ===================================================
 
 The human model's arms can be resized to a subject (`scale_human_arm`, de Leva 1996 as the
-planar arms): ``BimanualSystem.from_robot("human", subject="models/subjects/default.toml")``.
+planar arms): ``bm.from_robot("human", subject="models/subjects/default.toml")``.
 
 To add a robot, add a `RobotSpec` to `ROBOTS`: the example-robot-data name, for each arm the
 first joint of its chain, the palm link, the contact frame on it (rotation whose columns are the

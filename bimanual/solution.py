@@ -24,8 +24,10 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .checks import Check, checks_from_summary
 from .contact import PALM_COLUMNS, ContactForces
 from .errors import InputError
+from .options import PLANAR, OcpOptions
 from .output import json_text, jsonable, replace_dir
 from .path_metrics import (
     SIGNIFICANT_AMPLITUDE,
@@ -34,6 +36,7 @@ from .path_metrics import (
     signed_radius_of_curvature,
     significant_components,
 )
+from .protocols import stacked
 from .system import BimanualSystem
 from .task import Task
 
@@ -55,6 +58,7 @@ TOLERANCES = {
     "normal_force": -1e-6,  # min of fn - fn_min [N]
     "cop_margin": -1e-7,  # min of a fn - |mz| [N m]
     "joint_limit_margin": -1e-8,  # min distance inside the joint limits [rad or m]
+    "torque_limit_margin": -1e-6,  # min of torque_limit - |tau| when one is set [N m]
 }
 REINTEGRATION_MAX_EVALUATIONS = 3000  # a converged solution needs fewer than 300 (0.03 s)
 REINTEGRATION_MAX_SECONDS = 10.0
@@ -65,34 +69,23 @@ class _ReintegrationStopped(Exception):
 
 
 @dataclass
-class Check:
-    """One check of a solution: its measured ``value`` against a ``tolerance``."""
-
-    name: str
-    value: float
-    tolerance: float
-    passed: bool
-    detail: str = ""
-
-
-@dataclass
 class Solution:
     """A solved (or attempted) movement, sampled at the ``N + 1`` nodes.
 
     Arrays (rows are nodes): ``t`` [s]; ``p, pd, pdd`` object pose, velocity, acceleration
-    (``[x, y, phi]``, SI); ``tau`` joint torques (left 1-3, right 1-3) [N m]; ``taudot`` their
-    rates, piecewise constant (the last node repeats the last interval) [N m/s]; ``q_left``,
-    ``q_right`` joint angles [rad]; ``forces`` the palm forces.
+    (``[x, y, phi]``, SI); per arm (mappings ``"left"`` / ``"right"`` -> rows by node, as in
+    `bimanual.spatial.SpatialSolution`): ``tau`` joint torques [N m], ``taudot`` their rates,
+    piecewise constant (the last node repeats the last interval) [N m/s], ``q`` joint angles
+    [rad]; ``forces`` the palm forces.
     """
 
     t: np.ndarray
     p: np.ndarray
     pd: np.ndarray
     pdd: np.ndarray
-    tau: np.ndarray
-    taudot: np.ndarray
-    q_left: np.ndarray
-    q_right: np.ndarray
+    tau: dict[str, np.ndarray]
+    taudot: dict[str, np.ndarray]
+    q: dict[str, np.ndarray]
     forces: ContactForces
     system: BimanualSystem
     task: Task
@@ -128,11 +121,41 @@ class Solution:
         pdd, palm = (np.array(v).T for v in mapped(p.T, pd.T, tau.T)[:2])
         q_left, q_right = (np.array(v).T for v in system.functions.ik.map(n + 1)(p.T))
         forces = ContactForces.from_columns(palm, system.mu, system.handle.palm_half_width)
-        return cls(t, p, pd, pdd, tau, taudot, q_left, q_right, forces, system, task, **info)
+        return cls(
+            t,
+            p,
+            pd,
+            pdd,
+            per_arm(tau),
+            per_arm(taudot),
+            {"left": q_left, "right": q_right},
+            forces,
+            system,
+            task,
+            **info,
+        )
 
     @property
     def nodes(self) -> int:
         return len(self.t) - 1
+
+    @property
+    def q_left(self) -> np.ndarray:
+        """The left arm's joint angles by node [rad] (``q["left"]``)."""
+        return self.q["left"]
+
+    @property
+    def q_right(self) -> np.ndarray:
+        """The right arm's joint angles by node [rad] (``q["right"]``)."""
+        return self.q["right"]
+
+    @property
+    def joint_positions(self) -> dict[str, np.ndarray]:
+        return self.q
+
+    @property
+    def joint_torques(self) -> dict[str, np.ndarray]:
+        return self.tau
 
     # -- checks ----------------------------------------------------------------------------
 
@@ -150,8 +173,8 @@ class Solution:
         """The dynamics residual and, when it could not be computed, why."""
         n = self.nodes
         h = self.t[1] - self.t[0]
-        states = np.hstack([self.p, self.pd, self.tau])
-        controls = self.taudot[:n]
+        states = np.hstack([self.p, self.pd, stacked(self.tau)])
+        controls = stacked(self.taudot)[:n]
         if not (np.all(np.isfinite(states)) and np.all(np.isfinite(controls))):
             return math.inf, "the states or controls are not finite"
         motion = self.system.functions.motion.map(n)
@@ -215,25 +238,34 @@ class Solution:
         ]
         return float(min(margins))
 
-    def check(self, fn_min: float = 0.0, cop_limit: bool = True) -> dict[str, Check]:
-        """Evaluate every check of `TOLERANCES`; returns them by name."""
+    def check(self, options: OcpOptions | None = None) -> dict[str, Check]:
+        """Evaluate every check of `TOLERANCES` for the options the solve kept (`OcpOptions`:
+        ``fn_min``, ``cop_limit``, ``torque_limit``; default the planar model's); returns them
+        by name, also kept in ``checks``."""
+        options = PLANAR.resolve(options)
         f = self.forces
         residual, detail = self._reintegrate()
         values = {
             "dynamics_residual": residual,
             "boundary_error": self.boundary_error(),
             "friction_margin": f.min_friction_margin,
-            "normal_force": f.min_normal_force - fn_min,
-            "cop_margin": f.min_cop_margin if cop_limit else math.inf,
+            "normal_force": f.min_normal_force - options.fn_min,
+            "cop_margin": f.min_cop_margin if options.cop_limit else math.inf,
             "joint_limit_margin": self.joint_limit_margin(),
         }
+        if options.torque_limit is not None:
+            values["torque_limit_margin"] = options.torque_limit - float(
+                np.abs(stacked(self.tau)).max()
+            )
         checks = {}
         for name, value in values.items():
-            tolerance = TOLERANCES[name]
             upper_bound = name in ("dynamics_residual", "boundary_error")
-            passed = bool(value <= tolerance) if upper_bound else bool(value >= tolerance)
-            checks[name] = Check(
-                name, float(value), tolerance, passed, detail if name == "dynamics_residual" else ""
+            checks[name] = Check.of(
+                name,
+                value,
+                TOLERANCES[name],
+                not upper_bound,
+                detail if name == "dynamics_residual" else "",
             )
         worst = max(self.boundary_errors().items(), key=lambda item: item[1])
         checks["boundary_error"].detail = f"largest at {worst[0]}"
@@ -299,7 +331,7 @@ class Solution:
                 "min": float(np.min(f.fint)),
                 "max": float(np.max(f.fint)),
             },
-            "peak_torque_Nm": float(np.max(np.abs(self.tau))),
+            "peak_torque_Nm": float(np.max(np.abs(stacked(self.tau)))),
             "task": self.task.to_dict(),
             "options": self.options,
             "checks": checks,
@@ -316,10 +348,10 @@ class Solution:
                 self.p,
                 self.pd,
                 self.pdd,
-                self.tau,
-                self.taudot,
-                self.q_left,
-                self.q_right,
+                stacked(self.tau),
+                stacked(self.taudot),
+                self.q["left"],
+                self.q["right"],
                 palm,
             ]
         )
@@ -399,10 +431,9 @@ class Solution:
             p=stack(POSE),
             pd=stack(("vx", "vy", "vphi")),
             pdd=stack(("ax", "ay", "aphi")),
-            tau=np.hstack([joints("tau", "left"), joints("tau", "right")]),
-            taudot=np.hstack([joints("dtau", "left"), joints("dtau", "right")]),
-            q_left=joints("q", "left"),
-            q_right=joints("q", "right"),
+            tau={side: joints("tau", side) for side in ("left", "right")},
+            taudot={side: joints("dtau", side) for side in ("left", "right")},
+            q={side: joints("q", side) for side in ("left", "right")},
             forces=ContactForces.from_columns(palm, system.mu, system.handle.palm_half_width),
             system=system,
             task=task,
@@ -411,7 +442,16 @@ class Solution:
             objective=summary.get("objective", math.nan),
             status=summary.get("status", "failed"),
             message=summary.get("message", ""),
+            solver_status=summary.get("solver_status", ""),
+            iterations=summary.get("iterations", -1),
+            options=summary.get("options", {}),
+            checks=checks_from_summary(summary.get("checks", {}), str(result_dir / "summary.json")),
         )
+
+
+def per_arm(columns: np.ndarray) -> dict[str, np.ndarray]:
+    """The planar arms' six joint columns (left 1-3, right 1-3) as a mapping by arm."""
+    return {"left": columns[:, :3], "right": columns[:, 3:6]}
 
 
 def _read_summary(path: Path) -> dict[str, Any]:

@@ -153,7 +153,12 @@ class BimanualSystem:
         gravity: magnitude of the (vertical) gravity [m/s^2].
         weight_share: fraction of the weight carried by the left palm, in [0, 1].
         subject: the anthropometric subject the arms were made for, if any (for the record).
+
+    3-D arms (example-robot-data's robots): `bimanual.from_robot`, `bimanual.from_robots`.
     """
+
+    model = "planar"
+    """The model these systems belong to (`bimanual.models.MODELS`)."""
 
     def __init__(
         self,
@@ -223,22 +228,6 @@ class BimanualSystem:
             left = Arm("left", paths["left"], (-half, 0.0, math.pi / 2))
             right = Arm("right", paths["right"], (half, 0.0, math.pi / 2))
         return cls(left, right, handle or Handle.named("light"), mu=mu, subject=subject, **kwargs)
-
-    @classmethod
-    def from_robot(cls, name: str, subject: Any = None, **kwargs: Any):
-        """Both arms of an example-robot-data robot (``"baxter"``, ``"human"``, or two copies
-        of ``"panda"``) as a 3-D `bimanual.spatial.SpatialSystem` (`bimanual.robots`)."""
-        from .spatial.system import SpatialSystem
-
-        return SpatialSystem.from_robot(name, subject=subject, **kwargs)
-
-    @classmethod
-    def from_robots(cls, left: str, right: str | None = None, bases=None, **kwargs: Any):
-        """Two single-arm robots placed at ``bases = [(x, y, z, yaw), (x, y, z, yaw)]``, as a
-        3-D `bimanual.spatial.SpatialSystem`."""
-        from .spatial.system import SpatialSystem
-
-        return SpatialSystem.from_robots(left, right, bases=bases, **kwargs)
 
     @classmethod
     def from_json(cls, path: str | Path) -> BimanualSystem:
@@ -315,6 +304,7 @@ class BimanualSystem:
         urdf_names = urdf_names or {side: str(self.arms[side].urdf) for side in SIDES}
         obj = self.handle.to_dict()
         description = {
+            "kind": "planar",
             "arms": {
                 side: {
                     "urdf": urdf_names[side],

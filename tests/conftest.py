@@ -16,3 +16,19 @@ from bimanual.system import BimanualSystem
 @pytest.fixture(scope="session")
 def system() -> BimanualSystem:
     return BimanualSystem.default()
+
+
+@pytest.fixture(scope="session")
+def human():
+    """example-robot-data's human arms in 3-D, the handle in the plane (built once)."""
+    import bimanual as bm
+
+    return bm.from_robot("human")
+
+
+@pytest.fixture(scope="session")
+def human_solution(human):
+    """The 3-D human pair's 1-3 movement at N = 12 (a few seconds; shared by the modules)."""
+    import bimanual as bm
+
+    return bm.solve(human, bm.Task.between_targets(1, 3), nodes=12)

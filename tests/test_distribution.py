@@ -13,7 +13,7 @@ import qpsolvers
 
 from bimanual import distribution
 from bimanual.arm import Arm
-from bimanual.compare import compare, torque_change_cost
+from bimanual.comparison import compare, torque_change_cost
 from bimanual.distribution import Trajectory, as_trajectory, build_qps, distribute
 from bimanual.errors import InputError, UnreachablePoseError
 from bimanual.ocp import solve
@@ -327,15 +327,15 @@ def test_solved_means_optimal_dual_residual_and_gap(system, solution):
 
 
 def test_bm_compare_stays_the_function_after_its_module_is_imported():
-    """Importing the module ``bimanual.compare`` (as this file does) must not shadow the
+    """Importing the module ``bimanual.comparison`` (as this file does) must not shadow the
     function ``bm.compare`` (fresh interpreter: the import order is the point)."""
     import subprocess
     import sys
 
     code = (
-        "from bimanual.compare import torque_change_cost\n"
+        "from bimanual.comparison import torque_change_cost\n"
         "import bimanual as bm\n"
-        "assert callable(bm.compare) and bm.compare.__module__ == 'bimanual.compare'\n"
+        "assert callable(bm.compare) and bm.compare.__module__ == 'bimanual.api'\n"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr

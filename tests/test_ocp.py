@@ -162,7 +162,9 @@ def test_a_solver_that_stops_early_is_reported_as_failed(system, tmp_path):
             "nodes=60 conflicts with options.nodes=50",
         ),
         (
-            lambda s: solve(s, Task.between_targets(1, 3), options=OcpOptions(), solver="fatrop"),
+            lambda s: solve(
+                s, Task.between_targets(1, 3), options=OcpOptions(solver="ipopt"), solver="fatrop"
+            ),
             "solver='fatrop' conflicts with options.solver='ipopt'",
         ),
         (lambda s: solve(s, Task.between_targets(1, 3, duration=1e6)), "duration must lie"),

@@ -101,7 +101,7 @@ def test_a_new_subject_mass_mu_and_duration_reuse_the_nlp_and_solve_its_own_dyna
     # the NLP built for the default system computes the other system's dynamics at its nodes
     theta = other.theta
     for k in range(0, 31, 6):
-        p, pd, tau = sol.p[k], sol.pd[k], sol.tau[k]
+        p, pd, tau = sol.p[k], sol.pd[k], np.r_[sol.tau["left"][k], sol.tau["right"][k]]
         pdd, palm, wrench_left, wrench_right = (
             np.array(v).ravel() for v in problem.system.parametric.motion(p, pd, tau, theta)
         )

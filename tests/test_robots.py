@@ -118,7 +118,7 @@ def test_human_arms_move_the_handle_and_pass_every_check(tmp_path):
     (closure, equations of motion, re-integration, exact wrench cone, hold, limits)."""
     import bimanual as bm
 
-    system = bm.BimanualSystem.from_robot("human")
+    system = bm.from_robot("human")
     task = bm.Task.between_targets(1, 3, fint=15.0)
     solution = bm.solve(system, task, nodes=25)
     assert solution.status == "solved", solution.message

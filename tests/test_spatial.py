@@ -44,7 +44,7 @@ def test_checks_are_pinocchio_numerics(planar_pair):
     """Every check holds, and a corrupted solution fails the one it breaks."""
     _, spatial = planar_pair
     assert not spatial.failed_checks()
-    names = {c.name for c in spatial.checks}
+    names = {c.name for c in spatial.checks.values()}
     assert {"closure_position", "equation_of_motion", "dynamics_residual", "wrench_cone"} <= names
     spatial.q["left"][5, 0] += 1e-3  # move one joint off the closure at node 5
     spatial.check()
@@ -92,7 +92,7 @@ def test_end_grip_outside_the_cone_is_refused_before_any_solve():
     The default 8-gon pyramids have a vertex on the vertical, so they hold it iff
     ``fz <= mu fn``: with the 0.85 kg handle, mu = 1 and the weight shared, ``fint >= m g`` =
     8.34 N. Caron's pyramids of ``mu / sqrt(2)`` need ``fn >= sqrt(2) fz``: 11.79 N."""
-    system = bm.BimanualSystem.from_robot("human")
+    system = bm.from_robot("human")
     needed = 0.85 * 9.81
     with pytest.raises(bm.InfeasibleProblemError, match=rf"needs fint >= {needed:.2f} N"):
         solve_spatial(system, bm.Task.between_targets(1, 3, fint=8.0))

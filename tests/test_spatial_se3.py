@@ -105,8 +105,8 @@ def test_free_handle_solve_lifts_tilts_and_does_no_worse_than_the_level_one(
     level = bm.solve(SpatialSystem.from_robot("human"), bm.Task.between_targets(1, 3), nodes=12)
     free = free_solution
     assert level.status == "solved" and free.status == "solved", free.message
-    assert {c.name for c in free.checks} >= {"handle_dynamics", "closure_position"}
-    assert "hold_level" not in {c.name for c in free.checks}
+    assert {c.name for c in free.checks.values()} >= {"handle_dynamics", "closure_position"}
+    assert "hold_level" not in {c.name for c in free.checks.values()}
     assert free.objective <= level.objective * (1 + 1e-6)
     assert free.p.shape[1] == 6
     assert np.abs(free.p[[0, -1], 3:]).max() < 1e-6  # level and at z = 0 at both ends
@@ -135,7 +135,7 @@ def test_a_saved_3d_solution_reloads_exactly(free_solution, tmp_path):
         assert np.array_equal(loaded.q[side], free_solution.q[side])
         assert np.array_equal(loaded.wrench[side], free_solution.wrench[side])
     assert loaded.objective == free_solution.objective
-    assert [c.name for c in loaded.checks] == [c.name for c in free_solution.checks]
+    assert list(loaded.checks) == list(free_solution.checks)
     again = bm.distribute(loaded.system, loaded)
     first = bm.distribute(free_solution.system, free_solution)
     assert np.allclose(again.fint, first.fint, atol=1e-9)

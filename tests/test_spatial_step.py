@@ -132,7 +132,7 @@ def test_step_jacobian_matches_ad_and_finite_differences(human):
 def test_constraint_jacobian_equals_ad_of_the_nlp():
     """IPOPT's constraint Jacobian assembled from the steps and nodes equals CasADi's AD of the
     same NLP written with the explicit ODE (Panda pair, N = 10, at the initial guess)."""
-    system = bm.BimanualSystem.from_robots("panda", "panda")
+    system = bm.from_robots("panda", "panda")
     task = bm.Task.between_targets(1, 3, fint=15.0)
     problems = {
         kind: SpatialProblem(system, SpatialOptions(nodes=10, derivatives=kind).with_substeps(1.0))

@@ -44,6 +44,7 @@ import numpy as np
 
 from ..choices import OBJECTIVES, Objective
 from ..contact import ContactForces
+from ..errors import InputError
 from ..system import BimanualSystem
 from .checks import (
     DUAL_TOLERANCE,
@@ -144,16 +145,14 @@ def distribute(
         torque_limits: keep every joint torque within the URDF effort limit (where one is set);
             without a bound on the forces a friction cone can always be met by squeezing harder.
 
-    A 3-D system (`bimanual.spatial`) and its `SpatialSolution` go to
-    `bimanual.spatial.distribution.distribute_spatial` (``min_torque``; ``facets``,
-    ``cop_limit`` and the weights do not apply: the cone is the optimal control's).
+    3-D systems: `bimanual.distribute` hands them to
+    `bimanual.spatial.distribution.distribute_spatial`.
     """
-    from ..spatial.system import SpatialSystem
-
-    if isinstance(system, SpatialSystem):  # 3-D arms: two palm wrenches per instant
-        from ..spatial.distribution import distribute_spatial
-
-        return distribute_spatial(system, trajectory, objective, fn_min, torque_limits)
+    if not isinstance(system, BimanualSystem):
+        raise InputError(
+            f"system must be a BimanualSystem, got {type(system).__name__} (bimanual.distribute "
+            "takes either model)"
+        )
     trajectory = as_trajectory(trajectory)
     settings = {
         "fn_min": fn_min,

@@ -10,9 +10,13 @@ from typing import Any
 
 import numpy as np
 
-from ..compare import comparison_summary
-from .distribution import SpatialDistribution
+from ..comparison import comparison_summary
+from ..errors import InputError
+from ..task import Task
+from .distribution import SpatialDistribution, distribute_spatial
+from .ocp import solve
 from .solution import SpatialSolution
+from .system import SpatialSystem
 
 
 @dataclass
@@ -50,3 +54,29 @@ class SpatialComparison:
             save_comparison_figure(self, folder / "compare.png")
             (folder / "compare.json").write_text(json_text(self.summary()))
         return Path(out_dir)
+
+
+def compare_spatial(
+    system: SpatialSystem,
+    task: Task,
+    objective: str = "min_torque",
+    distribution_options: dict[str, Any] | None = None,
+    **solve_options: Any,
+) -> SpatialComparison:
+    """Solve ``task`` globally in 3-D (`bimanual.spatial.ocp.solve` with ``solve_options``),
+    then the least-torque wrenches per instant on its movement (`distribute_spatial` with
+    ``objective`` and ``distribution_options``: ``fn_min``, ``torque_limits``)."""
+    distribution_options = dict(distribution_options or {})
+    unknown = sorted(set(distribution_options) - {"fn_min", "torque_limits"})
+    if unknown:
+        raise InputError(
+            f"distribution option {unknown[0]} is not supported by the 3-D model (its options: "
+            "fn_min, torque_limits)"
+        )
+    if objective != "min_torque":
+        raise InputError(
+            f"the 3-D model distributes with objective 'min_torque' only, got {objective!r}"
+        )
+    solution = solve(system, task, **solve_options)
+    local = distribute_spatial(system, solution, objective, **distribution_options)
+    return SpatialComparison(solution, local)

@@ -39,9 +39,8 @@ constraints as `bimanual.ocp`, so it has the same optimum (tests/test_spatial.py
 from __future__ import annotations
 
 import logging
-import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import replace
 from typing import Any
 
 import casadi as ca
@@ -50,6 +49,7 @@ import numpy as np
 from ..errors import InfeasibleProblemError, InputError, UnreachablePoseError
 from ..interrupts import watch_sigint
 from ..ocp import gauss_newton_hessian
+from ..options import SPATIAL, OcpOptions, gather_options
 from ..task import Task
 from .contact import corner_cone_margins, pyramid_rays
 from .contact import wrench_cone_matrix as face_form
@@ -59,102 +59,33 @@ from .system import SIDES, SpatialSystem
 
 logger = logging.getLogger(__name__)
 
-MAX_STEP = 0.01  # s: longest RK4 step (as bimanual.ocp)
-HESSIANS = ("gauss-newton", "exact", "limited-memory")
-CONTACTS = ("rays", "polyhedral", "closed-form", "corners")
 HESSIAN_REGULARIZATION = 1e-6  # [cost / N^2] on the corner forces in the Gauss-Newton Hessian
 CONE_SMOOTHING_N = 1e-3  # mu n_k >= sqrt(|t_k|^2 + eps^2): each corner carries >= eps / mu
 STATE_REGULARIZATION = 1e-2  # on the states of spatial arms (their self-motion costs nothing in GN)
 
 
-@dataclass(frozen=True)
-class SpatialOptions:
-    """Options of the full-coordinate problem.
+def spatial_options(options: OcpOptions | None = None) -> OcpOptions:
+    """``options`` with every option of the 3-D model set (`bimanual.options.SPATIAL`).
 
-    Attributes:
-        nodes: shooting intervals ``N`` (>= 10).
-        substeps: RK4 steps per interval (``None``: the fewest keeping each step <= 0.01 s).
-        fn_min: lower bound of each palm's normal force [N].
-        cop_limit: planar arms: keep ``|mz| <= a fn`` (spatial arms: part of the wrench cone).
-        joint_limits: keep the URDF position limits.
-        velocity_limits: keep the URDF velocity limits.
-        torque_limits: keep the URDF effort limits.
-        tolerance: IPOPT's tolerance.
-        max_iterations: IPOPT's iteration limit.
-        hessian: ``"gauss-newton"`` (the cost's Hessian ``h I``, constraints' curvature dropped),
-            ``"exact"`` or ``"limited-memory"``.
-        expand: expand the whole NLP to SX before solving (slower to build, faster to
-            evaluate).
-        contact: spatial arms: ``"rays"`` (the default: the wrench cone of
-            ``friction_facets``-gon pyramids inscribed in the corners' Coulomb cones, in span
-            form, each palm's wrench ``V l`` with the edges' weights ``l >= 0`` as variables,
-            `contact.pyramid_rays`: every wrench it admits lies in the exact cone, at the price
-            of at most ``1 - cos(pi / k)`` of the friction, 7.6 % for ``k = 8``),
-            ``"polyhedral"`` (the same cone in face form, `contact.polyhedral_wrench_cone`;
-            three times the cost per iteration, measured),
-            ``"closed-form"`` (Caron et al.'s 16 rows with the pyramids of ``mu / sqrt(2)``: up
-            to 29 % of the friction lost) or ``"corners"`` (four circular corner cones, forces
-            as variables: exact, but IPOPT stalls on them, measured); either way the check
-            certifies the exact cone.
-        friction_facets: ``contact="rays"`` or ``"polyhedral"``: facets ``k`` of each corner's
-            pyramid (4 to 32).
-        hold_level: spatial arms, the handle in the plane: the palms alone hold the handle
-            level at every node (else the plane's guide carries what they do not).
-        derivatives: spatial arms: ``"implicit"`` (the constraint Jacobian assembled from the
-            steps' and nodes' Jacobians by the implicit function theorem, `bimanual.spatial.step`;
-            first derivatives only) or ``"ad"`` (CasADi's AD through the explicit ODE, which
-            the exact Hessian needs; 5-10 times slower). ``None``: ``"ad"`` with the exact
-            Hessian, else ``"implicit"``.
-        compile: ``derivatives="implicit"``: compile the closed-chain kernels of the
-            derivatives to C (a few seconds of gcc per arm structure, cached;
-            `bimanual.spatial.kernels`).
-        print_level: IPOPT's print level.
+    ``compile="auto"`` is ``True`` here (the closed-chain kernels take seconds of gcc); the
+    derivatives not given are ``"ad"`` with the exact Hessian, else ``"implicit"``; the exact
+    Hessian with ``derivatives="implicit"`` is refused (it needs second derivatives).
     """
+    options = SPATIAL.resolve(options)
+    if options.compile == "auto":
+        options = replace(options, compile=True)
+    if options.derivatives is None:
+        options = replace(options, derivatives="ad" if options.hessian == "exact" else "implicit")
+    if options.derivatives == "implicit" and options.hessian == "exact":
+        raise InputError(
+            "option hessian='exact' needs derivatives='ad' in the 3-D model (second derivatives)"
+        )
+    return options
 
-    nodes: int = 50
-    substeps: int | None = None
-    fn_min: float = 0.0
-    cop_limit: bool = True
-    joint_limits: bool = True
-    velocity_limits: bool = True
-    torque_limits: bool = True
-    tolerance: float = 1e-8
-    max_iterations: int = 1000
-    hessian: str = "gauss-newton"
-    expand: bool = False
-    hold_level: bool = True
-    contact: str = "rays"
-    friction_facets: int = 8
-    derivatives: str | None = None
-    compile: bool = True
-    print_level: int = 0
 
-    def __post_init__(self) -> None:
-        if not isinstance(self.nodes, int) or isinstance(self.nodes, bool) or self.nodes < 10:
-            raise InputError(f"nodes must be an integer >= 10, got {self.nodes!r}")
-        if self.substeps is not None and (not isinstance(self.substeps, int) or self.substeps < 1):
-            raise InputError(f"substeps must be a positive integer, got {self.substeps!r}")
-        if self.hessian not in HESSIANS:
-            raise InputError(f"hessian must be one of {HESSIANS}, got {self.hessian!r}")
-        if self.derivatives is None:
-            object.__setattr__(self, "derivatives", "ad" if self.hessian == "exact" else "implicit")
-        if self.derivatives not in ("implicit", "ad"):
-            raise InputError(f"derivatives must be 'implicit' or 'ad', got {self.derivatives!r}")
-        if self.derivatives == "implicit" and self.hessian == "exact":
-            raise InputError("the exact Hessian needs derivatives='ad' (second derivatives)")
-        if self.contact not in CONTACTS:
-            raise InputError(f"contact must be one of {CONTACTS}, got {self.contact!r}")
-        facets = self.friction_facets
-        if not isinstance(facets, int) or isinstance(facets, bool) or not 4 <= facets <= 32:
-            raise InputError(f"friction_facets must be an integer in [4, 32], got {facets!r}")
-        if not (math.isfinite(self.fn_min) and self.fn_min >= 0):
-            raise InputError(f"fn_min must be >= 0 N, got {self.fn_min!r}")
-
-    def with_substeps(self, duration: float) -> SpatialOptions:
-        if self.substeps is not None:
-            return self
-        substeps = max(1, math.ceil(duration / self.nodes / MAX_STEP - 1e-9))
-        return SpatialOptions(**{**asdict(self), "substeps": substeps})
+def SpatialOptions(**values: Any) -> OcpOptions:  # noqa: N802 - the former class's name
+    """`OcpOptions` with the 3-D model's defaults filled in (`spatial_options`)."""
+    return spatial_options(OcpOptions(**values))
 
 
 def palm_components(system: SpatialSystem, palm_wrench, side: str):
@@ -174,7 +105,7 @@ def palm_components(system: SpatialSystem, palm_wrench, side: str):
 class SpatialProblem:
     """The NLP of one system and options, built once, solved for many tasks."""
 
-    def __init__(self, system: SpatialSystem, options: SpatialOptions):
+    def __init__(self, system: SpatialSystem, options: OcpOptions):
         started = time.perf_counter()
         self.system, self.options = system, options
         n, nx, nu = options.nodes, system.nx, system.nu
@@ -410,10 +341,13 @@ class SpatialProblem:
             for idx, arm in ((qdl_i, arms["left"]), (qdr_i, arms["right"])):
                 limit = np.where(arm.velocity_limit > 0, arm.velocity_limit, np.inf)
                 lower[idx, :], upper[idx, :] = -limit[:, None], limit[:, None]
-        if options.torque_limits:
-            for idx, arm in ((tl_i, arms["left"]), (tr_i, arms["right"])):
+        for idx, arm in ((tl_i, arms["left"]), (tr_i, arms["right"])):
+            limit = np.full(arm.nq, np.inf)
+            if options.torque_limits:  # the URDF's effort limits
                 limit = np.where(arm.effort_limit > 0, arm.effort_limit, np.inf)
-                lower[idx, :], upper[idx, :] = -limit[:, None], limit[:, None]
+            if options.torque_limit is not None:  # one bound on every joint
+                limit = np.minimum(limit, options.torque_limit)
+            lower[idx, :], upper[idx, :] = -limit[:, None], limit[:, None]
         # start: pose, rest; goal: pose, handle at rest, and (in `end_null_rest`) the self-motion
         # at rest: fixing all of qd_N would repeat the closure, which the dynamics keeps
         lower[p_i, 0] = upper[p_i, 0] = system.motion.embed(task.start)
@@ -450,7 +384,7 @@ class SpatialProblem:
 _PROBLEMS: dict = {}
 
 
-def spatial_problem(system: SpatialSystem, options: SpatialOptions) -> tuple[SpatialProblem, bool]:
+def spatial_problem(system: SpatialSystem, options: OcpOptions) -> tuple[SpatialProblem, bool]:
     """The NLP of ``system`` and ``options``, built once per process (``(problem, warm)``)."""
     key = (id(system), options)
     if key in _PROBLEMS and _PROBLEMS[key].system is system:
@@ -483,7 +417,7 @@ def check_task(system: SpatialSystem, task: Task) -> None:
             )
 
 
-def corner_variables(system: SpatialSystem, options: SpatialOptions) -> int:
+def corner_variables(system: SpatialSystem, options: OcpOptions) -> int:
     """Contact variables per node: the corner forces (``"corners"``, 2 x 12) or the ray weights
     (``"rays"``, 2 x 4 k); none for the face forms."""
     if system.planar:
@@ -495,26 +429,26 @@ def corner_variables(system: SpatialSystem, options: SpatialOptions) -> int:
     return 0
 
 
-def ray_matrix(system: SpatialSystem, options: SpatialOptions) -> np.ndarray:
+def ray_matrix(system: SpatialSystem, options: OcpOptions) -> np.ndarray:
     """``V`` (6 x 4 k): palm wrenches of the corner pyramids' edges (`contact.pyramid_rays`)."""
     a, b = system.handle.palm_half_width, system.palm_half_height
     return pyramid_rays(system.mu, a, b, options.friction_facets)
 
 
-def wrench_cone_matrix(system: SpatialSystem, options: SpatialOptions) -> np.ndarray:
+def wrench_cone_matrix(system: SpatialSystem, options: OcpOptions) -> np.ndarray:
     """The face form ``C`` (rows x 6, palm axes) of the palm wrench cone the problem keeps
     (`contact.wrench_cone_matrix`)."""
     a, b = system.handle.palm_half_width, system.palm_half_height
     return face_form(system.mu, a, b, options.contact, options.friction_facets)
 
 
-def _cone_name(options: SpatialOptions) -> str:
+def _cone_name(options: OcpOptions) -> str:
     if options.contact == "closed-form":
         return "friction pyramids of mu / sqrt(2) inscribed in the corners' Coulomb cones"
     return f"{options.friction_facets}-gon pyramids inscribed in the corners' Coulomb cones"
 
 
-def check_end_grips(system: SpatialSystem, task: Task, options: SpatialOptions) -> None:
+def check_end_grips(system: SpatialSystem, task: Task, options: OcpOptions) -> None:
     """Refuse end grips outside the cone the problem uses (`InfeasibleProblemError`, naming the
     interaction force the grip needs). A grip's wrench is affine in ``fint``,
     ``w = w_0 + fint w_1``, so each cone row gives the least ``fint`` in closed form."""
@@ -620,23 +554,39 @@ def null_directions(system: SpatialSystem, states: np.ndarray) -> np.ndarray:
 def solve(
     system: SpatialSystem,
     task: Task,
-    cost: str = "torque_change",
+    cost: str | dict[str, float] = "torque_change",
     nodes: int | None = None,
-    options: SpatialOptions | None = None,
+    solver: str | None = None,
+    warm_start: Any = None,
+    options: OcpOptions | None = None,
     **option_values: Any,
 ):
-    """Predict the movement of a 3-D system (`bimanual.solve` dispatches here).
+    """Predict the movement of a 3-D system (`bimanual.solve` hands 3-D systems here).
 
     Only the minimum torque-change cost and tasks at rest with given internal forces are
-    supported in 3-D. Returns a checked `SpatialSolution`.
+    supported in 3-D; every option of `bimanual.options.SPATIAL` is, and any other is an
+    `InputError` naming it. ``warm_start``: a `SpatialSolution` of this system whose nodes,
+    resampled to ``N`` over normalised time, are the initial guess. Returns a checked
+    `SpatialSolution`.
     """
     from .solution import SpatialSolution
 
+    if not isinstance(system, SpatialSystem):
+        raise InputError(f"system must be a SpatialSystem, got {type(system).__name__}")
     if cost not in ("torque_change", "min_torque_change", {"torque_change": 1.0}):
-        raise InputError(f"3-D systems support the cost 'torque_change' only, got {cost!r}")
+        raise InputError(f"the 3-D model supports the cost 'torque_change' only, got {cost!r}")
     check_task(system, task)
-    options = options or SpatialOptions(**({"nodes": nodes} if nodes else {}), **option_values)
-    options = options.with_substeps(task.duration)
+    options = gather_options(options, nodes=nodes, solver=solver, **option_values)
+    options = spatial_options(options).with_substeps(task.duration)
+    if not options.cop_limit and not system.planar:
+        raise InputError(
+            "option cop_limit=False is not supported by the 3-D model of spatial arms (the "
+            "palm's wrench cone keeps the centre of pressure on the palm)"
+        )
+    if warm_start is not None and not isinstance(warm_start, SpatialSolution):
+        raise InputError(
+            f"warm_start must be a SpatialSolution of this system, got {type(warm_start).__name__}"
+        )
     for where, pose in (("start", task.start), ("goal", task.goal)):  # reach first (exit 2)
         for side in SIDES:
             target = system.palm_target_se3(system.motion.embed(pose), side)
@@ -644,6 +594,8 @@ def solve(
     check_end_grips(system, task, options)
     problem, warm = spatial_problem(system, options)
     states, controls, corners = initial_guess(system, problem, task)
+    if warm_start is not None:
+        states, controls, corners = resampled_guess(warm_start, problem, task, states)
     w_start, w_goal = end_wrenches(system, task)
     lbx, ubx = problem.variable_bounds(task)
     lbg, ubg = problem.constraint_bounds()
@@ -675,7 +627,7 @@ def solve(
         solver_status=str(stats.get("return_status", "unknown")),
         build_time=0.0 if warm else problem.build_time,
         solve_time=solve_time,
-        options=asdict(options),
+        options={**SPATIAL.recorded(options), "warm_start": warm_start is not None},
         wrenches_at_ends=(w_start, w_goal),
     )
     solution.check(options)
@@ -688,3 +640,29 @@ def solve(
         detail = f"; failed check {failed[0].name} = {failed[0].value:.3g}" if failed else ""
         solution.message = f"ipopt: {solution.solver_status}{detail}"
     return solution
+
+
+def resampled_guess(previous, problem: SpatialProblem, task: Task, states: np.ndarray):
+    """States, controls and contact variables of a previous solution at this problem's nodes,
+    over normalised time (the torque rates scaled by the ratio of the durations)."""
+    nx, nu, n = problem.layout
+    if previous.system.nx != nx or previous.corner_forces.shape[1] != problem.corners:
+        raise InputError(
+            "warm_start is a solution of another system or contact model: give one of this "
+            "system and options"
+        )
+    s_old = previous.t / previous.t[-1]
+    s_new = np.linspace(0.0, 1.0, n + 1)
+
+    def resample(values: np.ndarray, at: np.ndarray, where: np.ndarray) -> np.ndarray:
+        return np.column_stack([np.interp(at, where, values[:, j]) for j in range(values.shape[1])])
+
+    old_states = previous.state_matrix()
+    new_states = resample(old_states, s_new, s_old).T
+    rates = np.hstack([previous.taudot["left"], previous.taudot["right"]])
+    scale = previous.t[-1] / task.duration
+    controls = (resample(rates, s_new[:-1], s_old[: len(rates)]) * scale).T
+    corners = np.zeros((problem.corners, n - 1))
+    if problem.corners:
+        corners = resample(previous.corner_forces, s_new[1:-1], s_old[1:-1]).T
+    return new_states, controls, corners

@@ -30,6 +30,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,7 +39,9 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
-from ..solution import Check
+from ..checks import Check, checks_from_summary
+from ..options import OPTION_NAMES, SPATIAL, OcpOptions
+from ..output import json_text
 from ..task import Task
 from .contact import cone_certificate
 from .system import SIDES, SpatialSystem
@@ -51,6 +54,7 @@ TOLERANCES = {
     "handle_dynamics": 1e-6,
     "dynamics_residual": 1e-6,
     "wrench_cone": -1e-6,
+    "normal_force": -1e-6,
     "hold_level": 1e-6,
     # IPOPT relaxes bounds by 1e-8 relative (bound_relax_factor): a few 1e-8 rad at 3 rad
     "joint_limit_margin": -1e-7,
@@ -58,7 +62,13 @@ TOLERANCES = {
     "torque_limit_margin": -1e-7,
     "boundary_error": 1e-6,
 }
-LOWER_BOUNDS = {"wrench_cone", "joint_limit_margin", "velocity_limit_margin", "torque_limit_margin"}
+LOWER_BOUNDS = {
+    "wrench_cone",
+    "normal_force",
+    "joint_limit_margin",
+    "velocity_limit_margin",
+    "torque_limit_margin",
+}
 
 
 @dataclass
@@ -92,7 +102,7 @@ class SpatialSolution:
     wrenches_at_ends: tuple
     status: str = "unchecked"
     message: str = ""
-    checks: list[Check] = field(default_factory=list)
+    checks: dict[str, Check] = field(default_factory=dict)
     check_time: float = 0.0
 
     @classmethod
@@ -138,6 +148,14 @@ class SpatialSolution:
     def nodes(self) -> int:
         return len(self.t) - 1
 
+    @property
+    def joint_positions(self) -> dict[str, np.ndarray]:
+        return self.q
+
+    @property
+    def joint_torques(self) -> dict[str, np.ndarray]:
+        return self.tau
+
     def palm_components(self, side: str) -> dict[str, np.ndarray]:
         """``fn, ft, fz, mz, torsion, tilt`` of a palm along the movement (`palm_components`)."""
         from .ocp import palm_components
@@ -160,20 +178,20 @@ class SpatialSolution:
     # -- checks --------------------------------------------------------------------------------
 
     def failed_checks(self) -> list[Check]:
-        return [c for c in self.checks if not c.passed]
+        """The checks of the last `check` that did not pass, in the order they ran."""
+        return [c for c in self.checks.values() if not c.passed]
 
     def _add(self, name: str, value: float, detail: str = "") -> None:
-        tolerance = TOLERANCES[name]
-        passed = value >= tolerance if name in LOWER_BOUNDS else value <= tolerance
-        self.checks.append(Check(name, float(value), tolerance, bool(passed), detail))
+        self.checks[name] = Check.of(name, value, TOLERANCES[name], name in LOWER_BOUNDS, detail)
 
-    def check(self, options=None) -> list[Check]:
-        """Run every check (module docstring); returns the list, also kept in ``checks``."""
-        import time
-
+    def check(self, options: OcpOptions | None = None) -> dict[str, Check]:
+        """Run every check (module docstring) for the options the solve kept (`OcpOptions`;
+        default the 3-D model's); returns them by name, also kept in ``checks``."""
         started = time.perf_counter()
+        options = options if options is not None else OcpOptions(**_known(self.options))
+        options = SPATIAL.resolve(options)
         system = self.system
-        self.checks = []
+        self.checks = {}
         worst = {k: 0.0 for k in ("pos", "vel", "acc", "eom", "obj", "hold", "bound")}
         margins = {"cone": np.inf, "joint": np.inf, "velocity": np.inf, "torque": np.inf}
         kinematics = system.function("handle_kinematics")
@@ -224,7 +242,11 @@ class SpatialSolution:
                 )
                 vlim = np.where(arm.velocity_limit > 0, arm.velocity_limit, np.inf)
                 margins["velocity"] = min(margins["velocity"], np.min(vlim - np.abs(qd)))
-                elim = np.where(arm.effort_limit > 0, arm.effort_limit, np.inf)
+                elim = np.full(arm.nq, np.inf)
+                if options.torque_limits:
+                    elim = np.where(arm.effort_limit > 0, arm.effort_limit, np.inf)
+                if options.torque_limit is not None:
+                    elim = np.minimum(elim, options.torque_limit)
                 margins["torque"] = min(margins["torque"], np.min(elim - np.abs(self.tau[side][k])))
                 margins["cone"] = min(margins["cone"], self._cone_margin(side, k))
             if system.motion.name == "plane":
@@ -242,15 +264,17 @@ class SpatialSolution:
         self._add("handle_dynamics", worst["obj"])
         self._add("dynamics_residual", self.dynamics_residual())
         self._add("wrench_cone", margins["cone"])
+        fn = np.minimum(self.wrench["left"][:, 0], self.wrench["right"][:, 0])
+        self._add(
+            "normal_force", float(fn.min()) - options.fn_min, f"fn_min = {options.fn_min:g} N"
+        )
         if not system.planar and system.motion.name == "plane":
             self._add("hold_level", worst["hold"])
-        names = ("joint_limits", "velocity_limits", "torque_limits")
-        limits = {name: getattr(options, name, True) for name in names}
-        if limits["joint_limits"]:
+        if options.joint_limits:
             self._add("joint_limit_margin", margins["joint"])
-        if limits["velocity_limits"]:
+        if options.velocity_limits:
             self._add("velocity_limit_margin", margins["velocity"])
-        if limits["torque_limits"]:
+        if options.torque_limits or options.torque_limit is not None:
             self._add("torque_limit_margin", margins["torque"])
         self._add("boundary_error", self.boundary_error())
         self.check_time = time.perf_counter() - started
@@ -405,10 +429,7 @@ class SpatialSolution:
             "nodes": self.nodes,
             "joints": {side: self.system.arms[side].joint_names for side in SIDES},
             "fint_max_N": float(self.fint.max()),
-            "checks": [
-                {"name": c.name, "value": c.value, "tolerance": c.tolerance, "passed": c.passed}
-                for c in self.checks
-            ],
+            "checks": {name: vars(check) for name, check in self.checks.items()},
             "options": self.options,
         }
 
@@ -446,8 +467,8 @@ class SpatialSolution:
         return {
             "solution.csv": table.getvalue(),
             "nodes.npz": nodes.getvalue(),
-            "summary.json": json.dumps(_jsonable(self.summary()), indent=2) + "\n",
-            "system.json": json.dumps(_jsonable(self.system.describe()), indent=2) + "\n",
+            "summary.json": json_text(self.summary()),
+            "system.json": json_text(self.system.describe()),
         }
 
     def save(self, out_dir: str | Path) -> Path:
@@ -499,30 +520,13 @@ class SpatialSolution:
         )
         solution.status, solution.message = summary["status"], summary["message"]
         solution.check_time = summary.get("check_time_s", 0.0)
-        solution.checks = [
-            Check(
-                c["name"],
-                math.nan if c["value"] is None else c["value"],
-                c["tolerance"],
-                c["passed"],
-            )
-            for c in summary["checks"]
-        ]
+        solution.checks = checks_from_summary(summary.get("checks", {}))
         return solution
 
 
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
+def _known(recorded: dict[str, Any]) -> dict[str, Any]:
+    """The option values of a summary's ``options`` (the solve's extra records left out)."""
+    return {k: v for k, v in recorded.items() if k in OPTION_NAMES and v is not None}
 
 
 def _hold(system: SpatialSystem, p, wrenches: dict[str, np.ndarray]) -> np.ndarray:

@@ -86,6 +86,9 @@ class SpatialSystem:
         source: how the system was made (for ``system.json``).
     """
 
+    model = "spatial"
+    """The model these systems belong to (`bimanual.models.MODELS`)."""
+
     def __init__(
         self,
         left: SpatialArm,

@@ -97,7 +97,7 @@ def _nlp_of(case: Case) -> tuple:
 
 def _library_of(case: Case, structures: dict[str, str], nodes: int) -> tuple:
     """Cases with equal keys share one compiled NLP: arm structure, cost, RK4 substeps."""
-    from ..ocp import default_substeps
+    from ..options import default_substeps
 
     return (structures[case.subject], case.cost, default_substeps(case.duration, nodes))
 

@@ -31,6 +31,7 @@ from typing import Any
 
 from ..costs import parse_cost
 from ..errors import InputError
+from ..options import check_nodes
 from ..resources import read_toml
 from ..task import target_set
 
@@ -134,8 +135,10 @@ class SweepSpec:
             value = getattr(self, name)
             if value is not None:
                 set_(self, name, _numbers(value, name, positive=name != "mu"))
-        if isinstance(self.nodes, bool) or not isinstance(self.nodes, int) or self.nodes < 10:
-            raise InputError(f"sweep spec: nodes must be an integer >= 10, got {self.nodes!r}")
+        try:
+            set_(self, "nodes", check_nodes(self.nodes))
+        except InputError as error:
+            raise InputError(f"sweep spec: {error}") from None
         if self.compile not in ("auto", True, False):
             raise InputError(
                 f"sweep spec: compile must be 'auto', true or false, not {self.compile!r}"

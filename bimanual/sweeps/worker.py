@@ -94,7 +94,7 @@ def case_row(case: Case, status: str, message: str, summary: dict | None = None)
 
 def solve_case(system: BimanualSystem, case: Case, settings: dict[str, Any]):
     """Solve one case; returns the `Solution` (raises the toolkit's errors)."""
-    from ..ocp import solve
+    from ..api import solve
     from ..task import Task
 
     task = Task.parse_motion(case.motion, duration=case.duration, fint=settings["fint"])

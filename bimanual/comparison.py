@@ -18,6 +18,7 @@ import numpy as np
 from .distribution import Distribution, distribute
 from .ocp import solve
 from .output import json_text, replace_dir
+from .protocols import stacked
 from .solution import Solution
 from .system import BimanualSystem
 from .task import Task
@@ -75,7 +76,7 @@ class Comparison:
             return float(np.max(np.abs(difference[solved]))) if solved.any() else None
 
         return {
-            **comparison_summary(sol, local, self.fint_difference, sol.tau, local.tau),
+            **comparison_summary(sol, local, self.fint_difference, stacked(sol.tau), local.tau),
             "fn_left_max_abs_diff_N": largest(local.forces.fn_left - sol.forces.fn_left),
             "fn_right_max_abs_diff_N": largest(local.forces.fn_right - sol.forces.fn_right),
         }
@@ -106,14 +107,9 @@ def compare(
     distribution_options: dict[str, Any] | None = None,
     **solve_options: Any,
 ) -> Comparison:
-    """Solve ``task`` globally, then distribute the forces per instant on its trajectory (3-D
-    systems: a `bimanual.spatial.compare.SpatialComparison`)."""
+    """Solve ``task`` globally (`bimanual.ocp.solve` with ``solve_options``), then distribute
+    the forces per instant on its trajectory (`bimanual.distribution.distribute` with
+    ``objective`` and ``distribution_options``)."""
     solution = solve(system, task, **solve_options)
     local = distribute(system, solution, objective=objective, **(distribution_options or {}))
-    from .spatial.system import SpatialSystem
-
-    if isinstance(system, SpatialSystem):
-        from .spatial.compare import SpatialComparison
-
-        return SpatialComparison(solution, local)
     return Comparison(solution, local)

@@ -1,0 +1,108 @@
+"""The toolkit's entry points for either model: one call, the system says which model solves.
+
+`solve`, `distribute`, `compare` and `load_solution` take a planar `BimanualSystem` or a 3-D
+`SpatialSystem` alike and hand the work to the system's model (`bimanual.models`): its optimal
+control, per-instant QPs, comparison and result reader. An option the model does not support is
+an `InputError` naming the option and the model. `from_robot` and `from_robots` build 3-D
+systems of example-robot-data's arms.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from .errors import InputError
+from .models import model_named, model_of
+from .options import OcpOptions, gather_options
+
+
+def solve(
+    system: Any,
+    task: Any,
+    cost: str | dict[str, float] = "torque_change",
+    nodes: int | None = None,
+    solver: str | None = None,
+    warm_start: Any = None,
+    options: OcpOptions | None = None,
+    **option_values: Any,
+):
+    """Predict the movement and palm forces of ``task`` with the optimal control model.
+
+    Args:
+        system: the two arms and the object (`BimanualSystem` or `SpatialSystem`).
+        task: the boundary state at both ends and the duration (`bimanual.Task`).
+        cost: a cost name, a weighted sum such as ``"torque_change+0.1*min_jerk"``, or a dict
+            (`bimanual.costs`); default the paper's minimum torque-change.
+        nodes: number of shooting intervals ``N`` (the model's default when not given).
+        solver: ``"ipopt"`` or ``"fatrop"`` (planar model).
+        warm_start: a previous solution of the same model to start from (resampled to ``N``).
+        options: all options at once (`OcpOptions`); ``nodes``, ``solver`` and
+            ``option_values`` set single fields instead and must agree with ``options``.
+
+    Returns:
+        A checked solution (`Solution` or `SpatialSolution`): ``status`` is ``"solved"`` only
+        when the solver converged and every check holds.
+
+    Raises:
+        InputError: bad task or options, an option the model does not support, an unreachable
+            start or goal (before any solve).
+        InfeasibleProblemError: the end grips violate the friction or palm limits.
+    """
+    model = model_of(system)
+    options = gather_options(options, nodes=nodes, solver=solver, **option_values)
+    return model.call("solve", system, task, cost=cost, warm_start=warm_start, options=options)
+
+
+def distribute(system: Any, trajectory: Any, **options: Any):
+    """Palm forces and joint torques at every instant of ``trajectory``, by per-instant QPs.
+
+    The planar model takes ``objective``, ``facets``, ``fn_min``, ``cop_limit``,
+    ``torque_weights``, ``fint_weight`` and ``torque_limits``
+    (`bimanual.distribution.distribute`); the 3-D model ``objective`` (``"min_torque"``),
+    ``fn_min`` and ``torque_limits`` (`bimanual.spatial.distribution.distribute_spatial`).
+    Any other option is an `InputError` naming it and the model.
+    """
+    return model_of(system).call("distribute", system, trajectory, **options)
+
+
+def compare(system: Any, task: Any, **options: Any):
+    """Solve ``task`` globally, then distribute the forces per instant on its trajectory.
+
+    ``objective`` and ``distribution_options`` go to the per-instant QPs (`distribute`), the
+    rest to `solve`; returns a `bimanual.comparison.Comparison` (planar) or a
+    `bimanual.spatial.compare.SpatialComparison` (3-D).
+    """
+    return model_of(system).call("compare", system, task, **options)
+
+
+def load_solution(result_dir: str | Path):
+    """The solution in a result folder of `solve` (either model, by its ``system.json``)."""
+    path = Path(result_dir) / "system.json"
+    try:
+        description = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(
+            f"{result_dir}: system.json not found (not a result folder of bimanual solve)"
+        ) from None
+    except (OSError, UnicodeDecodeError, ValueError) as error:
+        raise InputError(f"{path}: not a readable system description ({error})") from None
+    kind = description.get("kind", "planar") if isinstance(description, dict) else "planar"
+    return model_named(kind, f"{path}: ").function("load_solution")(result_dir)
+
+
+def from_robot(name: str, subject: Any = None, **kwargs: Any):
+    """Both arms of one example-robot-data robot (``"baxter"``, ``"human"``, or two copies of
+    ``"panda"``) as a 3-D `SpatialSystem` (`bimanual.robots`)."""
+    from .spatial.system import SpatialSystem
+
+    return SpatialSystem.from_robot(name, subject=subject, **kwargs)
+
+
+def from_robots(left: str, right: str | None = None, bases: Any = None, **kwargs: Any):
+    """One arm of each of two robots (or two of one) at the ``bases`` placements, as a 3-D
+    `SpatialSystem`."""
+    from .spatial.system import SpatialSystem
+
+    return SpatialSystem.from_robots(left, right, bases=bases, **kwargs)
