@@ -2,11 +2,10 @@
 
 `SweepSpec` holds the grid (subjects x motions x masses x mu x durations x costs), `sweep`
 runs it and returns a pandas DataFrame, `plot_sweep` draws any column against any swept
-parameter. The command line's ``bimanual sweep SPEC.toml --out DIR`` is `cli.cmd_sweep`.
+parameter. The command line's ``bimanual sweep SPEC.toml --out DIR`` is `bimanual.cli.sweep`.
 
-The names are imported on first use (PEP 562), as the package's: the command line registers
-``bimanual sweep`` (`bimanual.sweeps.cli`) for every command, and importing `run` would load
-the system's modules (CasADi, Pinocchio) before any command needs them.
+The names are imported on first use (PEP 562), as the package's: importing `run` loads the
+system's modules (CasADi, Pinocchio), which ``import bimanual.sweeps`` alone does not need.
 """
 
 from __future__ import annotations

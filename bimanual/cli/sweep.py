@@ -1,4 +1,4 @@
-"""The ``bimanual sweep SPEC.toml --out DIR`` sub-command (registered by `bimanual.cli`)."""
+"""``bimanual sweep SPEC.toml --out DIR``: a grid of cases on Dask (`bimanual.sweeps`), a row per case."""
 
 from __future__ import annotations
 
@@ -6,34 +6,16 @@ import argparse
 import logging
 import sys
 from collections import Counter
-from collections.abc import Callable
 from pathlib import Path
 
 from ..errors import InputError
-
-
-def add_sweep_command(add: Callable[..., argparse.ArgumentParser]) -> None:
-    """Register ``sweep`` with the command line's ``add(name, handler, help)``."""
-    sweep = add("sweep", cmd_sweep, "solve a grid of cases on Dask, a row per case")
-    sweep.add_argument("spec", metavar="SPEC.toml", help="sweep spec (see docs: Sweeps)")
-    sweep.add_argument(
-        "--out", metavar="DIR", required=True, help="results folder (re-run to resume)"
-    )
-    sweep.add_argument(
-        "--scheduler", metavar="ADDRESS", help="existing Dask scheduler, tcp://HOST:PORT"
-    )
-    sweep.add_argument(
-        "--workers", type=int, default=2, metavar="N", help="local worker processes (default 2)"
-    )
-    sweep.add_argument(
-        "--save-cases", action="store_true", help="also write DIR/cases/<case>/ per solved case"
-    )
+from .arguments import add_command
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Run the sweep; exit 0 when every case has a row (whatever its status)."""
-    from .run import sweep
-    from .spec import SweepSpec
+    from ..sweeps.run import sweep
+    from ..sweeps.spec import SweepSpec
 
     if args.scheduler is None and args.workers < 1:
         raise InputError(f"--workers must be a positive integer, got {args.workers}")
@@ -70,3 +52,23 @@ def _quiet_dask() -> None:
     for name in list(logging.root.manager.loggerDict):
         if name.split(".")[0] in ("distributed", "tornado", "bokeh", "asyncio"):
             logging.getLogger(name).setLevel(logging.ERROR)
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    sweep = add_command(
+        subparsers, "sweep", cmd_sweep, "solve a grid of cases on Dask, a row per case"
+    )
+    sweep.add_argument("spec", metavar="SPEC.toml", help="sweep spec (see docs: Sweeps)")
+    sweep.add_argument(
+        "--out", metavar="DIR", required=True, help="results folder (re-run to resume)"
+    )
+    sweep.add_argument(
+        "--scheduler", metavar="ADDRESS", help="existing Dask scheduler, tcp://HOST:PORT"
+    )
+    sweep.add_argument(
+        "--workers", type=int, default=2, metavar="N", help="local worker processes (default 2)"
+    )
+    sweep.add_argument(
+        "--save-cases", action="store_true", help="also write DIR/cases/<case>/ per solved case"
+    )
+    return sweep

@@ -1,0 +1,99 @@
+"""The ``bimanual`` command line.
+
+Exit status: 0 on success, 2 for bad input (one line naming the input), 3 when the problem is
+infeasible or a solver fails (one line naming the solver status and the binding constraint),
+130 when interrupted (Ctrl-C). Output paths are checked before any work starts, and results are
+written atomically (`bimanual.output`): a failure or a Ctrl-C leaves earlier results as they were.
+
+One module per command, each with ``add_parser(subparsers)`` and its handler ``cmd_<command>``;
+the options they share are in `arguments` (and `fit_options`), the output in `report`. The
+modules import only the standard library and light parts of the package at the top: the solvers
+(CasADi, Pinocchio) are imported by the handlers, so that ``--help`` and the argument checks stay
+fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import sys
+from collections.abc import Sequence
+
+from .. import __version__
+from ..errors import InputError, ProblemError
+from . import (
+    analyze,
+    compare,
+    distribute,
+    identify,
+    inspect,
+    predict,
+    simulate_trials,
+    solve,
+    sweep,
+    urdf,
+)
+from .report import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_PROBLEM, say
+
+COMMANDS = (
+    inspect,
+    urdf,
+    solve,
+    distribute,
+    compare,
+    analyze,
+    simulate_trials,
+    predict,
+    identify,
+    sweep,
+)
+"""The command modules, in the order of ``bimanual --help``."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse whose usage errors exit with status 2 and one line, as every input error."""
+
+    def error(self, message: str) -> None:  # noqa: D401
+        self.exit(EXIT_INPUT, f"bimanual: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="bimanual",
+        description="Two arms moving an object held between their open palms: predict, "
+        "distribute forces, analyse experiments.",
+    )
+    parser.add_argument("--version", action="version", version=f"bimanual {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for command in COMMANDS:
+        command.add_parser(commands)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    # the command line only writes figure files: a non-interactive backend, unless the user set one
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s"
+    )
+    if not getattr(args, "handler", None):
+        parser.print_help()
+        return EXIT_INPUT
+    try:
+        return args.handler(args)
+    except InputError as error:
+        say(f"bimanual: error: {error}")
+        return EXIT_INPUT
+    except ProblemError as error:
+        say(f"bimanual: {error}")
+        return EXIT_PROBLEM
+    except KeyboardInterrupt:
+        say("bimanual: interrupted; earlier results are as they were")
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:  # output piped into a reader that stopped (``| head``)
+        sys.stderr.close()
+        return EXIT_OK

@@ -1,0 +1,7 @@
+"""``python -m bimanual.cli``: the ``bimanual`` command."""
+
+import sys
+
+from . import main
+
+sys.exit(main())

@@ -1,0 +1,95 @@
+"""``bimanual compare``: global optimal control against local per-instant QPs on its trajectory."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..errors import InputError
+from ..output import check_output_dir, check_output_file, jsonable
+from .arguments import (
+    add_command,
+    add_distribution_options,
+    add_json_option,
+    add_system_options,
+    add_task_options,
+    distribution_values,
+    ocp_values,
+    robot_system_from_args,
+    system_from_args,
+    task_from_args,
+)
+from .report import EXIT_OK, EXIT_PROBLEM, number, report, report_infeasible, say, write_json
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Global optimal control against local QPs on the same trajectory."""
+    from ..compare import compare
+
+    task = task_from_args(args)
+    out = check_output_dir(args.out or Path("results") / f"compare-{task.name}")
+    json_path = check_output_file(args.json)
+    robots = robot_system_from_args(args)
+    if robots is not None:
+        if args.objective != "min_torque" or args.cost not in (
+            "torque_change",
+            "min_torque_change",
+        ):
+            raise InputError(
+                "--robot compares --cost torque_change with --objective min_torque only"
+            )
+        say(f"solving {task.name} globally in 3-D ({args.robot}), then min_torque per instant ...")
+        # options of --robot: see issue 21
+        comparison = compare(
+            robots, task, nodes=args.nodes, distribution_options={"fn_min": args.fn_min}
+        )
+    else:
+        system = system_from_args(args)
+        say(f"solving {task.name} globally, then {args.objective} per instant ...")
+        comparison = compare(
+            system,
+            task,
+            cost=args.cost,
+            **ocp_values(args),
+            **{
+                "distribution_options": {
+                    k: v for k, v in distribution_values(args).items() if k != "objective"
+                }
+                | {"fn_min": args.fn_min},
+                "objective": args.objective,
+            },
+        )
+    comparison.save(out)
+    summary = jsonable(comparison.summary())
+    for key in (
+        "fint_rmse_N",
+        "fint_max_abs_diff_N",
+        "torque_change_cost_local",
+        "torque_change_cost_global",
+    ):
+        report(args, f"{key:<28} {number(summary[key], '.4g')}")
+    report(args, f"files in {out}/")
+    write_json(json_path, summary)
+    if comparison.global_solution.status != "solved":
+        say(f"bimanual: {comparison.global_solution.status}: {comparison.global_solution.message}")
+        return EXIT_PROBLEM
+    if robots is not None:
+        return EXIT_OK if comparison.local.solved else EXIT_PROBLEM
+    return report_infeasible(comparison.local)
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    comp = add_command(
+        subparsers,
+        "compare",
+        cmd_compare,
+        "global optimal control against local per-instant QPs on its trajectory",
+    )
+    add_task_options(comp)
+    add_system_options(comp)
+    add_distribution_options(comp)
+    comp.add_argument(
+        "--out", metavar="DIR", help="output folder (default results/compare-<motion>)"
+    )
+    add_json_option(comp)
+    return comp

@@ -1,0 +1,101 @@
+"""``bimanual distribute``: per-instant force distribution on a solved trajectory (planar or 3-D)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from ..errors import InputError
+from ..output import check_output_dir, check_output_file, jsonable
+from .arguments import add_command, add_distribution_options, add_json_option, distribution_values
+from .report import EXIT_OK, EXIT_PROBLEM, number, report, report_infeasible, write_json
+
+
+def cmd_distribute(args: argparse.Namespace) -> int:
+    """Per-instant force distribution on the trajectory of a solve."""
+    from ..distribution import distribute
+    from ..solution import Solution
+
+    if _is_spatial_result(args.result_dir):
+        return _distribute_spatial(args)
+    solution = Solution.load(args.result_dir)
+    if solution.status != "solved":
+        raise InputError(
+            f"{args.result_dir}: the solve there did not succeed (status {solution.status}"
+            + (f": {solution.message}" if solution.message else "")
+            + "); distribute needs a solved trajectory"
+        )
+    out = check_output_dir(args.out or args.result_dir, replace=False)
+    json_path = check_output_file(args.json)
+    distribution = distribute(
+        solution.system, solution, fn_min=args.fn_min, **distribution_values(args)
+    )
+    distribution.save(out)
+    summary = jsonable(distribution.summary())
+    report(
+        args,
+        f"{summary['qps']} QPs ({summary['objective']}), {summary['infeasible']} infeasible, "
+        f"{summary['qps_per_s']:.0f} QPs/s "
+        f"({summary['proxsuite_iterations']['mean']:.1f} ProxSuite iterations per QP), "
+        f"max equality residual {summary['max_equality_residual_N']:.1e} N, "
+        f"min friction margin {number(summary['min_friction_margin_N'], '.3f')} N; "
+        f"files in {out}/",
+    )
+    write_json(json_path, summary)
+    return report_infeasible(distribution)
+
+
+def _is_spatial_result(result_dir: str | Path) -> bool:
+    """Whether ``result_dir`` holds a 3-D solve (its ``system.json`` says ``kind: spatial``)."""
+    path = Path(result_dir) / "system.json"
+    try:
+        return json.loads(path.read_text()).get("kind") == "spatial"
+    except (OSError, ValueError, AttributeError):
+        return False  # the planar loader says what is wrong with the folder
+
+
+def _distribute_spatial(args: argparse.Namespace) -> int:
+    """``distribute`` on a 3-D result folder: the least-torque palm wrenches per instant."""
+    from ..distribution import distribute
+    from ..spatial.solution import SpatialSolution
+
+    if args.objective != "min_torque":
+        raise InputError(f"3-D results: --objective min_torque only, got {args.objective!r}")
+    solution = SpatialSolution.load(args.result_dir)
+    if solution.status != "solved":
+        raise InputError(
+            f"{args.result_dir}: the solve there did not succeed (status {solution.status}); "
+            "distribute needs a solved trajectory"
+        )
+    out = check_output_dir(args.out or args.result_dir, replace=False)
+    json_path = check_output_file(args.json)
+    distribution = distribute(solution.system, solution, fn_min=args.fn_min)
+    distribution.save(out)
+    summary = jsonable(distribution.summary())
+    report(
+        args,
+        f"{summary['qps']} QPs ({summary['objective']}, 3-D), {summary['infeasible']} "
+        f"infeasible, {summary['failed']} failed, {summary['qps_per_s']:.0f} QPs/s, max "
+        f"equality residual {number(summary['max_equality_residual_N'], '.1e')} N, min cone "
+        f"margin {number(summary['min_cone_margin'], '.2e')}; files in {out}/",
+    )
+    write_json(json_path, summary)
+    return EXIT_OK if distribution.solved else EXIT_PROBLEM
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    dist = add_command(
+        subparsers,
+        "distribute",
+        cmd_distribute,
+        "per-instant force distribution (ProxSuite QPs) on a solved trajectory",
+    )
+    dist.add_argument("result_dir", metavar="RESULT_DIR", help="folder written by bimanual solve")
+    add_distribution_options(dist)
+    dist.add_argument(
+        "--fn-min", type=float, default=0.0, help="lower bound of each palm normal force [N]"
+    )
+    dist.add_argument("--out", metavar="DIR", help="output folder (default RESULT_DIR)")
+    add_json_option(dist)
+    return dist

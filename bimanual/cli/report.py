@@ -1,0 +1,67 @@
+"""Output of the command line: exit statuses, progress lines, human-readable text and JSON."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..output import json_text, write_text
+
+EXIT_OK, EXIT_INPUT, EXIT_PROBLEM, EXIT_INTERRUPTED = 0, 2, 3, 130
+
+
+def say(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def write_json(path: str | Path | None, data: dict[str, Any]) -> None:
+    """The summary as JSON to ``path`` (``-``: standard output), NaN written as null."""
+    if not path:
+        return
+    text = json_text(data)
+    if str(path) == "-":
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    else:
+        write_text(path, text)
+
+
+def report(args: argparse.Namespace, text: str) -> None:
+    """Human-readable output: standard output, or standard error when ``--json -`` owns stdout."""
+    if getattr(args, "json", None) == "-":
+        say(text)
+    else:
+        print(text)
+
+
+def number(value: float | None, spec: str) -> str:
+    """``value`` formatted, or ``-`` where there is none (no instant solved, say)."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return format(value, spec)
+
+
+def report_infeasible(distribution) -> int:
+    """Exit 0 if every instant is solved; else say which instants failed and why, exit 3."""
+    bad = distribution.infeasible_instants
+    if not bad:
+        return EXIT_OK
+    total = len(distribution.t)
+    friction = [item for item in bad if item["cause"] == "friction"]
+    if friction:
+        worst = max(friction, key=lambda item: item["missing_margin_N"])
+        say(
+            f"bimanual: friction constraint: {len(friction)} of {total} instants infeasible "
+            f"(first at t = {friction[0]['t']:.3f} s; largest missing margin "
+            f"{worst['missing_margin_N']:.3g} N at t = {worst['t']:.3f} s)"
+        )
+    for cause in sorted({item["cause"] for item in bad} - {"friction"}):
+        times = [item["t"] for item in bad if item["cause"] == cause]
+        say(
+            f"bimanual: {len(times)} of {total} instants not solved: {cause} "
+            f"(first at t = {times[0]:.3f} s)"
+        )
+    return EXIT_PROBLEM

@@ -1,0 +1,155 @@
+"""``bimanual solve``: predict a movement (planar, or in 3-D with ``--robot``) and write its files."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+from ..output import check_output_dir, check_output_file, jsonable, replace_dir
+from .arguments import (
+    add_command,
+    add_json_option,
+    add_system_options,
+    add_task_options,
+    progress_solve,
+    robot_system_from_args,
+    system_from_args,
+    task_from_args,
+)
+from .report import EXIT_OK, EXIT_PROBLEM, number, report, say, write_json
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    """Predict a movement with the optimal control model and write its files."""
+    task = task_from_args(args)
+    out = check_output_dir(args.out or Path("results") / task.name)
+    json_path = check_output_file(args.json)
+    robots = robot_system_from_args(args)
+    if robots is not None:
+        return _solve_spatial(robots, task, args, out, json_path)
+    system = system_from_args(args)
+    plotting = None if args.no_figures else _import_in_background("bimanual.plots")
+    solution = progress_solve(system, task, args)
+    with replace_dir(out) as folder:
+        solution.write_into(folder, figures=False)
+        if plotting is not None:
+            plotting.join()
+            from ..plots import save_solution_figures
+
+            save_solution_figures(solution, folder)
+    summary = jsonable(solution.summary())
+    return _finish_solve(args, solution, summary, _summary_table(summary), out, json_path)
+
+
+def _solve_spatial(system, task, args: argparse.Namespace, out: Path, json_path) -> int:
+    """``solve --robot``: the full-coordinate problem of `bimanual.spatial`."""
+    from ..spatial.ocp import SpatialOptions
+    from ..spatial.ocp import solve as solve_spatial
+
+    if args.cost not in ("torque_change", "min_torque_change"):
+        raise InputError(f"--robot supports --cost torque_change only, got {args.cost!r}")
+    say(f"solving {task.name} in 3-D ({args.robot}, N = {args.nodes}) ...")
+    started = time.perf_counter()
+    # options of --robot: see issue 21
+    solution = solve_spatial(system, task, options=SpatialOptions(nodes=args.nodes))
+    say(
+        f"  build {solution.build_time:.2f} s, solve {solution.solve_time:.2f} s, "
+        f"{solution.iterations} iterations, total {time.perf_counter() - started:.2f} s"
+    )
+    with replace_dir(out) as folder:
+        solution.save(folder)
+        if not args.no_figures:
+            from ..spatial.plots import save_spatial_figures
+
+            save_spatial_figures(solution, folder)
+    summary = jsonable(solution.summary())
+    rows = [("status", summary["status"]), ("objective", f"{summary['objective']:.6g}")]
+    rows += [(c["name"], f"{c['value']:.3g}") for c in summary["checks"]]
+    return _finish_solve(args, solution, summary, _aligned(rows), out, json_path)
+
+
+def _import_in_background(module: str) -> threading.Thread:
+    """Import ``module`` in a thread while the caller goes on (join it before use).
+
+    The solver releases the GIL while it iterates, so matplotlib (some 0.4 s to import)
+    is imported during the solve on a second core. A failed import is left to the caller's
+    own import, which raises it where it belongs.
+    """
+
+    def run() -> None:
+        try:
+            importlib.import_module(module)
+        except Exception:  # noqa: BLE001 - the main thread's import reports it
+            pass
+
+    thread = threading.Thread(target=run, name=f"import {module}", daemon=True)
+    thread.start()
+    return thread
+
+
+def _summary_table(summary: dict[str, Any]) -> str:
+    deviation = summary["path_deviation_max_m"]
+    rows = [
+        ("status", summary["status"]),
+        ("objective", number(summary["objective"], ".6g")),
+        ("iterations", summary["iterations"]),
+        ("solve time", f"{summary['solve_time_s']:.3f} s"),
+        ("dynamics residual", number(summary["max_dynamics_residual"], ".2e")),
+        ("boundary error", number(summary["max_boundary_error"], ".2e")),
+        ("min friction margin", f"{number(summary['min_friction_margin_N'], '.3f')} N"),
+        ("peak speed", f"{number(summary['peak_speed_mps'], '.3f')} m/s"),
+        ("normalised peak velocity", number(summary["normalized_peak_velocity"], ".3f")),
+        ("path deviation", f"{number(None if deviation is None else 1000 * deviation, '.2f')} mm"),
+        (
+            "radius of curvature",
+            "straight"
+            if summary["radius_of_curvature_m"] is None
+            else f"{summary['radius_of_curvature_m']:+.3f} m",
+        ),
+        (
+            "fint start/min/max/end",
+            " / ".join(number(summary["fint_N"][k], ".2f") for k in ("start", "min", "max", "end"))
+            + " N",
+        ),
+    ]
+    return _aligned(rows)
+
+
+def _aligned(rows: list[tuple[str, str]]) -> str:
+    """``name  value`` lines, the values in one column."""
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+def _finish_solve(
+    args: argparse.Namespace, solution, summary: dict, table: str, out: Path, json_path
+) -> int:
+    """Print the summary table, write the JSON ``summary``, and exit 3 unless solved."""
+    report(args, table)
+    report(args, f"files in {out}/")
+    write_json(json_path, summary)
+    if solution.status != "solved":
+        say(f"bimanual: {solution.status}: {solution.message}")
+        return EXIT_PROBLEM
+    return EXIT_OK
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    solve = add_command(
+        subparsers, "solve", cmd_solve, "predict a movement with the minimum torque-change model"
+    )
+    add_task_options(solve)
+    add_system_options(solve)
+    solve.add_argument("--out", metavar="DIR", help="output folder (default results/<motion>)")
+    solve.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="data files only, no figures (in Python, bm.Solution.load(DIR).plot(DIR) draws them)",
+    )
+    add_json_option(solve)
+    return solve
