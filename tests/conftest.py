@@ -16,3 +16,15 @@ from bimanual.system import BimanualSystem
 @pytest.fixture(scope="session")
 def system() -> BimanualSystem:
     return BimanualSystem.default()
+
+
+@pytest.fixture
+def cli(capsys, monkeypatch):
+    """``cli(*args, cwd=None)``: the command line in this process (`cli_helpers.run_in_process`),
+    with ``returncode``, ``stdout`` and ``stderr`` as a subprocess's."""
+    from cli_helpers import run_in_process
+
+    def call(*args, cwd=None):
+        return run_in_process(capsys, monkeypatch, *args, cwd=cwd)
+
+    return call

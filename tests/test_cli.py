@@ -1,4 +1,9 @@
-"""The command line as a user runs it: a subprocess, its exit status and its files."""
+"""The command line: its exit status, its messages and its files.
+
+``run`` is the command as a user runs it (a subprocess): ``--help``/``--version``, Ctrl-C,
+``--json -`` and one real run per command. The other cases, above all the input errors, call
+`bimanual.cli.main` in the test's process (the ``cli`` fixture, `cli_helpers`).
+"""
 
 from __future__ import annotations
 
@@ -7,16 +12,7 @@ import subprocess
 import sys
 
 import pytest
-
-
-def run(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "bimanual.cli", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=600,
-    )
+from cli_helpers import run_subprocess as run
 
 
 def test_help_and_version():
@@ -27,8 +23,8 @@ def test_help_and_version():
         assert run(command, "--help").returncode == 0
 
 
-def test_inspect_prints_and_writes_the_system(tmp_path):
-    result = run("inspect", "--out", str(tmp_path / "sys"))
+def test_inspect_prints_and_writes_the_system(tmp_path, cli):
+    result = cli("inspect", "--out", str(tmp_path / "sys"))
     assert result.returncode == 0, result.stderr
     assert "shoulder at (-0.175" in result.stdout and "target 4" in result.stdout
     description = json.loads((tmp_path / "sys" / "system.json").read_text())
@@ -36,8 +32,8 @@ def test_inspect_prints_and_writes_the_system(tmp_path):
     assert (tmp_path / "sys" / "left_arm.urdf").is_file()
 
 
-def test_urdf_command_writes_both_arms(tmp_path):
-    result = run(
+def test_urdf_command_writes_both_arms(tmp_path, cli):
+    result = cli(
         "urdf", "--height", "1.62", "--mass", "58", "--sex", "female", "--out", str(tmp_path)
     )
     assert result.returncode == 0, result.stderr
@@ -45,7 +41,7 @@ def test_urdf_command_writes_both_arms(tmp_path):
     assert (tmp_path / "right_arm.urdf").is_file()
 
 
-def test_solve_writes_the_contract_files(tmp_path):
+def test_solve_writes_the_contract_files(tmp_path, cli):
     out = tmp_path / "run"
     result = run(
         "solve",
@@ -81,7 +77,7 @@ def test_solve_writes_the_contract_files(tmp_path):
         assert (out / figure).stat().st_size > 1000
     assert json.loads((tmp_path / "s.json").read_text())["status"] == "solved"
     # the saved system reproduces the run
-    again = run(
+    again = cli(
         "solve",
         "1-3",
         "--nodes",
@@ -116,15 +112,15 @@ def test_solve_writes_the_contract_files(tmp_path):
         (["urdf", "--height", "1.7", "--out", "x"], "--height and --mass"),
     ],
 )
-def test_bad_input_exits_2_with_one_line(args, message, tmp_path):
-    result = run(*args, cwd=tmp_path)
+def test_bad_input_exits_2_with_one_line(args, message, tmp_path, cli):
+    result = cli(*args, cwd=tmp_path)
     assert result.returncode == 2, (result.stdout, result.stderr)
     assert message in result.stderr
     assert "Traceback" not in result.stderr
 
 
-def test_friction_too_low_exits_3_naming_friction(tmp_path):
-    result = run("solve", "1-3", "--mu", "0.3", "--no-compile", "--out", str(tmp_path / "r"))
+def test_friction_too_low_exits_3_naming_friction(tmp_path, cli):
+    result = cli("solve", "1-3", "--mu", "0.3", "--no-compile", "--out", str(tmp_path / "r"))
     assert result.returncode == 3
     assert "friction constraint" in result.stderr and "Traceback" not in result.stderr
     assert not (tmp_path / "r").exists()
@@ -360,10 +356,10 @@ HOSTILE = [  # (id, argument builder from tmp_path, exit status, message)
 @pytest.mark.parametrize(
     "build, status, message", [case[1:] for case in HOSTILE], ids=[case[0] for case in HOSTILE]
 )
-def test_hostile_input_exits_with_one_line(build, status, message, tmp_path):
+def test_hostile_input_exits_with_one_line(build, status, message, tmp_path, cli):
     work = tmp_path / "work"
     work.mkdir()
-    result = run(*build(tmp_path), cwd=work)
+    result = cli(*build(tmp_path), cwd=work)
     assert result.returncode == status, (result.stdout, result.stderr)
     assert message in result.stderr
     assert "Traceback" not in result.stderr and "Error:" not in result.stderr.replace("error:", "")
@@ -387,7 +383,7 @@ def test_json_to_stdout_is_pure_json(solved):
     assert (out / ".bimanual-result").is_file()
 
 
-def test_distribute_writes_json_to_stdout_and_refuses_bad_sizes(solved, tmp_path):
+def test_distribute_writes_json_to_stdout_and_refuses_bad_sizes(solved, tmp_path, cli):
     import shutil
 
     out, _ = solved
@@ -397,11 +393,11 @@ def test_distribute_writes_json_to_stdout_and_refuses_bad_sizes(solved, tmp_path
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["qps"] == 11
     assert (copy / "distribution.csv").is_file() and (copy / "solution.csv").is_file()
-    result = run("distribute", str(copy), "--facets", "100000")
+    result = cli("distribute", str(copy), "--facets", "100000")
     assert result.returncode == 2 and "facets must be an integer >= 4 and <= 1024" in result.stderr
 
 
-def test_distribute_on_a_failed_solve_says_so(solved, tmp_path):
+def test_distribute_on_a_failed_solve_says_so(solved, tmp_path, cli):
     import shutil
 
     out, _ = solved
@@ -410,21 +406,21 @@ def test_distribute_on_a_failed_solve_says_so(solved, tmp_path):
     summary = json.loads((copy / "summary.json").read_text())
     summary.update(status="failed", message="ipopt: Maximum_Iterations_Exceeded")
     (copy / "summary.json").write_text(json.dumps(summary))
-    result = run("distribute", str(copy))
+    result = cli("distribute", str(copy))
     assert result.returncode == 2
     assert "did not succeed (status failed: ipopt: Maximum_Iterations_Exceeded)" in result.stderr
     assert not (copy / "distribution.csv").exists()
 
 
-def test_out_never_deletes_a_folder_it_did_not_write(tmp_path):
+def test_out_never_deletes_a_folder_it_did_not_write(tmp_path, cli):
     thesis = tmp_path / "thesis"
     thesis.mkdir()
     (thesis / "chapter1.tex").write_text("years of work")
-    result = run(*SOLVE, "--out", str(thesis), cwd=tmp_path)
+    result = cli(*SOLVE, "--out", str(thesis), cwd=tmp_path)
     assert result.returncode == 2 and "not written by bimanual" in result.stderr
     assert "solving" not in result.stderr  # refused before the solve
     assert (thesis / "chapter1.tex").read_text() == "years of work"
-    result = run(*SOLVE, "--out", "..", cwd=thesis)
+    result = cli(*SOLVE, "--out", "..", cwd=thesis)
     assert result.returncode == 2 and (thesis / "chapter1.tex").is_file()
 
 
@@ -453,7 +449,7 @@ def test_ctrl_c_exits_130_and_keeps_the_earlier_result(solved, tmp_path):
     assert list(tmp_path.glob(".*")) == []
 
 
-def test_simulate_trials_replaces_an_earlier_set_whole(tmp_path):
+def test_simulate_trials_replaces_an_earlier_set_whole(tmp_path, cli):
     """Fewer trials into the same folder leave no stale trial of the earlier, larger set."""
     out = tmp_path / "sim"
     common = ["simulate-trials", "1-3", "--nodes", "10", "--no-compile", "--out", str(out)]
@@ -461,19 +457,19 @@ def test_simulate_trials_replaces_an_earlier_set_whole(tmp_path):
     assert sorted(p.name for p in out.glob("trial_*.csv")) == [
         f"trial_00{k}.csv" for k in (1, 2, 3)
     ]
-    result = run(*common, "--trials", "2", "--seed", "5")
+    result = cli(*common, "--trials", "2", "--seed", "5")
     assert result.returncode == 0, result.stderr
     assert sorted(p.name for p in out.glob("trial_*.csv")) == ["trial_001.csv", "trial_002.csv"]
     assert list(tmp_path.glob(".*partial*")) == []
 
 
-def test_a_failed_analysis_leaves_the_earlier_one_as_it_was(tmp_path):
+def test_a_failed_analysis_leaves_the_earlier_one_as_it_was(tmp_path, cli):
     trials, out, empty = tmp_path / "S1", tmp_path / "analysis", tmp_path / "empty"
     empty.mkdir()
     simulate = ["simulate-trials", "1-3", "--nodes", "10", "--no-compile", "--trials", "2"]
-    assert run(*simulate, "--out", str(trials)).returncode == 0
+    assert cli(*simulate, "--out", str(trials)).returncode == 0
     assert run("analyze", str(trials), "--motion", "1-3", "--out", str(out)).returncode == 0
     before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
-    failed = run("analyze", str(empty), "--out", str(out))
+    failed = cli("analyze", str(empty), "--out", str(out))
     assert failed.returncode == 2 and "Traceback" not in failed.stderr
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before

@@ -1,21 +1,21 @@
-"""``--robot`` on the command line, as a user runs it (subprocess, exit status, files)."""
+"""``--robot`` on the command line: exit status, messages, files.
+
+The 3-D solve, distribute and compare run as a user runs them (``run``, a subprocess); the other
+cases call `bimanual.cli.main` in the test's process (the ``cli`` fixture, `cli_helpers`).
+"""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
+from cli_helpers import run_subprocess
 
 
 def run(*args):
-    return subprocess.run(
-        [sys.executable, "-m", "bimanual.cli", *args], capture_output=True, text=True, timeout=900
-    )
+    return run_subprocess(*args, timeout=900)
 
 
-def test_inspect_robot_lists_joints_and_reach():
-    result = run("inspect", "--robot", "baxter")
+def test_inspect_robot_lists_joints_and_reach(cli):
+    result = cli("inspect", "--robot", "baxter")
     assert result.returncode == 0, result.stderr
     assert "left arm: baxter" in result.stdout and "right_w2" in result.stdout
     for target in "1234":
@@ -36,19 +36,19 @@ def test_inspect_robot_lists_joints_and_reach():
         (("--robot", "baxter", "--subject", "models/subjects/default.toml"), "human model only"),
     ],
 )
-def test_bad_robot_input_is_exit_2_without_traceback(args, message):
-    result = run("solve", "1-3", *args)
+def test_bad_robot_input_is_exit_2_without_traceback(args, message, cli):
+    result = cli("solve", "1-3", *args)
     assert result.returncode == 2, result.stderr
     assert message in result.stderr and "Traceback" not in result.stderr
 
 
-def test_inspect_human_resized_to_a_subject(tmp_path):
+def test_inspect_human_resized_to_a_subject(tmp_path, cli):
     """``--robot human --subject FILE``: the shoulders are the subject's shoulder distance apart
     (0.2 of 1.62 m) and the arms still reach every target."""
     subject = tmp_path / "small.toml"
     subject.write_text('name = "small"\nheight_m = 1.62\nmass_kg = 58.0\n')
     out = tmp_path / "inspected"
-    result = run("inspect", "--robot", "human", "--subject", str(subject), "--out", str(out))
+    result = cli("inspect", "--robot", "human", "--subject", str(subject), "--out", str(out))
     assert result.returncode == 0, result.stderr
     for target in "1234":
         line = next(s for s in result.stdout.splitlines() if s.startswith(f"  {target} ("))
@@ -59,7 +59,7 @@ def test_inspect_human_resized_to_a_subject(tmp_path):
     assert described["source"]["robots"]["left"]["subject"]["height_m"] == 1.62
 
 
-def test_distribute_and_compare_a_3d_result(tmp_path):
+def test_distribute_and_compare_a_3d_result(tmp_path, cli):
     """``solve --robot --object-motion se3`` writes the lift and tilt coordinates (level at
     z = 0 at both ends), figures and a reloadable result; ``distribute RESULT_DIR`` on it finds,
     at every node, torques no larger than the movement's own (its wrenches are feasible for
@@ -95,5 +95,5 @@ def test_distribute_and_compare_a_3d_result(tmp_path):
     assert summary["global_status"] == "solved" and summary["local_infeasible"] == 0
     for name in ("compare.png", "global/nodes.npz", "local/distribution.csv"):
         assert (compared / name).is_file()
-    bad = run("distribute", str(tmp_path / "human"), "--objective", "min_fint")
+    bad = cli("distribute", str(tmp_path / "human"), "--objective", "min_fint")
     assert bad.returncode == 2 and "min_torque only" in bad.stderr
