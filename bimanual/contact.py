@@ -42,6 +42,11 @@ PALM_INDEX = {name: index for index, name in enumerate(PALM_COLUMNS)}
 """Position of each palm column in the 9-vector ``palm`` (``palm[PALM_INDEX["fint"]]``)."""
 
 
+FRICTION_SMOOTHING_N2 = 1e-12
+"""[N^2] under the square root of the friction cone in the optimisers,
+``mu fn - sqrt(ft^2 + fz^2 + eps)``: differentiable where the shear vanishes, 1e-6 N at most
+off the exact cone (the checks measure the exact one)."""
+
 PALM_SIGN = {"left": 1.0, "right": -1.0}
 """The palm sign convention, the one place it is written: palm ``i``'s inward normal is
 ``n_i = PALM_SIGN[i] e_x(phi)``, its contact centre ``P - PALM_SIGN[i] (w/2) e_x(phi)``, its frame
@@ -99,6 +104,24 @@ def palm_components(wrench_left, wrench_right, phi, width, fz_left, fz_right):
         out += [sign * ca.dot(force, ex), ca.dot(force, ey), fz, wrench[2] - moment_of_force]
     out.append(out[0] + out[4])
     return ca.vertcat(*out)
+
+
+def palm_wrench_components(palm_wrench, side: str) -> dict:
+    """``fn, ft, fz, mz`` of the planar model, and ``torsion``, ``tilt``, from a palm's 6-D
+    wrench on the handle in palm axes ``[f_x (= fn), f_y, f_z, m_x, m_y, m_z]`` (3-D model).
+
+    The palm's y axis is the object's for the left palm and its opposite for the right one
+    (`PALM_SIGN`), so ``ft = PALM_SIGN[side] f_y`` is along the object's y axis for both, as
+    in `palm_components`. Works on CasADi symbols and on NumPy rows alike.
+    """
+    return {
+        "fn": palm_wrench[0],
+        "ft": PALM_SIGN[side] * palm_wrench[1],
+        "fz": palm_wrench[2],
+        "mz": palm_wrench[5],
+        "torsion": palm_wrench[3],
+        "tilt": palm_wrench[4],
+    }
 
 
 def wrench_from_palm(fn, ft, mz, phi, width, side: str) -> np.ndarray:

@@ -47,7 +47,7 @@ import casadi as ca
 import numpy as np
 
 from .choices import INFEASIBLE_SOLVER_STATUSES, Solver
-from .contact import PALM_INDEX
+from .contact import FRICTION_SMOOTHING_N2, PALM_INDEX
 from .costs import (
     CONTROL_ONLY_COSTS,
     COST_RESIDUALS,
@@ -226,7 +226,10 @@ class IntervalModel:
         )
         values, lower, upper, names = [], [], [], []
         for side in ("left", "right"):
-            values += [mu * fn[side] - ca.sqrt(ft[side] ** 2 + fz[side] ** 2 + 1e-12), fn[side]]
+            values += [
+                mu * fn[side] - ca.sqrt(ft[side] ** 2 + fz[side] ** 2 + FRICTION_SMOOTHING_N2),
+                fn[side],
+            ]
             lower += [0.0, options.fn_min]
             upper += [np.inf, np.inf]
             names += [f"friction_{side}", f"normal_force_{side}"]

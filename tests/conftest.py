@@ -32,3 +32,15 @@ def human_solution(human):
     import bimanual as bm
 
     return bm.solve(human, bm.Task.between_targets(1, 3), nodes=12)
+
+
+@pytest.fixture
+def cli(capsys, monkeypatch):
+    """``cli(*args, cwd=None)``: the command line in this process (`cli_helpers.run_in_process`),
+    with ``returncode``, ``stdout`` and ``stderr`` as a subprocess's."""
+    from cli_helpers import run_in_process
+
+    def call(*args, cwd=None):
+        return run_in_process(capsys, monkeypatch, *args, cwd=cwd)
+
+    return call

@@ -9,9 +9,9 @@ res = bm.experiment.analyze(session)               # grouped by subject and moti
 res.table, res.by_motion, res.table1, res.save("results/session")
 """
 
-from .analysis import AnalysisOptions, AnalysisResult, TrialResult, analyze, analyze_trial
+from .analysis import AnalysisOptions, AnalysisResult, TrialResult, analyze_trial
 from .session import MotionMatch, Session, detect_motion, load_session
-from .session_analysis import SessionResult, analyze_session
+from .session_analysis import SessionResult, analyze, analyze_session
 from .signals import five_point_derivative, low_pass
 from .synthetic import Bend, NoiseModel, bow_path, simulate_trials
 from .trials import Manipulandum, Trial, TrialError, Trials, load_trials, palm_forces, read_trial

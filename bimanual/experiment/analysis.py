@@ -31,7 +31,7 @@ from ..path_metrics import (
 from ..path_metrics import significant_components as prescribed_components
 from ..task import target_pose
 from .signals import CUTOFF_HZ, FILTER_ORDER, five_point_derivative, low_pass
-from .trials import Manipulandum, Trial, TrialError, Trials, palm_forces
+from .trials import Manipulandum, Trial, TrialError, palm_forces
 
 COMPONENTS = ("x", "y", "phi")
 
@@ -401,44 +401,3 @@ class AnalysisResult:
         from .figures import analysis_figures
 
         return analysis_figures(self, out_dir)
-
-
-def analyze(
-    trials: Trials | list[Trial],
-    motion: str | None = None,
-    options: AnalysisOptions | None = None,
-    **option_values: Any,
-):
-    """Analyse a batch of trials of one motion (``"A-B"`` between targets, or ``None``), or a
-    whole session.
-
-    A `Session` (from `load_session`) gives a `SessionResult`: every trial with its own motion,
-    grouped by subject and motion. Other trials give an `AnalysisResult`. Trials that cannot be
-    analysed are listed in ``rejected`` with the reason; the others are still analysed. Keyword
-    arguments set fields of `AnalysisOptions`, in place of ``options``.
-    """
-    from .session import Session, check_motion
-
-    if motion is not None:
-        motion = check_motion(motion)
-    if options is not None and option_values:
-        raise InputError(
-            f"give options=AnalysisOptions(...) or the options {', '.join(option_values)} "
-            "as keywords, not both"
-        )
-    unknown = sorted(set(option_values) - set(AnalysisOptions.__dataclass_fields__))
-    if unknown:
-        raise InputError(f"unknown analysis option(s) {', '.join(unknown)}")
-    options = options or AnalysisOptions(**option_values)
-    if isinstance(trials, Session):
-        from .session_analysis import analyze_session
-
-        return analyze_session(trials, motion, options)
-    rejected = list(getattr(trials, "rejected", []))
-    results = []
-    for trial in trials:
-        try:
-            results.append(analyze_trial(trial, motion, options))
-        except InputError as error:  # TrialError included; anything else is a bug, not the data
-            rejected.append({"file": trial.file, "error": str(error)})
-    return AnalysisResult(results, rejected, motion, options)

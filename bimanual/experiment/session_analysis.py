@@ -25,6 +25,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from ..errors import InputError
 from ..output import json_text
 from .analysis import (
     AnalysisOptions,
@@ -34,8 +35,8 @@ from .analysis import (
     copy_manipulanda,
     mean_sd,
 )
-from .session import Session
-from .trials import TrialError
+from .session import Session, check_motion
+from .trials import Trial, TrialError, Trials
 
 TABLE1_ORDER = ("2-3", "3-2", "4-1", "1-4")  # the motions of the paper's Table 1 first
 MEASURES = {
@@ -258,4 +259,41 @@ def analyze_session(
     return SessionResult(groups, rejected, options, dict(session.tolerance))
 
 
-__all__ = ["SessionResult", "analyze_session", "motion_order"]
+def analyze(
+    trials: Trials | list[Trial],
+    motion: str | None = None,
+    options: AnalysisOptions | None = None,
+    **option_values: Any,
+):
+    """Analyse a batch of trials of one motion (``"A-B"`` between targets, or ``None``), or a
+    whole session.
+
+    A `Session` (from `load_session`) gives a `SessionResult`: every trial with its own motion,
+    grouped by subject and motion. Other trials give an `AnalysisResult`. Trials that cannot be
+    analysed are listed in ``rejected`` with the reason; the others are still analysed. Keyword
+    arguments set fields of `AnalysisOptions`, in place of ``options``.
+    """
+    if motion is not None:
+        motion = check_motion(motion)
+    if options is not None and option_values:
+        raise InputError(
+            f"give options=AnalysisOptions(...) or the options {', '.join(option_values)} "
+            "as keywords, not both"
+        )
+    unknown = sorted(set(option_values) - set(AnalysisOptions.__dataclass_fields__))
+    if unknown:
+        raise InputError(f"unknown analysis option(s) {', '.join(unknown)}")
+    options = options or AnalysisOptions(**option_values)
+    if isinstance(trials, Session):
+        return analyze_session(trials, motion, options)
+    rejected = list(getattr(trials, "rejected", []))
+    results = []
+    for trial in trials:
+        try:
+            results.append(analyze_trial(trial, motion, options))
+        except InputError as error:  # TrialError included; anything else is a bug, not the data
+            rejected.append({"file": trial.file, "error": str(error)})
+    return AnalysisResult(results, rejected, motion, options)
+
+
+__all__ = ["SessionResult", "analyze", "analyze_session", "motion_order"]

@@ -35,7 +35,7 @@ import numpy as np
 import pinocchio as pin
 import proxsuite
 
-from ..contact import contact_point_in_object
+from ..contact import contact_point_in_object, palm_wrench_components
 from ..errors import InputError
 from .contact import wrench_cone_matrix
 from .system import SIDES, SpatialSystem
@@ -95,11 +95,9 @@ class SpatialDistribution:
     def columns(self) -> dict[str, np.ndarray]:
         """``distribution.csv`` columns: time, each palm's wrench components (palm axes, as
         `SpatialSolution.columns`), the interaction force and every joint torque."""
-        from .ocp import palm_components
-
         out = {"t": self.t}
         for side in SIDES:
-            for key, values in palm_components(self.system, self.wrench[side].T, side).items():
+            for key, values in palm_wrench_components(self.wrench[side].T, side).items():
                 out[f"{key}_{side}"] = np.asarray(values)
         out["fint"] = self.fint
         for side in SIDES:

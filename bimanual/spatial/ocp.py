@@ -46,6 +46,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..contact import FRICTION_SMOOTHING_N2, palm_wrench_components
 from ..errors import InfeasibleProblemError, InputError, UnreachablePoseError
 from ..interrupts import watch_sigint
 from ..ocp import gauss_newton_hessian
@@ -86,20 +87,6 @@ def spatial_options(options: OcpOptions | None = None) -> OcpOptions:
 def SpatialOptions(**values: Any) -> OcpOptions:  # noqa: N802 - the former class's name
     """`OcpOptions` with the 3-D model's defaults filled in (`spatial_options`)."""
     return spatial_options(OcpOptions(**values))
-
-
-def palm_components(system: SpatialSystem, palm_wrench, side: str):
-    """``fn, ft, fz, mz`` of the planar model and ``torsion``, ``tilt`` from a palm wrench in palm
-    axes (``ft`` along the object's y axis for both palms, as `bimanual.contact`)."""
-    sign = 1.0 if side == "left" else -1.0  # the right palm's y axis points along -e_y
-    return {
-        "fn": palm_wrench[0],
-        "ft": sign * palm_wrench[1],
-        "fz": palm_wrench[2],
-        "mz": palm_wrench[5],
-        "torsion": palm_wrench[3],
-        "tilt": palm_wrench[4],
-    }
 
 
 class SpatialProblem:
@@ -276,10 +263,13 @@ class SpatialProblem:
         system, options = self.system, self.options
         values, lower, upper, names = [], [], [], []
         for side, wrench in zip(SIDES, wrenches):
-            parts = palm_components(system, wrench, side)
+            parts = palm_wrench_components(wrench, side)
             fn = parts["fn"]
             if system.planar:
-                values += [system.mu * fn - ca.sqrt(parts["ft"] ** 2 + parts["fz"] ** 2 + 1e-12)]
+                values += [
+                    system.mu * fn
+                    - ca.sqrt(parts["ft"] ** 2 + parts["fz"] ** 2 + FRICTION_SMOOTHING_N2)
+                ]
                 lower, upper, names = lower + [0.0], upper + [np.inf], names + [f"friction_{side}"]
                 if options.cop_limit:
                     a = system.handle.palm_half_width
@@ -308,7 +298,10 @@ class SpatialProblem:
                 values += [ca.mtimes(ca.DM(cone), wrench)]
                 lower, upper = lower + [0.0] * len(cone), upper + [np.inf] * len(cone)
                 names += [f"wrench_cone_{side}"] * len(cone)
-                values += [system.mu * fn - ca.sqrt(wrench[1] ** 2 + wrench[2] ** 2 + 1e-12)]
+                values += [
+                    system.mu * fn
+                    - ca.sqrt(wrench[1] ** 2 + wrench[2] ** 2 + FRICTION_SMOOTHING_N2)
+                ]
                 lower, upper, names = lower + [0.0], upper + [np.inf], names + [f"friction_{side}"]
             values.append(fn)
             lower, upper, names = (

@@ -40,6 +40,7 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from ..checks import Check, checks_from_summary
+from ..contact import palm_wrench_components
 from ..options import OPTION_NAMES, SPATIAL, OcpOptions
 from ..output import json_text
 from ..task import Task
@@ -158,10 +159,8 @@ class SpatialSolution:
 
     def palm_components(self, side: str) -> dict[str, np.ndarray]:
         """``fn, ft, fz, mz, torsion, tilt`` of a palm along the movement (`palm_components`)."""
-        from .ocp import palm_components
-
         w = self.wrench[side]
-        return {k: np.asarray(v) for k, v in palm_components(self.system, w.T, side).items()}
+        return {k: np.asarray(v) for k, v in palm_wrench_components(w.T, side).items()}
 
     @property
     def fint(self) -> np.ndarray:
