@@ -31,6 +31,21 @@ class FrameNotFound(ModelError):
         self.available = available
 
 
+class OptionError(InputError):
+    """An option a model does not support, or a value of it the model does not take.
+
+    Attributes: ``option`` (its name), ``value``, ``model`` (as messages name it, e.g. ``"3-D
+    model"``), ``reason`` (why, or what to give instead).
+    """
+
+    def __init__(self, option: str, value: object, model: str, reason: str = ""):
+        super().__init__(
+            f"option {option}={value!r} is not supported by the {model}"
+            + (f" ({reason})" if reason else "")
+        )
+        self.option, self.value, self.model, self.reason = option, value, model, reason
+
+
 class UnreachablePoseError(InputError):
     """An object pose the arms cannot reach; says which arm and by how much."""
 

@@ -16,7 +16,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .errors import InputError
+from .errors import InputError, OptionError
 from .options import PLANAR, SPATIAL, ModelOptions
 
 ROLES = ("solve", "distribute", "compare", "load_solution", "system_from_description")
@@ -54,14 +54,15 @@ class Model:
             unknown = [name for name in options if name not in parameters]
             if unknown:
                 accepted = [
-                    n
-                    for n, p in parameters.items()
+                    name
+                    for name, p in parameters.items()
                     if p.kind is p.KEYWORD_ONLY or p.default is not p.empty
                 ]
-                raise InputError(
-                    f"option {unknown[0]}={options[unknown[0]]!r} is not supported by the "
-                    f"{self.name} model's {role.replace('_', ' ')} (its options: "
-                    f"{', '.join(accepted) or 'none'})"
+                raise OptionError(
+                    unknown[0],
+                    options[unknown[0]],
+                    f"{self.name} model's {role.replace('_', ' ')}",
+                    f"its options: {', '.join(accepted) or 'none'}",
                 )
         return function(*args, **options)
 

@@ -55,7 +55,7 @@ from .costs import (
     parse_cost,
     with_regularization,
 )
-from .errors import InfeasibleProblemError, InputError, UnreachablePoseError
+from .errors import InfeasibleProblemError, InputError, OptionError, UnreachablePoseError
 from .interrupts import watch_sigint
 from .nlp_cache import COMPILER_FLAGS, BackgroundLibrary, compiled_solver, source_fingerprint
 from .options import PLANAR, OcpOptions, default_substeps, gather_options
@@ -82,9 +82,11 @@ def planar_options(options: OcpOptions | None) -> OcpOptions:
     options = options or OcpOptions()
     if options.solver == "fatrop":
         if options.hessian == "gauss-newton":
-            raise InputError(
-                "option hessian='gauss-newton' is not supported with solver='fatrop' (fatrop "
-                "takes no custom Hessian): give hessian='exact' or 'limited-memory'"
+            raise OptionError(
+                "hessian",
+                "gauss-newton",
+                "planar model with solver='fatrop'",
+                "fatrop takes no custom Hessian: give hessian='exact' or 'limited-memory'",
             )
         if options.hessian is None:
             options = replace(options, hessian="exact")

@@ -44,7 +44,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 from .choices import CONTACTS, DERIVATIVES, HESSIANS, SOLVERS, Contact, Derivatives, Hessian, Solver
-from .errors import InputError
+from .errors import InputError, OptionError
 
 NODES_RANGE = (10, 2000)
 """Shooting intervals ``N`` of a solve: fewer do not resolve a movement, 2000 take about 1 GB."""
@@ -294,15 +294,12 @@ class ModelOptions:
         given = (options or OcpOptions()).given()
         for name, value in given.items():
             if name not in self.defaults:
-                raise InputError(
-                    f"option {name}={value!r} is not supported by the {self.model} model "
-                    f"(its options: {', '.join(self.defaults)})"
+                raise OptionError(
+                    name, value, f"{self.model} model", f"its options: {', '.join(self.defaults)}"
                 )
             values, why = self.refused.get(name, ((), ""))
             if value in values:
-                raise InputError(
-                    f"option {name}={value!r} is not supported by the {self.model} model ({why})"
-                )
+                raise OptionError(name, value, f"{self.model} model", why)
         return OcpOptions(**{**{k: v for k, v in self.defaults.items() if v is not None}, **given})
 
     def recorded(self, options: OcpOptions) -> dict[str, Any]:

@@ -137,7 +137,7 @@ def test_planar_modules_do_not_know_the_3d_package():
     package = Path(bm.__file__).parent
     offenders = []
     for path in package.glob("*.py"):
-        if path.name in ("api.py", "models.py", "__init__.py", "cli.py"):  # the top layers
+        if path.name in ("api.py", "models.py", "__init__.py"):  # the top layers
             continue
         text = path.read_text()
         if "from .spatial" in text or "import bimanual.spatial" in text:

@@ -21,7 +21,7 @@ import sys
 from collections.abc import Sequence
 
 from .. import __version__
-from ..errors import InputError, ProblemError
+from ..errors import InputError, OptionError, ProblemError
 from . import (
     analyze,
     compare,
@@ -34,6 +34,7 @@ from . import (
     sweep,
     urdf,
 )
+from .arguments import unsupported_option_message
 from .report import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_PROBLEM, say
 
 COMMANDS = (
@@ -85,6 +86,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INPUT
     try:
         return args.handler(args)
+    except OptionError as error:  # a model's refusal, in the words of the command line
+        say(f"bimanual: error: {unsupported_option_message(error)}")
+        return EXIT_INPUT
     except InputError as error:
         say(f"bimanual: error: {error}")
         return EXIT_INPUT

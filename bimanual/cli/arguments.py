@@ -10,7 +10,7 @@ from collections.abc import Callable
 from typing import Any
 
 from ..choices import HESSIANS, OBJECTIVES, SOLVERS
-from ..errors import InputError
+from ..errors import InputError, OptionError
 from .report import say
 
 
@@ -177,14 +177,25 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
         default="torque_change",
         help="cost, e.g. torque_change, min_jerk, torque, fint_change, or torque_change+0.1*min_jerk",
     )
-    group.add_argument("--solver", default="ipopt", choices=SOLVERS)
-    group.add_argument("--hessian", default="gauss-newton", choices=HESSIANS)
-    group.add_argument("--no-compile", action="store_true", help="do not compile the NLP to C")
     group.add_argument(
-        "--fn-min", type=float, default=0.0, help="lower bound of each palm normal force [N]"
+        "--solver", choices=SOLVERS, help="NLP solver (default ipopt; fatrop: planar arms only)"
     )
     group.add_argument(
-        "--no-cop-limit", action="store_true", help="let the centre of pressure leave the palm"
+        "--hessian",
+        choices=HESSIANS,
+        help="Hessian of the Lagrangian (default the solver's own: gauss-newton with ipopt, "
+        "exact with fatrop)",
+    )
+    group.add_argument(
+        "--no-compile", action="store_true", help="do not compile the derivatives to C"
+    )
+    group.add_argument(
+        "--fn-min", type=float, help="lower bound of each palm normal force [N] (default 0)"
+    )
+    group.add_argument(
+        "--no-cop-limit",
+        action="store_true",
+        help="let the centre of pressure leave the palm (planar arms only)",
     )
     group.add_argument("--torque-limit", type=float, help="bound on every joint torque [N m]")
 
@@ -216,23 +227,66 @@ def task_from_args(args: argparse.Namespace):
     return Task.parse_motion(args.motion, **extra)
 
 
+OPTION_FLAGS = {
+    "nodes": "--nodes",
+    "solver": "--solver",
+    "hessian": "--hessian",
+    "compile": "--no-compile",
+    "fn_min": "--fn-min",
+    "cop_limit": "--no-cop-limit",
+    "torque_limit": "--torque-limit",
+    "facets": "--facets",
+    "fint_weight": "--fint-weight",
+    "objective": "--objective",
+    "cost": "--cost",
+    "fint": "--fint",
+    "start_velocity": "--start-velocity",
+    "goal_velocity": "--goal-velocity",
+    "start_acceleration": "--start-acceleration",
+    "goal_acceleration": "--goal-acceleration",
+}
+"""The command-line flag of each option (`bimanual.options.OcpOptions`, the per-instant QPs')."""
+SWITCHES = {"compile", "cop_limit"}
+"""Options whose flag is a switch (``--no-compile`` gives ``compile=False``): no value shown."""
+
+
+def unsupported_option_message(error: OptionError) -> str:
+    """An `OptionError` in the words of the command line: the flag, not the Python option."""
+    flag = OPTION_FLAGS.get(error.option)
+    if flag is None:
+        return str(error)
+    value = error.value
+    if isinstance(value, (list, tuple)):
+        value = ",".join(f"{v:g}" for v in value)
+    given = flag if error.option in SWITCHES else f"{flag} {value}"
+    return f"{given} is not supported by the {error.model}" + (
+        f" ({error.reason})" if error.reason else ""
+    )
+
+
 def ocp_values(args: argparse.Namespace) -> dict[str, Any]:
-    return {
+    """The optimal control options the user gave (`bimanual.options.OcpOptions` fields): the
+    flags left out are not passed, so that each model takes its own default for them."""
+    values = {
         "nodes": args.nodes,
         "solver": args.solver,
         "hessian": args.hessian,
-        "compile": False if args.no_compile else "auto",
+        "compile": False if args.no_compile else None,
         "fn_min": args.fn_min,
-        "cop_limit": not args.no_cop_limit,
+        "cop_limit": False if args.no_cop_limit else None,
         "torque_limit": args.torque_limit,
     }
+    return {name: value for name, value in values.items() if value is not None}
 
 
 def progress_solve(system, task, args: argparse.Namespace, **extra):
-    """Solve with a progress line per stage on stderr."""
-    from ..ocp import solve
+    """Solve with either model (`bimanual.solve`), with a progress line per stage on stderr."""
+    from ..api import solve
 
-    say(f"solving {task.name} ({args.cost}, N = {args.nodes}, {args.solver}) ...")
+    if getattr(args, "robot", None):
+        say(f"solving {task.name} in 3-D ({args.robot}, N = {args.nodes}) ...")
+    else:
+        say(f"solving {task.name} ({args.cost}, N = {args.nodes}, {args.solver or 'ipopt'}) ...")
     started = time.perf_counter()
     solution = solve(system, task, cost=args.cost, **ocp_values(args), **extra)
     say(
@@ -250,14 +304,23 @@ def add_json_option(parser: argparse.ArgumentParser) -> None:
 
 def add_distribution_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("per-instant QPs")
-    group.add_argument("--objective", default="min_torque", choices=OBJECTIVES)
     group.add_argument(
-        "--facets", type=int, default=16, help="facets of each friction polyhedron (default 16)"
+        "--objective", choices=OBJECTIVES, help="default min_torque (3-D: min_torque only)"
     )
     group.add_argument(
-        "--fint-weight", type=float, default=0.01, help="weight of fint^2 in min_torque_fint"
+        "--facets",
+        type=int,
+        help="facets of each friction polyhedron (default 16; planar arms only: the 3-D QPs "
+        "keep the optimal control's cone)",
+    )
+    group.add_argument(
+        "--fint-weight",
+        type=float,
+        help="weight of fint^2 in min_torque_fint (default 0.01; planar arms only)",
     )
 
 
 def distribution_values(args: argparse.Namespace) -> dict[str, Any]:
-    return {"objective": args.objective, "facets": args.facets, "fint_weight": args.fint_weight}
+    """The per-instant QP options the user gave (the left-out flags take the model's default)."""
+    values = {"objective": args.objective, "facets": args.facets, "fint_weight": args.fint_weight}
+    return {name: value for name, value in values.items() if value is not None}

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..errors import InputError
 from ..output import check_output_dir, check_output_file, jsonable
 from .arguments import (
     add_command,
@@ -30,35 +29,21 @@ def cmd_compare(args: argparse.Namespace) -> int:
     out = check_output_dir(args.out or Path("results") / f"compare-{task.name}")
     json_path = check_output_file(args.json)
     robots = robot_system_from_args(args)
-    if robots is not None:
-        if args.objective != "min_torque" or args.cost not in (
-            "torque_change",
-            "min_torque_change",
-        ):
-            raise InputError(
-                "--robot compares --cost torque_change with --objective min_torque only"
-            )
-        say(f"solving {task.name} globally in 3-D ({args.robot}), then min_torque per instant ...")
-        # options of --robot: see issue 21
-        comparison = compare(
-            robots, task, nodes=args.nodes, distribution_options={"fn_min": args.fn_min}
-        )
-    else:
-        system = system_from_args(args)
-        say(f"solving {task.name} globally, then {args.objective} per instant ...")
-        comparison = compare(
-            system,
-            task,
-            cost=args.cost,
-            **ocp_values(args),
-            **{
-                "distribution_options": {
-                    k: v for k, v in distribution_values(args).items() if k != "objective"
-                }
-                | {"fn_min": args.fn_min},
-                "objective": args.objective,
-            },
-        )
+    system = robots if robots is not None else system_from_args(args)
+    distribution = distribution_values(args)
+    objective = distribution.pop("objective", "min_torque")
+    if args.fn_min is not None:  # the palms' least normal force, globally and per instant
+        distribution["fn_min"] = args.fn_min
+    where = f" in 3-D ({args.robot})" if robots is not None else ""
+    say(f"solving {task.name} globally{where}, then {objective} per instant ...")
+    comparison = compare(
+        system,
+        task,
+        cost=args.cost,
+        objective=objective,
+        distribution_options=distribution,
+        **ocp_values(args),
+    )
     comparison.save(out)
     summary = jsonable(comparison.summary())
     for key in (

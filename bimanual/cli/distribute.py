@@ -28,9 +28,7 @@ def cmd_distribute(args: argparse.Namespace) -> int:
         )
     out = check_output_dir(args.out or args.result_dir, replace=False)
     json_path = check_output_file(args.json)
-    distribution = distribute(
-        solution.system, solution, fn_min=args.fn_min, **distribution_values(args)
-    )
+    distribution = distribute(solution.system, solution, **_given(args))
     distribution.save(out)
     summary = jsonable(distribution.summary())
     report(
@@ -44,6 +42,14 @@ def cmd_distribute(args: argparse.Namespace) -> int:
     )
     write_json(json_path, summary)
     return report_infeasible(distribution)
+
+
+def _given(args: argparse.Namespace) -> dict:
+    """The distribution options the user gave (a model refuses one it does not take)."""
+    given = distribution_values(args)
+    if args.fn_min is not None:
+        given["fn_min"] = args.fn_min
+    return given
 
 
 def _is_spatial_result(result_dir: str | Path) -> bool:
@@ -60,8 +66,6 @@ def _distribute_spatial(args: argparse.Namespace) -> int:
     from ..api import distribute
     from ..spatial.solution import SpatialSolution
 
-    if args.objective != "min_torque":
-        raise InputError(f"3-D results: --objective min_torque only, got {args.objective!r}")
     solution = SpatialSolution.load(args.result_dir)
     if solution.status != "solved":
         raise InputError(
@@ -70,7 +74,7 @@ def _distribute_spatial(args: argparse.Namespace) -> int:
         )
     out = check_output_dir(args.out or args.result_dir, replace=False)
     json_path = check_output_file(args.json)
-    distribution = distribute(solution.system, solution, fn_min=args.fn_min)
+    distribution = distribute(solution.system, solution, **_given(args))
     distribution.save(out)
     summary = jsonable(distribution.summary())
     report(
@@ -94,7 +98,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     dist.add_argument("result_dir", metavar="RESULT_DIR", help="folder written by bimanual solve")
     add_distribution_options(dist)
     dist.add_argument(
-        "--fn-min", type=float, default=0.0, help="lower bound of each palm normal force [N]"
+        "--fn-min", type=float, help="lower bound of each palm normal force [N] (default 0)"
     )
     dist.add_argument("--out", metavar="DIR", help="output folder (default RESULT_DIR)")
     add_json_option(dist)

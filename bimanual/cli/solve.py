@@ -5,11 +5,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import threading
-import time
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
 from ..output import check_output_dir, check_output_file, jsonable, replace_dir
 from .arguments import (
     add_command,
@@ -30,47 +28,38 @@ def cmd_solve(args: argparse.Namespace) -> int:
     out = check_output_dir(args.out or Path("results") / task.name)
     json_path = check_output_file(args.json)
     robots = robot_system_from_args(args)
-    if robots is not None:
-        return _solve_spatial(robots, task, args, out, json_path)
-    system = system_from_args(args)
-    plotting = None if args.no_figures else _import_in_background("bimanual.plots")
+    system = robots if robots is not None else system_from_args(args)
+    plotting = None if args.no_figures else _import_in_background("matplotlib.pyplot")
     solution = progress_solve(system, task, args)
     with replace_dir(out) as folder:
-        solution.write_into(folder, figures=False)
+        if robots is None:
+            solution.write_into(folder, figures=False)
+        else:
+            solution.save(folder)
         if plotting is not None:
             plotting.join()
-            from ..plots import save_solution_figures
-
-            save_solution_figures(solution, folder)
+            _save_figures(solution, folder, robots is not None)
     summary = jsonable(solution.summary())
-    return _finish_solve(args, solution, summary, _summary_table(summary), out, json_path)
+    table = _summary_table(summary) if robots is None else _checks_table(summary)
+    return _finish_solve(args, solution, summary, table, out, json_path)
 
 
-def _solve_spatial(system, task, args: argparse.Namespace, out: Path, json_path) -> int:
-    """``solve --robot``: the full-coordinate problem of `bimanual.spatial`."""
-    from ..spatial.ocp import SpatialOptions
-    from ..spatial.ocp import solve as solve_spatial
+def _save_figures(solution, folder: Path, spatial: bool) -> None:
+    if spatial:
+        from ..spatial.plots import save_spatial_figures
 
-    if args.cost not in ("torque_change", "min_torque_change"):
-        raise InputError(f"--robot supports --cost torque_change only, got {args.cost!r}")
-    say(f"solving {task.name} in 3-D ({args.robot}, N = {args.nodes}) ...")
-    started = time.perf_counter()
-    # options of --robot: see issue 21
-    solution = solve_spatial(system, task, options=SpatialOptions(nodes=args.nodes))
-    say(
-        f"  build {solution.build_time:.2f} s, solve {solution.solve_time:.2f} s, "
-        f"{solution.iterations} iterations, total {time.perf_counter() - started:.2f} s"
-    )
-    with replace_dir(out) as folder:
-        solution.save(folder)
-        if not args.no_figures:
-            from ..spatial.plots import save_spatial_figures
+        save_spatial_figures(solution, folder)
+    else:
+        from ..plots import save_solution_figures
 
-            save_spatial_figures(solution, folder)
-    summary = jsonable(solution.summary())
+        save_solution_figures(solution, folder)
+
+
+def _checks_table(summary: dict[str, Any]) -> str:
+    """The 3-D summary: status, objective and every check's value."""
     rows = [("status", summary["status"]), ("objective", f"{summary['objective']:.6g}")]
     rows += [(c["name"], f"{c['value']:.3g}") for c in summary["checks"].values()]
-    return _finish_solve(args, solution, summary, _aligned(rows), out, json_path)
+    return _aligned(rows)
 
 
 def _import_in_background(module: str) -> threading.Thread:

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..comparison import comparison_summary
-from ..errors import InputError
+from ..errors import OptionError
 from ..task import Task
 from .distribution import SpatialDistribution, distribute_spatial
 from .ocp import solve
@@ -69,14 +69,14 @@ def compare_spatial(
     distribution_options = dict(distribution_options or {})
     unknown = sorted(set(distribution_options) - {"fn_min", "torque_limits"})
     if unknown:
-        raise InputError(
-            f"distribution option {unknown[0]} is not supported by the 3-D model (its options: "
-            "fn_min, torque_limits)"
+        raise OptionError(
+            unknown[0],
+            distribution_options[unknown[0]],
+            "3-D model's distribute",
+            "its options: fn_min, torque_limits",
         )
     if objective != "min_torque":
-        raise InputError(
-            f"the 3-D model distributes with objective 'min_torque' only, got {objective!r}"
-        )
+        raise OptionError("objective", objective, "3-D model's distribute", "min_torque only")
     solution = solve(system, task, **solve_options)
     local = distribute_spatial(system, solution, objective, **distribution_options)
     return SpatialComparison(solution, local)

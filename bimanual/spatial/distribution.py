@@ -36,7 +36,7 @@ import pinocchio as pin
 import proxsuite
 
 from ..contact import contact_point_in_object, palm_wrench_components
-from ..errors import InputError
+from ..errors import InputError, OptionError
 from .contact import wrench_cone_matrix
 from .system import SIDES, SpatialSystem
 
@@ -173,7 +173,7 @@ def distribute_spatial(
 ) -> SpatialDistribution:
     """The per-instant distribution along a `SpatialSolution` (its nodes' motion)."""
     if objective != "min_torque":
-        raise InputError(f"3-D systems: objective 'min_torque' only, got {objective!r}")
+        raise OptionError("objective", objective, "3-D model's distribute", "min_torque only")
     if solution.system is not system:
         raise InputError("the solution is of another system: distribute it with its own")
     if system.planar:

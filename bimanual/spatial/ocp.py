@@ -47,11 +47,11 @@ import casadi as ca
 import numpy as np
 
 from ..contact import FRICTION_SMOOTHING_N2, palm_wrench_components
-from ..errors import InfeasibleProblemError, InputError, UnreachablePoseError
+from ..errors import InfeasibleProblemError, InputError, OptionError, UnreachablePoseError
 from ..interrupts import watch_sigint
 from ..ocp import gauss_newton_hessian
 from ..options import SPATIAL, OcpOptions, gather_options
-from ..task import Task
+from ..task import END_DERIVATIVES, Task
 from .contact import corner_cone_margins, pyramid_rays
 from .contact import wrench_cone_matrix as face_form
 from .kernels import compiled
@@ -78,8 +78,11 @@ def spatial_options(options: OcpOptions | None = None) -> OcpOptions:
     if options.derivatives is None:
         options = replace(options, derivatives="ad" if options.hessian == "exact" else "implicit")
     if options.derivatives == "implicit" and options.hessian == "exact":
-        raise InputError(
-            "option hessian='exact' needs derivatives='ad' in the 3-D model (second derivatives)"
+        raise OptionError(
+            "hessian",
+            "exact",
+            "3-D model with derivatives='implicit'",
+            "the exact Hessian needs derivatives='ad' (second derivatives)",
         )
     return options
 
@@ -399,15 +402,17 @@ def end_wrenches(system: SpatialSystem, task: Task) -> tuple[np.ndarray, np.ndar
 
 
 def check_task(system: SpatialSystem, task: Task) -> None:
+    """Refuse what the 3-D model does not solve: a task that does not start and end at rest, or
+    an internal force left free (`OptionError` naming the task's field)."""
     if not isinstance(task, Task):
         raise InputError(f"task must be a Task, got {type(task).__name__}")
-    if not task.at_rest:
-        raise InputError("3-D systems: only tasks at rest at both ends are supported")
+    for name in END_DERIVATIVES:
+        value = [float(v) for v in getattr(task, name)]
+        if any(v != 0.0 for v in value):
+            raise OptionError(name, value, "3-D model", "it solves tasks at rest at both ends")
     for key in ("fint", "shear", "twist"):
         if any(v is None for v in getattr(task, key)):
-            raise InputError(
-                f"3-D systems: {key} must be given at both ends (free is not supported)"
-            )
+            raise OptionError(key, "free", "3-D model", f"give {key} at both ends")
 
 
 def corner_variables(system: SpatialSystem, options: OcpOptions) -> int:
@@ -567,14 +572,16 @@ def solve(
     if not isinstance(system, SpatialSystem):
         raise InputError(f"system must be a SpatialSystem, got {type(system).__name__}")
     if cost not in ("torque_change", "min_torque_change", {"torque_change": 1.0}):
-        raise InputError(f"the 3-D model supports the cost 'torque_change' only, got {cost!r}")
+        raise OptionError("cost", cost, "3-D model", "it minimises the torque change only")
     check_task(system, task)
     options = gather_options(options, nodes=nodes, solver=solver, **option_values)
     options = spatial_options(options).with_substeps(task.duration)
     if not options.cop_limit and not system.planar:
-        raise InputError(
-            "option cop_limit=False is not supported by the 3-D model of spatial arms (the "
-            "palm's wrench cone keeps the centre of pressure on the palm)"
+        raise OptionError(
+            "cop_limit",
+            False,
+            "3-D model of spatial arms",
+            "the palm's wrench cone keeps the centre of pressure on the palm",
         )
     if warm_start is not None and not isinstance(warm_start, SpatialSolution):
         raise InputError(
