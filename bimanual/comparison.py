@@ -82,20 +82,18 @@ class Comparison:
         }
 
     def save(self, out_dir: str | Path) -> Path:
-        """``global/`` (solve files), ``local/`` (distribution files), ``compare.json``, figure.
+        """``global/`` (solve files), ``local/`` (distribution files), ``compare.json`` and
+        ``system.json`` (the figures: `bimanual.figures.save`, `bimanual.plots.plot_comparison`).
 
         Written into a temporary sibling that replaces ``out_dir`` at the end
         (`bimanual.output.replace_dir`); an existing ``out_dir`` is replaced only if the toolkit
         wrote it.
         """
-        from .plots import save_comparison_figure
-
         with replace_dir(out_dir) as folder:
             (folder / "global").mkdir()
             self.global_solution.write_into(folder / "global")
             self.local.save(folder / "local")
             self.global_solution.system.save(folder)
-            save_comparison_figure(self, folder / "compare.png")
             (folder / "compare.json").write_text(json_text(self.summary()))
         return Path(out_dir)
 

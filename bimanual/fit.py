@@ -363,19 +363,11 @@ class TrialFit:
             }
         )
 
-    def plot(self, out_dir: str | Path | None = None):
-        """Figures as paper Figs. 13-14 (path, x and y velocity, interaction and palm forces)."""
-        from .fit_figures import fit_figure
-
-        return fit_figure(self, out_dir)
-
-    def save(self, out_dir: str | Path, figures: bool = True) -> Path:
-        """The prediction's files as `Solution.save` writes them, plus ``fit.json`` and
-        ``fit.png``."""
-        out_dir = self.solution.save(out_dir, figures=figures)
+    def save(self, out_dir: str | Path) -> Path:
+        """The prediction's files as `Solution.save` writes them, plus ``fit.json`` (the
+        figures, as paper Figs. 13-14: `bimanual.figures.save`, `bimanual.fit_figures.plot_fit`)."""
+        out_dir = self.solution.save(out_dir)
         (out_dir / "fit.json").write_text(json.dumps(self.summary(), indent=2) + "\n")
-        if figures:
-            self.plot(out_dir)
         return out_dir
 
 
@@ -415,8 +407,8 @@ def predict_trial(
             ``fint="measured"`` without force columns.
         InfeasibleProblemError: the measured boundary grip is outside a friction cone.
     """
-    from .api import solve
     from .models import model_of
+    from .ocp import solve
 
     if model_of(system).name != "planar":
         raise InputError(

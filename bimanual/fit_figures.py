@@ -11,6 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .plots import plot_solution  # noqa: E402
+
 if TYPE_CHECKING:
     from .fit import Profiles, TrialFit
     from .identification import Identification
@@ -101,6 +103,19 @@ def fit_figure(fit: TrialFit, out_dir: str | Path | None = None):
         fig.savefig(Path(out_dir) / "fit.png", dpi=120)
         plt.close(fig)
     return fig
+
+
+def plot_fit(fit: TrialFit, out_dir: str | Path | None = None) -> dict[str, object]:
+    """The prediction's figures (`bimanual.plots.plot_solution`) and ``fit.png``
+    (`fit_figure`); saved into ``out_dir`` when given."""
+    figures = plot_solution(fit.solution, out_dir)
+    figures["fit.png"] = fit_figure(fit, out_dir)
+    return figures
+
+
+def plot_identification(result: Identification, out_dir: str | Path | None = None) -> dict:
+    """``{"identify.png": identification_figure}``, saved into ``out_dir`` when given."""
+    return {"identify.png": identification_figure(result, out_dir)}
 
 
 def identification_figure(result: Identification, out_dir: str | Path | None = None):

@@ -182,19 +182,14 @@ class Identification:
             }
         )
 
-    def plot(self, out_dir: str | Path | None = None):
-        from .fit_figures import identification_figure
-
-        return identification_figure(self, out_dir)
-
     def save(self, out_dir: str | Path) -> Path:
-        """``identify.json``, ``identify.png``, and ``system.json`` with the URDF copies."""
+        """``identify.json`` and ``system.json`` with the URDF copies (the figure
+        ``identify.png``: `bimanual.figures.save`, `bimanual.fit_figures.plot_identification`)."""
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
         if self.system is not None:
             self.system.save(out_dir)
         (out_dir / "identify.json").write_text(json.dumps(self.summary(), indent=2) + "\n")
-        self.plot(out_dir)
         return out_dir
 
 

@@ -356,33 +356,24 @@ class Solution:
             ]
         )
 
-    def save(self, out_dir: str | Path, figures: bool = True) -> Path:
-        """Write ``solution.csv``, ``summary.json``, ``system.json`` with URDFs, and figures.
+    def save(self, out_dir: str | Path) -> Path:
+        """Write ``solution.csv``, ``summary.json`` and ``system.json`` with the URDFs (the
+        figures: `bimanual.figures.save`, or `bimanual.plots.plot_solution`).
 
         The files are written into a temporary sibling folder that replaces ``out_dir`` at the end
         (`bimanual.output.replace_dir`): a run that stops half-way leaves the earlier result as it
         was, and an existing ``out_dir`` is replaced only if the toolkit wrote it.
         """
         with replace_dir(out_dir) as folder:
-            self.write_into(folder, figures)
+            self.write_into(folder)
         return Path(out_dir)
 
-    def write_into(self, folder: str | Path, figures: bool = True) -> None:
+    def write_into(self, folder: str | Path) -> None:
         """Write the result files into an existing ``folder`` (no checks, not atomic)."""
         folder = Path(folder)
         write_csv(folder / "solution.csv", CSV_COLUMNS, self.table())
         self.system.save(folder)
-        if figures:
-            from .plots import save_solution_figures
-
-            save_solution_figures(self, folder)
         (folder / "summary.json").write_text(json_text(self.summary()))
-
-    def plot(self, out_dir: str | Path | None = None):
-        """Draw the paper-style figures; save them as PNG into ``out_dir`` when given."""
-        from .plots import plot_solution
-
-        return plot_solution(self, out_dir)
 
     @classmethod
     def load(cls, result_dir: str | Path) -> Solution:

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import qpsolvers
 
+import bimanual as bm
 from bimanual import distribution
 from bimanual.arm import Arm
 from bimanual.comparison import compare, torque_change_cost
@@ -266,7 +267,7 @@ def test_compare_global_and_local(system, tmp_path):
     assert summary["fint_rmse_N"] > 0
     # (no claim that the local torques cost more: they do not meet the global problem's end
     # conditions, so the global optimum is no lower bound for them)
-    comparison.save(tmp_path)
+    bm.save(comparison, tmp_path)  # its files and its figure
     assert json.loads((tmp_path / "compare.json").read_text())["fint_rmse_N"] == pytest.approx(
         summary["fint_rmse_N"]
     )

@@ -94,7 +94,7 @@ def test_a_minimum_jerk_recording_is_predicted_on_massless_gantries(gantries, tm
     amplitude = trial.normalized_amplitude["x"]
     assert amplitude[0] == pytest.approx(0.0, abs=1e-12)
     assert amplitude[-1] == pytest.approx(1.0, abs=1e-12)
-    out = fit.save(tmp_path / "fit")
+    out = bm.save(fit, tmp_path / "fit")  # the files and the figures
     saved = json.loads((out / "fit.json").read_text())
     for key in (
         "trial",

@@ -79,7 +79,7 @@ def test_known_weights_are_recovered(system, tmp_path):
     assert low <= result.weights["min_jerk"] + 1e-9 and high >= result.weights["min_jerk"] - 1e-9
     assert result.identifiability["pairs"]["torque_change~min_jerk"]["distinguishable"]
     assert steps[-1] == len(simplex_grid(2, 4)) * 2  # progress reported for every inner solve
-    saved = json.loads((result.save(tmp_path / "out") / "identify.json").read_text())
+    saved = json.loads((bm.save(result, tmp_path / "out") / "identify.json").read_text())
     for key in ("weights", "ci95", "fit_error", "loo_error", "trials", "time_s"):
         assert key in saved
     assert (tmp_path / "out" / "identify.png").is_file()

@@ -141,7 +141,7 @@ def test_a_solver_that_stops_early_is_reported_as_failed(system, tmp_path):
     sol = solve(system, Task.between_targets(1, 3), nodes=20, compile=False, max_iterations=2)
     assert sol.status == "failed"
     assert "Maximum_Iterations_Exceeded" in sol.message and "failed check" in sol.message
-    sol.save(tmp_path / "run", figures=False)
+    sol.save(tmp_path / "run")
     summary = (tmp_path / "run" / "summary.json").read_text()
     assert '"status": "failed"' in summary
 

@@ -120,7 +120,7 @@ def test_a_3d_warm_start_resolves_from_the_previous_movement(human, human_soluti
             lambda h: bm.compare(
                 h, bm.Task.between_targets(1, 3), distribution_options={"facets": 8}
             ),
-            "distribution option facets",
+            "option facets=8 is not supported by the 3-D model's distribute",
         ),
     ],
 )

@@ -34,7 +34,7 @@ def test_planar_model_is_the_special_case(planar_pair):
     assert abs(spatial.objective - reduced.objective) <= 1e-6 * reduced.objective
     assert np.abs(spatial.p - reduced.p).max() < 1e-6
     tau = np.hstack([spatial.tau["left"], spatial.tau["right"]])
-    assert np.abs(tau - reduced.tau).max() < 1e-4
+    assert np.abs(tau - np.hstack([reduced.tau["left"], reduced.tau["right"]])).max() < 1e-4
     assert np.abs(spatial.fint - reduced.forces.fint).max() < 1e-4
     # the cost recomputed from the controls is the objective IPOPT reports
     assert spatial.torque_change_cost == pytest.approx(spatial.objective, rel=1e-12)

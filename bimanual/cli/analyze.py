@@ -18,6 +18,7 @@ PRINTED_TRIAL_ROWS = 40  # a longer per-trial table is only written to trials.cs
 def cmd_analyze(args: argparse.Namespace) -> int:
     """Analyse recorded trials as in the paper: a session of subjects and motions."""
     from ..experiment import AnalysisOptions, analyze, load_session
+    from ..figures import save
     from ..handle import Handle
 
     if args.motion_tolerance is not None and not args.motion_tolerance > 0:
@@ -38,7 +39,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     result = analyze(session, options=options)
     force_subjects = args.force_subjects.split(",") if args.force_subjects else None
     with replace_dir(out) as partial:  # an analysis replaces an earlier one whole, or not at all
-        result.save(partial, force_subjects=force_subjects)
+        save(result, partial, force_subjects=force_subjects)
     summary = json.loads((out / "summary.json").read_text())
     tolerance = summary["motion_tolerance"]
     print(

@@ -24,6 +24,7 @@ from .report import EXIT_OK, EXIT_PROBLEM, number, report, report_infeasible, sa
 def cmd_compare(args: argparse.Namespace) -> int:
     """Global optimal control against local QPs on the same trajectory."""
     from ..api import compare
+    from ..figures import save
 
     task = task_from_args(args)
     out = check_output_dir(args.out or Path("results") / f"compare-{task.name}")
@@ -44,7 +45,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         distribution_options=distribution,
         **ocp_values(args),
     )
-    comparison.save(out)
+    save(comparison, out)
     summary = jsonable(comparison.summary())
     for key in (
         "fint_rmse_N",

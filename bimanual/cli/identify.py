@@ -12,6 +12,7 @@ from .report import EXIT_OK, say
 
 def cmd_identify(args: argparse.Namespace) -> int:
     """Identify the weights of a cost mix from recorded trials."""
+    from ..figures import save
     from ..identification import identify
 
     system = system_from_args(args)
@@ -35,7 +36,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
         compile=False if args.no_compile else "auto",
     )
     identification.options["analysis"] = {"cutoff_hz": args.cutoff}
-    out = identification.save(args.out)
+    out = save(identification, args.out)
     weights = ", ".join(f"{k} {v:.3f}" for k, v in identification.weights.items())
     print(f"weights: {weights}")
     for term, (low, high) in identification.ci95.items():

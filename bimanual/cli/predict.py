@@ -13,6 +13,7 @@ def cmd_predict(args: argparse.Namespace) -> int:
     """Predict a recorded trial from its own boundary state and measure the fit."""
     import numpy as np
 
+    from ..figures import save
     from ..fit import predict_trial
 
     system = system_from_args(args)
@@ -43,7 +44,7 @@ def cmd_predict(args: argparse.Namespace) -> int:
         "files": [t.file for t in trials],
     }
     fit.info["analysis"] = {"cutoff_hz": args.cutoff}
-    out = fit.save(args.out)
+    out = save(fit, args.out)
     m = fit.metrics
     print(f"trial {trial.file}: {fit.solution.status}")
     print(f"path RMSE          {1000 * m['path_rmse_m']:.2f} mm")

@@ -33,7 +33,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     solution = progress_solve(system, task, args)
     with replace_dir(out) as folder:
         if robots is None:
-            solution.write_into(folder, figures=False)
+            solution.write_into(folder)
         else:
             solution.save(folder)
         if plotting is not None:
@@ -138,7 +138,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     solve.add_argument(
         "--no-figures",
         action="store_true",
-        help="data files only, no figures (in Python, bm.Solution.load(DIR).plot(DIR) draws them)",
+        help="data files only, no figures (in Python, bm.plot(bm.load_solution(DIR), DIR) draws them)",
     )
     add_json_option(solve)
     return solve

@@ -2,7 +2,7 @@
 
 trials = bm.experiment.load_trials("data/S3/*.csv")
 res = bm.experiment.analyze(trials, motion="1-3")
-res.table, res.mean_path, res.sd_path, res.normalized_velocity, res.plot()
+res.table, res.mean_path, res.sd_path, res.normalized_velocity; bm.plot(res)
 
 session = bm.experiment.load_session("data/")     # data/S1/*.csv, data/S2/*.csv, ...
 res = bm.experiment.analyze(session)               # grouped by subject and motion

@@ -377,11 +377,10 @@ class AnalysisResult:
         }
 
     def save(self, out_dir: str | Path) -> Path:
-        """``trials.csv``, ``summary.json`` (options and handle included), the manipulandum URDF
-        that turned encoder angles into poses, and the figures."""
+        """``trials.csv``, ``summary.json`` (options and handle included) and the manipulandum
+        URDF that turned encoder angles into poses (the figures: `bimanual.figures.save`,
+        `bimanual.experiment.figures.analysis_figures`)."""
         import csv
-
-        from .figures import save_analysis_figures
 
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -393,11 +392,4 @@ class AnalysisResult:
                 writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
         (out_dir / "summary.json").write_text(json_text(self.summary()))  # NaN as null
         copy_manipulanda(self.trials, out_dir)  # the kinematics used
-        if self.trials:
-            save_analysis_figures(self, out_dir)
         return out_dir
-
-    def plot(self, out_dir: str | Path | None = None):
-        from .figures import analysis_figures
-
-        return analysis_figures(self, out_dir)

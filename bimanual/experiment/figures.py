@@ -15,6 +15,7 @@ import numpy as np
 
 from ..path_metrics import minimum_jerk_normalized_velocity
 from ..plots import draw_figures
+from .session_analysis import FIGURES_FOLDER, SESSION_FIGURE_KINDS
 
 
 def paths_figure(result):
@@ -240,9 +241,12 @@ def session_forces_figure(session_result, motion: str, subjects: list[str] | Non
 
 
 SESSION_FIGURES = {
-    "paths": (session_paths_figure, "trials and mean path per subject", "Figs. 4-7"),
-    "velocity": (session_velocity_figure, "normalised velocity profiles ± SD", "Fig. 11b"),
-    "forces": (session_forces_figure, "interaction force and palm normal forces", "Figs. 8-10, 12"),
+    kind: (maker, *SESSION_FIGURE_KINDS[kind])
+    for kind, maker in (
+        ("paths", session_paths_figure),
+        ("velocity", session_velocity_figure),
+        ("forces", session_forces_figure),
+    )
 }
 
 
@@ -304,10 +308,25 @@ def save_session_figures(session_result, out_dir, force_subjects=None) -> list[d
     return index
 
 
+def plot_session(
+    session_result, out_dir: str | Path | None = None, force_subjects: list[str] | None = None
+) -> dict[str, object]:
+    """The figures of a session per motion (``{file name: Figure}``); with ``out_dir`` each is
+    saved (and closed, one open at a time) into ``out_dir/figures/`` with ``index.md``."""
+    if out_dir is None:
+        return session_figures(session_result, None, force_subjects)
+    if not session_result:
+        return {}
+    folder = Path(out_dir) / FIGURES_FOLDER
+    save_session_figures(session_result, folder, force_subjects)
+    return {}
+
+
 __all__ = [
     "ANALYSIS_FIGURES",
     "SESSION_FIGURES",
     "analysis_figures",
+    "plot_session",
     "save_analysis_figures",
     "save_session_figures",
     "session_figures",

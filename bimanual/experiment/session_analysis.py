@@ -38,6 +38,13 @@ from .analysis import (
 from .session import Session, check_motion
 from .trials import Trial, TrialError, Trials
 
+SESSION_FIGURE_KINDS = {
+    "paths": ("trials and mean path per subject", "Figs. 4-7"),
+    "velocity": ("normalised velocity profiles ± SD", "Fig. 11b"),
+    "forces": ("interaction force and palm normal forces", "Figs. 8-10, 12"),
+}
+"""The figures of a session, per motion: kind -> (what it shows, the paper's figures)."""
+FIGURES_FOLDER = "figures"
 TABLE1_ORDER = ("2-3", "3-2", "4-1", "1-4")  # the motions of the paper's Table 1 first
 MEASURES = {
     "duration_s": "duration_s",
@@ -185,12 +192,11 @@ class SessionResult:
                 summary[key] = mean_sd([r[key] for r in group.table])
         return summary
 
-    def save(self, out_dir: str | Path, force_subjects: list[str] | None = None) -> Path:
+    def save(self, out_dir: str | Path) -> Path:
         """``trials.csv``/``.json``, ``by_motion.csv``/``.json``, ``table1.csv``/``.json``,
-        ``summary.json``, the manipulandum URDF(s), and the figures per motion in
-        ``figures/`` with ``figures/index.md`` saying which is which."""
-        from .figures import save_session_figures
-
+        ``summary.json`` (whose ``figures`` lists the session's figures, `figure_index`) and the
+        manipulandum URDF(s). The figures themselves (``figures/`` with ``figures/index.md``):
+        `bimanual.figures.save`, `bimanual.experiment.figures.plot_session`."""
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
         for name, rows in (
@@ -202,21 +208,28 @@ class SessionResult:
             (out_dir / f"{name}.json").write_text(
                 json_text(self.table1 if name == "table1" else rows)
             )
-        figures = save_session_figures(self, out_dir / "figures", force_subjects) if self else []
         summary = self.summary()
-        summary["figures"] = figures
+        summary["figures"] = self.figure_index()
         summary["manipulandum_urdf"] = copy_manipulanda(self.trials, out_dir)
         (out_dir / "summary.json").write_text(json_text(summary))
         return out_dir
 
+    def figure_index(self, folder: str = FIGURES_FOLDER) -> list[dict[str, str]]:
+        """The figures of this session, one per motion and kind of `SESSION_FIGURE_KINDS`:
+        ``{"file": "figures/paths-2-3.png", "motion", "shows", "paper"}``."""
+        return [
+            {
+                "file": f"{folder}/{kind}-{motion}.png",
+                "motion": motion,
+                "shows": shows,
+                "paper": paper,
+            }
+            for motion in self.motions
+            for kind, (shows, paper) in SESSION_FIGURE_KINDS.items()
+        ]
+
     def __bool__(self) -> bool:
         return bool(self.groups)
-
-    def plot(self, out_dir: str | Path | None = None, force_subjects: list[str] | None = None):
-        """The figures per motion (``{file name: Figure}``); saved into ``out_dir`` if given."""
-        from .figures import session_figures
-
-        return session_figures(self, out_dir, force_subjects)
 
 
 def write_csv(path: Path, rows: list[dict[str, Any]]) -> None:

@@ -42,16 +42,14 @@ class SpatialComparison:
         )
 
     def save(self, out_dir) -> Path:
-        """``global/`` (the solve's files), ``local/`` (the distribution's), ``compare.json`` and
-        ``compare.png``, written into a temporary sibling that replaces ``out_dir`` at the end
-        (`bimanual.output.replace_dir`)."""
+        """``global/`` (the solve's files), ``local/`` (the distribution's) and ``compare.json``
+        (the figure: `bimanual.figures.save`), written into a temporary sibling that replaces
+        ``out_dir`` at the end (`bimanual.output.replace_dir`)."""
         from ..output import json_text, replace_dir
-        from .plots import save_comparison_figure
 
         with replace_dir(out_dir) as folder:
             self.global_solution.save(folder / "global")
             self.local.save(folder / "local")
-            save_comparison_figure(self, folder / "compare.png")
             (folder / "compare.json").write_text(json_text(self.summary()))
         return Path(out_dir)
 

@@ -412,7 +412,7 @@ def check_task(system: SpatialSystem, task: Task) -> None:
             raise OptionError(name, value, "3-D model", "it solves tasks at rest at both ends")
     for key in ("fint", "shear", "twist"):
         if any(v is None for v in getattr(task, key)):
-            raise OptionError(key, "free", "3-D model", f"give {key} at both ends")
+            raise OptionError(key, "free", "3-D model", f"{key} must be given at both ends")
 
 
 def corner_variables(system: SpatialSystem, options: OcpOptions) -> int:
@@ -572,7 +572,7 @@ def solve(
     if not isinstance(system, SpatialSystem):
         raise InputError(f"system must be a SpatialSystem, got {type(system).__name__}")
     if cost not in ("torque_change", "min_torque_change", {"torque_change": 1.0}):
-        raise OptionError("cost", cost, "3-D model", "it minimises the torque change only")
+        raise OptionError("cost", cost, "3-D model", "it minimises the torque change only, cost='torque_change'")
     check_task(system, task)
     options = gather_options(options, nodes=nodes, solver=solver, **option_values)
     options = spatial_options(options).with_substeps(task.duration)

@@ -11,7 +11,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt  # the backend is the user's; the command line picks Agg
 import numpy as np
 
-from ..plots import draw_deviation, save_and_close
+from ..plots import draw_deviation, save_and_close, save_tight_png
 from ..task import target_set
 from .contact import cone_certificate
 from .solution import SpatialSolution
@@ -130,6 +130,23 @@ def solution_figures(solution: SpatialSolution) -> dict[str, object]:
     }
     if solution.system.motion.name == "se3":
         figures["handle_pose.png"] = handle_pose_figure(solution)
+    return figures
+
+
+def plot_spatial_solution(solution: SpatialSolution, out_dir: str | Path | None = None) -> dict:
+    """`solution_figures`, each saved into ``out_dir`` when given."""
+    figures = solution_figures(solution)
+    if out_dir is not None:
+        for name, fig in figures.items():
+            save_tight_png(fig, Path(out_dir) / name)
+    return figures
+
+
+def plot_comparison(comparison, out_dir: str | Path | None = None) -> dict:
+    """``{"compare.png": comparison_figure}``, saved into ``out_dir`` when given."""
+    figures = {"compare.png": comparison_figure(comparison)}
+    if out_dir is not None:
+        save_tight_png(figures["compare.png"], Path(out_dir) / "compare.png")
     return figures
 
 

@@ -93,12 +93,14 @@ def case_row(case: Case, status: str, message: str, summary: dict | None = None)
 
 
 def solve_case(system: BimanualSystem, case: Case, settings: dict[str, Any]):
-    """Solve one case; returns the `Solution` (raises the toolkit's errors)."""
-    from ..api import solve
+    """Solve one case with the system's model (`bimanual.models`); returns its solution (raises
+    the toolkit's errors)."""
+    from ..models import model_of
     from ..task import Task
 
     task = Task.parse_motion(case.motion, duration=case.duration, fint=settings["fint"])
-    return solve(
+    return model_of(system).call(
+        "solve",
         system,
         task,
         cost=case.cost,
@@ -147,7 +149,7 @@ def run_group(group: dict[str, Any], runner=None) -> list[dict[str, Any]]:
             row = case_row(case, solution.status, solution.message, solution.summary())
             compiled = solution.options.get("compiled", compiled)
             if group.get("case_dir"):
-                solution.save(Path(group["case_dir"]) / case_slug(case), figures=False)
+                solution.save(Path(group["case_dir"]) / case_slug(case))
         row["wall_time_s"] = time.perf_counter() - started
         row["compiled"] = bool(compiled)
         rows.append(row)
