@@ -22,7 +22,10 @@ ROBOT = ("--robot", "human")
 REFUSED_BY_SOLVE = {
     "--solver": (("--solver", "fatrop"), "--solver fatrop is not supported by the 3-D model"),
     "--no-cop-limit": (("--no-cop-limit",), "--no-cop-limit is not supported by the 3-D model"),
-    "--cost": (("--cost", "min_jerk"), "--cost min_jerk is not supported by the 3-D model (it minimises the torque change"),
+    "--cost": (
+        ("--cost", "min_jerk"),
+        "--cost min_jerk is not supported by the 3-D model (it minimises the torque change",
+    ),
     "--start-velocity": (
         ("--start-velocity", "0.1,0,0"),
         "--start-velocity 0.1,0,0 is not supported by the 3-D model",

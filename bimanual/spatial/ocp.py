@@ -572,7 +572,9 @@ def solve(
     if not isinstance(system, SpatialSystem):
         raise InputError(f"system must be a SpatialSystem, got {type(system).__name__}")
     if cost not in ("torque_change", "min_torque_change", {"torque_change": 1.0}):
-        raise OptionError("cost", cost, "3-D model", "it minimises the torque change only, cost='torque_change'")
+        raise OptionError(
+            "cost", cost, "3-D model", "it minimises the torque change only, cost='torque_change'"
+        )
     check_task(system, task)
     options = gather_options(options, nodes=nodes, solver=solver, **option_values)
     options = spatial_options(options).with_substeps(task.duration)
