@@ -19,6 +19,8 @@ Every number of the arm (the model's placements and inertias, the closed-form IK
 geometry, the Newton IK's start) is a symbol of the arm's `ParameterTable`: the ``*_parametric``
 functions take its vector ``theta`` as their last input, and `theta_values` is this arm's value.
 `kinematics`, `dynamics` and `ik_function` are the same functions with ``theta`` fixed.
+
+Reading and placing the URDF: `bimanual.urdf_reader`; the IK's math: `bimanual.inverse_kinematics`.
 """
 
 from __future__ import annotations
@@ -26,141 +28,31 @@ from __future__ import annotations
 import functools
 import math
 from pathlib import Path
-from xml.etree import ElementTree
 
 import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from . import inverse_kinematics as _ik
 from .choices import IkMethod
 from .errors import ModelError, UnreachablePoseError
+from .inverse_kinematics import MAX_NEWTON_STEPS, NEWTON_SAMPLES, yaw_of
 from .parameters import ParameterTable
 from .symbolic import joint_kinds, symbolic_model
+from .urdf_reader import check_urdf_inertials, load_urdf_model, place_in_world, place_model
+
+__all__ = [
+    "MAX_NEWTON_STEPS",
+    "NEWTON_SAMPLES",
+    "PLANARITY_TOLERANCE",
+    "Arm",
+    "check_urdf_inertials",
+    "load_urdf_model",
+    "place_in_world",
+    "place_model",
+]
 
 PLANARITY_TOLERANCE = 1e-9
-MAX_NEWTON_STEPS = 30  # unrolled Newton steps of the IK of chains other than planar 3R, at most
-NEWTON_SAMPLES = 200  # configurations tried to choose the number of steps a chain needs
-
-
-def load_urdf_model(urdf: str | Path, label: str) -> pin.Model:
-    """A Pinocchio model from a URDF file; a missing, malformed or unphysical file names ``label``.
-
-    The file is read as XML first (`check_urdf_inertials`), so that a file that is not a URDF
-    gets one clear message instead of urdfdom's own lines on standard error.
-    """
-    urdf = Path(urdf)
-    if not urdf.is_file():
-        raise ModelError(f"{label}: URDF file {urdf} not found")
-    check_urdf_inertials(urdf, label)
-    try:
-        return pin.buildModelFromUrdf(str(urdf))
-    except (ValueError, RuntimeError) as error:  # what Pinocchio raises on a bad URDF
-        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        raise ModelError(f"{label}: cannot read URDF {urdf}: {first}") from None
-
-
-def _attribute(element, name: str, where: str, default: float | None = None) -> float:
-    text = element.get(name) if element is not None else None
-    if text is None:
-        if default is None:
-            raise ModelError(f"{where}: missing {name!r}")
-        return default
-    try:
-        value = float(text)
-    except ValueError:
-        raise ModelError(f"{where}: {name}={text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise ModelError(f"{where}: {name}={text!r} is not a finite number")
-    return value
-
-
-def check_urdf_inertials(urdf: Path, label: str) -> None:
-    """Raise `ModelError` for a file that is not URDF XML, or a link that cannot exist physically.
-
-    Each link with an ``<inertial>``: a finite mass ``m >= 0``; for ``m > 0`` a finite, positive
-    definite rotational inertia whose principal moments obey the triangle inequality
-    (``I_1 <= I_2 + I_3``, as for every real body); ``m = 0`` only with zero inertia (a massless
-    link, as one without ``<inertial>``).
-    """
-    try:
-        root = ElementTree.parse(urdf).getroot()
-    except (ElementTree.ParseError, UnicodeDecodeError, ValueError) as error:
-        raise ModelError(f"{label}: cannot read URDF {urdf}: not XML ({error})") from None
-    if root.tag != "robot":
-        raise ModelError(
-            f"{label}: cannot read URDF {urdf}: root element <{root.tag}>, not <robot>"
-        )
-    for link in root.iter("link"):
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        where = f"{label}: link {link.get('name')!r} of {urdf.name}"
-        mass = _attribute(inertial.find("mass"), "value", f"{where}, mass", 0.0)
-        element = inertial.find("inertia")
-        keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-        values = {k: _attribute(element, k, f"{where}, inertia", 0.0) for k in keys}
-        inertia = np.array(
-            [
-                [values["ixx"], values["ixy"], values["ixz"]],
-                [values["ixy"], values["iyy"], values["iyz"]],
-                [values["ixz"], values["iyz"], values["izz"]],
-            ]
-        )
-        if mass < 0:
-            raise ModelError(f"{where}: mass {mass:g} kg is negative")
-        if mass == 0:
-            if np.any(inertia != 0):
-                raise ModelError(f"{where}: mass 0 kg with a non-zero inertia")
-            continue
-        moments = np.linalg.eigvalsh(inertia)
-        if moments[0] <= 0:
-            raise ModelError(
-                f"{where}: inertia is not positive definite (principal moments "
-                f"{', '.join(f'{v:.3g}' for v in moments)} kg m^2)"
-            )
-        if moments[2] > moments[0] + moments[1] + 1e-9 * moments[2]:
-            raise ModelError(
-                f"{where}: inertia violates the triangle inequality (principal moments "
-                f"{', '.join(f'{v:.3g}' for v in moments)} kg m^2: the largest exceeds the sum "
-                "of the others, which no real body does)"
-            )
-
-
-def place_in_world(model: pin.Model, world_from_root: pin.SE3) -> pin.Model:
-    """A copy of ``model`` whose root (universe) sits at ``world_from_root``: its root joints and
-    root frames moved."""
-    placed = pin.Model(model)
-    for j in range(1, placed.njoints):
-        if placed.parents[j] == 0:
-            placed.jointPlacements[j] = world_from_root * placed.jointPlacements[j]
-    for frame in placed.frames:
-        if frame.parentJoint == 0 and frame.name != "universe":
-            frame.placement = world_from_root * frame.placement
-    return placed
-
-
-def place_model(model: pin.Model, base: tuple[float, float, float]) -> pin.Model:
-    """Copy of ``model`` whose root joints (and root frames) are moved to ``base = (x, y, yaw)``
-    in the world's horizontal plane."""
-    x, y, yaw = base
-    return place_in_world(model, pin.SE3(pin.utils.rotate("z", yaw), np.array([x, y, 0.0])))
-
-
-def _yaw(rotation) -> ca.SX:
-    return ca.atan2(rotation[1, 0], rotation[0, 0])
-
-
-def _wrap(angle):
-    return ca.atan2(ca.sin(angle), ca.cos(angle))
-
-
-def _rotate(angle, vector2) -> ca.SX:
-    c, s = ca.cos(angle), ca.sin(angle)
-    return ca.vertcat(c * vector2[0] - s * vector2[1], s * vector2[0] + c * vector2[1])
-
-
-def _cross2(a, b):
-    return a[0] * b[1] - a[1] * b[0]
 
 
 class Arm:
@@ -241,7 +133,7 @@ class Arm:
         rotation, position = self.symbolic.frame_placement(q, self.palm_id)
         jacobian6 = self.symbolic.frame_jacobian(q, self.palm_id)
         rows = [0, 1, 5]
-        pose = ca.vertcat(position[0], position[1], _yaw(rotation))
+        pose = ca.vertcat(position[0], position[1], yaw_of(rotation))
         self._kinematics_out = [
             pose,
             jacobian6[rows, :],
@@ -297,9 +189,7 @@ class Arm:
     # -- inverse kinematics --------------------------------------------------------------------
 
     def _is_planar_3r(self) -> bool:
-        if self.kinds != ["revolute"] * 3 or list(self.model.parents[1:]) != [0, 1, 2]:
-            return False
-        return self.model.frames[self.palm_id].parentJoint == 3
+        return _ik.is_planar_3r(self.model, self.kinds, self.palm_id)
 
     def _build_ik(self) -> None:
         pose = self._pose = ca.SX.sym("palm_pose", 3)
@@ -327,41 +217,19 @@ class Arm:
         )
 
     def _newton_residual(self, q, pose):
-        palm_pose, jacobian, *_ = self.kinematics(q)
-        return ca.vertcat(palm_pose[:2] - pose[:2], _wrap(palm_pose[2] - pose[2])), jacobian
+        return _ik.newton_residual(self.kinematics, q, pose)
 
     def newton_steps_needed(self) -> int:
         """Newton steps that reach every sampled configuration's palm pose from the mid-range
         start (to 1e-12), and half as many again (at least two) for the poses between the
-        samples; at most `MAX_NEWTON_STEPS`.
+        samples; at most `MAX_NEWTON_STEPS` (`bimanual.inverse_kinematics.newton_steps_needed`).
 
-        `NEWTON_SAMPLES` configurations drawn (seeded) inside the joint limits (within pi of the
-        mid-range for an unlimited joint). A chain whose kinematics is linear in its joints (a
-        gantry) needs a step or two; a revolute-prismatic-revolute chain over its whole range
-        about ten.
+        A chain whose kinematics is linear in its joints (a gantry) needs a step or two; a
+        revolute-prismatic-revolute chain over its whole range about ten.
         """
-        reference = self._reference_configuration()
-        lower = np.where(np.isfinite(self.lower), self.lower, reference - math.pi)
-        upper = np.where(np.isfinite(self.upper), self.upper, reference + math.pi)
-        lower, upper = (
-            np.maximum(lower, reference - math.pi),
-            np.minimum(upper, reference + math.pi),
+        return _ik.newton_steps_needed(
+            self.kinematics, self._reference_configuration(), self.lower, self.upper
         )
-        rng = np.random.default_rng(0)
-        needed = 0
-        for q_target in rng.uniform(lower, upper, (NEWTON_SAMPLES, self.nq)):
-            target = np.array(self.kinematics(q_target)[0]).ravel()
-            q = reference.copy()
-            for step in range(1, MAX_NEWTON_STEPS + 1):
-                residual, jacobian = (np.array(v) for v in self._newton_residual(q, target))
-                try:
-                    q = q - np.linalg.solve(jacobian, residual.ravel())
-                except np.linalg.LinAlgError:
-                    break
-                if np.abs(np.array(self._newton_residual(q, target)[0])).max() < 1e-12:
-                    needed = max(needed, step)
-                    break
-        return min(MAX_NEWTON_STEPS, needed + max(2, needed // 2))
 
     def _newton_ik(self, pose):
         """Joint angles for a palm pose by `newton_steps` Newton steps, unrolled.
@@ -374,82 +242,35 @@ class Arm:
         closure.
         """
         self.newton_steps = self.newton_steps_needed()
-        theta = self.parameters.symbols  # the model's numbers (the start is added after them)
-        q = self.parameters.add("ik_start", self._reference_configuration())
-        for _ in range(self.newton_steps):
-            palm_pose, jacobian, *_ = self._kinematics_symbolic(q, theta)
-            residual = ca.vertcat(palm_pose[:2] - pose[:2], _wrap(palm_pose[2] - pose[2]))
-            q = q - ca.solve(jacobian, residual)
-        return q
+        return _ik.newton_ik(
+            pose,
+            self.newton_steps,
+            self._kinematics_symbolic,
+            self.parameters,
+            self._reference_configuration(),
+        )
 
     @functools.cached_property
     def _zero_geometry(self):
         """Joint centres, palm position and yaw at ``q = 0``; the sign of each axis along +z."""
-        data = self.model.createData()
-        pin.framesForwardKinematics(self.model, data, np.zeros(self.nq))
-        origins = [np.array(data.oMi[j].translation[:2]) for j in (1, 2, 3)]
-        palm = data.oMf[self.palm_id]
-        yaw0 = math.atan2(palm.rotation[1, 0], palm.rotation[0, 0])
-        signs = []
-        for j in (1, 2, 3):
-            axis_local = np.asarray(data.joints[j].S).reshape(6)[3:]
-            signs.append(float(np.sign((data.oMi[j].rotation @ axis_local)[2])))
-        return origins, np.array(palm.translation[:2]), yaw0, signs
+        return _ik.zero_geometry(self.model, self.palm_id)
 
     def _ik_geometry(self) -> dict[str, ca.SX]:
-        """The closed-form IK's link geometry at ``q = 0`` as symbols of the arm's table.
-
-        ``shoulder`` ``o1``, link vectors ``upper = o2 - o1`` and ``lower = o3 - o2`` and their
-        lengths ``L1, L2`` [m], ``wrist_from_palm = o3 - c`` [m] and the palm yaw ``yaw0`` [rad].
-        """
-        (o1, o2_0, o3_0), palm_0, yaw0, _ = self._zero_geometry
-        add = self.parameters.add
-        return {
-            "shoulder": add("ik_shoulder", o1),
-            "upper": add("ik_upper_link", o2_0 - o1),
-            "lower": add("ik_lower_link", o3_0 - o2_0),
-            "length_1": add("ik_length_1", np.linalg.norm(o2_0 - o1)),
-            "length_2": add("ik_length_2", np.linalg.norm(o3_0 - o2_0)),
-            "wrist_from_palm": add("ik_wrist_from_palm", o3_0 - palm_0),
-            "yaw0": add("ik_palm_yaw", yaw0),
-        }
+        """The closed-form IK's link geometry at ``q = 0`` as symbols of the arm's table
+        (`bimanual.inverse_kinematics.ik_geometry`)."""
+        return _ik.ik_geometry(self.parameters, self._zero_geometry)
 
     def _closed_form_ik(self, pose, branch: float, geometry: dict[str, ca.SX]):
-        """Joint angles of a planar 3R arm for a palm pose, on one elbow ``branch`` (+1 or -1).
-
-        With ``o1, o2, o3`` the shoulder, elbow and wrist joint centres, the wrist centre follows
-        from the palm pose, the elbow from the triangle ``|o2 - o1| = L1``, ``|o3 - o2| = L2``
-        (law of cosines), and each joint angle from the turn of its link relative to ``q = 0``
-        (the numbers are the symbols of `_ik_geometry`).
-        """
-        signs = self._zero_geometry[3]
-        o1, length_1, length_2 = geometry["shoulder"], geometry["length_1"], geometry["length_2"]
-        turn = pose[2] - geometry["yaw0"]
-        o3 = pose[:2] + _rotate(turn, geometry["wrist_from_palm"])
-        reach = o3 - o1
-        distance = ca.norm_2(reach)
-        cos_angle = (length_1**2 + distance**2 - length_2**2) / (2 * length_1 * distance)
-        direction = ca.atan2(reach[1], reach[0]) + branch * ca.acos(cos_angle)
-        o2 = o1 + length_1 * ca.vertcat(ca.cos(direction), ca.sin(direction))
-        u0, u = geometry["upper"], o2 - o1
-        v0, v = geometry["lower"], o3 - o2
-        turn_1 = ca.atan2(_cross2(u0, u), ca.dot(u0, u))
-        turn_2 = ca.atan2(_cross2(v0, v), ca.dot(v0, v))
-        return ca.vertcat(
-            signs[0] * turn_1, signs[1] * _wrap(turn_2 - turn_1), signs[2] * _wrap(turn - turn_2)
-        )
+        """Joint angles of a planar 3R arm for a palm pose, on one elbow ``branch`` (+1 or -1)
+        (`bimanual.inverse_kinematics.closed_form_ik`)."""
+        return _ik.closed_form_ik(pose, branch, geometry, self._zero_geometry[3])
 
     def reach_limits(self) -> tuple[np.ndarray, float, float]:
         """Shoulder centre and the min/max distance from it to the wrist centre (planar 3R)."""
-        (o1, o2_0, o3_0), _, _, _ = self._zero_geometry
-        length_1, length_2 = np.linalg.norm(o2_0 - o1), np.linalg.norm(o3_0 - o2_0)
-        return o1, abs(length_1 - length_2), length_1 + length_2
+        return _ik.reach_limits(self._zero_geometry)
 
     def wrist_centre(self, palm_pose: np.ndarray) -> np.ndarray:
-        (_, _, o3_0), palm_0, yaw0, _ = self._zero_geometry
-        turn = palm_pose[2] - yaw0
-        rotation = np.array([[math.cos(turn), -math.sin(turn)], [math.sin(turn), math.cos(turn)]])
-        return np.asarray(palm_pose[:2]) + rotation @ (o3_0 - palm_0)
+        return _ik.wrist_centre(self._zero_geometry, palm_pose)
 
     def ik(self, palm_pose, what: str = "pose", check_limits: bool = True) -> np.ndarray:
         """Joint angles [rad or m] that put the palm at ``palm_pose``, checked.
