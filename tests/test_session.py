@@ -277,3 +277,17 @@ def test_a_manifest_names_subject_and_motion(tmp_path):
     assert labels == {"a.csv": ("S5", "2-3"), "b.csv": ("S6", "4-1")}  # b's motion detected
     missing = [r for r in session.rejected if r["reason"] == "missing"]
     assert [Path(r["file"]).name for r in missing] == ["missing.csv"]
+
+
+def test_analyze_json_to_stdout_is_json_and_a_bad_json_path_is_refused_first(tmp_path, cli):
+    """--json -: standard output is the summary alone (the text goes to stderr); a --json path
+    in a missing folder exits 2 before the analysis writes anything."""
+    root = make_session(tmp_path / "data", trials=1)
+    result = cli("analyze", root, "--out", tmp_path / "out", "--json", "-")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary == json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert "trials analysed" in result.stderr
+    bad = cli("analyze", root, "--out", tmp_path / "out2", "--json", tmp_path / "no" / "s.json")
+    assert bad.returncode == 2 and "--json" in bad.stderr and "does not exist" in bad.stderr
+    assert not (tmp_path / "out2").exists()

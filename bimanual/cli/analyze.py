@@ -8,9 +8,9 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..output import check_output_dir, replace_dir
+from ..output import check_output_dir, check_output_file, replace_dir
 from .arguments import add_command, add_json_option
-from .report import EXIT_OK, say, write_json
+from .report import EXIT_OK, report, say, write_json
 
 PRINTED_TRIAL_ROWS = 40  # a longer per-trial table is only written to trials.csv
 
@@ -26,6 +26,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
             f"--motion-tolerance must be a positive distance [m], got {args.motion_tolerance}"
         )
     out = check_output_dir(args.out or Path("results") / f"analysis-{args.motion or 'session'}")
+    json_path = check_output_file(args.json)  # checked before the work, as the folder
     session = load_session(
         *args.files,
         subject_from=args.subject_from,
@@ -42,20 +43,21 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         save(result, partial, force_subjects=force_subjects)
     summary = json.loads((out / "summary.json").read_text())
     tolerance = summary["motion_tolerance"]
-    print(
+    report(
+        args,
         f"{summary['trials']} trials analysed in {summary['groups']} groups "
         f"({len(summary['subjects'])} subjects, {len(summary['motions'])} motions), "
         f"{len(summary['rejected'])} rejected "
         f"({len(summary['unmatched'])} matching no motion within "
-        f"{tolerance['position_m']:g} m / {tolerance['orientation_rad']:g} rad)"
+        f"{tolerance['position_m']:g} m / {tolerance['orientation_rad']:g} rad)",
     )
     if result.trials:
         table = result.table
         columns = [c for c in table[0] if c != "file"]
         if len(table) <= PRINTED_TRIAL_ROWS:
-            print("\nTrials\n" + _text_table(table, columns))
+            report(args, "\nTrials\n" + _text_table(table, columns))
         else:
-            print(f"\nTrials: {len(table)} rows in {out / 'trials.csv'}")
+            report(args, f"\nTrials: {len(table)} rows in {out / 'trials.csv'}")
         compact = [
             {
                 "subject": row["subject"],
@@ -67,14 +69,14 @@ def cmd_analyze(args: argparse.Namespace) -> int:
             }
             for row in summary["by_motion"]
         ]
-        print("\nPer subject and motion: mean (SD); all columns in by_motion.csv")
-        print(_text_table(compact))
-        print("\nTable 1: signed radius of curvature (counter-clockwise positive)")
-        print(_table1_text(result))
+        report(args, "\nPer subject and motion: mean (SD); all columns in by_motion.csv")
+        report(args, _text_table(compact))
+        report(args, "\nTable 1: signed radius of curvature (counter-clockwise positive)")
+        report(args, _table1_text(result))
     for item in summary["rejected"]:
         say(f"  rejected ({item['reason']}) {item['error']}")
-    print(f"\nfiles in {out}/ (figures listed in {out / 'figures' / 'index.md'})")
-    write_json(args.json, summary)
+    report(args, f"\nfiles in {out}/ (figures listed in {out / 'figures' / 'index.md'})")
+    write_json(json_path, summary)
     if not result.trials:
         shown = ", ".join(args.files) if len(args.files) <= 3 else f"{len(args.files)} inputs"
         raise InputError(
