@@ -201,7 +201,7 @@ class _TermValues:
     """Each cost term's integral over a solution, with the NLP's own quadrature."""
 
     def __init__(self, system: BimanualSystem, terms: list[str], options):
-        from .ocp import IntervalModel
+        from .planar_nlp import IntervalModel
 
         self.terms = terms
         self.interval = IntervalModel(system, {t: 1.0 for t in terms}, options)

@@ -22,7 +22,7 @@ import time
 
 import casadi as ca
 
-from ..nlp_cache import COMPILER_FLAGS, build_functions_library, cache_dir, verified
+from ..nlp_cache import COMPILER_FLAGS, build_library, cache_dir, verified
 
 logger = logging.getLogger(__name__)
 
@@ -46,7 +46,7 @@ def compiled(functions: tuple[ca.Function, ...]) -> tuple[ca.Function, ...] | No
         started = time.perf_counter()
         try:
             library.parent.mkdir(parents=True, exist_ok=True)
-            reason = build_functions_library(functions, library, "the closed-chain kernels")
+            reason = build_library(functions, library, "the closed-chain kernels")
         except OSError as error:
             reason = str(error)
         names = ", ".join(f.name() for f in functions)

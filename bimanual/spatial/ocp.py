@@ -49,8 +49,8 @@ import numpy as np
 
 from ..errors import InfeasibleProblemError, InputError, UnreachablePoseError
 from ..interrupts import watch_sigint
-from ..ocp import gauss_newton_hessian
 from ..task import Task
+from ..transcription import gauss_newton_hessian
 from .contact import corner_cone_margins, pyramid_rays
 from .contact import wrench_cone_matrix as face_form
 from .kernels import compiled

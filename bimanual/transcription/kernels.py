@@ -1,0 +1,217 @@
+"""The kernels of one shooting interval, and their library of compiled C code.
+
+An interval model (planar: `bimanual.planar_nlp.IntervalModel`) hands the multiple-shooting
+transcription (`bimanual.transcription.shooting`) the SX functions of one interval, all with the
+parameters ``h`` (the interval length [s]), ``w`` (cost weights) and ``theta`` (the system's
+numbers) as inputs that are not differentiated:
+
+    step(x, u, h, theta) -> x_next                        the interval's integrator F
+    step_jacobian(x, u, h, theta) -> (x_next, dF/d(x, u))
+    path(x, theta) -> c                                   path constraints at a node
+    path_jacobian(x, theta) -> (c, dc/dx)
+    end(x, theta) -> e                                    end constraints (first and last node)
+    end_jacobian(x, theta) -> (e, de/dx)
+    cost_residual(x, u, h, w, theta) -> r                 the interval's cost is 1/2 |r|^2
+    cost_gradient(x, u, h, w, theta) -> (r, J_r^T r)      with J_r = dr/d(x, u)
+    cost_gauss_newton(x, u, h, w, theta) -> triu(J_r^T J_r)
+
+An interval model gives them as functions of a few *units* (`IntervalModel.units`), the SX
+functions that are compiled: an interval of ``s`` equal substeps (RK4, say) is made of the
+substep's units by `substep_kernels`, in MX, so that the C code is that of one substep
+whatever ``s``. The units depend neither on the number of intervals nor on the substeps nor on
+any number of the system, so one library (`compiled_kernels`) serves every ``N``, duration,
+subject, handle and friction of a structure.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+from typing import Protocol
+
+import casadi as ca
+
+from .. import nlp_cache
+
+
+def with_jacobian(function: ca.Function, *inputs: ca.SX) -> ca.Function:
+    """``(inputs) -> (y, dy/dz)`` of ``function``'s one output ``y``, with ``z`` its
+    differentiated inputs (``is_diff_in``): one SX graph for both, so that the value comes with
+    the Jacobian at no extra cost."""
+    value = function(*inputs)
+    differentiated = [z for z, diff in zip(inputs, function.is_diff_in()) if diff]
+    return ca.Function(
+        f"{function.name()}_jacobian",
+        list(inputs),
+        [value, ca.jacobian(value, ca.vertcat(*differentiated))],
+        function.name_in(),
+        [function.name_out(0), "jacobian"],
+    )
+
+
+def cost_derivatives(cost_residual: ca.Function, *inputs: ca.SX) -> tuple[ca.Function, ...]:
+    """``cost_gradient`` and ``cost_gauss_newton`` of a ``cost_residual`` (see the module)."""
+    residual = cost_residual(*inputs)
+    differentiated = [z for z, diff in zip(inputs, cost_residual.is_diff_in()) if diff]
+    jacobian = ca.jacobian(residual, ca.vertcat(*differentiated))
+    name = cost_residual.name().replace("cost_residual", "cost")
+    names_in = cost_residual.name_in()
+    gradient = ca.Function(
+        f"{name}_gradient",
+        list(inputs),
+        [residual, ca.mtimes(jacobian.T, residual)],
+        names_in,
+        ["r", "gradient"],
+    )
+    gauss_newton = ca.Function(
+        f"{name}_gauss_newton",
+        list(inputs),
+        [ca.triu(ca.mtimes(jacobian.T, jacobian))],
+        names_in,
+        ["hessian"],
+    )
+    return gradient, gauss_newton
+
+
+@dataclass(frozen=True)
+class Kernels:
+    """The functions of one interval (see the module); ``compiled`` when they are loaded from a
+    library (``casadi.external``, without derivatives), else the SX functions themselves."""
+
+    step: ca.Function
+    step_jacobian: ca.Function
+    path: ca.Function
+    path_jacobian: ca.Function
+    end: ca.Function
+    end_jacobian: ca.Function
+    cost_residual: ca.Function
+    cost_gradient: ca.Function
+    cost_gauss_newton: ca.Function
+    compiled: bool = False
+
+    def functions(self) -> tuple[ca.Function, ...]:
+        return tuple(getattr(self, f.name) for f in fields(self) if f.name != "compiled")
+
+    @property
+    def nx(self) -> int:
+        return self.step.size1_in(0)
+
+    @property
+    def nu(self) -> int:
+        return self.step.size1_in(1)
+
+    @property
+    def path_size(self) -> int:
+        return self.path.size1_out(0)
+
+    @property
+    def end_size(self) -> int:
+        return self.end.size1_out(0)
+
+    @property
+    def parameter_sizes(self) -> tuple[int, int]:
+        """Sizes of the cost weights ``w`` and of the system's numbers ``theta``."""
+        return self.cost_residual.size1_in(3), self.step.size1_in(3)
+
+
+class IntervalModel(Protocol):
+    """What the transcription asks of an interval model."""
+
+    def units(self) -> tuple[ca.Function, ...]:
+        """The SX functions the kernels are made of (what a library compiles)."""
+
+    def kernels_from(self, units: tuple[ca.Function, ...]) -> Kernels:
+        """The interval's kernels from ``units`` (those of `units`, or their compiled code)."""
+
+
+def compiled_kernels(
+    model: IntervalModel, key: str, wait: bool = True
+) -> tuple[Kernels | None, nlp_cache.BackgroundLibrary | None]:
+    """The kernels of ``model`` from its units' library ``<cache>/nlp_<key>.so`` (compiled first
+    when it is missing and ``wait``), or ``None`` and the `nlp_cache.BackgroundLibrary` to start
+    (see `nlp_cache.compiled_functions`)."""
+    loaded, background = nlp_cache.compiled_functions(
+        model.units(), key, wait=wait, what="the NLP's kernels"
+    )
+    return (None if loaded is None else loaded_kernels(model, loaded)), background
+
+
+def loaded_kernels(model: IntervalModel, units: tuple[ca.Function, ...]) -> Kernels:
+    """``model``'s kernels of units loaded from a library (in the order of `units`)."""
+    return replace(model.kernels_from(units), compiled=True)
+
+
+def substep_kernels(substeps: int, substep, substep_jacobian, cost=None, cost_jacobian=None):
+    """``step``, ``step_jacobian`` (and, given a substep's cost residual and its Jacobian,
+    ``cost_residual``, ``cost_gradient``, ``cost_gauss_newton``) of an interval of ``substeps``
+    equal substeps ``x_{i+1} = f(x_i, u, h / s, theta)``, in MX.
+
+    The Jacobians follow the chain rule, ``d x_{i+1}/d(x, u) = f_(x,u) [d x_i/d(x, u); 0 I]``;
+    the residuals of the substeps are stacked, ``r = [r(x_0), ..., r(x_{s-1})]``. With one
+    substep the units are the step itself (the cost functions are still made from the Jacobian).
+    """
+    nx, nu = substep.size1_in(0), substep.size1_in(1)
+    x, u, h = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("h")
+    theta = ca.MX.sym("theta", substep.size1_in(3))
+    dt = h / substeps
+    below = ca.MX(ca.horzcat(ca.DM(nu, nx), ca.DM.eye(nu)))  # d u / d(x, u)
+    states, jacobians = [x], [ca.MX(ca.horzcat(ca.DM.eye(nx), ca.DM(nx, nu)))]
+    x_next = x
+    for _ in range(substeps):
+        x_next = substep(x_next, u, dt, theta)
+        states.append(x_next)
+    chained = [x]  # the states again, from the Jacobian's values (no second evaluation)
+    for i in range(substeps):
+        value, jacobian = substep_jacobian(chained[i], u, dt, theta)
+        chained.append(value)
+        jacobians.append(ca.mtimes(jacobian, ca.vertcat(jacobians[i], below)))
+    names, diff = ["x", "u", "h", "theta"], {"is_diff_in": [True, True, False, False]}
+    out = [
+        substep
+        if substeps == 1
+        else ca.Function("step", [x, u, h, theta], [x_next], names, ["x_next"], diff),
+        substep_jacobian
+        if substeps == 1
+        else ca.Function(
+            "step_jacobian",
+            [x, u, h, theta],
+            [chained[-1], jacobians[-1]],
+            names,
+            ["x_next", "jacobian"],
+        ),
+    ]
+    if cost is None:
+        return tuple(out)
+    w = ca.MX.sym("w", cost.size1_in(3))
+    residuals, cost_jacobians = [], []
+    for i in range(substeps):
+        residual, jacobian = cost_jacobian(chained[i], u, dt, w, theta)
+        residuals.append(residual)
+        cost_jacobians.append(ca.mtimes(jacobian, ca.vertcat(jacobians[i], below)))
+    r, jacobian = ca.vertcat(*residuals), ca.vertcat(*cost_jacobians)
+    inputs, names = [x, u, h, w, theta], ["x", "u", "h", "w", "theta"]
+    value = ca.vertcat(*[cost(states[i], u, dt, w, theta) for i in range(substeps)])
+    out.append(
+        ca.Function(
+            "cost_residual",
+            inputs,
+            [value],
+            names,
+            ["r"],
+            {"is_diff_in": [True, True, False, False, False]},
+        )
+    )
+    out.append(
+        ca.Function(
+            "cost_gradient", inputs, [r, ca.mtimes(jacobian.T, r)], names, ["r", "gradient"]
+        )
+    )
+    out.append(
+        ca.Function(
+            "cost_gauss_newton",
+            inputs,
+            [ca.triu(ca.mtimes(jacobian.T, jacobian))],
+            names,
+            ["hessian"],
+        )
+    )
+    return tuple(out)
