@@ -224,6 +224,30 @@ def test_a_non_3r_chain_solves_on_the_compiled_path(tmp_path, monkeypatch, caplo
     assert np.abs(sol.p[:, :2] - expected).max() < 2e-3
 
 
+def test_one_kernel_library_serves_every_number_of_intervals_and_substeps(tmp_path, monkeypatch):
+    """The library holds one interval's kernels: compiled for N = 20, it serves N = 12 and
+    N = 10 with 3 RK4 substeps (no compile), with the optimum of the uncompiled NLP."""
+    from bimanual import nlp_cache, ocp
+
+    monkeypatch.setenv("BIMANUAL_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(ocp, "_PROBLEMS", ocp.OrderedDict())
+    gantry = BimanualSystem.from_json(write_gantry_system(tmp_path))
+    task = Task(start=(-0.1, 0.40, 0.0), goal=(0.1, 0.50, 0.2), duration=1.0)
+    assert solve(gantry, task, nodes=20, compile=True).options["compiled"]
+
+    def no_compile(*args, **kwargs):
+        raise AssertionError("compiled again")
+
+    monkeypatch.setattr(nlp_cache, "build_library", no_compile)
+    for nodes, substeps in ((12, None), (10, 3)):
+        compiled = solve(gantry, task, nodes=nodes, substeps=substeps, compile=True)
+        uncompiled = solve(gantry, task, nodes=nodes, substeps=substeps, compile=False)
+        assert compiled.options["compiled"] and not uncompiled.options["compiled"]
+        assert compiled.status == "solved", compiled.message
+        assert compiled.objective == pytest.approx(uncompiled.objective, rel=1e-9)
+    assert len(list((tmp_path / "cache").glob("nlp_*.so"))) == 1
+
+
 def test_one_library_compiled_in_the_background_serves_every_system_of_the_structure(
     tmp_path, monkeypatch
 ):
