@@ -53,7 +53,7 @@ class IntervalModel:
     Every function takes the system's parameter vector ``theta`` (`BimanualSystem.theta`) as
     its last input: the model holds only the system's structure.
 
-    Functions:
+    Functions (`kernels`, a `bimanual.transcription.kernels.Kernels`):
         ``step(x, u, h, theta) -> x_next``: ``substeps`` RK4 steps over the interval of length
         ``h`` [s];
         ``cost_residual(x, u, h, w, theta) -> r``: the residuals whose ``1/2 |r|^2`` is the
@@ -66,7 +66,10 @@ class IntervalModel:
         its Jacobian with respect to ``(x, u)`` (step) or ``x`` (path, end);
         ``cost_gradient``, ``cost_gauss_newton``: ``(r, J_r^T r)`` and ``triu(J_r^T J_r)``.
 
-    `kernels` holds them all for the transcription (`bimanual.transcription.kernels.Kernels`).
+    They are made (`kernels_from`) of the SX `units`: one RK4 substep ``substep(x, u, dt,
+    theta)`` and ``substep_jacobian``, ``path``, ``end`` and their Jacobians, and the cost's
+    units; with more than one substep, ``step`` and the cost chain the substep's units in MX
+    (`bimanual.transcription.kernels.substep_kernels`). The units are what a library compiles.
     """
 
     def __init__(self, system: BimanualSystem, weights: dict[str, float], options: OcpOptions):
