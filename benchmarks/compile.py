@@ -1,4 +1,4 @@
-"""Cold compile of the planar NLP's kernel library (default system, minimum torque change).
+"""Cold compile of the planar NLP's kernel library (default system; the cost of ``--cost``).
 
 For ``--nodes N`` and ``--duration T`` (so ``substeps = ceil(T / (N 0.01))`` RK4 steps per
 interval, `bimanual.ocp.default_substeps`, unless ``--substeps``): the time to build the
@@ -30,6 +30,7 @@ def main() -> None:
     parser.add_argument("--nodes", type=int, default=100)
     parser.add_argument("--duration", type=float, default=1.0)
     parser.add_argument("--substeps", type=int, default=None)
+    parser.add_argument("--cost", default="torque_change", help='e.g. "torque_change+0.1*min_jerk"')
     parser.add_argument("--reuse", type=int, nargs="*", default=[], help="then solve at these N")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="bimanual-compile-") as cache:
@@ -43,13 +44,16 @@ def main() -> None:
         from bimanual.task import Task
 
         system = BimanualSystem.default()
-        weights = with_regularization(parse_cost("torque_change"))
+        weights = with_regularization(parse_cost(args.cost))
         substeps = args.substeps or default_substeps(args.duration, args.nodes)
         options = OcpOptions(nodes=args.nodes, substeps=substeps, compile=False)
         started = time.perf_counter()
         units = IntervalModel(system, weights, options).units()
         build = time.perf_counter() - started
-        print(f"N = {args.nodes}, T = {args.duration:g} s: {substeps} RK4 substep(s) per interval")
+        print(
+            f"{args.cost}, N = {args.nodes}, T = {args.duration:g} s: {substeps} RK4 substep(s) "
+            "per interval"
+        )
         print(f"  units built (SX)        {build:8.2f} s")
         with tempfile.TemporaryDirectory() as folder:
             total = 0
@@ -80,7 +84,7 @@ def main() -> None:
             duration = args.duration
             task = Task.between_targets(1, 3, duration=duration)
             started = time.perf_counter()
-            solution = solve(system, task, nodes=nodes, compile=True)
+            solution = solve(system, task, cost=args.cost, nodes=nodes, compile=True)
             libraries = sorted(p.name for p in Path(cache).glob("nlp_*.so"))
             print(
                 f"  solve N = {nodes}, T = {duration:g} s: compiled {solution.options['compiled']},"
