@@ -92,9 +92,12 @@ def test_defaults_are_each_models_own_and_not_given_means_default():
 
 
 def test_combinations_a_model_cannot_take_are_refused():
-    with pytest.raises(InputError, match="hessian='gauss-newton' is not supported with solver"):
+    with pytest.raises(
+        InputError,
+        match="hessian='gauss-newton' is not supported by the planar model with solver='fatrop'",
+    ):
         planar_options(OcpOptions(solver="fatrop", hessian="gauss-newton"))
-    with pytest.raises(InputError, match="hessian='exact' needs derivatives='ad'"):
+    with pytest.raises(InputError, match="needs derivatives='ad'"):
         spatial_options(OcpOptions(hessian="exact", derivatives="implicit"))
     assert spatial_options(OcpOptions(hessian="exact")).derivatives == "ad"
     assert spatial_options(OcpOptions(compile="auto")).compile is True

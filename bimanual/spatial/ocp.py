@@ -49,9 +49,9 @@ import numpy as np
 from ..contact import FRICTION_SMOOTHING_N2, palm_wrench_components
 from ..errors import InfeasibleProblemError, InputError, OptionError, UnreachablePoseError
 from ..interrupts import watch_sigint
-from ..ocp import gauss_newton_hessian
 from ..options import SPATIAL, OcpOptions, gather_options
 from ..task import END_DERIVATIVES, Task
+from ..transcription import gauss_newton_hessian
 from .contact import corner_cone_margins, pyramid_rays
 from .contact import wrench_cone_matrix as face_form
 from .kernels import compiled
