@@ -1,0 +1,155 @@
+"""The checks of a planar `bimanual.solution.Solution`, independent of the NLP that produced it.
+
+- dynamics residual: each shooting interval ``[t_k, t_k + h]`` is re-integrated from its node
+  state ``x_k = (p, pd, tau)`` under its constant control ``taudot_k`` with SciPy's DOP853
+  (``rtol = 1e-11``, ``atol = 1e-12``); the residual is ``max_k |x(t_k + h) - x_(k+1)|``
+  [m, m/s, N m, mixed in one maximum];
+- boundary errors: ``|value - given|`` at the start and the goal for the pose, velocity and
+  acceleration, and for ``fint``, ``shear``, ``twist`` where the task gives them [SI];
+- margins (lower bounds): friction ``min mu fn - |(ft, fz)|`` [N], normal force
+  ``min fn - fn_min`` [N], centre of pressure ``min a fn - |mz|`` [N m], joint limits [rad or m],
+  torque limit ``torque_limit - max |tau|`` [N m] when one is set.
+
+Each is compared with its entry of `TOLERANCES` (`bimanual.checks.Check`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .checks import Check
+from .options import PLANAR, OcpOptions
+from .protocols import stacked
+
+if TYPE_CHECKING:
+    from .solution import Solution
+
+TOLERANCES = {
+    "dynamics_residual": 1e-6,  # max state defect after re-integration [m, m/s, N m]
+    "boundary_error": 1e-6,  # ends: pose, velocity, acceleration, torques, internal forces
+    "friction_margin": -1e-6,  # min over nodes of mu fn - |(ft, fz)| [N]
+    "normal_force": -1e-6,  # min of fn - fn_min [N]
+    "cop_margin": -1e-7,  # min of a fn - |mz| [N m]
+    "joint_limit_margin": -1e-8,  # min distance inside the joint limits [rad or m]
+    "torque_limit_margin": -1e-6,  # min of torque_limit - |tau| when one is set [N m]
+}
+REINTEGRATION_MAX_EVALUATIONS = 3000  # a converged solution needs fewer than 300 (0.03 s)
+REINTEGRATION_MAX_SECONDS = 10.0
+UPPER_BOUNDS = ("dynamics_residual", "boundary_error")  # the others are margins (lower bounds)
+
+
+class _ReintegrationStopped(Exception):
+    """The bounded re-integration of `reintegrate` ran out of its budget."""
+
+
+def reintegrate(solution: Solution) -> tuple[float, str]:
+    """The dynamics residual (module docstring) and, when it could not be computed, why.
+
+    All intervals are integrated at once. The re-integration is bounded
+    (`REINTEGRATION_MAX_EVALUATIONS` evaluations of the dynamics, `REINTEGRATION_MAX_SECONDS`):
+    a diverged iterate ends it early, and the residual is then infinite.
+    """
+    n = solution.nodes
+    h = solution.t[1] - solution.t[0]
+    states = np.hstack([solution.p, solution.pd, stacked(solution.tau)])
+    controls = stacked(solution.taudot)[:n]
+    if not (np.all(np.isfinite(states)) and np.all(np.isfinite(controls))):
+        return math.inf, "the states or controls are not finite"
+    motion = solution.system.functions.motion.map(n)
+    started, evaluations = time.perf_counter(), [0]
+
+    def rate(_t: float, flat: np.ndarray) -> np.ndarray:
+        evaluations[0] += 1
+        if (
+            evaluations[0] > REINTEGRATION_MAX_EVALUATIONS
+            or time.perf_counter() - started > REINTEGRATION_MAX_SECONDS
+        ):
+            raise _ReintegrationStopped
+        x = flat.reshape(n, 12)
+        pdd = np.array(motion(x[:, :3].T, x[:, 3:6].T, x[:, 6:].T)[0]).T
+        if not np.all(np.isfinite(pdd)):
+            raise _ReintegrationStopped
+        return np.hstack([x[:, 3:6], pdd, controls]).ravel()
+
+    try:
+        result = solve_ivp(
+            rate, (0.0, h), states[:-1].ravel(), method="DOP853", rtol=1e-11, atol=1e-12
+        )
+    except _ReintegrationStopped:
+        return math.inf, (
+            f"re-integration stopped after {evaluations[0]} evaluations, "
+            f"{time.perf_counter() - started:.1f} s (the trajectory diverges)"
+        )
+    if not result.success:
+        return math.inf, f"re-integration failed: {result.message}"
+    end = result.y[:, -1].reshape(n, 12)
+    return float(np.abs(end - states[1:]).max()), ""
+
+
+def boundary_errors(solution: Solution) -> dict[str, float]:
+    """Error of every given boundary value, by name (``"velocity@start"``, ...): pose, velocity
+    and acceleration at both ends, and ``fint``, ``shear``, ``twist`` where given (a free one has
+    no entry) [SI units of each]."""
+    task, f = solution.task, solution.forces
+    internal = {"fint": f.fint, "shear": f.shear, "twist": f.twist}
+    errors = {}
+    for k, where, index in ((0, "start", 0), (1, "goal", -1)):
+        end = task.end_state(k)
+        for name, values in (
+            ("pose", solution.p),
+            ("velocity", solution.pd),
+            ("acceleration", solution.pdd),
+        ):
+            errors[f"{name}@{where}"] = float(np.abs(values[index] - end[name]).max())
+        for name, values in internal.items():
+            if end[name] is not None:
+                errors[f"{name}@{where}"] = float(abs(values[index] - end[name]))
+    return errors
+
+
+def joint_limit_margin(solution: Solution) -> float:
+    """Smallest distance of any joint inside its limits over the nodes [rad or m]."""
+    margins = [
+        solution.system.arms[side].limit_margin(q).min()
+        for side, q in (("left", solution.q_left), ("right", solution.q_right))
+    ]
+    return float(min(margins))
+
+
+def check_values(solution: Solution, options: OcpOptions | None = None) -> dict[str, Check]:
+    """Every check of `TOLERANCES` that applies under ``options`` (default the planar model's),
+    by name, in the order of `TOLERANCES`."""
+    options = PLANAR.resolve(options)
+    f = solution.forces
+    residual, detail = reintegrate(solution)
+    errors = boundary_errors(solution)
+    values = {
+        "dynamics_residual": residual,
+        "boundary_error": max(errors.values()),
+        "friction_margin": f.min_friction_margin,
+        "normal_force": f.min_normal_force - options.fn_min,
+        "cop_margin": f.min_cop_margin if options.cop_limit else math.inf,
+        "joint_limit_margin": joint_limit_margin(solution),
+    }
+    if options.torque_limit is not None:
+        values["torque_limit_margin"] = options.torque_limit - float(
+            np.abs(stacked(solution.tau)).max()
+        )
+    checks = {
+        name: Check.of(
+            name,
+            value,
+            TOLERANCES[name],
+            name not in UPPER_BOUNDS,
+            detail if name == "dynamics_residual" else "",
+        )
+        for name, value in values.items()
+    }
+    worst = max(errors.items(), key=lambda item: item[1])
+    checks["boundary_error"].detail = f"largest at {worst[0]}"
+    return checks
