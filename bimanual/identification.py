@@ -11,20 +11,20 @@ problems (at a corner, the other terms' raw weight), so that each of them fixes 
 and stays well conditioned; the reported weights are those of the grid.
 
 The identified weights minimise the mean over trials of the per-trial ``fit_error``
-(`bimanual.fit`): the error is evaluated on a grid over the simplex (``resolution`` steps per
-weight, each trial's inner solve warm-started from its neighbour on the grid), and the minimum is
-refined by a quadratic fitted to the squared mean error around the best grid point (the error is a
-root mean square, a cone near its minimum whose square is a quadratic; see `estimate`). Because
-every trial's error curve is kept,
-leave-one-out cross-validation (weights from the other trials, error of the one left out) and the
-bootstrap over trials (weights from trials drawn with replacement; 2.5 and 97.5 percentiles) need
-no further solve.
+(`bimanual.fit_metrics`): the error is evaluated on a grid over the simplex (``resolution`` steps
+per weight, each trial's inner solve warm-started from its neighbour on the grid), and the minimum
+is refined by a quadratic fitted to the squared mean error around the best grid point (the error
+is a root mean square, a cone near its minimum whose square is a quadratic; see
+`bimanual.weight_simplex.estimate`). Because every trial's error curve is kept, leave-one-out
+cross-validation (weights from the other trials, error of the one left out) and the bootstrap
+over trials (weights from trials drawn with replacement; 2.5 and 97.5 percentiles) need no
+further solve.
 
-Identifiability: the relative rise of the fit error across the simplex, the curvature (Hessian
-over the free weights) of the squared mean error at the optimum, and for each pair of terms the
-difference between their single-term predictions in the units of ``fit_error``. When that
-difference is below a quarter of the best fit error (the misfit that no weight explains), the data
-cannot tell the two terms apart, and the report says so.
+Identifiability (`bimanual.identifiability`): the relative rise of the fit error across the
+simplex, the curvature (Hessian over the free weights) of the squared mean error at the optimum,
+and for each pair of terms the difference between their single-term predictions in the units of
+``fit_error``. When that difference is below a quarter of the best fit error (the misfit that no
+weight explains), the data cannot tell the two terms apart, and the report says so.
 
 Noise: each trial is predicted from its boundary state as measured at onset and offset. Sensor
 noise in the pose (the noise model's 0.1 mm and 0.5 mrad, filtered at 7.5 Hz) leaves the boundary
@@ -36,7 +36,6 @@ the analysis filter, reduce the scatter.
 
 from __future__ import annotations
 
-import itertools
 import json
 import time
 from collections.abc import Callable
@@ -56,87 +55,31 @@ from .fit import (
     check_recording,
     compare_trial,
     substeps_for,
-    trial_profiles,
 )
+from .fit_metrics import fit_metrics
+from .fit_profiles import model_profiles, trial_profiles
+from .identifiability import FLAT, INDISTINGUISHABLE, identifiability
 from .ocp import NX, solve
+from .output import jsonable
 from .protocols import stacked
-from .solution import Solution, _jsonable
+from .solution import Solution
 from .system import BimanualSystem
 from .task import Task
+from .weight_simplex import bootstrap_ci95, estimate, leave_one_out_errors, simplex_grid
+
+__all__ = [
+    "DEFAULT_RESOLUTION",
+    "FLAT",
+    "INDISTINGUISHABLE",
+    "MINIMUM_WEIGHT",
+    "Identification",
+    "estimate",
+    "identify",
+    "simplex_grid",
+]
 
 DEFAULT_RESOLUTION = {2: 8, 3: 4}
 MINIMUM_WEIGHT = 1e-3  # every term keeps this weight: each inner problem stays well posed
-INDISTINGUISHABLE = 0.25  # prediction difference below this fraction of the best fit error
-FLAT = 0.05  # fit error rising by less than this fraction across the simplex
-
-
-def simplex_grid(terms: int, resolution: int) -> np.ndarray:
-    """Weights ``k / resolution`` summing to 1, ordered so that neighbours follow each other."""
-    points = [
-        np.array(c) / resolution
-        for c in itertools.product(range(resolution + 1), repeat=terms - 1)
-        if sum(c) <= resolution
-    ]
-    return np.array([np.r_[1 - p.sum(), p] for p in points])
-
-
-def _quadratic_minimum(points: np.ndarray, values: np.ndarray, best: int, step: float):
-    """Minimiser of a quadratic fitted to the grid points near the best one (free weights only:
-    the first weight is 1 minus the others), kept inside the simplex; the best grid point when
-    the fit is not convex."""
-    free = points[:, 1:]
-    near = np.linalg.norm(free - free[best], axis=1) <= 1.5 * step + 1e-12
-    x, y = free[near] - free[best], values[near]
-    d = free.shape[1]
-    columns = [np.ones(len(x))] + [x[:, i] for i in range(d)]
-    pairs = [(i, j) for i in range(d) for j in range(i, d)]
-    columns += [x[:, i] * x[:, j] for i, j in pairs]
-    design = np.column_stack(columns)
-    fallback = points[best], values[best], None
-    if len(x) < design.shape[1]:
-        return fallback
-    coef = np.linalg.lstsq(design, y, rcond=None)[0]
-    gradient = coef[1 : 1 + d]
-    hessian = np.zeros((d, d))
-    for (i, j), c in zip(pairs, coef[1 + d :]):
-        hessian[i, j] += c if i != j else 2 * c
-        if i != j:
-            hessian[j, i] += c
-    if np.any(np.linalg.eigvalsh(hessian) <= 0):
-        return fallback[0], fallback[1], hessian
-    offset = -np.linalg.solve(hessian, gradient)
-    offset *= min(1.0, step / max(np.linalg.norm(offset), 1e-15))  # stay within one grid step
-    weights = np.clip(free[best] + offset, 0.0, 1.0)
-    if weights.sum() > 1:
-        weights /= weights.sum()
-    value = coef[0] + gradient @ offset + 0.5 * offset @ hessian @ offset
-    return np.r_[1 - weights.sum(), weights], float(value), hessian
-
-
-def estimate(points: np.ndarray, errors: np.ndarray, step: float):
-    """Weights minimising the mean of the error curves ``errors`` (grid points x trials).
-
-    The fit error is a root mean square: near its minimum it behaves as
-    ``sqrt(e0^2 + (w - w0)^T C (w - w0))``, a cone where ``e0`` is small, whose square is a
-    quadratic. The quadratic is therefore fitted to the squared mean error, which locates ``w0``
-    without the pull toward the best grid point that a quadratic fitted to the cone itself has.
-    """
-    total = errors.mean(axis=1)
-    best = int(np.argmin(total))
-    weights, value, hessian = _quadratic_minimum(points, total**2, best, step)
-    return weights, float(np.sqrt(max(value, 0.0))), hessian
-
-
-def _interpolate(points: np.ndarray, values: np.ndarray, weights: np.ndarray, step: float) -> float:
-    """One trial's error at ``weights`` (inverse-distance weighting of the nearest grid points)."""
-    distance = np.linalg.norm(points[:, 1:] - weights[1:], axis=1)
-    if distance.min() < 1e-12:
-        return float(values[np.argmin(distance)])
-    near = distance <= 1.5 * step
-    if not near.any():
-        near = distance <= distance.min() + 1e-12
-    factor = 1 / distance[near] ** 2
-    return float(np.sum(factor * values[near]) / factor.sum())
 
 
 @dataclass
@@ -161,7 +104,7 @@ class Identification:
 
     def summary(self) -> dict[str, Any]:
         """The ``identify.json`` dictionary."""
-        return _jsonable(
+        return jsonable(
             {
                 "terms": self.terms,
                 "weights": self.weights,
@@ -249,23 +192,9 @@ def identify(
     """
     started = time.perf_counter()
     trials = list(getattr(trials, "trials", trials))
-    names = list(parse_cost({t: 1.0 for t in terms}))
-    if len(names) != len(list(terms)) or len(names) < 2:
-        raise InputError(f"terms must be two or more different cost terms, got {list(terms)}")
-    if len(trials) < len(names):
-        raise InputError(
-            f"identifying {len(names)} weights needs at least {len(names)} trials, got {len(trials)}"
-        )
-    resolution = resolution or DEFAULT_RESOLUTION.get(len(names), 4)
-    if not isinstance(resolution, int) or resolution < 2:
-        raise InputError(f"resolution must be an integer >= 2, got {resolution!r}")
-    tasks = []
-    for trial in trials:
-        check_recording(trial)
-        mode = ("measured" if trial.normalized_forces else "free") if fint == "auto" else fint
-        task = Task.from_trial(trial, fint=mode)
-        check_boundary_grip(system, task, trial)
-        tasks.append(task)
+    names = _checked_terms(terms, len(trials))
+    resolution = _checked_resolution(resolution, len(names))
+    tasks = _trial_tasks(system, trials, fint)
     options.setdefault("substeps", substeps_for([t.duration for t in tasks], nodes))
     points = simplex_grid(len(names), resolution)
     corners = [
@@ -351,23 +280,9 @@ def identify(
     per_trial_error = np.array([f.metrics["fit_error"] for f in fits])
 
     # leave-one-out and bootstrap from the kept error curves
-    loo = []
-    for j in range(len(trials)):
-        others = [i for i in range(len(trials)) if i != j]
-        w_j = estimate(grid, grid_errors[:, others], step)[0]
-        loo.append(_interpolate(grid, grid_errors[:, j], w_j, step))
-    rng = np.random.default_rng(seed)
-    draws = np.array(
-        [
-            estimate(grid, grid_errors[:, rng.integers(len(trials), size=len(trials))], step)[0]
-            for _ in range(bootstrap)
-        ]
-    )
-    ci95 = {
-        t: (float(np.percentile(draws[:, k], 2.5)), float(np.percentile(draws[:, k], 97.5)))
-        for k, t in enumerate(names)
-    }
-    identifiability = _identifiability(
+    loo = leave_one_out_errors(grid, grid_errors, step)
+    ci95 = bootstrap_ci95(grid, grid_errors, step, names, bootstrap, seed)
+    identified = identifiability(
         names,
         grid,
         grid_errors,
@@ -383,23 +298,12 @@ def identify(
         ci95=ci95,
         fit_error=float(per_trial_error.mean()),
         loo_error=float(np.mean(loo)),
-        per_trial=[
-            {
-                "trial": trial.file,
-                "fit_error": float(per_trial_error[i]),
-                "loo_error": float(loo[i]),
-                "status": fits[i].solution.status,
-                "path_rmse_m": fits[i].metrics["path_rmse_m"],
-                "velocity_rmse_mps": fits[i].metrics["velocity_rmse_mps"]["overall"],
-                "peak_speed_error": fits[i].metrics["peak_speed_error"],
-            }
-            for i, trial in enumerate(trials)
-        ],
+        per_trial=_per_trial_rows(trials, fits, per_trial_error, loo),
         grid_weights=grid.tolist(),
         grid_error=grid_errors.mean(axis=1).tolist(),
         grid_errors=grid_errors.tolist(),
         scales=scales,
-        identifiability={**identifiability, "failed_solves": failures},
+        identifiability={**identified, "failed_solves": failures},
         time_s=time.perf_counter() - started,
         fits=fits,
         system=system,
@@ -414,6 +318,55 @@ def identify(
     )
 
 
+def _checked_terms(terms: list[str] | tuple[str, ...], trials: int) -> list[str]:
+    """The cost terms' names, two or more different ones, and no more than the ``trials``."""
+    names = list(parse_cost({t: 1.0 for t in terms}))
+    if len(names) != len(list(terms)) or len(names) < 2:
+        raise InputError(f"terms must be two or more different cost terms, got {list(terms)}")
+    if trials < len(names):
+        raise InputError(
+            f"identifying {len(names)} weights needs at least {len(names)} trials, got {trials}"
+        )
+    return names
+
+
+def _checked_resolution(resolution: int | None, terms: int) -> int:
+    """Grid steps per weight: the given ones (an integer >= 2) or `DEFAULT_RESOLUTION`'s."""
+    resolution = resolution or DEFAULT_RESOLUTION.get(terms, 4)
+    if not isinstance(resolution, int) or resolution < 2:
+        raise InputError(f"resolution must be an integer >= 2, got {resolution!r}")
+    return resolution
+
+
+def _trial_tasks(system: BimanualSystem, trials: list[TrialResult], fint) -> list[Task]:
+    """Each trial's task from its boundary state (``fint`` as in `bimanual.predict_trial`),
+    refused as `bimanual.predict_trial` refuses it."""
+    tasks = []
+    for trial in trials:
+        check_recording(trial)
+        mode = ("measured" if trial.normalized_forces else "free") if fint == "auto" else fint
+        task = Task.from_trial(trial, fint=mode)
+        check_boundary_grip(system, task, trial)
+        tasks.append(task)
+    return tasks
+
+
+def _per_trial_rows(trials, fits: list[TrialFit], errors: np.ndarray, loo) -> list[dict[str, Any]]:
+    """The ``per_trial`` entries of ``identify.json``: each trial's fit at the identified weights."""
+    return [
+        {
+            "trial": trial.file,
+            "fit_error": float(errors[i]),
+            "loo_error": float(loo[i]),
+            "status": fits[i].solution.status,
+            "path_rmse_m": fits[i].metrics["path_rmse_m"],
+            "velocity_rmse_mps": fits[i].metrics["velocity_rmse_mps"]["overall"],
+            "peak_speed_error": fits[i].metrics["peak_speed_error"],
+        }
+        for i, trial in enumerate(trials)
+    ]
+
+
 def _solved_options(solution: Solution):
     from .ocp import OcpOptions
 
@@ -422,8 +375,7 @@ def _solved_options(solution: Solution):
 
 
 def _fit_error(solution: Solution, trial: TrialResult, observed) -> float:
-    from .fit import fit_metrics, model_profiles
-
+    """The ``fit_error`` of a solution to a trial whose profiles are ``observed``."""
     return float(fit_metrics(model_profiles(solution, trial), observed)["fit_error"])
 
 
@@ -432,48 +384,3 @@ def _nearest_solved(points, g, i, solutions) -> Solution | None:
     if not solved:
         return None
     return solutions[min(solved)[1], i]
-
-
-def _identifiability(names, grid, errors, hessian, corners, solutions, trials, ci95):
-    from .fit import fit_metrics, model_profiles
-
-    total = errors.mean(axis=1)
-    best = float(total.min())
-    rise = float((total.max() - best) / max(best, 1e-15))
-    pairs = {}
-    for a, b in itertools.combinations(range(len(names)), 2):
-        difference = []
-        for i, trial in enumerate(trials):
-            prediction_b = model_profiles(solutions[corners[b], i], trial)
-            prediction_a = model_profiles(solutions[corners[a], i], trial)
-            # the distance between the two predictions, in the units of fit_error
-            difference.append(fit_metrics(prediction_a, prediction_b)["fit_error"])
-        value = float(np.mean(difference))
-        pairs[f"{names[a]}~{names[b]}"] = {
-            "prediction_difference": value,
-            "distinguishable": bool(value >= INDISTINGUISHABLE * best),
-        }
-    apart = [k.replace("~", " and ") for k, v in pairs.items() if not v["distinguishable"]]
-    if apart:
-        message = (
-            f"the data cannot tell {'; '.join(apart)} apart: their single-term predictions differ "
-            f"by less than {INDISTINGUISHABLE:g} of the best fit error ({best:.3g}), so the "
-            "weights between them are not identified"
-        )
-    elif rise < FLAT:
-        message = (
-            f"the fit error changes by only {100 * rise:.1f} % across all weights: the weights are "
-            "poorly identified"
-        )
-    else:
-        widths = {t: hi - lo for t, (lo, hi) in ci95.items()}
-        message = (
-            f"identified: the fit error rises by {100 * rise:.0f} % from the best weights to the "
-            f"worst; widest 95 % interval {max(widths.values()):.2f} ({max(widths, key=widths.get)})"
-        )
-    return {
-        "message": message,
-        "error_rise": rise,
-        "curvature": None if hessian is None else np.asarray(hessian).tolist(),
-        "pairs": pairs,
-    }
