@@ -58,25 +58,23 @@ from .fit import (
 )
 from .fit_metrics import fit_metrics
 from .fit_profiles import model_profiles, trial_profiles
-from .identifiability import FLAT, INDISTINGUISHABLE, identifiability
+from .identifiability import (  # noqa: F401 (FLAT, INDISTINGUISHABLE re-exported)
+    FLAT,
+    INDISTINGUISHABLE,
+    identifiability,
+)
 from .ocp import NX, solve
 from .output import jsonable
 from .protocols import stacked
 from .solution import Solution
 from .system import BimanualSystem
 from .task import Task
-from .weight_simplex import bootstrap_ci95, estimate, leave_one_out_errors, simplex_grid
-
-__all__ = [
-    "DEFAULT_RESOLUTION",
-    "FLAT",
-    "INDISTINGUISHABLE",
-    "MINIMUM_WEIGHT",
-    "Identification",
-    "estimate",
-    "identify",
-    "simplex_grid",
-]
+from .weight_simplex import (
+    bootstrap_ci95,
+    estimate,
+    leave_one_out_errors,
+    simplex_grid,
+)
 
 DEFAULT_RESOLUTION = {2: 8, 3: 4}
 MINIMUM_WEIGHT = 1e-3  # every term keeps this weight: each inner problem stays well posed
