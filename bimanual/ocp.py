@@ -50,7 +50,7 @@ from .boundary import (  # noqa: F401  (the names of the boundary state, as befo
     end_states,
     initial_guess,
 )
-from .choices import INFEASIBLE_SOLVER_STATUSES, Solver
+from .choices import Solver
 from .costs import parse_cost, with_regularization
 from .errors import InputError
 from .options import PLANAR, OcpOptions, default_substeps, gather_options  # noqa: F401
@@ -59,6 +59,7 @@ from .solution import Solution
 from .system import BimanualSystem
 from .task import Task
 from .transcription import RawResult, cached_problem, gauss_newton_hessian  # noqa: F401
+from .transcription.solver import outcome
 
 logger = logging.getLogger(__name__)
 
@@ -203,21 +204,9 @@ def solve(
         return solution
     solution.check(options)
     failed = solution.failed_checks()
-    if raw.success and not failed:
-        solution.status, solution.message = "solved", f"{options.solver}: {raw.return_status}"
-        return solution
-    infeasible = raw.return_status in INFEASIBLE_SOLVER_STATUSES
-    solution.status = "infeasible" if infeasible else "failed"
-    worst = failed[0] if failed else None
-    binding = _binding_constraints(problem, raw)
-    detail = (
-        f"; failed check {worst.name} = {worst.value:.3g} (tolerance {worst.tolerance:g})"
-        + (f" ({worst.detail})" if worst.detail else "")
-        if worst
-        else ""
-    )
-    solution.message = (
-        f"{options.solver}: {raw.return_status}{detail}; binding constraints: {binding}"
+    binding = None if raw.success and not failed else _binding_constraints(problem, raw)
+    solution.status, solution.message = outcome(
+        options.solver, raw.success, raw.return_status, failed, binding
     )
     return solution
 

@@ -26,7 +26,6 @@ Limited-memory IPOPT needs only ``grad_f`` and ``jac_g`` and runs compiled.
 from __future__ import annotations
 
 import logging
-import time
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -35,9 +34,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..interrupts import watch_sigint
 from ..nlp_cache import BackgroundLibrary
 from .kernels import IntervalModel, Kernels, compiled_kernels, loaded_kernels
+from .solver import ipopt_options, run_solver
 
 logger = logging.getLogger(__name__)
 
@@ -217,21 +216,7 @@ class MultipleShooting:
     def _solver_options(self) -> dict[str, Any]:
         o, nx, nu = self.options, self.nx, self.nu
         if o.solver == "ipopt":
-            return {
-                "print_time": False,
-                "ipopt.print_level": o.print_level,
-                "ipopt.sb": "yes",
-                "ipopt.tol": o.tolerance,
-                "ipopt.max_iter": o.max_iterations,
-                "ipopt.hessian_approximation": "limited-memory"
-                if o.hessian == "limited-memory"
-                else "exact",
-                "ipopt.mu_strategy": "adaptive",
-                "ipopt.linear_solver": "mumps",
-                # no MC64 permutation in MUMPS's analysis: it took about 0.04 s of each solve
-                # (once, at the first factorization); the factorizations are no slower without
-                "ipopt.mumps_permuting_scaling": 0,
-            }
+            return ipopt_options(o)
         n_path, n_end = self.kernels.path_size, self.kernels.end_size
         return {
             "print_time": False,
@@ -284,22 +269,17 @@ class MultipleShooting:
         ``(nx + nu, N + 1)``), the parameters ``[h, weights, theta]`` and the constraint bounds;
         Ctrl-C is passed on as `KeyboardInterrupt`."""
         self._use_background_library()
-        started = time.perf_counter()
-        with watch_sigint() as interrupted:
-            result = self.solver(
-                x0=self.flatten(guess),
-                p=params,
-                lbx=self.flatten(lower),
-                ubx=self.flatten(upper),
-                lbg=lbg,
-                ubg=ubg,
-            )
-        if interrupted():  # the solver caught the KeyboardInterrupt and returned
-            raise KeyboardInterrupt
-        solve_time = time.perf_counter() - started
+        result, stats, solve_time = run_solver(
+            self.solver,
+            x0=self.flatten(guess),
+            p=params,
+            lbx=self.flatten(lower),
+            ubx=self.flatten(upper),
+            lbg=lbg,
+            ubg=ubg,
+        )
         if self.background is not None and not self.background.start():
             self.background = None  # no compile runs (none can be started): nothing to wait for
-        stats = self.solver.stats()
         return RawResult(
             w=self.unflatten(np.array(result["x"]).ravel()),
             objective=float(result["f"]),
