@@ -16,6 +16,9 @@ markdown_extensions:
       permalink: true
   - pymdownx.superfences
   - pymdownx.highlight
+  - pymdownx.snippets:
+      base_path: ["."]
+      check_paths: true
 plugins:
   - search
   - markdown-exec
@@ -47,3 +50,4 @@ nav:
   - Reference:
       - Python API: reference/api.md
       - Command line: reference/cli.md
+  - Changelog: changelog.md

@@ -16,6 +16,7 @@ from typing import Any
 from .errors import InputError
 from .models import model_named, model_of
 from .options import OcpOptions, gather_options
+from .protocols import Result
 
 
 def solve(
@@ -27,7 +28,7 @@ def solve(
     warm_start: Any = None,
     options: OcpOptions | None = None,
     **option_values: Any,
-):
+) -> Result:
     """Predict the movement and palm forces of ``task`` with the optimal control model.
 
     Args:
@@ -55,7 +56,7 @@ def solve(
     return model.call("solve", system, task, cost=cost, warm_start=warm_start, options=options)
 
 
-def distribute(system: Any, trajectory: Any, **options: Any):
+def distribute(system: Any, trajectory: Any, **options: Any) -> Any:
     """Palm forces and joint torques at every instant of ``trajectory``, by per-instant QPs.
 
     The planar model takes ``objective``, ``facets``, ``fn_min``, ``cop_limit``,
@@ -67,7 +68,7 @@ def distribute(system: Any, trajectory: Any, **options: Any):
     return model_of(system).call("distribute", system, trajectory, **options)
 
 
-def compare(system: Any, task: Any, **options: Any):
+def compare(system: Any, task: Any, **options: Any) -> Any:
     """Solve ``task`` globally, then distribute the forces per instant on its trajectory.
 
     ``objective`` and ``distribution_options`` go to the per-instant QPs (`distribute`), the
@@ -77,7 +78,7 @@ def compare(system: Any, task: Any, **options: Any):
     return model_of(system).call("compare", system, task, **options)
 
 
-def load_solution(result_dir: str | Path):
+def load_solution(result_dir: str | Path) -> Result:
     """The solution in a result folder of `solve` (either model, by its ``system.json``)."""
     path = Path(result_dir) / "system.json"
     try:
@@ -92,7 +93,7 @@ def load_solution(result_dir: str | Path):
     return model_named(kind, f"{path}: ").function("load_solution")(result_dir)
 
 
-def from_robot(name: str, subject: Any = None, **kwargs: Any):
+def from_robot(name: str, subject: Any = None, **kwargs: Any) -> Any:
     """Both arms of one example-robot-data robot (``"baxter"``, ``"human"``, or two copies of
     ``"panda"``) as a 3-D `SpatialSystem` (`bimanual.robots`)."""
     from .spatial.system import SpatialSystem
@@ -100,7 +101,7 @@ def from_robot(name: str, subject: Any = None, **kwargs: Any):
     return SpatialSystem.from_robot(name, subject=subject, **kwargs)
 
 
-def from_robots(left: str, right: str | None = None, bases: Any = None, **kwargs: Any):
+def from_robots(left: str, right: str | None = None, bases: Any = None, **kwargs: Any) -> Any:
     """One arm of each of two robots (or two of one) at the ``bases`` placements, as a 3-D
     `SpatialSystem`."""
     from .spatial.system import SpatialSystem
