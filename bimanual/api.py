@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
+from .interrupts import watch_sigint
 from .models import model_named, model_of
 from .options import OcpOptions, gather_options
 from .protocols import Result
@@ -53,7 +54,15 @@ def solve(
     """
     model = model_of(system)
     options = gather_options(options, nodes=nodes, solver=solver, **option_values)
-    return model.call("solve", system, task, cost=cost, warm_start=warm_start, options=options)
+    # CasADi may swallow a Ctrl-C that comes while it builds the problem (it checks for it
+    # inside its own code and goes on): a recorded one is raised once the solve returns
+    with watch_sigint() as interrupted:
+        solution = model.call(
+            "solve", system, task, cost=cost, warm_start=warm_start, options=options
+        )
+    if interrupted():
+        raise KeyboardInterrupt
+    return solution
 
 
 def distribute(system: Any, trajectory: Any, **options: Any) -> Any:

@@ -53,6 +53,7 @@ from .boundary import (  # noqa: F401  (the names of the boundary state, as befo
 from .choices import Solver
 from .costs import parse_cost, with_regularization
 from .errors import InputError
+from .interrupts import watch_sigint
 from .options import PLANAR, OcpOptions, default_substeps, gather_options  # noqa: F401
 from .planar_nlp import NU, NX, IntervalModel, ShootingProblem, planar_options  # noqa: F401
 from .solution import Solution
@@ -174,8 +175,13 @@ def solve(
         guess[NX:] /= task.duration
     else:
         guess = initial_guess(system, task, options.nodes)
-    problem, warm = shooting_problem(system, weights, options, (start.pattern(), goal.pattern()))
-    raw = problem.solve(start, goal, task.duration, guess, weights, system)
+    with watch_sigint() as interrupted:  # a Ctrl-C that CasADi swallows while it builds, too
+        problem, warm = shooting_problem(
+            system, weights, options, (start.pattern(), goal.pattern())
+        )
+        raw = problem.solve(start, goal, task.duration, guess, weights, system)
+    if interrupted():
+        raise KeyboardInterrupt
     states, controls = raw.w[:NX].T, raw.w[NX:, :-1].T
     solution = Solution.from_nodes(
         system,
