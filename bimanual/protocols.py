@@ -76,6 +76,22 @@ class Result(Protocol):
     def save(self, out_dir: str | Path) -> Path: ...
 
 
+class PerArmQuantities:
+    """`Result.joint_positions` and `Result.joint_torques` from a result's ``q`` and ``tau``
+    mappings (a base class of both models' solutions)."""
+
+    q: dict[str, np.ndarray]
+    tau: dict[str, np.ndarray]
+
+    @property
+    def joint_positions(self) -> dict[str, np.ndarray]:
+        return self.q
+
+    @property
+    def joint_torques(self) -> dict[str, np.ndarray]:
+        return self.tau
+
+
 def stacked(per_arm: Mapping[str, np.ndarray]) -> np.ndarray:
     """The left arm's columns, then the right arm's: ``(nodes, n_left + n_right)``."""
     return np.hstack([per_arm[side] for side in SIDES])

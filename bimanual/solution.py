@@ -32,7 +32,7 @@ from .path_metrics import (
     signed_radius_of_curvature,
     significant_components,
 )
-from .protocols import stacked
+from .protocols import PerArmQuantities, stacked
 from .solution_checks import (
     REINTEGRATION_MAX_EVALUATIONS,
     REINTEGRATION_MAX_SECONDS,
@@ -67,7 +67,7 @@ __all__ = [
 
 
 @dataclass
-class Solution:
+class Solution(PerArmQuantities):
     """A solved (or attempted) movement, sampled at the ``N + 1`` nodes.
 
     Arrays (rows are nodes): ``t`` [s]; ``p, pd, pdd`` object pose, velocity, acceleration
@@ -146,14 +146,6 @@ class Solution:
     def q_right(self) -> np.ndarray:
         """The right arm's joint angles by node [rad] (``q["right"]``)."""
         return self.q["right"]
-
-    @property
-    def joint_positions(self) -> dict[str, np.ndarray]:
-        return self.q
-
-    @property
-    def joint_torques(self) -> dict[str, np.ndarray]:
-        return self.tau
 
     # -- checks (bimanual.solution_checks) ---------------------------------------------------
 

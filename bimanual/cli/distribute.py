@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
 
 from ..errors import InputError
 from ..output import check_output_dir, check_output_file, jsonable
@@ -13,13 +11,10 @@ from .report import EXIT_OK, EXIT_PROBLEM, number, report, report_infeasible, wr
 
 
 def cmd_distribute(args: argparse.Namespace) -> int:
-    """Per-instant force distribution on the trajectory of a solve."""
-    from ..api import distribute
-    from ..solution import Solution
+    """Per-instant force distribution on the trajectory of a solve (either model's result)."""
+    from ..api import distribute, load_solution
 
-    if _is_spatial_result(args.result_dir):
-        return _distribute_spatial(args)
-    solution = Solution.load(args.result_dir)
+    solution = load_solution(args.result_dir)
     if solution.status != "solved":
         raise InputError(
             f"{args.result_dir}: the solve there did not succeed (status {solution.status}"
@@ -31,17 +26,29 @@ def cmd_distribute(args: argparse.Namespace) -> int:
     distribution = distribute(solution.system, solution, **_given(args))
     distribution.save(out)
     summary = jsonable(distribution.summary())
-    report(
-        args,
+    report(args, _summary_line(summary) + f"; files in {out}/")
+    write_json(json_path, summary)
+    if summary.get("kind") == "spatial":
+        return EXIT_OK if distribution.solved else EXIT_PROBLEM
+    return report_infeasible(distribution)
+
+
+def _summary_line(summary: dict) -> str:
+    """One line of the distribution's summary (a 3-D one has cone margins, not friction ones)."""
+    if summary.get("kind") == "spatial":
+        return (
+            f"{summary['qps']} QPs ({summary['objective']}, 3-D), {summary['infeasible']} "
+            f"infeasible, {summary['failed']} failed, {summary['qps_per_s']:.0f} QPs/s, max "
+            f"equality residual {number(summary['max_equality_residual_N'], '.1e')} N, min cone "
+            f"margin {number(summary['min_cone_margin'], '.2e')}"
+        )
+    return (
         f"{summary['qps']} QPs ({summary['objective']}), {summary['infeasible']} infeasible, "
         f"{summary['qps_per_s']:.0f} QPs/s "
         f"({summary['proxsuite_iterations']['mean']:.1f} ProxSuite iterations per QP), "
         f"max equality residual {summary['max_equality_residual_N']:.1e} N, "
-        f"min friction margin {number(summary['min_friction_margin_N'], '.3f')} N; "
-        f"files in {out}/",
+        f"min friction margin {number(summary['min_friction_margin_N'], '.3f')} N"
     )
-    write_json(json_path, summary)
-    return report_infeasible(distribution)
 
 
 def _given(args: argparse.Namespace) -> dict:
@@ -50,42 +57,6 @@ def _given(args: argparse.Namespace) -> dict:
     if args.fn_min is not None:
         given["fn_min"] = args.fn_min
     return given
-
-
-def _is_spatial_result(result_dir: str | Path) -> bool:
-    """Whether ``result_dir`` holds a 3-D solve (its ``system.json`` says ``kind: spatial``)."""
-    path = Path(result_dir) / "system.json"
-    try:
-        return json.loads(path.read_text()).get("kind") == "spatial"
-    except (OSError, ValueError, AttributeError):
-        return False  # the planar loader says what is wrong with the folder
-
-
-def _distribute_spatial(args: argparse.Namespace) -> int:
-    """``distribute`` on a 3-D result folder: the least-torque palm wrenches per instant."""
-    from ..api import distribute
-    from ..spatial.solution import SpatialSolution
-
-    solution = SpatialSolution.load(args.result_dir)
-    if solution.status != "solved":
-        raise InputError(
-            f"{args.result_dir}: the solve there did not succeed (status {solution.status}); "
-            "distribute needs a solved trajectory"
-        )
-    out = check_output_dir(args.out or args.result_dir, replace=False)
-    json_path = check_output_file(args.json)
-    distribution = distribute(solution.system, solution, **_given(args))
-    distribution.save(out)
-    summary = jsonable(distribution.summary())
-    report(
-        args,
-        f"{summary['qps']} QPs ({summary['objective']}, 3-D), {summary['infeasible']} "
-        f"infeasible, {summary['failed']} failed, {summary['qps_per_s']:.0f} QPs/s, max "
-        f"equality residual {number(summary['max_equality_residual_N'], '.1e')} N, min cone "
-        f"margin {number(summary['min_cone_margin'], '.2e')}; files in {out}/",
-    )
-    write_json(json_path, summary)
-    return EXIT_OK if distribution.solved else EXIT_PROBLEM
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:

@@ -22,6 +22,7 @@ import numpy as np
 from ..checks import Check
 from ..contact import palm_wrench_components
 from ..options import OPTION_NAMES, SPATIAL, OcpOptions
+from ..protocols import PerArmQuantities
 from ..task import Task
 from . import checks as _checks
 from . import result_files as _files
@@ -32,7 +33,7 @@ __all__ = ["LOWER_BOUNDS", "TOLERANCES", "SpatialSolution"]
 
 
 @dataclass
-class SpatialSolution:
+class SpatialSolution(PerArmQuantities):
     """States, controls, accelerations and palm wrenches at the ``N + 1`` nodes.
 
     Arrays are by node (rows). ``wrench`` holds each palm's wrench on the handle in palm axes
@@ -107,14 +108,6 @@ class SpatialSolution:
     @property
     def nodes(self) -> int:
         return len(self.t) - 1
-
-    @property
-    def joint_positions(self) -> dict[str, np.ndarray]:
-        return self.q
-
-    @property
-    def joint_torques(self) -> dict[str, np.ndarray]:
-        return self.tau
 
     def palm_components(self, side: str) -> dict[str, np.ndarray]:
         """``fn, ft, fz, mz, torsion, tilt`` of a palm along the movement (`palm_components`)."""
