@@ -15,6 +15,13 @@ numbers) as inputs that are not differentiated:
     cost_gradient(x, u, h, w, theta) -> (r, J_r^T r)      with J_r = dr/d(x, u)
     cost_gauss_newton(x, u, h, w, theta) -> triu(J_r^T J_r)
 
+A model may also have, at the inner nodes, algebraic variables ``z`` (path constraints
+``path(x, z, theta)``, ``path_jacobian -> (c, dc/d(x, z))``), and end constraints of the goal
+other than those of the start (``goal``, ``goal_jacobian``); an end constraint may take its own
+parameters as a third input (``end(x, theta, p_start)``, ``goal(x, theta, p_goal)``), which
+the transcription appends to ``[h, w, theta]``. The step and its Jacobian may be MX functions
+(an implicit step whose Jacobian is a function of its own), when the model is not compiled.
+
 An interval model gives them as functions of a few *units* (`IntervalModel.units`), the SX
 functions that are compiled: an interval of ``s`` equal substeps (RK4, say) is made of the
 substep's units by `substep_kernels`, in MX, so that the C code is that of one substep
@@ -87,9 +94,12 @@ class Kernels:
     cost_gradient: ca.Function
     cost_gauss_newton: ca.Function
     compiled: bool = False
+    goal: ca.Function | None = None  # the goal's end constraints, if not those of the start
+    goal_jacobian: ca.Function | None = None
 
     def functions(self) -> tuple[ca.Function, ...]:
-        return tuple(getattr(self, f.name) for f in fields(self) if f.name != "compiled")
+        values = (getattr(self, f.name) for f in fields(self) if f.name != "compiled")
+        return tuple(value for value in values if value is not None)
 
     @property
     def nx(self) -> int:
@@ -105,7 +115,23 @@ class Kernels:
 
     @property
     def end_size(self) -> int:
+        """Number of the start's end constraints (and of the goal's, without ``goal``)."""
         return self.end.size1_out(0)
+
+    @property
+    def goal_size(self) -> int:
+        return (self.goal or self.end).size1_out(0)
+
+    @property
+    def algebraic_size(self) -> int:
+        """Algebraic variables ``z`` per inner node (the path's middle input, if any)."""
+        return self.path.size1_in(1) if self.path.n_in() == 3 else 0
+
+    @property
+    def end_parameter_sizes(self) -> tuple[int, int]:
+        """Sizes of the start's and the goal's own parameters (their third input, if any)."""
+        ends = (self.end, self.goal or self.end)
+        return tuple(end.size1_in(2) if end.n_in() == 3 else 0 for end in ends)
 
     @property
     def parameter_sizes(self) -> tuple[int, int]:

@@ -10,6 +10,8 @@ solver's status, the first failed check and, when given, the binding constraint 
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
+from collections.abc import Callable
 from typing import Any
 
 import casadi as ca
@@ -65,3 +67,17 @@ def outcome(
     )
     tail = f"; binding constraints: {binding}" if binding is not None else ""
     return status, f"{solver}: {return_status}{detail}{tail}"
+
+
+def cached_problem(
+    cache: OrderedDict, key: tuple, build: Callable[[], Any], limit: int
+) -> tuple[Any, bool]:
+    """``cache[key]``, built by ``build()`` when missing (the ``limit`` most recently used are
+    kept); returns it and whether it was there already (a warm build)."""
+    if key in cache:
+        cache.move_to_end(key)
+        return cache[key], True
+    problem = cache[key] = build()
+    while len(cache) > limit:
+        cache.popitem(last=False)
+    return problem, False
