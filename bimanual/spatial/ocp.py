@@ -24,8 +24,9 @@ that error) what continuity already imposes, which makes the constraint Jacobian
 it is therefore imposed at node 0 and *checked* at every node by Pinocchio's forward
 kinematics (`SpatialSolution.check`, drift below 1e-8 m at the default step).
 
-**Derivatives.** For spatial arms the constraint Jacobian is assembled by hand
-(`SpatialProblem._constraint_jacobian`): each interval's RK4 step and each node's palm wrenches
+**Derivatives.** For spatial arms the constraint Jacobian is assembled by the transcription
+(`bimanual.transcription.shooting`) from the 3-D interval model's kernels
+(`bimanual.spatial.interval`): each interval's RK4 step and each node's palm wrenches
 come with their Jacobians by the implicit function theorem (`bimanual.spatial.step`), whose two
 kernels run compiled (`bimanual.spatial.kernels`); the Hessian is Gauss-Newton's (the cost's,
 constant). ``derivatives="ad"`` differentiates the explicit ODE by CasADi instead (needed by the

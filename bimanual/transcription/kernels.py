@@ -140,7 +140,14 @@ class Kernels:
 
 
 class IntervalModel(Protocol):
-    """What the transcription asks of an interval model."""
+    """What the transcription asks of an interval model.
+
+    Optional attributes, asked when present (`shooting.MultipleShooting`): ``compilable``
+    (default true: its units can be compiled to C), ``given_derivatives`` (default true: the
+    NLP's derivatives are assembled from the kernels' Jacobians), ``hessian_regularization``
+    (values per state, control and algebraic variable of a diagonal added to the Gauss-Newton
+    Hessian) and ``solver_options`` (more options of the NLP solver).
+    """
 
     def units(self) -> tuple[ca.Function, ...]:
         """The SX functions the kernels are made of (what a library compiles)."""
