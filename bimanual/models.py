@@ -19,7 +19,7 @@ from typing import Any
 from .errors import InputError, OptionError
 from .options import PLANAR, SPATIAL, ModelOptions
 
-ROLES = ("solve", "distribute", "compare", "load_solution", "system_from_description")
+ROLES = ("solve", "distribute", "compare", "load_solution")
 
 
 @dataclass(frozen=True)
@@ -76,7 +76,6 @@ MODELS: dict[str, Model] = {
             "distribute": "bimanual.distribution:distribute",
             "compare": "bimanual.comparison:compare",
             "load_solution": "bimanual.solution:Solution.load",
-            "system_from_description": "bimanual.system:BimanualSystem.from_description",
         },
     ),
     "spatial": Model(
@@ -87,7 +86,6 @@ MODELS: dict[str, Model] = {
             "distribute": "bimanual.spatial.distribution:distribute_spatial",
             "compare": "bimanual.spatial.compare:compare_spatial",
             "load_solution": "bimanual.spatial.solution:SpatialSolution.load",
-            "system_from_description": "bimanual.spatial.system:SpatialSystem.from_description",
         },
     ),
 }

@@ -59,7 +59,7 @@ from .planar_nlp import NU, NX, IntervalModel, ShootingProblem, planar_options  
 from .solution import Solution
 from .system import BimanualSystem
 from .task import Task
-from .transcription import RawResult, cached_problem, gauss_newton_hessian  # noqa: F401
+from .transcription import RawResult, cached_problem  # noqa: F401
 from .transcription.solver import outcome
 
 logger = logging.getLogger(__name__)

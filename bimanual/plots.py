@@ -1,6 +1,6 @@
 """Paper-style figures of solutions (Fig. 8, 12, 13, 14 of the paper), written as PNG files.
 
-Every function returns the matplotlib figure; `save_solution_figures` writes them all.
+Every function returns the matplotlib figure; `plot_solution` draws (and saves) them all.
 """
 
 from __future__ import annotations
@@ -194,15 +194,6 @@ SOLUTION_FIGURES = {
 }
 
 
-def save_solution_figures(solution: Solution, out_dir: str | Path) -> list[Path]:
-    """Write every figure of `SOLUTION_FIGURES` into ``out_dir``."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    return [
-        save_and_close(make(solution), out_dir / name) for name, make in SOLUTION_FIGURES.items()
-    ]
-
-
 FIGURE_DPI = 110  # dots per inch of the PNG files
 
 
@@ -230,13 +221,6 @@ def save_tight_png(fig, path: str | Path, dpi: int = FIGURE_DPI) -> Path:
         fig.dpi = screen_dpi
     fig.savefig(path, dpi=dpi, bbox_inches=box.padded(plt.rcParams["savefig.pad_inches"]))
     return path
-
-
-def save_and_close(fig, path: str | Path) -> Path:
-    """`save_tight_png`, then close the figure (its memory is freed)."""
-    save_tight_png(fig, path)
-    plt.close(fig)
-    return Path(path)
 
 
 def draw_figures(makers: dict, subject, out_dir: str | Path | None = None) -> dict[str, object]:
@@ -326,10 +310,6 @@ def plot_comparison(comparison, out_dir: str | Path | None = None) -> dict[str, 
     )
     figures.update({f"global/{name}": fig for name, fig in solution_figures.items()})
     return figures
-
-
-def save_comparison_figure(comparison, path: str | Path) -> Path:
-    return save_and_close(comparison_figure(comparison), path)
 
 
 def figure_html(fig, dpi: int = 90) -> str:

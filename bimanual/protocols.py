@@ -75,6 +75,10 @@ class Result(Protocol):
 
     def save(self, out_dir: str | Path) -> Path: ...
 
+    def write_into(self, folder: str | Path) -> None:
+        """Write the result's files into an existing folder (the command line's temporary one)."""
+        ...
+
 
 class PerArmQuantities:
     """`Result.joint_positions` and `Result.joint_torques` from a result's ``q`` and ``tau``

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -26,8 +26,8 @@ from .checks import Check
 from .options import PLANAR, OcpOptions
 from .protocols import stacked
 
-if TYPE_CHECKING:
-    from .solution import Solution
+PlanarSolution = Any
+"""A planar `bimanual.solution.Solution` (not imported here: that module imports this one)."""
 
 TOLERANCES = {
     "dynamics_residual": 1e-6,  # max state defect after re-integration [m, m/s, N m]
@@ -47,7 +47,7 @@ class _ReintegrationStopped(Exception):
     """The bounded re-integration of `reintegrate` ran out of its budget."""
 
 
-def reintegrate(solution: Solution) -> tuple[float, str]:
+def reintegrate(solution: PlanarSolution) -> tuple[float, str]:
     """The dynamics residual (module docstring) and, when it could not be computed, why.
 
     All intervals are integrated at once. The re-integration is bounded
@@ -91,7 +91,7 @@ def reintegrate(solution: Solution) -> tuple[float, str]:
     return float(np.abs(end - states[1:]).max()), ""
 
 
-def boundary_errors(solution: Solution) -> dict[str, float]:
+def boundary_errors(solution: PlanarSolution) -> dict[str, float]:
     """Error of every given boundary value, by name (``"velocity@start"``, ...): pose, velocity
     and acceleration at both ends, and ``fint``, ``shear``, ``twist`` where given (a free one has
     no entry) [SI units of each]."""
@@ -112,7 +112,7 @@ def boundary_errors(solution: Solution) -> dict[str, float]:
     return errors
 
 
-def joint_limit_margin(solution: Solution) -> float:
+def joint_limit_margin(solution: PlanarSolution) -> float:
     """Smallest distance of any joint inside its limits over the nodes [rad or m]."""
     margins = [
         solution.system.arms[side].limit_margin(q).min()
@@ -121,7 +121,7 @@ def joint_limit_margin(solution: Solution) -> float:
     return float(min(margins))
 
 
-def check_values(solution: Solution, options: OcpOptions | None = None) -> dict[str, Check]:
+def check_values(solution: PlanarSolution, options: OcpOptions | None = None) -> dict[str, Check]:
     """Every check of `TOLERANCES` that applies under ``options`` (default the planar model's),
     by name, in the order of `TOLERANCES`."""
     options = PLANAR.resolve(options)

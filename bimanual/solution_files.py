@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -27,8 +27,8 @@ from .protocols import stacked
 from .system import BimanualSystem
 from .task import Task
 
-if TYPE_CHECKING:
-    from .solution import Solution
+PlanarSolution = Any
+"""A planar `bimanual.solution.Solution` (not imported here: that module imports this one)."""
 
 POSE = ("x", "y", "phi")
 CSV_COLUMNS = (
@@ -43,7 +43,7 @@ CSV_COLUMNS = (
 BOUNDARY_MOTION = ("start_velocity", "goal_velocity", "start_acceleration", "goal_acceleration")
 
 
-def solution_table(solution: Solution) -> np.ndarray:
+def solution_table(solution: PlanarSolution) -> np.ndarray:
     """The ``solution.csv`` rows as an array (columns `CSV_COLUMNS`)."""
     palm = np.column_stack([c for c in solution.forces.columns().values()])
     return np.column_stack(
@@ -61,7 +61,7 @@ def solution_table(solution: Solution) -> np.ndarray:
     )
 
 
-def write_solution_files(solution: Solution, folder: str | Path) -> None:
+def write_solution_files(solution: PlanarSolution, folder: str | Path) -> None:
     """Write ``solution.csv``, ``system.json`` with the URDFs and ``summary.json`` into an
     existing ``folder`` (no checks, not atomic)."""
     folder = Path(folder)
@@ -70,9 +70,10 @@ def write_solution_files(solution: Solution, folder: str | Path) -> None:
     (folder / "summary.json").write_text(json_text(solution.summary()))
 
 
-def read_solution(cls: type[Solution], result_dir: str | Path) -> Solution:
-    """A ``cls`` (`Solution`) from a result folder (``solution.csv``, ``system.json`` and, when
-    present, ``summary.json``); a missing or malformed file is an `InputError` naming it."""
+def read_solution(cls: type[PlanarSolution], result_dir: str | Path) -> PlanarSolution:
+    """A ``cls`` (`bimanual.solution.Solution`) from a result folder (``solution.csv``,
+    ``system.json`` and, when present, ``summary.json``); a missing or malformed file is an
+    `InputError` naming it."""
     result_dir = Path(result_dir)
     for name in ("solution.csv", "system.json"):
         if not (result_dir / name).is_file():

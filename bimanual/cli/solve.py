@@ -32,27 +32,15 @@ def cmd_solve(args: argparse.Namespace) -> int:
     plotting = None if args.no_figures else _import_in_background("matplotlib.pyplot")
     solution = progress_solve(system, task, args)
     with replace_dir(out) as folder:
-        if robots is None:
-            solution.write_into(folder)
-        else:
-            solution.save(folder)
+        solution.write_into(folder)
         if plotting is not None:
+            from ..figures import close, plot
+
             plotting.join()
-            _save_figures(solution, folder, robots is not None)
+            close(plot(solution, folder))
     summary = jsonable(solution.summary())
     table = _summary_table(summary) if robots is None else _checks_table(summary)
     return _finish_solve(args, solution, summary, table, out, json_path)
-
-
-def _save_figures(solution, folder: Path, spatial: bool) -> None:
-    if spatial:
-        from ..spatial.plots import save_spatial_figures
-
-        save_spatial_figures(solution, folder)
-    else:
-        from ..plots import save_solution_figures
-
-        save_solution_figures(solution, folder)
 
 
 def _checks_table(summary: dict[str, Any]) -> str:

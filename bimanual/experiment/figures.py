@@ -127,11 +127,6 @@ def analysis_figures(result, out_dir: str | Path | None = None) -> dict[str, obj
     return draw_figures(ANALYSIS_FIGURES, result, out_dir)
 
 
-def save_analysis_figures(result, out_dir: str | Path) -> None:
-    for fig in analysis_figures(result, out_dir).values():
-        plt.close(fig)
-
-
 # -- sessions: per motion, one colour or line style per subject --------------------------------
 
 SUBJECT_STYLES = ("-", "--", ":", "-.")
@@ -327,7 +322,6 @@ __all__ = [
     "SESSION_FIGURES",
     "analysis_figures",
     "plot_session",
-    "save_analysis_figures",
     "save_session_figures",
     "session_figures",
 ]

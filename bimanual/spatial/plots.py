@@ -1,6 +1,6 @@
 """Figures of 3-D solutions (``bimanual solve --robot``, tutorial 8), written as PNG files.
 
-Every function returns the matplotlib figure; `save_spatial_figures` writes a solve's set.
+Every function returns the matplotlib figure; `plot_spatial_solution` draws (and saves) a solve's set.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt  # the backend is the user's; the command line picks Agg
 import numpy as np
 
-from ..plots import draw_deviation, save_and_close, save_tight_png
+from ..plots import draw_deviation, save_tight_png
 from ..task import target_set
 from .contact import cone_certificate
 from .solution import SpatialSolution
@@ -150,12 +150,6 @@ def plot_comparison(comparison, out_dir: str | Path | None = None) -> dict:
     return figures
 
 
-def save_spatial_figures(solution: SpatialSolution, out_dir: str | Path) -> list[Path]:
-    """Write `solution_figures` into ``out_dir``."""
-    out_dir = Path(out_dir)
-    return [save_and_close(fig, out_dir / name) for name, fig in solution_figures(solution).items()]
-
-
 def comparison_figure(comparison):
     """Global (optimal control) against local (per-instant QPs): the interaction force, and
     ``|tau|^2`` per instant over both arms' joints (both axes from zero)."""
@@ -171,7 +165,3 @@ def comparison_figure(comparison):
     axes[0].legend(fontsize=8)
     fig.tight_layout()
     return fig
-
-
-def save_comparison_figure(comparison, path: str | Path) -> Path:
-    return save_and_close(comparison_figure(comparison), path)

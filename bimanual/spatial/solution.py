@@ -198,10 +198,14 @@ class SpatialSolution(PerArmQuantities):
 
     def save(self, out_dir: str | Path) -> Path:
         """Write `files` to ``out_dir`` (all or none, `bimanual.output.write_files`)."""
+        self.write_into(out_dir)
+        return Path(out_dir)
+
+    def write_into(self, folder: str | Path) -> None:
+        """Write `files` into ``folder`` (all or none, `bimanual.output.write_files`)."""
         from ..output import write_files
 
-        write_files(out_dir, self.files())
-        return Path(out_dir)
+        write_files(folder, self.files())
 
     @classmethod
     def load(cls, result_dir: str | Path) -> SpatialSolution:

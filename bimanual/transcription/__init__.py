@@ -7,7 +7,7 @@
 
 from .kernels import Kernels, compiled_kernels, cost_derivatives, with_jacobian
 from .layout import Layout
-from .shooting import MultipleShooting, RawResult, gauss_newton_hessian, stage_order
+from .shooting import MultipleShooting, RawResult, stage_order
 from .solver import cached_problem
 
 __all__ = [
@@ -18,7 +18,6 @@ __all__ = [
     "cached_problem",
     "compiled_kernels",
     "cost_derivatives",
-    "gauss_newton_hessian",
     "stage_order",
     "with_jacobian",
 ]

@@ -363,25 +363,3 @@ class MultipleShooting:
             constraint_multipliers=np.array(result["lam_g"]).ravel(),
             compiled=self.compiled,
         )
-
-
-def gauss_newton_hessian(nlp: dict, residuals: ca.MX, diagonal: ca.DM | None = None) -> ca.Function:
-    """IPOPT's ``hess_lag`` as ``lam_f (J_r^T J_r + diag(diagonal))`` by CasADi's AD of the
-    residuals ``r(w)`` of the cost ``1/2 |r(w)|^2`` in an NLP's graph (``diagonal``: an optional
-    regularisation of the steps). The curvature of the constraints is dropped, so the Hessian is
-    positive semi-definite and cheap. (`MultipleShooting` assembles it from its kernels.)
-    """
-    jacobian = ca.jacobian(residuals, nlp["x"])
-    lam_f = ca.MX.sym("lam_f")
-    lam_g = ca.MX.sym("lam_g", nlp["g"].shape[0])
-    gauss_newton = ca.mtimes(jacobian.T, jacobian)
-    if diagonal is not None:
-        gauss_newton = gauss_newton + ca.diag(diagonal)
-    hessian = lam_f * ca.triu(gauss_newton)
-    return ca.Function(
-        "nlp_hess_l",
-        [nlp["x"], nlp["p"], lam_f, lam_g],
-        [hessian],
-        ["x", "p", "lam_f", "lam_g"],
-        ["hess_gamma_x_x"],
-    )
