@@ -17,7 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
-from .resources import model_path, read_toml
+from .readers import read_toml
+from .resources import model_path
 
 SEGMENTS = ("upper_arm", "forearm", "hand")
 # (key, (low, high), what the value must be): ranges that hold for every adult
@@ -28,6 +29,11 @@ PLAUSIBLE_RANGES = (
     # breadth is about 0.23)
     ("shoulder_distance_fraction", (0.05, 0.4), "a fraction of stature a shoulder width can be"),
 )
+
+
+def _is_real(value: Any) -> bool:
+    """A real number, not a bool (TOML's ``true`` is not a stature of 1 m)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 @dataclass(frozen=True)
@@ -78,9 +84,11 @@ class Subject:
     extra: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise InputError(f"subject name must be a string, got {self.name!r}")
         for key in ("height_m", "mass_kg", "shoulder_distance_fraction", "palm_fraction"):
             value = getattr(self, key)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            if not (_is_real(value) and math.isfinite(value) and value > 0):
                 raise InputError(
                     f"subject {self.name!r}: {key} must be a positive number, got {value!r}"
                 )
@@ -97,8 +105,11 @@ class Subject:
             )
         if not (0.0 < self.palm_fraction <= 1.5):
             raise InputError(f"subject {self.name!r}: palm_fraction must be in (0, 1.5]")
-        if not math.isfinite(self.palm_offset_m) or self.palm_offset_m < 0:
-            raise InputError(f"subject {self.name!r}: palm_offset_m must be >= 0")
+        offset = self.palm_offset_m
+        if not (_is_real(offset) and math.isfinite(offset) and offset >= 0):
+            raise InputError(
+                f"subject {self.name!r}: palm_offset_m must be a number >= 0 m, got {offset!r}"
+            )
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Subject:

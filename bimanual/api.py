@@ -9,7 +9,6 @@ systems of example-robot-data's arms.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +17,7 @@ from .interrupts import watch_sigint
 from .models import model_named, model_of
 from .options import OcpOptions, gather_options
 from .protocols import Result
+from .readers import read_json_object
 
 
 def solve(
@@ -90,15 +90,14 @@ def compare(system: Any, task: Any, **options: Any) -> Any:
 def load_solution(result_dir: str | Path) -> Result:
     """The solution in a result folder of `solve` (either model, by its ``system.json``)."""
     path = Path(result_dir) / "system.json"
-    try:
-        description = json.loads(path.read_text())
-    except FileNotFoundError:
+    if not Path(result_dir).is_dir():
+        raise InputError(f"{result_dir}: not a folder (a result folder of bimanual solve)")
+    if not path.exists():
         raise InputError(
             f"{result_dir}: system.json not found (not a result folder of bimanual solve)"
-        ) from None
-    except (OSError, UnicodeDecodeError, ValueError) as error:
-        raise InputError(f"{path}: not a readable system description ({error})") from None
-    kind = description.get("kind", "planar") if isinstance(description, dict) else "planar"
+        )
+    description = read_json_object(path, "system.json file")
+    kind = description.get("kind", "planar")
     return model_named(kind, f"{path}: ").function("load_solution")(result_dir)
 
 

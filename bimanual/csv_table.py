@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+from .readers import read_csv_rows
 
 
 def csv_text(columns: list[str] | tuple[str, ...], rows: np.ndarray, extra=None) -> str:
@@ -44,15 +45,10 @@ def read_csv(path: Path, required: list[str] | tuple[str, ...]) -> dict[str, np.
 
     A column outside ``required`` that holds text is left out; one inside it is an `InputError`.
     """
-    try:
-        with path.open(newline="", encoding="utf-8") as stream:
-            reader = csv.reader(stream)
-            header = next(reader, None)
-            if header is None:
-                raise InputError(f"{path}: empty file")
-            rows = list(reader)
-    except (UnicodeDecodeError, csv.Error) as error:
-        raise InputError(f"{path}: not a CSV text file ({error})") from None
+    table = read_csv_rows(path)
+    if not table:
+        raise InputError(f"{path}: empty file")
+    header, rows = table[0], table[1:]
     missing = [c for c in required if c not in header]
     if missing:
         raise InputError(f"{path}: missing column(s) {', '.join(missing)}")

@@ -11,7 +11,8 @@ import math
 from dataclasses import asdict, dataclass
 
 from .errors import InputError
-from .resources import model_path, read_toml
+from .readers import read_toml
+from .resources import model_path
 
 
 def _handle_values(name: str) -> dict:
@@ -78,7 +79,14 @@ class Handle:
         return cls(**_handle_values(name))
 
     def with_mass(self, mass: float) -> Handle:
-        """The same handle with another mass; the inertias scale with it."""
+        """The same handle with another mass [kg]; the inertias scale with it."""
+        if not (
+            isinstance(mass, (int, float))
+            and not isinstance(mass, bool)
+            and math.isfinite(mass)
+            and mass > 0
+        ):
+            raise InputError(f"mass must be a positive number of kg, got {mass!r}")
         values = asdict(self)
         for key in ("inertia_zz", "inertia_xx", "inertia_yy"):
             if values[key] is not None:

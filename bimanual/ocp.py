@@ -171,6 +171,10 @@ def solve(
     check_unique(system, task)
     start, goal = end_states(system, task)
     if warm_start is not None:
+        if not isinstance(warm_start, Solution):
+            raise InputError(
+                f"warm_start must be a Solution of this system, got {type(warm_start).__name__}"
+            )
         guess = _resampled_guess(warm_start, options.nodes)
         guess[NX:] /= task.duration
     else:

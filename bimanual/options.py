@@ -207,7 +207,7 @@ def _boolean(name: str, value: Any) -> bool:
 
 def _choice(values: tuple[str, ...]):
     def check(name: str, value: Any) -> str:
-        if value not in values:
+        if not isinstance(value, str) or value not in values:
             raise InputError(f"{name} must be one of {values}, got {value!r}")
         return value
 
@@ -241,7 +241,7 @@ def _number(positive: bool):
 
 
 def _compile(name: str, value: Any) -> bool | str:
-    if value not in (True, False, "auto") or type(value).__name__ not in ("bool", "str"):
+    if type(value).__name__ not in ("bool", "str") or value not in (True, False, "auto"):
         raise InputError(f"compile must be True, False or 'auto', got {value!r}")
     return value
 

@@ -1,6 +1,6 @@
 """Safe result files: output checks before the work starts, and atomic writes.
 
-Every command that writes results follows three rules, and this module holds them once:
+Every command that writes results follows five rules, and this module holds them once:
 
 1. **Check before the work.** `check_output_dir` and `check_output_file` reject, with an
    `InputError` naming the option, an output that could not be written anyway (an existing file
@@ -13,20 +13,30 @@ Every command that writes results follows three rules, and this module holds the
    at the end; `write_text` and `write_files` write each file to a temporary sibling and rename it.
    A failure or a Ctrl-C before the end leaves the earlier result as it was and removes the
    temporary files (also those of a run that was killed, once its process is gone).
+4. **A failure never replaces a success.** The marker records whether the run succeeded;
+   `destination` sends a run that failed (a solve that did not converge, an analysis with no
+   trial) beside an earlier result that succeeded, into ``<out>.failed``.
+5. **One swap at a time.** The rename that replaces a folder holds an ``flock`` on its parent
+   folder, so that two runs finishing at once into one folder each replace it whole.
+
+Writability is tried (a file created and removed), never inferred from permission bits, which
+say nothing of a read-only mount, ``/proc``, or a process running as root.
 
 Typical use, in a command::
 
     out = check_output_dir(args.out, "--out")           # before solving
     json_path = check_output_file(args.json, "--json")  # None, "-" or a Path
     ...                                                 # the long work
-    with replace_dir(out) as folder:                    # a temporary sibling
+    target = destination(out, succeeded)                # ``out``, or beside a success
+    with replace_dir(target, succeeded=succeeded) as folder:  # a temporary sibling
         result.save_files(folder)                       # write freely into it
-    # here ``out`` holds the new files and the marker; on an exception the old ``out`` is kept
+    # here ``target`` holds the new files and the marker; on an exception the old one is kept
 """
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import math
 import os
@@ -105,8 +115,22 @@ def _check_parent(path: Path, option: str) -> None:
         parent = ancestor
     elif not parent.is_dir():
         raise InputError(f"{_describe(option)}{path}: {parent} is a file, not a folder")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise InputError(f"{_describe(option)}{path}: folder {parent} is not writable")
+    if not _can_write_in(parent):
+        raise InputError(
+            f"{_describe(option)}{path} cannot be created: folder {parent} is not writable"
+        )
+
+
+def _can_write_in(folder: Path) -> bool:
+    """Whether a file can be created in ``folder``: tried, not inferred from the permission
+    bits (which say nothing of a read-only mount, ``/proc``, or a process running as root)."""
+    try:
+        descriptor, name = tempfile.mkstemp(prefix=".bimanual-probe-", dir=folder)
+    except OSError:
+        return False
+    os.close(descriptor)
+    os.unlink(name)
+    return True
 
 
 def check_output_dir(path: str | Path, option: str = "--out", replace: bool = True) -> Path:
@@ -123,9 +147,9 @@ def check_output_dir(path: str | Path, option: str = "--out", replace: bool = Tr
             non-empty folder without the `MARKER` (not written by the toolkit); it or its parent
             is not writable.
     """
-    path = Path(path)
-    if str(path) in ("", "-"):
+    if str(path).strip() in ("", "-"):  # Path("") would be the working directory
         raise InputError(f"{_describe(option)}needs a folder name, got {str(path)!r}")
+    path = Path(path)
     if path.exists() and not path.is_dir():
         raise InputError(f"{_describe(option)}{path} is an existing file, not a folder")
     if path.is_dir():
@@ -139,7 +163,7 @@ def check_output_dir(path: str | Path, option: str = "--out", replace: bool = Tr
                 f"{_describe(option)}{path} exists and was not written by bimanual (no {MARKER} "
                 "file in it); give a new or empty folder, or remove it yourself"
             )
-        if not os.access(path, os.W_OK | os.X_OK):
+        if not _can_write_in(path):
             raise InputError(f"{_describe(option)}folder {path} is not writable")
     _check_parent(path, option)
     return path
@@ -154,15 +178,15 @@ def check_output_file(path: str | Path | None, option: str = "--json") -> Path |
     """
     if path is None or str(path) == "-":
         return path
-    path = Path(path)
-    if str(path) == "":
+    if str(path).strip() == "":
         raise InputError(f"{_describe(option)}needs a file name")
+    path = Path(path)
     if path.is_dir():
         raise InputError(f"{_describe(option)}{path} is a folder, not a file")
     parent = path.resolve().parent
     if not parent.is_dir():
         raise InputError(f"{_describe(option)}{path}: folder {parent} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK):
+    if not _can_write_in(parent):
         raise InputError(f"{_describe(option)}{path}: folder {parent} is not writable")
     if path.exists() and not os.access(path, os.W_OK):
         raise InputError(f"{_describe(option)}{path} exists and is read-only")
@@ -203,12 +227,15 @@ def _remove(entry: Path) -> None:
 
 
 @contextlib.contextmanager
-def replace_dir(path: str | Path, option: str = "--out") -> Iterator[Path]:
+def replace_dir(path: str | Path, option: str = "--out", succeeded: bool = True) -> Iterator[Path]:
     """A temporary sibling folder that replaces ``path`` when the block ends without error.
 
-    The folder gets the `MARKER`. An existing ``path`` is replaced only if the toolkit wrote it
-    (checked again here, by `check_output_dir`). On any exception, Ctrl-C included, the temporary
-    folder is removed and ``path`` keeps its earlier content.
+    The folder gets the `MARKER`, which records whether the run ``succeeded``. An existing
+    ``path`` is replaced only if the toolkit wrote it (checked again here, by
+    `check_output_dir`). On any exception, Ctrl-C included, the temporary folder is removed and
+    ``path`` keeps its earlier content. The swap itself holds a lock on the parent folder, so
+    that two runs finishing at once into one ``path`` each replace it whole, one after the
+    other. A failed run should not replace a result that succeeded: give it `destination`.
     """
     path = check_output_dir(path, option)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -218,23 +245,76 @@ def replace_dir(path: str | Path, option: str = "--out") -> Iterator[Path]:
     )
     try:
         yield partial
-        (partial / MARKER).write_text("written by bimanual; the folder may be replaced by it\n")
+        _write_marker(partial, succeeded)
         os.chmod(partial, 0o777 & ~_umask())
-        if path.exists():
-            old = path.with_name(f".{path.name}{_OLD}{os.getpid()}")
-            _remove(old)
-            path.rename(old)
-            try:
-                partial.rename(path)
-            except BaseException:
-                old.rename(path)  # put the earlier result back
-                raise
-            _remove(old)
-        else:
-            partial.rename(path)
+        with _locked(path.parent):
+            _swap(partial, path)
     finally:
         if partial.exists():
             _remove(partial)
+
+
+def _swap(partial: Path, path: Path) -> None:
+    """Rename ``partial`` to ``path``, the earlier ``path`` removed once the new one is in."""
+    if not path.exists():
+        partial.rename(path)
+        return
+    if any(path.iterdir()) and not is_toolkit_dir(path):  # someone else's, made meanwhile
+        raise InputError(f"{path} was created by someone else during the run; not replaced")
+    old = path.with_name(f".{path.name}{_OLD}{os.getpid()}")
+    _remove(old)
+    path.rename(old)
+    try:
+        partial.rename(path)
+    except BaseException:
+        old.rename(path)  # put the earlier result back
+        raise
+    _remove(old)
+
+
+@contextlib.contextmanager
+def _locked(folder: Path) -> Iterator[None]:
+    """An exclusive lock (``flock``) on ``folder`` itself: no lock file is left behind."""
+    descriptor = os.open(folder, os.O_RDONLY)
+    try:
+        fcntl.flock(descriptor, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(descriptor)  # closing releases the lock
+
+
+def _write_marker(folder: Path, succeeded: bool) -> None:
+    status = "succeeded" if succeeded else "failed"
+    (folder / MARKER).write_text(
+        f"written by bimanual; the folder may be replaced by it\nstatus: {status}\n"
+    )
+
+
+def holds_success(path: str | Path) -> bool:
+    """Whether ``path`` is a toolkit folder whose run succeeded (or whose status is unknown:
+    a folder written before the marker recorded it, unless its ``summary.json`` says so)."""
+    path = Path(path)
+    if not path.is_dir() or not is_toolkit_dir(path):
+        return False
+    marker = path / MARKER
+    text = marker.read_text(errors="replace") if marker.is_file() else ""
+    if "status: " in text:
+        return "status: succeeded" in text
+    try:
+        status = json.loads((path / "summary.json").read_text()).get("status", "solved")
+    except (OSError, ValueError, AttributeError):
+        return True
+    return status == "solved"
+
+
+def destination(path: str | Path, succeeded: bool, option: str = "--out") -> Path:
+    """Where a run writes its result: ``path``, unless the run failed and ``path`` holds a
+    result that succeeded; then beside it, ``<path>.failed`` (checked as ``path`` was), so that
+    a failed or refused run never replaces a result that solved."""
+    path = Path(path)
+    if succeeded or not holds_success(path):
+        return path
+    return check_output_dir(path.with_name(path.name + ".failed"), option)
 
 
 def _umask() -> int:
@@ -258,7 +338,7 @@ def write_files(folder: str | Path, files: Mapping[str, str | bytes]) -> None:
         for temporary, target in written:
             os.replace(temporary, target)
         if not (folder / MARKER).exists():
-            (folder / MARKER).write_text("written by bimanual; the folder may be replaced by it\n")
+            _write_marker(folder, succeeded=True)
     finally:
         for temporary, _ in written:
             if temporary.exists():

@@ -11,7 +11,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -24,6 +23,7 @@ from .csv_table import read_csv, write_csv
 from .errors import InputError
 from .output import json_text
 from .protocols import stacked
+from .readers import read_json
 from .system import BimanualSystem
 from .task import Task
 
@@ -75,7 +75,7 @@ def read_solution(cls: type[PlanarSolution], result_dir: str | Path) -> PlanarSo
     ``system.json`` and, when present, ``summary.json``); a missing or malformed file is an
     `InputError` naming it."""
     result_dir = Path(result_dir)
-    for name in ("solution.csv", "system.json"):
+    for name in ("solution.csv", "system.json", "summary.json"):
         if not (result_dir / name).is_file():
             raise InputError(
                 f"{result_dir}: {name} not found (not a result folder of bimanual solve)"
@@ -87,9 +87,7 @@ def read_solution(cls: type[PlanarSolution], result_dir: str | Path) -> PlanarSo
             f"{result_dir / 'solution.csv'}: {len(columns['t'])} rows; a solution has "
             "at least two nodes"
         )
-    summary = {}
-    if (result_dir / "summary.json").is_file():
-        summary = _read_summary(result_dir / "summary.json")
+    summary = _read_summary(result_dir / "summary.json")
     t = columns["t"]
     stack = lambda names: np.column_stack([columns[n] for n in names])  # noqa: E731
     joints = lambda prefix, side: stack([f"{prefix}_{side}_{j}" for j in (1, 2, 3)])  # noqa: E731
@@ -137,10 +135,7 @@ def _task_of(columns: dict[str, np.ndarray], summary: dict[str, Any], name: str)
 
 def _read_summary(path: Path) -> dict[str, Any]:
     """A ``summary.json`` as a dict; malformed JSON or another type is an `InputError`."""
-    try:
-        summary = json.loads(path.read_bytes().decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise InputError(f"{path}: malformed JSON ({error})") from None
+    summary = read_json(path, "summary.json file")
     if not isinstance(summary, dict) or not isinstance(summary.get("task", {}), dict):
         raise InputError(f"{path}: not a summary of bimanual solve (expected a JSON object)")
     return summary

@@ -15,8 +15,9 @@ from typing import Any
 
 from .anthropometry import Subject
 from .arm import Arm
-from .errors import InputError, ModelError
+from .errors import ModelError
 from .handle import Handle
+from .readers import read_json
 from .system_functions import SIDES
 
 
@@ -67,12 +68,7 @@ class _Entries:
 
 def read_system_json(path: Path) -> dict:
     """The dictionary of a ``system.json`` file; a missing or malformed file is an `InputError`."""
-    if not path.is_file():
-        raise InputError(f"{path}: system file not found")
-    try:
-        return json.loads(path.read_bytes().decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise InputError(f"{path}: malformed JSON ({error})") from None
+    return read_json(path, "system.json file")
 
 
 def system_arguments(description: dict, folder: Path, label: str = "system") -> dict[str, Any]:

@@ -23,7 +23,8 @@ import numpy as np
 
 from .errors import InputError
 from .path_metrics import minimum_jerk
-from .resources import model_path, read_toml
+from .readers import read_toml
+from .resources import model_path
 
 INTERNAL = ("fint", "shear", "twist")
 ZERO3 = (0.0, 0.0, 0.0)
@@ -54,13 +55,17 @@ def target_pose(target: int | str) -> np.ndarray:
 
 
 def _pose(values, name: str) -> tuple[float, float, float]:
+    """``values`` as three floats: a sequence of three real numbers (no bools, no nesting)."""
     try:
-        if isinstance(values, (str, bytes)):
-            raise TypeError
-        array = np.asarray(values, dtype=float).ravel()
+        raw = np.asarray(values)
     except (TypeError, ValueError):
-        raise InputError(f"{name} must be three finite numbers x, y, phi; got {values!r}") from None
-    if array.size != 3 or not np.all(np.isfinite(array)):
+        raw = np.asarray(None)
+    if raw.shape != (3,) or raw.dtype.kind not in "iuf":
+        raise InputError(
+            f"{name} must be three finite numbers x, y, phi (a sequence of 3); got {values!r}"
+        )
+    array = raw.astype(float)
+    if not np.all(np.isfinite(array)):
         raise InputError(
             f"{name} must be three finite numbers x, y, phi; got {list(np.ravel(values))}"
         )
@@ -169,6 +174,8 @@ class Task:
     @classmethod
     def parse_motion(cls, motion: str, **kwargs: Any) -> Task:
         """``"1-3"`` to the task between targets 1 and 3."""
+        if not isinstance(motion, str):
+            raise InputError(f"motion must be a string START-GOAL (e.g. '1-3'), got {motion!r}")
         parts = motion.split("-")
         if len(parts) != 2 or not all(parts):
             raise InputError(

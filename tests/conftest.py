@@ -44,3 +44,25 @@ def cli(capsys, monkeypatch):
         return run_in_process(capsys, monkeypatch, *args, cwd=cwd)
 
     return call
+
+
+@pytest.fixture(scope="session")
+def trials_source(tmp_path_factory):
+    """Four synthetic 1->3 trials with their system (one solve at N = 20, uncompiled)."""
+    folder = tmp_path_factory.mktemp("hostile") / "trials"
+    args = ["simulate-trials", "1-3", "--nodes", "20", "--no-compile", "--trials", "4"]
+    from bimanual.cli import main
+
+    assert main([*args, "--out", str(folder)]) == 0
+    return folder
+
+
+@pytest.fixture(scope="session")
+def spatial_source(tmp_path_factory):
+    """A 3-D result folder (the human pair, N = 10), for the cases that damage its files."""
+    folder = tmp_path_factory.mktemp("hostile") / "spatial"
+    args = ["solve", "1-3", "--robot", "human", "--nodes", "10", "--no-figures"]
+    from bimanual.cli import main
+
+    assert main([*args, "--out", str(folder)]) == 0
+    return folder

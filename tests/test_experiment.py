@@ -247,7 +247,10 @@ def test_analyze_and_simulate_commands(tmp_path):
     )
     assert result.returncode == 0, result.stderr
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["trials"] == 5 and len(summary["rejected"]) == 6
+    # good.csv's poses go between other targets than 4 and 1: --motion 4-1 does not hide it
+    assert summary["trials"] == 4 and len(summary["rejected"]) == 7
+    reasons = {item["file"].split("/")[-1]: item["reason"] for item in summary["rejected"]}
+    assert reasons["good.csv"] == "motion mismatch"
     assert summary["radius_of_curvature_m"]["mean"] is not None and "sd" in summary["duration_s"]
     header = (tmp_path / "out" / "trials.csv").read_text().splitlines()[0].split(",")
     for column in (

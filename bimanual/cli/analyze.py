@@ -8,9 +8,10 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..output import check_output_dir, check_output_file, replace_dir
+from ..output import check_output_dir, check_output_file
 from .arguments import add_command, add_json_option
-from .report import EXIT_OK, report, say, write_json
+from .report import EXIT_OK, report, say, write_json, write_result
+from .types import CUTOFF, TOLERANCE
 
 PRINTED_TRIAL_ROWS = 40  # a longer per-trial table is only written to trials.csv
 
@@ -25,7 +26,11 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         raise InputError(
             f"--motion-tolerance must be a positive distance [m], got {args.motion_tolerance}"
         )
-    out = check_output_dir(args.out or Path("results") / f"analysis-{args.motion or 'session'}")
+    out = check_output_dir(
+        args.out
+        if args.out is not None
+        else Path("results") / f"analysis-{args.motion or 'session'}"
+    )
     json_path = check_output_file(args.json)  # checked before the work, as the folder
     session = load_session(
         *args.files,
@@ -39,8 +44,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     options = AnalysisOptions(cutoff_hz=args.cutoff, zero_phase=not args.causal, handle=handle)
     result = analyze(session, options=options)
     force_subjects = args.force_subjects.split(",") if args.force_subjects else None
-    with replace_dir(out) as partial:  # an analysis replaces an earlier one whole, or not at all
-        save(result, partial, force_subjects=force_subjects)
+    out = write_result(  # an analysis replaces an earlier one whole, or not at all
+        out, bool(result.trials), lambda folder: save(result, folder, force_subjects=force_subjects)
+    )
     summary = json.loads((out / "summary.json").read_text())
     tolerance = summary["motion_tolerance"]
     report(
@@ -165,7 +171,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     analyze.add_argument("--manifest", metavar="FILE", help="CSV with file, subject, motion")
     analyze.add_argument(
         "--motion-tolerance",
-        type=float,
+        type=TOLERANCE,
         metavar="M",
         help="largest distance of a trial's start or end pose from its target [m] (default 0.04)",
     )
@@ -178,7 +184,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "--handle", default="light", help="handle of models/handles.toml (sensor placement)"
     )
     analyze.add_argument(
-        "--cutoff", type=float, default=7.5, help="low-pass design cutoff [Hz] (default 7.5)"
+        "--cutoff", type=CUTOFF, default=7.5, help="low-pass design cutoff [Hz] (default 7.5)"
     )
     analyze.add_argument(
         "--causal", action="store_true", help="causal filter instead of zero-phase"

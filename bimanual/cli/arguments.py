@@ -12,6 +12,7 @@ from typing import Any
 from ..choices import HESSIANS, OBJECTIVES, SOLVERS
 from ..errors import InputError, OptionError
 from .report import say
+from .types import DURATION, FACETS, FORCE, FRICTION, HANDLE_MASS, NODES, TORQUE_LIMIT, WEIGHT
 
 
 def add_command(
@@ -57,7 +58,13 @@ def end_values(text: str, name: str) -> list[float | None]:
     return values
 
 
-def add_system_options(parser: argparse.ArgumentParser) -> None:
+SPATIAL_FLAGS = ("robot", "bases", "object_motion")
+"""Options of the 3-D arms: refused by name by the commands of the planar model only."""
+
+
+def add_system_options(parser: argparse.ArgumentParser, spatial: bool = True) -> None:
+    """The system options; ``spatial=False`` for a command of the planar model only, whose
+    ``--robot``, ``--bases`` and ``--object-motion`` are hidden from its help and refused."""
     group = parser.add_argument_group("system")
     group.add_argument(
         "--system",
@@ -67,24 +74,30 @@ def add_system_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--subject", metavar="FILE", help="subject TOML: arms made from its anthropometrics"
     )
-    group.add_argument("--mass", type=float, help="handle mass [kg] (inertia scales with it)")
-    group.add_argument("--mu", type=float, help="friction coefficient palm-handle")
+    group.add_argument("--mass", type=HANDLE_MASS, help="handle mass [kg] (inertia scales with it)")
+    group.add_argument("--mu", type=FRICTION, help="friction coefficient palm-handle")
     group.add_argument(
         "--robot",
         metavar="NAME[,NAME]",
-        help="arms in 3-D from example-robot-data: baxter, human, or panda,panda (see "
+        help=argparse.SUPPRESS
+        if not spatial
+        else "arms in 3-D from example-robot-data: baxter, human, or panda,panda (see "
         "bimanual.robots)",
     )
     group.add_argument(
         "--bases",
         metavar="X,Y,Z,YAW;X,Y,Z,YAW",
-        help="with --robot of single arms: the left and right base placements [m, rad] "
+        help=argparse.SUPPRESS
+        if not spatial
+        else "with --robot of single arms: the left and right base placements [m, rad] "
         "(write --bases=... when the first number is negative)",
     )
     group.add_argument(
         "--object-motion",
         choices=("plane", "se3"),
-        help="with --robot: the handle in the horizontal plane (default, held level by the "
+        help=argparse.SUPPRESS
+        if not spatial
+        else "with --robot: the handle in the horizontal plane (default, held level by the "
         "palms) or free in SE(3), lifting and tilting (bimanual.spatial.motion)",
     )
 
@@ -126,8 +139,20 @@ def robot_system_from_args(args: argparse.Namespace):
 
 
 def system_from_args(args: argparse.Namespace):
+    """The planar system of --system or --subject, with --mass and --mu applied.
+
+    Raises:
+        InputError: an option of the 3-D arms (``--robot``, ``--bases``, ``--object-motion``)
+            was given to a command that solves the planar model only.
+    """
     from ..system import BimanualSystem
 
+    for option in SPATIAL_FLAGS:
+        if getattr(args, option, None):
+            raise InputError(
+                f"--{option.replace('_', '-')} is not supported by bimanual {args.command} "
+                "(it works with the planar model only)"
+            )
     if args.system and args.subject:
         raise InputError("give --system or --subject, not both")
     if args.system:
@@ -151,7 +176,7 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("task")
     group.add_argument("--start", metavar="X,Y,PHI", help="start pose instead of a target")
     group.add_argument("--goal", metavar="X,Y,PHI", help="goal pose instead of a target")
-    group.add_argument("--duration", type=float, help="movement time [s] (default 1.0)")
+    group.add_argument("--duration", type=DURATION, help="movement time [s] (default 1.0)")
     group.add_argument(
         "--fint",
         metavar="START[,END]",
@@ -171,7 +196,9 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
             f"write --{end}-acceleration=-0.3,0,0 when it starts with a minus sign",
         )
     group = parser.add_argument_group("optimal control")
-    group.add_argument("--nodes", type=int, default=100, help="shooting intervals N (default 100)")
+    group.add_argument(
+        "--nodes", type=NODES, default=100, help="shooting intervals N (default 100)"
+    )
     group.add_argument(
         "--cost",
         default="torque_change",
@@ -190,14 +217,16 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
         "--no-compile", action="store_true", help="do not compile the derivatives to C"
     )
     group.add_argument(
-        "--fn-min", type=float, help="lower bound of each palm normal force [N] (default 0)"
+        "--fn-min", type=FORCE, help="lower bound of each palm normal force [N] (default 0)"
     )
     group.add_argument(
         "--no-cop-limit",
         action="store_true",
         help="let the centre of pressure leave the palm (planar arms only)",
     )
-    group.add_argument("--torque-limit", type=float, help="bound on every joint torque [N m]")
+    group.add_argument(
+        "--torque-limit", type=TORQUE_LIMIT, help="bound on every joint torque [N m]"
+    )
 
 
 def task_from_args(args: argparse.Namespace):
@@ -309,13 +338,13 @@ def add_distribution_options(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument(
         "--facets",
-        type=int,
+        type=FACETS,
         help="facets of each friction polyhedron (default 16; planar arms only: the 3-D QPs "
         "keep the optimal control's cone)",
     )
     group.add_argument(
         "--fint-weight",
-        type=float,
+        type=WEIGHT,
         help="weight of fint^2 in min_torque_fint (default 0.01; planar arms only)",
     )
 

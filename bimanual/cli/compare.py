@@ -18,7 +18,16 @@ from .arguments import (
     system_from_args,
     task_from_args,
 )
-from .report import EXIT_OK, EXIT_PROBLEM, number, report, report_infeasible, say, write_json
+from .report import (
+    EXIT_OK,
+    EXIT_PROBLEM,
+    number,
+    report,
+    report_infeasible,
+    say,
+    write_json,
+    write_result,
+)
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -27,7 +36,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from ..figures import save
 
     task = task_from_args(args)
-    out = check_output_dir(args.out or Path("results") / f"compare-{task.name}")
+    out = check_output_dir(
+        args.out if args.out is not None else Path("results") / f"compare-{task.name}"
+    )
     json_path = check_output_file(args.json)
     robots = robot_system_from_args(args)
     system = robots if robots is not None else system_from_args(args)
@@ -45,7 +56,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
         distribution_options=distribution,
         **ocp_values(args),
     )
-    save(comparison, out)
+    out = write_result(
+        out, comparison.global_solution.status == "solved", lambda folder: save(comparison, folder)
+    )
     summary = jsonable(comparison.summary())
     for key in (
         "fint_rmse_N",

@@ -8,6 +8,7 @@ from ..errors import InputError
 from ..output import check_output_dir, check_output_file, jsonable
 from .arguments import add_command, add_distribution_options, add_json_option, distribution_values
 from .report import EXIT_OK, EXIT_PROBLEM, number, report, report_infeasible, write_json
+from .types import FORCE
 
 
 def cmd_distribute(args: argparse.Namespace) -> int:
@@ -21,7 +22,7 @@ def cmd_distribute(args: argparse.Namespace) -> int:
             + (f": {solution.message}" if solution.message else "")
             + "); distribute needs a solved trajectory"
         )
-    out = check_output_dir(args.out or args.result_dir, replace=False)
+    out = check_output_dir(args.out if args.out is not None else args.result_dir, replace=False)
     json_path = check_output_file(args.json)
     distribution = distribute(solution.system, solution, **_given(args))
     distribution.save(out)
@@ -69,7 +70,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     dist.add_argument("result_dir", metavar="RESULT_DIR", help="folder written by bimanual solve")
     add_distribution_options(dist)
     dist.add_argument(
-        "--fn-min", type=float, help="lower bound of each palm normal force [N] (default 0)"
+        "--fn-min", type=FORCE, help="lower bound of each palm normal force [N] (default 0)"
     )
     dist.add_argument("--out", metavar="DIR", help="output folder (default RESULT_DIR)")
     add_json_option(dist)

@@ -6,6 +6,7 @@ import argparse
 
 from ..errors import InputError
 from .arguments import end_values
+from .types import CUTOFF, NODES
 
 
 def add_fit_options(parser: argparse.ArgumentParser) -> None:
@@ -20,13 +21,15 @@ def add_fit_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--cutoff",
-        type=float,
+        type=CUTOFF,
         default=7.5,
         metavar="HZ",
         help="low-pass design cutoff of the trials' analysis [Hz] (default 7.5, the paper's); "
         "the boundary state is measured on the filtered recording",
     )
-    parser.add_argument("--nodes", type=int, default=100, help="shooting intervals N (default 100)")
+    parser.add_argument(
+        "--nodes", type=NODES, default=100, help="shooting intervals N (default 100)"
+    )
     parser.add_argument("--no-compile", action="store_true", help="do not compile the NLP to C")
     parser.add_argument("--out", metavar="DIR", required=True, help="output folder")
 

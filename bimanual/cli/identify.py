@@ -5,9 +5,11 @@ from __future__ import annotations
 import argparse
 import time
 
+from ..output import check_output_dir
 from .arguments import add_command, add_system_options, system_from_args
 from .fit_options import add_fit_options, analysed_trials, fint_mode
-from .report import EXIT_OK, say
+from .report import EXIT_OK, say, write_result
+from .types import BOOTSTRAP, RESOLUTION, SEED
 
 
 def cmd_identify(args: argparse.Namespace) -> int:
@@ -15,6 +17,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     from ..figures import save
     from ..identification import identify
 
+    out = check_output_dir(args.out)  # before the work: a bad folder wastes no solve
     system = system_from_args(args)
     terms = [t.strip() for t in args.terms.split(",") if t.strip()]
     result = analysed_trials(args.files, args.motion, args.cutoff, need_all=True)
@@ -36,7 +39,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
         compile=False if args.no_compile else "auto",
     )
     identification.options["analysis"] = {"cutoff_hz": args.cutoff}
-    out = save(identification, args.out)
+    solved = not identification.identifiability.get("failed_solves")
+    out = write_result(out, solved, lambda folder: save(identification, folder))
     weights = ", ".join(f"{k} {v:.3f}" for k, v in identification.weights.items())
     print(f"weights: {weights}")
     for term, (low, high) in identification.ci95.items():
@@ -61,12 +65,18 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="cost terms to mix (default torque_change,min_jerk)",
     )
     ident.add_argument(
-        "--resolution", type=int, default=None, help="grid steps per weight (default by terms)"
+        "--resolution",
+        type=RESOLUTION,
+        default=None,
+        help="grid steps per weight (default by terms)",
     )
     ident.add_argument(
-        "--bootstrap", type=int, default=200, help="bootstrap resamples of the trials (default 200)"
+        "--bootstrap",
+        type=BOOTSTRAP,
+        default=200,
+        help="bootstrap resamples of the trials (default 200)",
     )
-    ident.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
+    ident.add_argument("--seed", type=SEED, default=0, help="seed of the bootstrap")
     add_fit_options(ident)
-    add_system_options(ident)
+    add_system_options(ident, spatial=False)
     return ident

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from ..output import check_output_dir
 from .arguments import add_command, add_system_options, system_from_args
 from .fit_options import add_fit_options, analysed_trials, fint_mode
-from .report import EXIT_OK, EXIT_PROBLEM, say
+from .report import EXIT_OK, EXIT_PROBLEM, say, write_result
+from .types import SEED
 
 
 def cmd_predict(args: argparse.Namespace) -> int:
@@ -16,6 +18,7 @@ def cmd_predict(args: argparse.Namespace) -> int:
     from ..figures import save
     from ..fit import predict_trial
 
+    out = check_output_dir(args.out)  # before the work: a bad folder wastes no solve
     system = system_from_args(args)
     result = analysed_trials(args.files, args.motion, args.cutoff)
     for item in result.rejected:
@@ -44,7 +47,7 @@ def cmd_predict(args: argparse.Namespace) -> int:
         "files": [t.file for t in trials],
     }
     fit.info["analysis"] = {"cutoff_hz": args.cutoff}
-    out = save(fit, args.out)
+    out = write_result(out, fit.solution.status == "solved", lambda folder: save(fit, folder))
     m = fit.metrics
     print(f"trial {trial.file}: {fit.solution.status}")
     print(f"path RMSE          {1000 * m['path_rmse_m']:.2f} mm")
@@ -76,10 +79,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         choices=("first", "random"),
         help="which trial to predict; the others give the across-trial SD (default first)",
     )
-    predict.add_argument("--seed", type=int, default=0, help="seed of --pick random")
+    predict.add_argument("--seed", type=SEED, default=0, help="seed of --pick random")
     predict.add_argument(
         "--cost", default="torque_change", help="cost, e.g. torque_change+0.1*min_jerk"
     )
     add_fit_options(predict)
-    add_system_options(predict)
+    add_system_options(predict, spatial=False)
     return predict

@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ..output import json_text, write_text
+from ..output import destination, json_text, replace_dir, write_text
 
 EXIT_OK, EXIT_INPUT, EXIT_PROBLEM, EXIT_INTERRUPTED = 0, 2, 3, 130
 
@@ -27,6 +28,24 @@ def write_json(path: str | Path | None, data: dict[str, Any]) -> None:
         sys.stdout.flush()
     else:
         write_text(path, text)
+
+
+def write_result(out: Path, succeeded: bool, write: Callable[[Path], Any]) -> Path:
+    """Write a run's result folder with ``write(folder)``, atomically (`replace_dir`); returns
+    where it went.
+
+    A run that did not succeed never replaces an earlier result that did: it goes beside it
+    (`bimanual.output.destination`, ``<out>.failed``), and a line on standard error says so.
+    """
+    target = destination(out, succeeded)
+    with replace_dir(target, succeeded=succeeded) as folder:
+        write(folder)
+    if target != out:
+        say(
+            f"bimanual: {out}/ holds an earlier result that succeeded, kept as it was; "
+            f"this run's files are in {target}/"
+        )
+    return target
 
 
 def report(args: argparse.Namespace, text: str) -> None:

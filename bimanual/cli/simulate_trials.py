@@ -16,6 +16,7 @@ from .arguments import (
     task_from_args,
 )
 from .report import EXIT_OK, EXIT_PROBLEM, say
+from .types import FINITE, FORCE, MAX_TRIALS, SEED, SKEW, TRIALS
 
 
 def cmd_simulate_trials(args: argparse.Namespace) -> int:
@@ -34,8 +35,6 @@ def cmd_simulate_trials(args: argparse.Namespace) -> int:
     elif args.grip_base is not None:
         raise InputError("--grip-base goes with --grip-speed or --grip-acceleration")
     bend = Bend(skew=args.skew, radius_m=args.radius, grip_base_N=args.grip_base, **grip)
-    if args.seed < 0:
-        raise InputError(f"--seed must be an integer >= 0, got {args.seed}")
     out = check_output_dir(args.out)  # before the solve: a bad folder wastes no work
     system = system_from_args(args)
     task = task_from_args(args)
@@ -68,38 +67,43 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "write synthetic trials made from a model prediction",
     )
     add_task_options(simulate)
-    add_system_options(simulate)
-    simulate.add_argument("--trials", type=int, default=10, help="number of trials (default 10)")
-    simulate.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    add_system_options(simulate, spatial=False)
+    simulate.add_argument(
+        "--trials",
+        type=TRIALS,
+        default=10,
+        help=f"number of trials, 1 to {MAX_TRIALS} (default 10)",
+    )
+    simulate.add_argument("--seed", type=SEED, default=0, help="random seed (default 0)")
     simulate.add_argument("--kinematics", default="encoders", choices=KINEMATICS)
     bend = simulate.add_argument_group("departures from the model")
     bend.add_argument(
         "--skew",
-        type=float,
+        type=SKEW,
         default=0.0,
         help="timing skew in (-0.5, 0.5]: > 0 brings the velocity peak early (default 0)",
     )
     bend.add_argument(
         "--radius",
-        type=float,
+        type=FINITE,
         metavar="R",
         help="bow the path on a circle of signed radius R [m] (counter-clockwise positive)",
     )
     bend.add_argument(
         "--grip-speed",
-        type=float,
+        type=FINITE,
         metavar="K",
         help="interaction force f0 + K |v| [K in N s/m]",
     )
     bend.add_argument(
         "--grip-acceleration",
-        type=float,
+        type=FINITE,
         metavar="K",
         help="interaction force f0 + K |a| [K in N s^2/m]",
     )
     bend.add_argument(
         "--grip-base",
-        type=float,
+        type=FORCE,
         metavar="F0",
         help="f0 of the grip [N] (default: the model's interaction force at the start)",
     )

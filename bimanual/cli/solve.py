@@ -8,7 +8,7 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from ..output import check_output_dir, check_output_file, jsonable, replace_dir
+from ..output import check_output_dir, check_output_file, jsonable
 from .arguments import (
     add_command,
     add_json_option,
@@ -19,25 +19,28 @@ from .arguments import (
     system_from_args,
     task_from_args,
 )
-from .report import EXIT_OK, EXIT_PROBLEM, number, report, say, write_json
+from .report import EXIT_OK, EXIT_PROBLEM, number, report, say, write_json, write_result
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
     """Predict a movement with the optimal control model and write its files."""
     task = task_from_args(args)
-    out = check_output_dir(args.out or Path("results") / task.name)
+    out = check_output_dir(args.out if args.out is not None else Path("results") / task.name)
     json_path = check_output_file(args.json)
     robots = robot_system_from_args(args)
     system = robots if robots is not None else system_from_args(args)
     plotting = None if args.no_figures else _import_in_background("matplotlib.pyplot")
     solution = progress_solve(system, task, args)
-    with replace_dir(out) as folder:
+
+    def write(folder: Path) -> None:
         solution.write_into(folder)
         if plotting is not None:
             from ..figures import close, plot
 
             plotting.join()
             close(plot(solution, folder))
+
+    out = write_result(out, solution.status == "solved", write)
     summary = jsonable(solution.summary())
     table = _summary_table(summary) if robots is None else _checks_table(summary)
     return _finish_solve(args, solution, summary, table, out, json_path)

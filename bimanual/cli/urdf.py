@@ -10,6 +10,7 @@ from ..errors import InputError
 from ..output import check_output_dir, write_files
 from .arguments import add_command
 from .report import EXIT_OK
+from .types import BODY_MASS, STATURE
 
 
 def cmd_urdf(args: argparse.Namespace) -> int:
@@ -41,8 +42,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         cmd_urdf,
         "write left and right arm URDFs from anthropometrics (de Leva 1996)",
     )
-    urdf.add_argument("--height", type=float, help="body height [m]")
-    urdf.add_argument("--mass", type=float, help="body mass [kg]")
+    urdf.add_argument("--height", type=STATURE, help="body height [m]")
+    urdf.add_argument("--mass", type=BODY_MASS, help="body mass [kg]")
     urdf.add_argument("--sex", default="male", choices=("male", "female"))
     urdf.add_argument("--name", default="subject", help="label of the subject")
     urdf.add_argument("--subject", metavar="FILE", help="subject TOML instead of --height/--mass")

@@ -20,7 +20,14 @@ class Trajectory:
     pdd: np.ndarray
 
     def __post_init__(self) -> None:
-        n = len(self.t)
+        try:
+            n = len(self.t)
+        except TypeError:
+            raise InputError(
+                f"trajectory.t must be a sequence of times [s], got {self.t!r}"
+            ) from None
+        if n < 1:
+            raise InputError("the trajectory has no instants")
         for name in ("p", "pd", "pdd"):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != (n, 3):
@@ -36,6 +43,11 @@ def as_trajectory(source: Any) -> Trajectory:
     if isinstance(source, Trajectory):
         return source
     if isinstance(source, dict):
+        missing = [k for k in ("t", "p", "pd", "pdd") if k not in source]
+        if missing:
+            raise InputError(
+                f"the trajectory dict has no {', '.join(missing)} (it needs t, p, pd, pdd)"
+            )
         return Trajectory(*(source[k] for k in ("t", "p", "pd", "pdd")))
     if all(hasattr(source, k) for k in ("t", "p", "pd", "pdd")):
         return Trajectory(source.t, source.p, source.pd, source.pdd)

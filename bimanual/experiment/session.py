@@ -26,8 +26,6 @@ and two different files with the same name in one subject are listed in ``Sessio
 
 from __future__ import annotations
 
-import csv
-import glob
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +34,7 @@ from typing import Literal
 import numpy as np
 
 from ..errors import InputError
+from ..readers import expand, files_in, read_csv_rows
 from ..task import target_set
 from .trials import Manipulandum, Trial, TrialError, Trials, read_trial
 
@@ -151,11 +150,8 @@ class Session(Trials):
 
 
 def _read_manifest(path: Path) -> dict[Path, dict[str, str]]:
-    try:
-        with path.open(newline="") as stream:
-            rows = list(csv.DictReader(stream))
-    except (OSError, UnicodeDecodeError, csv.Error) as error:
-        raise InputError(f"{path}: manifest cannot be read ({error})") from None
+    table = read_csv_rows(path, "CSV text file (a manifest)")
+    rows = [dict(zip(table[0], row)) for row in table[1:]] if table else []
     if rows and "file" not in rows[0]:
         raise InputError(f"{path}: manifest needs a column 'file'")
     out = {}
@@ -176,9 +172,7 @@ def _gather(sources, subject_from: str, rejected: list) -> tuple[list, dict]:
         if source_path.is_dir():
             if (source_path / MANIFEST).is_file():
                 manifest.update(_read_manifest(source_path / MANIFEST))
-            found = sorted(
-                p for p in source_path.rglob("*.csv") if p.name != MANIFEST and p.is_file()
-            )
+            found = [p for p in files_in(source_path, ".csv") if p.name != MANIFEST]
             if subject_from == "folder":
                 for folder in sorted(p for p in source_path.iterdir() if p.is_dir()):
                     if not any(f.is_relative_to(folder) for f in found):
@@ -204,10 +198,7 @@ def _gather(sources, subject_from: str, rejected: list) -> tuple[list, dict]:
                     (path, relative[0] if len(relative) > 1 else source_path.resolve().name)
                 )
             continue
-        matches = sorted(glob.glob(str(source), recursive=True))
-        if not matches and source_path.exists():
-            matches = [str(source)]
-        matches = [m for m in matches if Path(m).is_file() and Path(m).name != MANIFEST]
+        matches = [m for m in expand(source) if not m.is_dir() and m.name != MANIFEST]
         if not matches:
             rejected.append(
                 {
@@ -216,7 +207,7 @@ def _gather(sources, subject_from: str, rejected: list) -> tuple[list, dict]:
                     "error": f"no trial file matches {str(source)!r}",
                 }
             )
-        files += [(Path(m), Path(m).resolve().parent.name) for m in matches]
+        files += [(m, m.resolve().parent.name) for m in matches]
     return files, manifest
 
 
@@ -330,6 +321,16 @@ def load_session(
                 trial.motion = check_motion(given)
             except InputError as error:
                 reject(path, "bad motion", f"{path}: {error}", subject)
+                continue
+            seen = detect_motion(trial.pose, tolerance_m, tolerance_rad).motion
+            if seen is not None and seen != trial.motion:  # a label the poses contradict
+                reject(
+                    path,
+                    "motion mismatch",
+                    f"{path}: labelled {trial.motion}, but it starts and ends at the targets "
+                    f"of {seen}",
+                    subject,
+                )
                 continue
         else:
             match = detect_motion(trial.pose, tolerance_m, tolerance_rad)

@@ -36,7 +36,7 @@ from .analysis import (
     mean_sd,
 )
 from .session import Session, check_motion
-from .trials import Trial, TrialError, Trials
+from .trials import Trial, Trials
 
 SESSION_FIGURE_KINDS = {
     "paths": ("trials and mean path per subject", "Figs. 4-7"),
@@ -253,7 +253,7 @@ def analyze_session(
     for trial in session:
         try:
             result = analyze_trial(trial, motion or trial.motion, options)
-        except (TrialError, ValueError, ArithmeticError) as error:
+        except (InputError, ValueError, ArithmeticError) as error:
             rejected.append(
                 {
                     "file": trial.file,

@@ -15,6 +15,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.signal import butter, filtfilt, lfilter
 
+from ..errors import InputError
+
 FILTER_ORDER = 3
 CUTOFF_HZ = 7.5
 
@@ -31,10 +33,11 @@ def low_pass(
     order: int = FILTER_ORDER,
     zero_phase: bool = True,
 ) -> np.ndarray:
-    """Butterworth low-pass along axis 0 (samples)."""
+    """Butterworth low-pass along axis 0 (samples); ``cutoff_hz`` must lie in (0, rate_hz / 2)."""
     if not 0 < cutoff_hz < rate_hz / 2:
-        raise ValueError(
-            f"cutoff {cutoff_hz} Hz must lie between 0 and the Nyquist frequency {rate_hz / 2} Hz"
+        raise InputError(
+            f"low-pass cutoff {cutoff_hz:g} Hz must lie between 0 and the Nyquist frequency "
+            f"{rate_hz / 2:g} Hz of a recording sampled at {rate_hz:g} Hz"
         )
     b, a = butter(order, cutoff_hz / (rate_hz / 2))
     if zero_phase:

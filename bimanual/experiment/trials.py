@@ -12,9 +12,7 @@ handle, z up (the palm frame's axes); its origin is placed by the handle model
 
 from __future__ import annotations
 
-import csv
 import functools
-import glob
 import logging
 import math
 from dataclasses import dataclass, field
@@ -26,6 +24,7 @@ import pinocchio as pin
 from ..contact import PALM_SIGN, contact_point_in_object
 from ..errors import InputError
 from ..handle import Handle
+from ..readers import expand, read_csv_rows
 from ..resources import urdf_path
 
 SENSOR_COLUMNS = {
@@ -141,10 +140,9 @@ class Trials(list):
 def _read_columns(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
     """Numeric columns and the text labels (`LABEL_COLUMNS`) of a CSV file."""
     try:
-        with path.open(newline="") as stream:
-            rows = list(csv.reader(stream))
-    except (OSError, UnicodeDecodeError, csv.Error) as error:
-        raise TrialError(f"{path}: cannot be read as a CSV text file ({error})") from None
+        rows = read_csv_rows(path, "CSV text file of a trial")
+    except InputError as error:
+        raise TrialError(str(error)) from None
     if not rows:
         raise TrialError(f"{path}: empty file")
     header = [h.strip() for h in rows[0]]
@@ -188,6 +186,10 @@ def _check_numbers(path: Path, columns: dict[str, np.ndarray], names: list[str])
             raise TrialError(f"{path}: column {name!r} has {what} at row {bad[0] + 2}")
 
 
+MAX_SAMPLE_STEP_S = 0.05
+"""Longest sampling interval of a trial [s] (20 Hz; the analysis filters at 7.5 Hz)."""
+
+
 def _check_time(path: Path, t: np.ndarray, minimum: int) -> None:
     if t.size < minimum:
         raise TrialError(
@@ -198,6 +200,12 @@ def _check_time(path: Path, t: np.ndarray, minimum: int) -> None:
     if bad.size:
         raise TrialError(f"{path}: column 't' is not increasing at row {bad[0] + 3}")
     typical = np.median(steps[:10])  # the rate the recording starts with
+    if typical > MAX_SAMPLE_STEP_S:
+        unit = " (milliseconds? times must be in seconds)" if t[-1] - t[0] > 60 else ""
+        raise TrialError(
+            f"{path}: column 't' steps by {typical:.4g} s, a sampling rate of "
+            f"{1 / typical:.3g} Hz, too slow to analyse{unit}"
+        )
     off = np.flatnonzero(np.abs(steps - typical) > SAMPLING_TOLERANCE * typical)
     if off.size:
         raise TrialError(
@@ -213,9 +221,7 @@ def read_trial(
     from .signals import minimum_samples
 
     path = Path(path)
-    if not path.is_file():
-        raise TrialError(f"{path}: file not found")
-    columns, labels = _read_columns(path)
+    columns, labels = _read_columns(path)  # a missing file, a folder, a broken link: named
     if "t" not in columns:
         raise TrialError(f"{path}: missing column 't'")
     if all(c in columns for c in ("q1", "q2", "q3")):
@@ -265,12 +271,10 @@ def load_trials(
     """
     paths: list[Path] = []
     for pattern in patterns:
-        matches = sorted(glob.glob(str(pattern)))
-        if not matches and Path(pattern).exists():
-            matches = [str(pattern)]
+        matches = expand(pattern)
         if not matches:
             raise InputError(f"no trial file matches {str(pattern)!r}")
-        paths += [Path(m) for m in matches]
+        paths += matches
     unique, seen = [], set()
     for path in paths:
         if path.resolve() not in seen:

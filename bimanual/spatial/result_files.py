@@ -11,7 +11,6 @@ The functions take the solution (a `SpatialSolution`) as their first argument.
 from __future__ import annotations
 
 import io
-import json
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +19,7 @@ import numpy as np
 from ..checks import checks_from_summary
 from ..errors import InputError
 from ..output import json_text
+from ..readers import read_json_object, read_npz
 from ..task import Task
 from .contact_frames import SIDES
 from .system import SpatialSystem
@@ -99,10 +99,10 @@ def load_result(solution_class, result_dir: str | Path):
                 f"{result_dir}: {name} not found (not a result folder of bimanual solve --robot)"
             )
     system = SpatialSystem.from_description(
-        json.loads((result_dir / "system.json").read_text()), result_dir
+        read_json_object(result_dir / "system.json", "system.json file"), result_dir
     )
-    recorded = json.loads((result_dir / "summary.json").read_text())
-    nodes = np.load(result_dir / "nodes.npz")
+    recorded = read_json_object(result_dir / "summary.json", "summary.json file")
+    nodes = read_npz(result_dir / "nodes.npz", ("states", "controls", "corners"))
     states = nodes["states"]
     if states.shape[0] != system.nx:
         raise InputError(

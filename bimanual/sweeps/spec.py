@@ -32,7 +32,7 @@ from typing import Any
 from ..costs import parse_cost
 from ..errors import InputError
 from ..options import check_nodes
-from ..resources import read_toml
+from ..readers import read_toml
 from ..task import target_set
 
 TOP_KEYS = ("nodes", "solver", "compile", "fint", "system", "grid")
