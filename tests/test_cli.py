@@ -102,7 +102,10 @@ def test_solve_writes_the_contract_files(tmp_path, cli):
     [
         (["solve", "1-7"], "unknown target '7'"),
         (["solve", "--start", "0,0.45,0", "--goal", "0,0.9,0"], "out of reach of the"),
-        (["solve", "1-3", "--duration", "-1"], "argument --duration: must be a number in (0, 60] s"),
+        (
+            ["solve", "1-3", "--duration", "-1"],
+            "argument --duration: must be a number in (0, 60] s",
+        ),
         (["solve", "1-3", "--nodes", "3"], "argument --nodes: must be an integer in [10, 2000]"),
         (["solve", "1-3", "--start", "0,0.4,0"], "not both"),
         (["solve", "1-3", "--mass", "nan"], "argument --mass: must be a number in (0, 100] kg"),
@@ -157,7 +160,10 @@ def test_distribute_writes_json_to_stdout_and_refuses_bad_sizes(solved, tmp_path
     assert json.loads(result.stdout)["qps"] == 11
     assert (copy / "distribution.csv").is_file() and (copy / "solution.csv").is_file()
     result = cli("distribute", str(copy), "--facets", "100000")
-    assert result.returncode == 2 and "argument --facets: must be an integer in [4, 1024]" in result.stderr
+    assert (
+        result.returncode == 2
+        and "argument --facets: must be an integer in [4, 1024]" in result.stderr
+    )
 
 
 def test_distribute_on_a_failed_solve_says_so(solved, tmp_path, cli):
