@@ -15,21 +15,41 @@ Two ways to get a library (`compiled_functions`): ``wait=True`` compiles now (se
 and returns the loaded functions; ``wait=False`` returns none at once and, if no library exists
 yet, a `BackgroundLibrary` whose `BackgroundLibrary.start` (called after the first solve)
 compiles it in a detached, niced background process (``python -m bimanual.nlp_cache``) for the
-next solves of that structure, in this process or any other.
-``$BIMANUAL_BACKGROUND_COMPILE=0`` turns the background compile off. A lock file
-``nlp_<key>.so.lock`` (the compiling process's id) keeps two processes from compiling the same
-library; a lock whose process is gone or older than
-`COMPILE_TIMEOUT_S` is stale and taken over.
+next solves of that structure, in this process or any other, one at a time per cache folder.
+``$BIMANUAL_BACKGROUND_COMPILE=0`` turns the background compile off.
 
-Whatever compiles, the library and its checksum are written in a private build folder and
-moved into place (library first, checksum second): a compile that is killed leaves no library,
-only a ``.build-*`` folder that a later compile removes.
+What a library is checked for before it is used (`load_library`): beside it lies
+``nlp_<key>.so.sha256``, its SHA-256 checksum and the record of the problem it holds (the key,
+the CasADi version, each function's name and the shapes and sparsity of its inputs and
+outputs; `bimanual.library_files`). It is loaded only when it matches its checksum (a damaged
+one, truncated, overwritten or empty, would crash the process), when its record is that of the
+key and the functions the caller expects, and when the loaded functions have the recorded
+names and sparsities. Otherwise it is refused with a warning saying why, removed and compiled
+again: a library copied over another with its checksum is never used for the wrong problem,
+nor one without a record (made by an older version).
 
-Beside each library lies ``nlp_<key>.so.sha256``, its SHA-256 checksum, written after the library
-is complete. A library is loaded only when it matches its checksum: a damaged one (truncated,
-overwritten, empty; loading it would crash the process) is compiled again. Whenever no library can
-be had (no C compiler, a cache folder that cannot be written, a compiler that fails), no
-functions are returned (the caller uses its uncompiled ones), with a warning in the log saying why.
+Bounds (`bimanual.compile_process`, `bimanual.cache_locks`):
+
+- memory: gcc and each of its processes (``cc1``, ``as``, ``ld``) may map at most
+  `COMPILE_MEMORY_BYTES` (4 GiB); beyond, the compile fails into the uncompiled path, with a
+  warning that names the limit;
+- time: gcc is stopped after `COMPILE_TIMEOUT_S` (600 s of wall time; each of its processes
+  also gets as many seconds of processor time, which bounds a ``cc1`` that outlives a
+  background process killed by SIGKILL, the one signal no handler sees);
+- interrupts: gcc runs in a process group of its own, killed whole on a timeout, on Ctrl-C
+  during a compile waited for, and on SIGTERM to the waiting or the background process; the
+  build folder ``.build-*`` is removed then too, and one that a process killed by SIGKILL left
+  is removed by the next compile once its owner does not run;
+- locks: a lock file ``nlp_<key>.so.lock`` names the background compile (id, start time and
+  host of ``python -m bimanual.nlp_cache <library>``); it is stale, and taken over at once, when
+  no such process runs (an id of a process that ended, reused by another with another start
+  time or other arguments), when it cannot be parsed, or when it is older than `LOCK_STALE_S`
+  (900 s, above the time limit).
+
+Whenever no library can be had (no C compiler, a cache folder that cannot be written, a folder
+in the library's place, found before gcc runs, a compiler that fails or is stopped), no
+functions are returned (the caller uses its uncompiled ones), with one warning in the log
+saying why.
 """
 
 from __future__ import annotations
@@ -42,18 +62,59 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
 
+from .cache_locks import (
+    CHILDREN,
+    LOCK_STALE_S,
+    Owner,
+    lock_is_live,
+    release_lock,
+    remove_stale_builds,
+    take_lock,
+    this_process,
+)
+from .compile_process import (
+    COMPILE_MEMORY_BYTES,
+    COMPILE_TIMEOUT_S,
+    COMPILER_FLAGS,
+    build_library,
+    compiler,
+    terminate_raises,
+)
+from .library_files import (
+    checksum_path,
+    file_checksum,
+    library_record,
+    load_library,
+    read_record,
+    record_mismatch,
+    target_problem,
+    verified,
+)
+
+__all__ = [
+    "BACKGROUND_ENV",
+    "COMPILER_FLAGS",
+    "COMPILE_MEMORY_BYTES",
+    "COMPILE_TIMEOUT_S",
+    "LOCK_STALE_S",
+    "BackgroundLibrary",
+    "build_library",
+    "cache_dir",
+    "checksum_path",
+    "compiled_functions",
+    "file_checksum",
+    "load_library",
+    "verified",
+]
+
 logger = logging.getLogger(__name__)
 
-COMPILE_TIMEOUT_S = 1800  # a bound far above any kernel library's compile (seconds)
-COMPILER_FLAGS = ("-O1",)
 BACKGROUND_ENV = "BIMANUAL_BACKGROUND_COMPILE"
-_CHILDREN: dict[int, subprocess.Popen] = {}  # background compiles started by this process
 
 
 def source_fingerprint() -> str:
@@ -71,6 +132,7 @@ def source_fingerprint() -> str:
         "contact.py",
         "parameters.py",
         "nlp_cache.py",
+        "compile_process.py",
     )
     for name in names:
         digest.update((package / name).read_bytes())
@@ -84,32 +146,12 @@ def cache_dir() -> Path:
     return Path(root)
 
 
-def file_checksum(path: Path) -> str:
-    """SHA-256 of a file's bytes, in hexadecimal."""
-    digest = hashlib.sha256()
-    with path.open("rb") as stream:
-        for block in iter(lambda: stream.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-def checksum_path(library: Path) -> Path:
-    return library.with_name(library.name + ".sha256")
-
-
-def verified(library: Path) -> bool:
-    """Whether ``library`` exists and matches the checksum beside it."""
-    try:
-        expected = checksum_path(library).read_text().split()[0]
-        return bool(expected) and file_checksum(library) == expected
-    except (OSError, IndexError):
-        return False
-
-
-def load_functions(library: Path, names: tuple[str, ...]) -> tuple[ca.Function, ...]:
-    """The functions ``names`` compiled into ``library`` (``casadi.external``: no derivatives);
-    ``RuntimeError`` when the library cannot be loaded or lacks one of them."""
-    return tuple(ca.external(name, str(library)) for name in names)
+def _remove(library: Path) -> None:
+    for path in (checksum_path(library), library):  # the checksum first: no pair in between
+        try:
+            path.unlink(missing_ok=True)
+        except OSError as error:
+            logger.warning("cannot remove %s (%s)", path, error.strerror or error)
 
 
 def _writable(folder: Path) -> str:
@@ -123,108 +165,8 @@ def _writable(folder: Path) -> str:
     return ""
 
 
-def _compiler() -> str | None:
-    return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
-
-
-def _first_line(text: str) -> str:
-    text = text.strip()
-    return text.splitlines()[0] if text else "no reason given"
-
-
-def build_library(functions, library: Path, what: str = "the NLP") -> str:
-    """Generate the C code of the CasADi ``functions`` and compile it into ``library`` (with its
-    checksum); ``what`` names them in a failure.
-
-    Returns an empty string on success, else why it failed. The files are made in a private
-    ``.build-*`` folder beside ``library`` and moved into place, library first.
-    """
-    compiler = _compiler()
-    if compiler is None:
-        return "no C compiler found"
-    with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-") as build:
-        build = Path(build)
-        try:
-            generator = ca.CodeGenerator("nlp.c", {"with_header": False})
-            for function in functions:
-                generator.add(function)
-            source = Path(generator.generate(str(build) + os.sep))
-        except RuntimeError as error:
-            return f"CasADi cannot generate C code for {what} ({_first_line(str(error))})"
-        partial = build / "nlp.so"
-        command = [compiler, "-fPIC", "-shared", *COMPILER_FLAGS, str(source), "-o", str(partial)]
-        try:
-            result = subprocess.run(
-                [*command, "-lm"], capture_output=True, text=True, timeout=COMPILE_TIMEOUT_S
-            )
-        except (OSError, subprocess.TimeoutExpired) as error:
-            return f"compiling {what} failed ({error})"
-        if result.returncode != 0 or not partial.is_file():
-            reason = next(
-                (line for line in result.stderr.splitlines() if "error" in line.lower()),
-                _first_line(result.stderr),
-            )
-            return (
-                f"compiling {what} failed ({Path(compiler).name} exit status "
-                f"{result.returncode}: {reason.strip()})"
-            )
-        checksum = build / "nlp.so.sha256"
-        checksum.write_text(f"{file_checksum(partial)}  {library.name}\n")
-        # library first, then its checksum: a reader in between sees a mismatch and rebuilds
-        partial.replace(library)
-        checksum.replace(checksum_path(library))
-    return ""
-
-
 def _lock_path(library: Path) -> Path:
     return library.with_name(library.name + ".lock")
-
-
-def _lock_is_live(lock: Path) -> bool:
-    """Whether ``lock`` names a running process and is younger than `COMPILE_TIMEOUT_S`."""
-    try:
-        pid = int(lock.read_text().split()[0])
-        age = time.time() - lock.stat().st_mtime
-    except (OSError, ValueError, IndexError):
-        return False
-    if age > COMPILE_TIMEOUT_S:
-        return False
-    if pid in _CHILDREN:  # started by this process: poll, which also reaps it when it is over
-        return _CHILDREN[pid].poll() is None
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def _take_lock(library: Path) -> bool:
-    """Create ``library``'s lock file (this process's id) unless a live one exists."""
-    lock = _lock_path(library)
-    for _ in range(2):
-        try:
-            descriptor = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        except FileExistsError:
-            if _lock_is_live(lock):
-                return False
-            lock.unlink(missing_ok=True)  # stale: its compile was killed
-            continue
-        with os.fdopen(descriptor, "w") as stream:
-            stream.write(f"{os.getpid()}\n")
-        return True
-    return False
-
-
-def _remove_stale_builds(folder: Path) -> None:
-    """Remove ``.build-*`` folders older than `COMPILE_TIMEOUT_S` (left by killed compiles)."""
-    for build in folder.glob(".build-*"):
-        try:
-            if time.time() - build.stat().st_mtime > COMPILE_TIMEOUT_S:
-                shutil.rmtree(build, ignore_errors=True)
-        except OSError:
-            pass
 
 
 @dataclass
@@ -236,7 +178,7 @@ class BackgroundLibrary:
     """
 
     library: Path
-    names: tuple[str, ...]  # the functions to load from it, in order
+    record: dict  # what the library is to hold (`bimanual.compile_process.library_record`)
     functions: tuple | None = None  # the functions to compile, until the compile starts
     what: str = "the NLP"
     started: bool = False
@@ -249,85 +191,104 @@ class BackgroundLibrary:
             if outcome != "busy":
                 self.started = outcome == "started"
                 self.functions = None
-        return self.started or self.functions is not None or _lock_is_live(_lock_path(self.library))
+        return self.started or self.functions is not None or lock_is_live(_lock_path(self.library))
 
     def ready(self) -> bool:
-        return checksum_path(self.library).is_file() and verified(self.library)
+        return verified(self.library) and not record_mismatch(
+            read_record(self.library), self.record
+        )
 
     def load(self) -> tuple[ca.Function, ...] | None:
         """The compiled functions if the library is ready and loads, else ``None``."""
-        if not self.ready():
-            return None
-        try:
-            return load_functions(self.library, self.names)
-        except RuntimeError as error:
-            logger.warning("cannot load compiled library %s (%s)", self.library, error)
-            return None
+        loaded, why = load_library(self.library, self.record)
+        if why:
+            logger.warning("cannot use compiled library %s: %s", self.library, why)
+        return loaded
 
 
 def _start_background_compile(functions, library: Path, what: str) -> str:
-    """Save the functions and start ``python -m bimanual.nlp_cache`` to compile them.
+    """Start ``python -m bimanual.nlp_cache`` and hand it the functions to compile.
 
     Returns ``"started"``, ``"busy"`` (a compile runs in the cache folder: one at a time, so
     that a session of several structures does not start as many gccs at once) or ``"off"``.
+    The compiling process holds the lock from its start; it is handed the path of a job folder
+    of the saved functions (named for it) on its standard input.
     """
-    if os.environ.get(BACKGROUND_ENV, "1") == "0" or _compiler() is None:
+    if os.environ.get(BACKGROUND_ENV, "1") == "0" or compiler() is None:
         return "off"
-    if _writable(library.parent):
+    if _writable(library.parent) or target_problem(library):
         return "off"
-    if any(_lock_is_live(lock) for lock in library.parent.glob("nlp_*.so.lock")):
-        return "busy"
-    if not _take_lock(library):
-        return "busy"
-    _remove_stale_builds(library.parent)
-    job = Path(tempfile.mkdtemp(dir=library.parent, prefix=".build-job-"))
-    for k, function in enumerate(functions):
-        function.save(str(job / f"function_{k:03d}.casadi"))
-    (job / "job.json").write_text(json.dumps({"what": what, "count": len(functions)}))
-    log = (job / "compile.log").open("w")
-    process = subprocess.Popen(
-        [sys.executable, "-m", "bimanual.nlp_cache", str(job), str(library)],
-        stdin=subprocess.DEVNULL,
-        stdout=log,
-        stderr=subprocess.STDOUT,
-        start_new_session=True,  # not killed by the terminal's Ctrl-C; runs past this process
-    )
-    log.close()
-    _CHILDREN[process.pid] = process
-    _lock_path(library).write_text(f"{process.pid}\n")  # the compiling process holds the lock
+    started: list[subprocess.Popen] = []
+
+    def start() -> Owner:
+        process = subprocess.Popen(
+            [sys.executable, "-m", "bimanual.nlp_cache", str(library)],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            text=True,
+            start_new_session=True,  # not killed by the terminal's Ctrl-C; runs past this process
+        )
+        started.append(process)
+        return Owner.of(process.pid) or Owner(process.pid, "", this_process().host)
+
+    job = None
+    try:
+        child = take_lock(_lock_path(library), start, others="nlp_*.so.lock")
+        if child is None:
+            return "busy"
+        remove_stale_builds(library.parent)
+        job = Path(tempfile.mkdtemp(dir=library.parent, prefix=child.prefix() + "job-"))
+        for k, function in enumerate(functions):
+            function.save(str(job / f"function_{k:03d}.casadi"))
+        key = library.name.removesuffix(".so").partition("_")[2]
+        spec = {"what": what, "count": len(functions), "key": key}
+        (job / "job.json").write_text(json.dumps(spec))
+        started[0].stdin.write(f"{job}\n")
+        started[0].stdin.close()
+    except (OSError, RuntimeError) as error:
+        for process in started:  # it ends at once: it has no job (its lock is then stale)
+            process.kill()
+            process.wait()
+        if job is not None:
+            shutil.rmtree(job, ignore_errors=True)
+        logger.warning("cannot start the background compile of %s (%s)", what, error)
+        return "off"
+    CHILDREN[started[0].pid] = started[0]
     logger.warning(
         "solving without compiled derivatives now; compiling %s for this arm structure in "
         "the background (pid %d) into %s for the next solves",
         what,
-        process.pid,
+        started[0].pid,
         library,
     )
     return "started"
 
 
-def _background_main(job: Path, library: Path) -> int:
-    """The background compile: load the saved functions, build the library, clean up."""
+def _background_main(library: Path) -> int:
+    """The background compile: read its job folder's path (from the starting process), load
+    the saved functions, build the library, clean up (on SIGTERM too)."""
     try:
         os.nice(10)  # below the solves of the user's processes (gcc inherits it)
     except OSError:
         pass
-    try:
-        spec = json.loads((job / "job.json").read_text())
-        functions = [
-            ca.Function.load(str(job / f"function_{k:03d}.casadi")) for k in range(spec["count"])
-        ]
-        problem = build_library(functions, library, spec["what"])
-        if problem:
-            print(problem, file=sys.stderr)
-        return 1 if problem else 0
-    finally:
-        shutil.rmtree(job, ignore_errors=True)
-        lock = _lock_path(library)
+    with terminate_raises():
+        me, job = this_process(), Path(sys.stdin.readline().strip())
+        if not job.name:
+            return 1  # the starting process ended before it had saved the functions
         try:
-            if lock.read_text().split()[0] == str(os.getpid()):
-                lock.unlink()
-        except (OSError, IndexError):
-            pass
+            spec = json.loads((job / "job.json").read_text())
+            functions = [
+                ca.Function.load(str(job / f"function_{k:03d}.casadi"))
+                for k in range(spec["count"])
+            ]
+            problem = build_library(functions, library, spec["what"], spec["key"])
+            if problem:
+                print(problem, file=sys.stderr)
+            return 1 if problem else 0
+        finally:
+            shutil.rmtree(job, ignore_errors=True)
+            release_lock(_lock_path(library), me)
 
 
 def compiled_functions(
@@ -338,21 +299,27 @@ def compiled_functions(
     With ``wait`` a missing library is compiled now. Without, ``None`` is returned (use the
     uncompiled functions) together with a `BackgroundLibrary` to `BackgroundLibrary.start`
     (``None`` when the background compile is off). ``None`` too, with a warning in the log, when
-    no C compiler exists, the cache folder cannot be written, or the compiler fails.
+    no C compiler exists, the cache folder cannot be written, a folder is in the library's
+    place, or the compiler fails. A library that is not the one expected is rebuilt.
     """
     functions = tuple(functions)
-    names = tuple(function.name() for function in functions)
     library = cache_dir() / f"nlp_{key}.so"
-    if verified(library):
-        try:
-            return load_functions(library, names), None
-        except RuntimeError as error:  # intact but unusable (built by another CasADi, say)
-            logger.warning("cannot load compiled library %s (%s): rebuilding", library, error)
-    if library.exists():
+    problem = target_problem(library)
+    if problem:
         logger.warning(
-            "compiled library %s does not match its checksum (damaged): rebuilding", library
+            "cannot put the compiled library into the cache (%s): solving without compiled "
+            "derivatives",
+            problem,
         )
-    if _compiler() is None:
+        return None, None
+    expected = library_record(functions, key)
+    loaded, why = load_library(library, expected)
+    if loaded is not None:
+        return loaded, None
+    if why:
+        logger.warning("refusing compiled library %s: %s; compiling it again", library, why)
+        _remove(library)
+    if compiler() is None:
         logger.warning("no C compiler found: solving without compiled derivatives")
         return None, None
     problem = _writable(library.parent)
@@ -367,14 +334,17 @@ def compiled_functions(
     if not wait:
         if os.environ.get(BACKGROUND_ENV, "1") == "0":
             return None, None
-        return None, BackgroundLibrary(library, names, functions, what)
+        return None, BackgroundLibrary(library, expected, functions, what)
     logger.warning("compiling %s once for this arm structure and cost into %s", what, library)
-    problem = build_library(functions, library, what)
+    problem = build_library(functions, library, what, key)
     if problem:
         logger.warning("%s: solving without compiled derivatives", problem)
         return None, None
-    return load_functions(library, names), None
+    loaded, why = load_library(library, expected)
+    if why:
+        logger.warning("cannot use compiled library %s: %s", library, why)
+    return loaded, None
 
 
-if __name__ == "__main__":  # the background compile: python -m bimanual.nlp_cache JOB LIBRARY
-    sys.exit(_background_main(Path(sys.argv[1]), Path(sys.argv[2])))
+if __name__ == "__main__":  # the background compile: python -m bimanual.nlp_cache LIBRARY
+    sys.exit(_background_main(Path(sys.argv[1])))

@@ -7,8 +7,9 @@ CasADi's virtual machine; they are small (a few seconds of ``gcc -O1`` for two 7
 they are compiled when first needed, in the foreground, into
 ``<cache>/spatial_<key>.so`` (the cache folder of `bimanual.nlp_cache`), where the key hashes the
 serialised functions, the CasADi version and the compiler flags. A library is loaded only when
-it matches the checksum beside it. Without a C compiler or a writable cache the SX functions are
-used as they are, with a warning in the log.
+it matches the checksum beside it and its record is that of the key and the functions
+(`bimanual.nlp_cache.load_library`); another is compiled again. Without a C compiler or a
+writable cache the SX functions are used as they are, with a warning in the log.
 
 Compiled functions have no derivatives: they serve the hand-made Jacobians only, never a graph
 that CasADi differentiates.
@@ -22,11 +23,11 @@ import time
 
 import casadi as ca
 
-from ..nlp_cache import COMPILER_FLAGS, build_library, cache_dir, verified
+from ..nlp_cache import COMPILER_FLAGS, build_library, cache_dir, library_record, load_library
 
 logger = logging.getLogger(__name__)
 
-_VERIFIED: set[str] = set()  # libraries checked in this process
+_LOADED: dict[str, tuple[ca.Function, ...]] = {}  # libraries checked in this process
 
 
 def library_key(functions: tuple[ca.Function, ...]) -> str:
@@ -42,17 +43,25 @@ def compiled(functions: tuple[ca.Function, ...]) -> tuple[ca.Function, ...] | No
     when no library can be had (the reason is logged)."""
     key = library_key(functions)
     library = cache_dir() / f"spatial_{key}.so"
-    if key not in _VERIFIED and not verified(library):
+    if str(library) in _LOADED:
+        return _LOADED[str(library)]
+    expected = library_record(functions, key)
+    loaded, why = load_library(library, expected)
+    names = ", ".join(f.name() for f in functions)
+    if loaded is None:
+        if why:
+            logger.warning("refusing compiled library %s: %s; compiling it again", library, why)
         started = time.perf_counter()
         try:
             library.parent.mkdir(parents=True, exist_ok=True)
-            reason = build_library(functions, library, "the closed-chain kernels")
+            reason = build_library(functions, library, "the closed-chain kernels", key)
         except OSError as error:
             reason = str(error)
-        names = ", ".join(f.name() for f in functions)
-        if reason:
+        if not reason:
+            loaded, reason = load_library(library, expected)
+        if loaded is None:
             logger.warning("%s not compiled (%s): uncompiled, slower", names, reason)
             return None
         logger.info("compiled %s in %.1f s", names, time.perf_counter() - started)
-    _VERIFIED.add(key)
-    return tuple(ca.external(f.name(), str(library)) for f in functions)
+    _LOADED[str(library)] = loaded
+    return loaded
