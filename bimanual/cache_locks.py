@@ -7,15 +7,15 @@ clock ticks since boot; a zombie does not run). The owner of another host cannot
 lock or folder is taken for live until it is `LOCK_STALE_S` old.
 
 A lock file ``<file>.lock`` (``nlp_<key>.so.lock``) names, as JSON, the process that makes
-``<file>``, which has ``<file>`` among its arguments (``python -m bimanual.nlp_cache <file>``).
-It is stale, and taken over at once, when that process does not run, when the process of that
-id is another (another start time, or ``<file>`` not among its arguments: ``echo 1 > ...lock``
-names the init process), when it cannot be read or parsed, or when it is older than
-`LOCK_STALE_S`. A lock is taken and released under a guard (``flock`` on ``<cache>/.locks``,
-held while the compiling process is started, released by the kernel if its holder dies), so
-that two processes that both find a lock stale do not both take it. A build folder
-(``.build-<pid>.<start>.<host>.*``) names its owner in its name, and is removed by the next
-compile once that owner does not run (`remove_stale_builds`).
+``<file>``, which has a path to ``<file>`` among its arguments (``python -m bimanual.nlp_cache
+<file>``). It is stale, and taken over at once, when that process does not run, when the
+process of that id is another (another start time, or no ``<file>`` among its arguments:
+``echo 1 > ...lock`` names the init process), when it cannot be read or parsed, or when it is
+older than `LOCK_STALE_S`. A lock is taken and released under a guard (``flock`` on
+``<cache>/.locks``, held while the compiling process is started, released by the kernel if its
+holder dies), so that two processes that both find a lock stale do not both take it. A build
+folder (``.build-<pid>.<start>.<host>.*``) names its owner in its name, and is removed by the
+next compile once that owner does not run (`remove_stale_builds`).
 """
 
 from __future__ import annotations
@@ -106,17 +106,18 @@ def _read_owner(lock: Path) -> Owner | None:
 
 
 def _names(pid: int, path: Path) -> bool:
-    """Whether process ``pid`` has ``path`` among its arguments (true where it cannot be told)."""
+    """Whether process ``pid`` has a path to a file named as ``path`` among its arguments (the
+    folder may be spelt another way); true where it cannot be told."""
     try:
         arguments = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
     except OSError:
         return not Path("/proc/self/cmdline").exists()
-    return os.fsencode(path) in arguments
+    return os.fsencode(path.name) in (os.path.basename(argument) for argument in arguments)
 
 
 def lock_is_live(lock: Path) -> bool:
     """Whether ``lock`` (``<file>.lock``) is younger than `LOCK_STALE_S` and names a running
-    owner that has ``<file>`` among its arguments (the compile of that file)."""
+    owner that has a path to ``<file>`` among its arguments (the compile of that file)."""
     owner = _read_owner(lock)
     try:
         age = time.time() - lock.stat().st_mtime
@@ -143,7 +144,9 @@ def take_lock(lock: Path, start: Callable[[], Owner], others: str = "") -> Owner
     locked file among its arguments) and make the owner it returns hold ``lock``, a stale lock
     replaced; that owner, or ``None``. ``OSError`` when the lock cannot be written."""
     with _guard(lock.parent):
-        if lock_is_live(lock) or any(lock_is_live(path) for path in lock.parent.glob(others)):
+        if lock_is_live(lock):
+            return None
+        if others and any(lock_is_live(path) for path in lock.parent.glob(others)):
             return None
         owner = start()
         lock.unlink(missing_ok=True)

@@ -9,11 +9,10 @@ set), its whole group is killed, so that no ``cc1`` outlives the compile. The fi
 a private build folder (``.build-<owner>.*``, `bimanual.cache_locks`), which is removed however
 the compile ends, and moved into place library first, checksum second.
 
-The checksum file ``<library>.sha256`` holds the library's SHA-256 (``sha256sum`` form) and, on
-its second line, the *record* of what the library holds (`library_record`: the key of the
-problem, the CasADi version, and each function's name and the shape, number of nonzeros and a
-hash of the pattern of each input and output), so that a reader can tell a library of another
-problem from the one it expects (`bimanual.nlp_cache.load_library`).
+The checksum file ``<library>.sha256`` holds the library's SHA-256 and, on its second line, the
+record of what it holds (the key, the CasADi version, each function's name and sparsities:
+`bimanual.library_files`), so that a reader can tell a library of another problem from the one
+it expects.
 """
 
 from __future__ import annotations
@@ -38,7 +37,7 @@ from .cache_locks import remove_stale_builds, this_process
 from .library_files import checksum_path, file_checksum, library_record, target_problem
 
 COMPILER_FLAGS = ("-O1",)
-COMPILE_TIMEOUT_S = 600  # wall time (and processor time) of one gcc run [s]: ~50 s measured
+COMPILE_TIMEOUT_S = 600  # wall and processor time of one gcc run [s] (default kernels: ~50 s)
 COMPILE_MEMORY_BYTES = 4 << 30  # address space of gcc and each of its processes [bytes]
 
 

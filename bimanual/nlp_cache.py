@@ -222,7 +222,7 @@ def _start_background_compile(functions, library: Path, what: str) -> str:
 
     def start() -> Owner:
         process = subprocess.Popen(
-            [sys.executable, "-m", "bimanual.nlp_cache", str(library)],
+            [sys.executable, "-m", "bimanual.nlp_cache", os.path.abspath(library)],
             stdin=subprocess.PIPE,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
