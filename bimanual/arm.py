@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import functools
 import math
+import tempfile
 from pathlib import Path
 
 import casadi as ca
@@ -119,6 +120,12 @@ class Arm:
             ["palm_pose", "theta"],
             ["q"],
         )
+
+    def __reduce__(self):
+        """Pickled as its URDF text, base and palm frame (`arm_from_urdf_text`): its CasADi
+        functions are built again, from the same text, so that they compute the same numbers."""
+        arguments = (self.name, self.urdf_text, str(self.urdf), self.base, self.palm_frame)
+        return (arm_from_urdf_text, arguments)
 
     # -- per-arm CasADi functions ------------------------------------------------------------
 
@@ -341,3 +348,16 @@ class Arm:
         points = [data.oMi[j].translation[:2] for j in range(1, self.model.njoints)]
         points.append(data.oMf[self.palm_id].translation[:2])
         return np.array(points)
+
+
+def arm_from_urdf_text(
+    name: str, urdf_text: str, urdf: str, base: tuple[float, float, float], palm_frame: str
+) -> Arm:
+    """The `Arm` of a URDF given as text (written to a temporary file for Pinocchio), which
+    names ``urdf`` as its file: how an unpickled arm is made."""
+    with tempfile.TemporaryDirectory(prefix="bimanual-urdf-") as folder:
+        path = Path(folder) / Path(urdf).name
+        path.write_text(urdf_text)
+        arm = Arm(name, path, base, palm_frame)
+    arm.urdf = Path(urdf)
+    return arm

@@ -137,6 +137,13 @@ class BimanualSystem:
         self.weight_share = float(weight_share)
         self.subject = subject
 
+    def __reduce__(self):
+        """Pickled as its arguments (each `Arm` as its URDF text and placement): the CasADi
+        functions (`parametric`, `functions`) are built again when first used."""
+        arms = (self.arms["left"], self.arms["right"])
+        numbers = (self.mu, self.gravity, self.weight_share, self.subject)
+        return (type(self), (*arms, self.handle, *numbers))
+
     # -- construction ----------------------------------------------------------------------------
 
     @classmethod

@@ -62,6 +62,7 @@ class SpatialArm:
     ):
         self.side = side
         self.label = label or f"{side} arm"
+        self.gravity = float(gravity)
         self.model = pin.Model(model)
         self.model.gravity = pin.Motion(np.array([0.0, 0.0, -gravity]), np.zeros(3))
         self.data = self.model.createData()
@@ -84,6 +85,12 @@ class SpatialArm:
             raise ModelError(f"{self.label}: nominal has {self.nominal.size} values, not {self.nq}")
         self.active_rows = self._find_active_rows()
         self._build_functions()
+
+    def __reduce__(self):
+        """Pickled as its arguments (the Pinocchio model pickles): the CasADi functions and
+        IK solvers are built again."""
+        arguments = (self.side, self.model, self.palm_frame, self.nominal, self.gravity, self.label)
+        return (type(self), arguments)
 
     # -- structure -----------------------------------------------------------------------------
 

@@ -120,6 +120,13 @@ class SpatialSystem:
         self.motion = motion_model(object_motion, self.handle, self.gravity)
         self._functions: dict[str, ca.Function] = {}
 
+    def __reduce__(self):
+        """Pickled as its arguments (the arms as theirs, `SpatialArm`): the CasADi functions,
+        a cache, are built again when first used."""
+        arguments = (self.arms["left"], self.arms["right"], self.handle, self.mu, self.gravity)
+        rest = (self.weight_share, self.palm_half_height, self.motion.name, self.source)
+        return (type(self), arguments + rest)
+
     # -- construction --------------------------------------------------------------------------
 
     @classmethod
