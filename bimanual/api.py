@@ -5,6 +5,16 @@
 control, per-instant QPs, comparison and result reader. An option the model does not support is
 an `InputError` naming the option and the model. `from_robot` and `from_robots` build 3-D
 systems of example-robot-data's arms.
+
+**Threads and processes.** `solve`, `distribute` and `compare` may be called from several
+threads at once, with one system or several: each returns what it returns alone (the same
+objective, iterations and arrays). Their NLP solves run one at a time
+(`bimanual.transcription.solver.SOLVER_LOCK`: IPOPT's CasADi instance, shared by every solve of
+a cached problem, is not re-entrant); the rest of their work runs side by side. For solves in
+parallel use processes (`concurrent.futures.ProcessPoolExecutor`, ``multiprocessing``,
+joblib): systems, solutions, distributions and comparisons of both models pickle, as their
+descriptions (URDF texts, Pinocchio models, numbers); the CasADi functions are built again in
+the process that unpickles them, which solves as this one does.
 """
 
 from __future__ import annotations
@@ -31,6 +41,10 @@ def solve(
     **option_values: Any,
 ) -> Result:
     """Predict the movement and palm forces of ``task`` with the optimal control model.
+
+    Safe to call from several threads at once: each call returns what it returns alone; the
+    NLP solves of concurrent calls take turns (see the module). The system and the solution
+    pickle, for solves in other processes.
 
     Args:
         system: the two arms and the object (`BimanualSystem` or `SpatialSystem`).
@@ -72,7 +86,9 @@ def distribute(system: Any, trajectory: Any, **options: Any) -> Any:
     ``torque_weights``, ``fint_weight`` and ``torque_limits``
     (`bimanual.distribution.distribute`); the 3-D model ``objective`` (``"min_torque"``),
     ``fn_min`` and ``torque_limits`` (`bimanual.spatial.distribution.distribute_spatial`).
-    Any other option is an `InputError` naming it and the model.
+    Any other option is an `InputError` naming it and the model. Safe to call from several
+    threads at once (each call makes its own ProxSuite QPs; each thread has its own Pinocchio
+    workspaces); the result pickles.
     """
     return model_of(system).call("distribute", system, trajectory, **options)
 

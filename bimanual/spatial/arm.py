@@ -14,6 +14,7 @@ carried by the joints' bearings and do not enter the arm's torques.
 from __future__ import annotations
 
 import math
+import threading
 
 import casadi as ca
 import numpy as np
@@ -21,6 +22,7 @@ import pinocchio as pin
 
 from ..errors import ModelError, UnreachablePoseError
 from ..symbolic import SymbolicModel
+from ..transcription.solver import locked_call
 
 ROW_NAMES = ("vx", "vy", "vz", "wx", "wy", "wz")
 
@@ -65,7 +67,7 @@ class SpatialArm:
         self.gravity = float(gravity)
         self.model = pin.Model(model)
         self.model.gravity = pin.Motion(np.array([0.0, 0.0, -gravity]), np.zeros(3))
-        self.data = self.model.createData()
+        self._per_thread = threading.local()
         self.symbolic = SymbolicModel(self.model)  # ModelError on an unsupported joint
         self.palm_frame = palm_frame
         self.palm_id = self.symbolic.frame_id(palm_frame)
@@ -91,6 +93,15 @@ class SpatialArm:
         IK solvers are built again."""
         arguments = (self.side, self.model, self.palm_frame, self.nominal, self.gravity, self.label)
         return (type(self), arguments)
+
+    @property
+    def data(self) -> pin.Data:
+        """Pinocchio's workspace of `model`, one per thread: its algorithms write their results
+        into it, so that threads sharing one would read each other's."""
+        data = getattr(self._per_thread, "data", None)
+        if data is None:
+            data = self._per_thread.data = self.model.createData()
+        return data
 
     # -- structure -----------------------------------------------------------------------------
 
@@ -231,7 +242,9 @@ class SpatialArm:
         box_lower, box_upper = np.maximum(lower, -math.pi), np.minimum(upper, math.pi)
         starts = [reference, self.nominal] + list(rng.uniform(box_lower, box_upper, (30, self.nq)))
         for q0 in starts:
-            result = reach(x0=np.clip(q0, lower, upper), p=target, lbx=lower, ubx=upper)
+            result, _ = locked_call(
+                reach, x0=np.clip(q0, lower, upper), p=target, lbx=lower, ubx=upper
+            )
             q = np.array(result["x"]).ravel()
             value = float(np.linalg.norm(np.array(error(q, target)).ravel()))
             if value < best_error:
@@ -240,8 +253,14 @@ class SpatialArm:
                 break
         if best_error < 1e-4:  # reachable: the nearest exact closure from there
             zero = np.zeros(len(self.active_rows))
-            result = close(
-                x0=best, p=target, lbx=lower, ubx=upper, lbg=np.r_[zero, 1.0], ubg=np.r_[zero, 3.5]
+            result, _ = locked_call(
+                close,
+                x0=best,
+                p=target,
+                lbx=lower,
+                ubx=upper,
+                lbg=np.r_[zero, 1.0],
+                ubg=np.r_[zero, 3.5],
             )
             q = np.clip(np.array(result["x"]).ravel(), lower, upper)  # IPOPT relaxes bounds
             best_error = float(np.linalg.norm(np.array(error(q, target)).ravel()))

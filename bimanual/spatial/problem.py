@@ -119,7 +119,10 @@ MAX_PROBLEMS = 4  # built NLPs kept alive per process, least recently used dropp
 def spatial_problem(system: SpatialSystem, options: OcpOptions) -> tuple[SpatialProblem, bool]:
     """The NLP of ``system`` and ``options``, built once per process (``(problem, warm)``; the
     transcription's problem cache, keyed by the system itself: its numbers are not parameters)."""
-    key = (id(system), options)
-    if key in _PROBLEMS and _PROBLEMS[key].system is not system:  # a new system at an old id
-        del _PROBLEMS[key]
-    return cached_problem(_PROBLEMS, key, lambda: SpatialProblem(system, options), MAX_PROBLEMS)
+    return cached_problem(
+        _PROBLEMS,
+        (id(system), options),
+        lambda: SpatialProblem(system, options),
+        MAX_PROBLEMS,
+        usable=lambda problem: problem.system is system,  # not another system at an old id
+    )

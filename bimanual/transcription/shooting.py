@@ -40,7 +40,7 @@ import numpy as np
 from ..nlp_cache import BackgroundLibrary
 from .kernels import IntervalModel, Kernels, compiled_kernels, loaded_kernels
 from .layout import Layout
-from .solver import ipopt_options, run_solver
+from .solver import SOLVER_LOCK, ipopt_options, run_solver
 
 logger = logging.getLogger(__name__)
 
@@ -340,19 +340,22 @@ class MultipleShooting:
     def run(self, guess, params, lower, upper, lbg, ubg) -> RawResult:
         """Solve from ``guess`` with variable bounds ``lower``, ``upper`` (all by node,
         ``(nx + nu, N + 1)``), the parameters ``[h, weights, theta]`` and the constraint bounds;
-        Ctrl-C is passed on as `KeyboardInterrupt`."""
-        self._use_background_library()
-        result, stats, solve_time = run_solver(
-            self.solver,
-            x0=self.flatten(guess),
-            p=params,
-            lbx=self.flatten(lower),
-            ubx=self.flatten(upper),
-            lbg=lbg,
-            ubg=ubg,
-        )
-        if self.background is not None and not self.background.start():
-            self.background = None  # no compile runs (none can be started): nothing to wait for
+        Ctrl-C is passed on as `KeyboardInterrupt`. Holds `solver.SOLVER_LOCK` throughout:
+        the solver is shared by every thread that solves this problem, and a finished
+        background library replaces it."""
+        with SOLVER_LOCK:
+            self._use_background_library()
+            result, stats, solve_time = run_solver(
+                self.solver,
+                x0=self.flatten(guess),
+                p=params,
+                lbx=self.flatten(lower),
+                ubx=self.flatten(upper),
+                lbg=lbg,
+                ubg=ubg,
+            )
+            if self.background is not None and not self.background.start():
+                self.background = None  # no compile runs (none can be started): none to wait for
         return RawResult(
             w=self.unflatten(np.array(result["x"]).ravel()),
             objective=float(result["f"]),

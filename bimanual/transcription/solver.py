@@ -1,5 +1,15 @@
 """What every optimal control of the toolkit shares with its NLP solver, written once: IPOPT's
-settings from the options, the call with the Ctrl-C guard, and the outcome of a solve.
+settings from the options, the call with the Ctrl-C guard, the problem cache, and the outcome of
+a solve.
+
+**Threads.** A CasADi ``nlpsol`` instance is not re-entrant (CasADi 3.8.2): two threads that
+call one at once (the solver of one cached problem, `cached_problem`) crash IPOPT, or come back
+failed with NaN iterates, and its ``stats()`` are those of its first memory, whichever thread's
+call used it. Every call of an NLP solver of the toolkit therefore holds `SOLVER_LOCK`
+(`run_solver`, `locked_call`) together with the reading of its stats, and the problem cache
+takes its own lock for its lookups and inserts: the solves of concurrent threads run one at a
+time, the rest of their work (building, checks) side by side. For parallel solves use processes
+(systems and results pickle).
 
 The outcome of a solve (`outcome`): ``"solved"`` only when the solver converged *and* every
 check of the solution holds; ``"infeasible"`` when the solver says the constraints cannot hold
@@ -9,6 +19,7 @@ solver's status, the first failed check and, when given, the binding constraint 
 
 from __future__ import annotations
 
+import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable
@@ -40,15 +51,31 @@ def ipopt_options(options: Any) -> dict[str, Any]:
     }
 
 
+SOLVER_LOCK = threading.RLock()
+"""Held around every call of an NLP solver (a CasADi ``nlpsol``: IPOPT, fatrop) of the toolkit
+and the reading of its stats: one solve at a time in a process (see the module). Re-entrant, so
+that a holder (`MultipleShooting.run`) may call `run_solver`."""
+
+
+def locked_call(solver: ca.Function, **arguments: Any) -> tuple[dict, dict]:
+    """``solver(**arguments)`` and its stats, holding `SOLVER_LOCK`."""
+    with SOLVER_LOCK:
+        result = solver(**arguments)
+        return result, solver.stats()
+
+
 def run_solver(solver: ca.Function, **arguments: Any) -> tuple[dict, dict, float]:
     """``solver(**arguments)`` with Ctrl-C passed on as `KeyboardInterrupt` (the solver
-    catches it and returns); returns the result, the solver's stats and the wall time [s]."""
-    started = time.perf_counter()
-    with watch_sigint() as interrupted:
-        result = solver(**arguments)
+    catches it and returns), holding `SOLVER_LOCK`; returns the result, the solver's stats and
+    the wall time [s] of the solve (not of the wait for the lock)."""
+    with SOLVER_LOCK:
+        started = time.perf_counter()
+        with watch_sigint() as interrupted:
+            result, stats = locked_call(solver, **arguments)
+        solve_time = time.perf_counter() - started
     if interrupted():
         raise KeyboardInterrupt
-    return result, solver.stats(), time.perf_counter() - started
+    return result, stats, solve_time
 
 
 def outcome(
@@ -69,15 +96,52 @@ def outcome(
     return status, f"{solver}: {return_status}{detail}{tail}"
 
 
-def cached_problem(
-    cache: OrderedDict, key: tuple, build: Callable[[], Any], limit: int
-) -> tuple[Any, bool]:
-    """``cache[key]``, built by ``build()`` when missing (the ``limit`` most recently used are
-    kept); returns it and whether it was there already (a warm build)."""
+_CACHE_LOCK = threading.Lock()  # every lookup and insert of a problem cache
+_BUILDING: dict[tuple[int, tuple], threading.Lock] = {}  # (cache, key) -> held while it builds
+
+
+def _cached(cache: OrderedDict, key: tuple, usable: Callable[[Any], bool]) -> Any:
+    """``cache[key]`` (now the most recently used) if there and ``usable``, else None (an
+    unusable entry is dropped). The caller holds `_CACHE_LOCK`."""
     if key in cache:
-        cache.move_to_end(key)
-        return cache[key], True
-    problem = cache[key] = build()
-    while len(cache) > limit:
-        cache.popitem(last=False)
+        if usable(cache[key]):
+            cache.move_to_end(key)
+            return cache[key]
+        del cache[key]
+    return None
+
+
+def cached_problem(
+    cache: OrderedDict,
+    key: tuple,
+    build: Callable[[], Any],
+    limit: int,
+    usable: Callable[[Any], bool] = lambda problem: True,
+) -> tuple[Any, bool]:
+    """``cache[key]``, built by ``build()`` when missing or not ``usable`` (the ``limit`` most
+    recently used are kept); returns it and whether it was there already (a warm build).
+
+    Safe from threads: lookups and inserts hold a lock; a problem that another thread is
+    building is waited for (and then warm), never built twice, while threads that find theirs
+    go on.
+    """
+    with _CACHE_LOCK:
+        problem = _cached(cache, key, usable)
+        if problem is not None:
+            return problem, True
+        building = _BUILDING.setdefault((id(cache), key), threading.Lock())
+    with building:
+        with _CACHE_LOCK:
+            problem = _cached(cache, key, usable)  # built by the thread waited for
+        if problem is not None:
+            return problem, True
+        try:
+            problem = build()
+            with _CACHE_LOCK:
+                cache[key] = problem
+                while len(cache) > limit:
+                    cache.popitem(last=False)
+        finally:
+            with _CACHE_LOCK:
+                _BUILDING.pop((id(cache), key), None)
     return problem, False
