@@ -7,10 +7,13 @@ counts of the solves the workers actually ran.
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import json
 import os
+import shutil
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -317,23 +320,6 @@ def test_bad_specs_exit_2_naming_the_input(tmp_path, capsys, text, message):
     assert code == 2 and message in err and "Traceback" not in err
 
 
-def test_a_scheduler_that_does_not_answer_is_a_quick_input_error(tmp_path, capsys):
-    (tmp_path / "spec.toml").write_text("nodes = 20\n")
-    started = time.perf_counter()
-    code = main(
-        [
-            "sweep",
-            str(tmp_path / "spec.toml"),
-            "--out",
-            str(tmp_path),
-            "--scheduler",
-            "tcp://127.0.0.1:9",
-        ]
-    )
-    assert code == 2 and "tcp://127.0.0.1:9" in capsys.readouterr().err
-    assert time.perf_counter() - started < 10
-
-
 def test_cli_sweep_killed_then_resumed(tmp_path):
     """A sweep killed mid-way keeps its finished rows; the re-run solves only the rest."""
     (tmp_path / "spec.toml").write_text(
@@ -402,3 +388,304 @@ def test_a_subject_system_is_rebuilt_from_its_recipe_with_the_same_structure(tmp
     assert rebuilt.structure_key == system.structure_key
     assert np.allclose(rebuilt.arms["left"].theta_values, system.arms["left"].theta_values)
     assert rebuilt.handle.mass == 1.95 and rebuilt.mu == 0.7
+
+
+# -- the input floor: spec, --out, scheduler, Ctrl-C, two sweeps at once ------------------------
+
+
+def cli_process(*args, cwd, prefix=()) -> subprocess.Popen:
+    """``python -m bimanual.cli ARGS`` of this checkout in a process (and session) of its own."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "BIMANUAL_BACKGROUND_COMPILE": "0"}
+    return subprocess.Popen(
+        [*prefix, sys.executable, "-m", "bimanual.cli", *map(str, args)],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+
+
+def one_error_line(err: str, *names: str) -> None:
+    """``err`` is one line ``bimanual: error: ...`` naming each of ``names``, no traceback."""
+    assert err.count("\n") == 1 and err.startswith("bimanual: error: "), err
+    assert "Traceback" not in err and all(name in err for name in names), err
+
+
+def tree(folder: Path) -> list[tuple[str, int, int]]:
+    """Every entry under ``folder`` (itself included) with its size and mtime: unchanged when
+    nothing was written."""
+    if not folder.exists():
+        return []
+    entries = [folder, *sorted(folder.rglob("*"))]
+    return [(str(p), p.stat().st_size, p.stat().st_mtime_ns) for p in entries]
+
+
+def test_two_sweeps_into_one_folder_lose_no_rows(client, tmp_path, capsys):
+    """A second sweep into the folder of a running one is refused at once (exit 2, one line
+    naming the folder and the first one's pid) and writes nothing; every row of the first is
+    in the table, and once it has ended the folder takes the second sweep's rows beside them.
+    (Before the lock both ran, each rewrote the table from its own rows and one's were lost.)"""
+    out, release = tmp_path / "out", tmp_path / "release"
+
+    def held_until_released(system, case, settings):  # the first sweep is mid-way meanwhile
+        while not release.exists():
+            time.sleep(0.05)
+        return solve_case(system, case, settings)
+
+    first = bm.SweepSpec(motions=["1-3"], mu=[0.6, 0.7], nodes=20, compile=False)
+    outcome: dict = {}
+
+    def run_first() -> None:
+        try:
+            outcome["table"] = bm.sweep(
+                None, first, out=out, client=client, _runner=held_until_released
+            )
+        except BaseException as error:  # noqa: BLE001 - reported below
+            outcome["error"] = error
+
+    sweeping = threading.Thread(target=run_first)
+    sweeping.start()
+    safety = threading.Timer(60, release.touch)  # without the lock the second run waits for it
+    safety.start()
+    try:
+        deadline = time.monotonic() + 30
+        while not (out / "sweep.json").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        (tmp_path / "second.toml").write_text("nodes = 20\ncompile = false\n[grid]\nmu = [0.5]\n")
+        before = tree(out)
+        command = ["sweep", tmp_path / "second.toml", "--out", out]
+        started = time.monotonic()
+        code = main([*map(str, command), "--scheduler", client.scheduler.address])
+        refused_after = time.monotonic() - started
+        err = capsys.readouterr().err
+        assert code == 2, err
+        one_error_line(err, f"--out {out} is in use by another sweep (pid {os.getpid()})")
+        assert refused_after < 10 and tree(out) == before
+    finally:
+        release.touch()
+        safety.cancel()
+        sweeping.join(timeout=120)
+    assert "error" not in outcome, outcome.get("error")
+    assert list(outcome["table"]["mu"]) == [0.6, 0.7]
+    code = main([*map(str, command), "--scheduler", client.scheduler.address])  # now it may
+    assert code == 0, capsys.readouterr().err
+    rows = pd.read_parquet(out / "results.parquet")
+    assert sorted(rows["mu"]) == [0.5, 0.6, 0.7] and len(set(rows["case_key"])) == 3
+
+
+def test_a_huge_grid_is_refused_at_once_with_its_count(tmp_path, capsys):
+    """12 motions x 1000 mu x 84 durations = 1,008,000 cases, more than MAX_CASES: exit 2 in
+    well under a second, naming the count, nothing created. The count comes from the axes'
+    lengths: a grid of 1.2 x 10^10 cases (it could not be expanded in memory) is refused as
+    fast."""
+    mu = [round(0.5 + 0.001 * i, 4) for i in range(1000)]
+    durations = [round(0.5 + 0.01 * i, 3) for i in range(84)]
+    spec = tmp_path / "huge.toml"
+    spec.write_text(f'nodes = 10\n[grid]\nmotion = ["all"]\nmu = {mu}\nduration = {durations}\n')
+    started = time.monotonic()
+    with pytest.raises(InputError, match="1,008,000 cases"):
+        bm.SweepSpec.from_toml(spec)
+    masses = [round(0.1 + 0.001 * i, 4) for i in range(1000)]
+    durations = [round(0.5 + 0.05 * i, 3) for i in range(1000)]
+    with pytest.raises(InputError, match="12,000,000,000 cases"):
+        bm.SweepSpec(motions="all", masses=masses, mu=mu, durations=durations)
+    assert time.monotonic() - started < 5
+    code = main(["sweep", str(spec), "--out", str(tmp_path / "out")])
+    one_error_line(capsys.readouterr().err, "1,008,000 cases", "100,000")
+    assert code == 2 and time.monotonic() - started < 5 and not (tmp_path / "out").exists()
+    from bimanual.sweeps.spec import MAX_CASES  # the limit the message states
+
+    assert MAX_CASES == 100_000
+
+
+@pytest.mark.parametrize(
+    "text, names",
+    [
+        (b"\x00\x9f\x92\x96 not text \xff", ["spec.toml", "not a TOML text file"]),
+        (b"fint = [1.0, 2.0]\n", ["fint"]),
+        (b"fint = 1e9\n", ["fint", "5000"]),
+        (b"compile = 1\n", ["compile"]),
+        (b"system = 5\n", ["system"]),
+        (b"[grid]\nmotion = 13\n", ["motion"]),
+        (b"[grid]\ncost = 5\n", ["cost"]),
+        (b"[grid]\nmu = [20.0]\n", ["mu", "[0, 10]"]),
+        (b"[grid]\nduration = [1e6]\n", ["duration", "60"]),
+        (b"[grid]\nmu = [1.0, 1.0]\n", ["mu", "twice"]),
+    ],
+)
+def test_a_spec_of_wrong_types_or_ranges_is_one_line(tmp_path, capsys, text, names):
+    """A binary file, a value of the wrong type, out of its range or given twice: exit 2 with
+    one line naming the field, before any work (the folder is not created)."""
+    (tmp_path / "spec.toml").write_bytes(text)
+    code = main(["sweep", str(tmp_path / "spec.toml"), "--out", str(tmp_path / "out")])
+    one_error_line(capsys.readouterr().err, *names)
+    assert code == 2 and not (tmp_path / "out").exists()
+
+
+def test_a_bad_out_folder_is_one_line_and_nothing_is_written(tmp_path, capsys):
+    """``--out`` a file, someone else's folder, a sweep folder whose table or sweep.json cannot
+    be read: exit 2 with one line naming the file (and how to recover), before any work, and
+    nothing written anywhere."""
+    from bimanual.output import MARKER
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text("nodes = 10\ncompile = false\n[grid]\nmu = [0.5]\n")  # infeasible: quick
+    record = json.dumps({"settings": {"nodes": 10}, "grids": []})
+    folders = {
+        "a-file": None,
+        "foreign": {"notes.txt": "mine"},
+        "bad-table": {MARKER: "", "sweep.json": record, "results.parquet": "not parquet"},
+        "bad-record": {MARKER: "", "sweep.json": '{"settings": {'},
+        "record-not-a-table": {MARKER: "", "sweep.json": "[1, 2]"},
+    }
+    expected = {
+        "a-file": ["is an existing file, not a folder"],
+        "foreign": ["was not written by bimanual"],
+        "bad-table": ["results.parquet is not a readable results table", "move it aside"],
+        "bad-record": ["sweep.json is not a sweep record", "delete it"],
+        "record-not-a-table": ["sweep.json is not a sweep record"],
+    }
+    (tmp_path / "a-file").write_text("a file\n")
+    for name, files in folders.items():
+        for file, content in (files or {}).items():
+            (tmp_path / name).mkdir(exist_ok=True)
+            (tmp_path / name / file).write_text(content)
+    before = tree(tmp_path)
+    for name, words in expected.items():
+        code = main(["sweep", str(spec), "--out", str(tmp_path / name)])
+        one_error_line(capsys.readouterr().err, f"--out {tmp_path / name}", *words)
+        assert code == 2
+    assert tree(tmp_path) == before
+
+
+def test_out_under_a_read_only_folder_is_one_line(tmp_path):
+    """A process that cannot write the parent folder (root without CAP_DAC_OVERRIDE, which
+    `setpriv` drops, as any other user): exit 2, one line, nothing written."""
+    prefix: tuple[str, ...] = ()
+    if os.geteuid() == 0:
+        if not shutil.which("setpriv"):
+            pytest.skip("root can write a read-only folder, and setpriv is missing")
+        prefix = ("setpriv", "--bounding-set", "-dac_override,-dac_read_search")
+    (tmp_path / "spec.toml").write_text("nodes = 10\n[grid]\nmu = [0.5]\n")
+    (tmp_path / "locked").mkdir()
+    (tmp_path / "locked").chmod(0o555)
+    try:
+        process = cli_process(
+            "sweep", "spec.toml", "--out", "locked/out", cwd=tmp_path, prefix=prefix
+        )
+        _, err = process.communicate(timeout=60)
+        assert process.returncode == 2, err
+        one_error_line(err, "--out locked/out", "is not writable")
+        assert list((tmp_path / "locked").iterdir()) == []
+    finally:
+        (tmp_path / "locked").chmod(0o755)
+
+
+class _Listener(threading.Thread):
+    """A TCP server on 127.0.0.1 that is not Dask: it sends ``reply`` to each connection (or,
+    given None, never says a word), and keeps the connection open."""
+
+    def __init__(self, reply: bytes | None):
+        super().__init__(daemon=True)
+        self.reply, self.connections = reply, []
+        self.server = socket.create_server(("127.0.0.1", 0))
+        self.address = f"tcp://127.0.0.1:{self.server.getsockname()[1]}"
+
+    def run(self) -> None:
+        with contextlib.suppress(OSError):
+            while True:
+                connection, _ = self.server.accept()
+                self.connections.append(connection)
+                if self.reply is not None:
+                    connection.sendall(self.reply)
+
+    def close(self) -> None:
+        for connection in [*self.connections, self.server]:
+            connection.close()
+
+
+def test_a_bad_scheduler_address_is_one_line_in_seconds(tmp_path):
+    """Nothing listens there, a server that sends garbage (Dask's deserialiser asked for
+    exabytes), one that never answers (Dask's own timeout does not cover the handshake: it
+    hung for ever), a malformed address: each is exit 2 with one line, no traceback (no
+    ``Client.__del__``), within `CONNECT_TIMEOUT_S` + the start of the command (15 s)."""
+    from bimanual.sweeps.cluster import CONNECT_TIMEOUT_S
+
+    (tmp_path / "spec.toml").write_text("nodes = 10\n")
+    free = socket.create_server(("127.0.0.1", 0))
+    nothing = f"tcp://127.0.0.1:{free.getsockname()[1]}"
+    free.close()
+    garbage = _Listener(b"\xff" * 64 + b"HTTP/1.0 200 OK\r\n\r\nhello" * 20)
+    silent = _Listener(None)
+    addresses = {
+        nothing: "nothing listens there",
+        garbage.address: "not a Dask scheduler",
+        silent.address: f"no Dask scheduler answers within {CONNECT_TIMEOUT_S:g} s",
+        "tcp://127.0.0.1:notaport": "not an address tcp://HOST:PORT",
+        "tcp://": "not an address tcp://HOST:PORT",
+    }
+    for server in (garbage, silent):
+        server.start()
+    processes: dict[str, subprocess.Popen] = {}
+    try:
+        processes = {  # all at once: the slowest waits CONNECT_TIMEOUT_S
+            address: cli_process(
+                "sweep", "spec.toml", "--out", f"out{i}", "--scheduler", address, cwd=tmp_path
+            )
+            for i, address in enumerate(addresses)
+        }
+        started = time.monotonic()
+        for address, process in processes.items():
+            _, err = process.communicate(timeout=60)
+            assert process.returncode == 2, err
+            one_error_line(err, f"--scheduler {address}: {addresses[address]}")
+        # five commands started together on a shared machine: each took under 15 s
+        assert time.monotonic() - started < 15 and CONNECT_TIMEOUT_S <= 10
+    finally:
+        for server in (garbage, silent):
+            server.close()
+        for process in processes.values():
+            if process.poll() is None:  # one that hung: it and its children
+                os.killpg(process.pid, signal.SIGKILL)
+                process.wait()
+    assert not list(tmp_path.glob("out*"))
+
+
+def test_a_scheduler_address_takes_a_scheduler_and_no_worker(client, tmp_path, cli):
+    """The check before the client accepts a real scheduler (the sweep runs on it) and refuses
+    the address of one of its workers, naming what answers there."""
+    (tmp_path / "spec.toml").write_text("nodes = 20\ncompile = false\n[grid]\nmu = [0.5]\n")
+    done = cli(
+        "sweep", "spec.toml", "--out", "out", "--scheduler", client.scheduler.address, cwd=tmp_path
+    )
+    assert done.returncode == 0 and "1 cases (1 infeasible)" in done.stdout, done.stderr
+    worker = next(iter(client.scheduler_info()["workers"]))
+    refused = cli("sweep", "spec.toml", "--out", "out2", "--scheduler", worker, cwd=tmp_path)
+    assert refused.returncode == 2
+    one_error_line(refused.stderr, f"--scheduler {worker}", "a Dask Worker answers there")
+
+
+def test_ctrl_c_on_a_sweep_is_one_line_and_exit_130(tmp_path):
+    """SIGINT to the process group, as a terminal's Ctrl-C, once a row is in: exit 130 and one
+    line saying where the finished cases are; the workers (SIGINT blocked) print nothing
+    (before: about 35-80 lines of their tracebacks). The finished rows stay for a re-run."""
+    (tmp_path / "spec.toml").write_text(  # 12 rows at once (infeasible), 12 solves: a minute
+        'nodes = 20\ncompile = false\n[grid]\nmotion = ["all"]\nmu = [0.5, 1.0]\n'
+    )
+    results = tmp_path / "out" / "results.parquet"
+    process = cli_process("sweep", "spec.toml", "--out", "out", cwd=tmp_path)
+    try:
+        deadline = time.monotonic() + 120
+        while not results.is_file() and time.monotonic() < deadline and process.poll() is None:
+            time.sleep(0.1)
+        assert results.is_file(), process.stderr.read() if process.poll() is not None else ""
+        os.killpg(process.pid, signal.SIGINT)
+        _, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    assert process.returncode == 130, err
+    assert err == "bimanual: interrupted; finished cases are in out/, re-run to resume\n", err
+    assert 1 <= len(pd.read_parquet(results)) < 24

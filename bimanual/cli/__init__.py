@@ -51,6 +51,9 @@ COMMANDS = (
 )
 """The command modules, in the order of ``bimanual --help``."""
 
+DEFAULT_INTERRUPTED = "interrupted; earlier results are as they were"
+"""What Ctrl-C leaves, unless the command's `KeyboardInterrupt` says otherwise (``args[0]``)."""
+
 
 class _Parser(argparse.ArgumentParser):
     """argparse whose usage errors exit with status 2 and one line, as every input error."""
@@ -95,8 +98,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ProblemError as error:
         say(f"bimanual: {error}")
         return EXIT_PROBLEM
-    except KeyboardInterrupt:
-        say("bimanual: interrupted; earlier results are as they were")
+    except KeyboardInterrupt as interrupt:  # a command may say what its interruption left
+        say(f"bimanual: {interrupt.args[0] if interrupt.args else DEFAULT_INTERRUPTED}")
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # output piped into a reader that stopped (``| head``)
         sys.stderr.close()

@@ -10,17 +10,30 @@ from pathlib import Path
 
 from ..errors import InputError
 from .arguments import add_command
+from .report import EXIT_OK
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    """Run the sweep; exit 0 when every case has a row (whatever its status)."""
-    from ..sweeps.run import sweep
-    from ..sweeps.spec import SweepSpec
+    """Run the sweep; exit 0 when every case has a row (whatever its status).
+
+    Before any work: ``--out`` (`check_sweep_dir`), with ``--scheduler`` the scheduler
+    (`check_scheduler`), the spec (its fields and size). Ctrl-C ends with one line saying where
+    the finished cases are, exit 130 (the common handler of `bimanual.cli.main`).
+    """
+    from ..sweeps.cluster import check_scheduler
+    from ..sweeps.folder import check_sweep_dir
 
     if args.scheduler is None and args.workers < 1:
         raise InputError(f"--workers must be a positive integer, got {args.workers}")
-    _quiet_dask()
+    check_sweep_dir(args.out)
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
+    from ..sweeps.spec import SweepSpec  # CasADi: after the quick checks
+
     spec = SweepSpec.from_toml(args.spec)
+    from ..sweeps.run import sweep
+
+    _quiet_dask()
     try:
         table = sweep(
             None,
@@ -32,26 +45,25 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             progress=sys.stderr.isatty() or args.verbose,
         )
     except KeyboardInterrupt:
-        print(
-            f"bimanual: interrupted; finished cases are in {args.out}/, re-run to resume",
-            file=sys.stderr,
-        )
-        return 130
+        _quiet_dask(logging.CRITICAL + 1)  # the rest of Dask's shutdown, at exit, without a word
+        raise KeyboardInterrupt(
+            f"interrupted; finished cases are in {args.out}/, re-run to resume"
+        ) from None
     counts = Counter(table["status"])
     listed = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
     stored = sorted(p.name for p in Path(args.out).glob("results.*"))[0]
     compiled = int(table["compiled"].fillna(False).astype(bool).sum()) if "compiled" in table else 0
     print(f"{len(table)} cases ({listed}), {compiled} ran compiled; table {args.out}/{stored}")
-    return 0
+    return EXIT_OK
 
 
-def _quiet_dask() -> None:
+def _quiet_dask(level: int = logging.ERROR) -> None:
     """Keep Dask's INFO lines (scheduler, nanny, worker addresses) off the terminal."""
     import distributed  # noqa: F401 - configures its loggers on import
 
     for name in list(logging.root.manager.loggerDict):
         if name.split(".")[0] in ("distributed", "tornado", "bokeh", "asyncio"):
-            logging.getLogger(name).setLevel(logging.ERROR)
+            logging.getLogger(name).setLevel(level)
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -60,7 +72,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
     sweep.add_argument("spec", metavar="SPEC.toml", help="sweep spec (see docs: Sweeps)")
     sweep.add_argument(
-        "--out", metavar="DIR", required=True, help="results folder (re-run to resume)"
+        "--out",
+        metavar="DIR",
+        required=True,
+        help="results folder (re-run to resume; one sweep at a time: a second is refused)",
     )
     sweep.add_argument(
         "--scheduler", metavar="ADDRESS", help="existing Dask scheduler, tcp://HOST:PORT"

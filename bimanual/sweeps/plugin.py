@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 from distributed.diagnostics.plugin import WorkerPlugin
@@ -18,10 +19,17 @@ NLP is listed solves compiled, any other without compiling (no worker ever runs 
 
 
 def _write_atomically(path: Path, data: bytes) -> None:
+    """``data`` to ``path`` through a temporary sibling of a unique name and a rename."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
-    partial.write_bytes(data)
-    partial.replace(path)
+    descriptor, name = tempfile.mkstemp(prefix=f".{path.name}.partial-", dir=path.parent)
+    try:
+        with os.fdopen(descriptor, "wb") as stream:
+            stream.write(data)
+        os.chmod(name, 0o644)  # as a file written directly (mkstemp makes it 0600)
+        os.replace(name, path)
+    finally:
+        if os.path.exists(name):
+            os.unlink(name)
 
 
 class LibraryPlugin(WorkerPlugin):

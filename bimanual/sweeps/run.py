@@ -14,6 +14,11 @@ each of the group's cases gets a second chance alone, one at a time after the ot
 case that kills its worker cannot take the cases queued beside it down with it), and a case
 whose second chance fails too is ``lost``.
 
+One sweep at a time writes into ``out``: it is checked before any work and locked while the
+sweep runs (`bimanual.sweeps.folder`); a second sweep into it is refused at once. On Ctrl-C
+the cluster made for the sweep is closed without Dask's log records, and the workers, which
+keep SIGINT blocked, print nothing (`bimanual.sweeps.cluster`).
+
 Re-running with the same ``out``: finished cases are skipped (``lost`` ones run again). A spec
 whose grid changed adds only its new cases; the table keeps the old rows as well, and the
 returned frame holds the current spec's cases. A spec whose shared settings changed (``nodes``,
@@ -44,8 +49,8 @@ from collections import defaultdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ..errors import InputError
 from ..system import BimanualSystem
+from .cluster import CONNECT_TIMEOUT_S, check_scheduler, close, connect, local_client  # noqa: F401
 from .spec import Case, SweepSpec
 from .table import ResultsStore
 from .worker import build_system, case_row, recipe_hash, run_group, system_recipe
@@ -57,7 +62,6 @@ logger = logging.getLogger(__name__)
 
 COMPILE_BREAK_EVEN = 25  # cases per NLP: 30 s of gcc / (1.5 s - 0.3 s) saved per solve
 MAX_GROUP = 12  # solves per Dask task at most
-CONNECT_TIMEOUT_S = 5.0
 POLL_S = 0.05  # how often the client looks for finished groups [s]
 
 
@@ -119,35 +123,6 @@ def _groups(cases: list[Case], workers: int) -> dict[tuple, list[list[Case]]]:
 
 
 # -- the cluster ---------------------------------------------------------------------------------
-
-
-def connect(address: str, timeout: float = CONNECT_TIMEOUT_S):
-    """A Dask client of the scheduler at ``address``; one that does not answer is an InputError."""
-    from distributed import Client
-
-    try:
-        return Client(address, timeout=f"{timeout}s", set_as_default=False)
-    except (OSError, TimeoutError, ValueError) as error:
-        raise InputError(
-            f"--scheduler {address}: no Dask scheduler answers within {timeout:g} s ({error})"
-        ) from None
-
-
-def local_client(workers: int):
-    """A `LocalCluster` of ``workers`` processes with one thread each, and its client."""
-    from distributed import Client, LocalCluster
-
-    if not (isinstance(workers, int) and workers >= 1):
-        raise InputError(f"--workers must be a positive integer, got {workers!r}")
-    cluster = LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        scheduler_kwargs={"dashboard_address": ":0"},  # its HTTP server on any free port
-        silence_logs=logging.ERROR,
-    )
-    return Client(cluster, set_as_default=False), cluster
 
 
 def _nlp_id(library: tuple) -> str:
@@ -217,38 +192,45 @@ def sweep(
 
     Raises:
         InputError: a bad spec, subject file or template, an empty grid, a scheduler that
-            does not answer, or an ``out`` folder written with other shared settings.
+            does not answer (within `CONNECT_TIMEOUT_S`) or is not one, an ``out`` that
+            cannot be written (`bimanual.sweeps.folder.check_sweep_dir`), is in use by
+            another sweep, or holds a sweep with other shared settings.
+        KeyboardInterrupt: Ctrl-C; the finished cases are in ``out`` (a re-run resumes),
+            the cluster made for the sweep is closed without Dask's log records.
     """
+    store = ResultsStore(out)  # ``out`` checked before any work, and a scheduler's address
+    if isinstance(client, str):
+        check_scheduler(client)
     template = _template(system_template, spec)
     systems = _subject_systems(template, spec)
     cases = spec.cases(list(systems), template.handle.mass, template.mu)
     recipes = {label: system_recipe(system) for label, system in systems.items()}
     structures = {label: system.structure_key for label, system in systems.items()}
-    store = ResultsStore(out)
-    settings = spec.settings()
-    store.check_settings(
-        {
-            "settings": {**settings, "template": recipe_hash(system_recipe(template))},
-            "grids": [spec.to_dict()],
-        }
-    )
-    finished = store.finished()
-    todo = [case for case in cases if case.key not in finished]
-    if todo:
-        own_client = own_cluster = None
-        if client is None:
-            own_client, own_cluster = local_client(workers)
-            client = own_client
-        elif isinstance(client, str):
-            client = own_client = connect(client)
-        try:
-            _run(client, todo, recipes, structures, spec, store, save_cases, progress, _runner)
-        finally:
-            if own_client is not None:
-                own_client.close()
-            if own_cluster is not None:
-                own_cluster.close()
-    return store.frame([case.key for case in cases])
+    with store.open():  # a second sweep into ``out`` is refused until this one ends
+        store.check_settings(
+            {
+                "settings": {**spec.settings(), "template": recipe_hash(system_recipe(template))},
+                "grids": [spec.to_dict()],
+            }
+        )
+        finished = store.finished()
+        todo = [case for case in cases if case.key not in finished]
+        if todo:
+            own_client = own_cluster = None
+            interrupted = False
+            try:
+                if client is None:
+                    own_client, own_cluster = local_client(workers)
+                    client = own_client
+                elif isinstance(client, str):
+                    client = own_client = connect(client)
+                _run(client, todo, recipes, structures, spec, store, save_cases, progress, _runner)
+            except KeyboardInterrupt:
+                interrupted = True
+                raise
+            finally:
+                close(own_client, own_cluster, interrupted)
+        return store.frame([case.key for case in cases])
 
 
 def _run(client, todo, recipes, structures, spec, store, save_cases, progress, runner) -> None:

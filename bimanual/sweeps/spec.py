@@ -18,10 +18,17 @@ A spec file is TOML; every key may be left out for its default, an unknown key i
 Paths in the file are relative to the file. Defaults: no subject (the template system's own
 arms), motion ``["1-3"]``, the template's handle mass and ``mu``, the target set's duration
 (1.0 s), the cost ``"torque_change"``.
+
+Every field is checked when the spec is made, with an `InputError` naming the field: its type,
+the numbers' ranges (mass > 0 kg, ``mu`` in [0, `bimanual.system.MAX_MU`], durations in
+`bimanual.ocp.DURATION_RANGE_S`, ``fint`` in (0, `bimanual.ocp.MAX_FINT_N`]), a value given
+twice, and the size of the grid: at most `MAX_CASES` cases, counted as the product of the
+axes' lengths (the grid is never expanded to count it).
 """
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import itertools
 import math
@@ -34,6 +41,10 @@ from ..errors import InputError
 from ..options import check_nodes
 from ..resources import read_toml
 from ..task import target_set
+
+MAX_CASES = 100_000
+"""Cases of one sweep at most: a results table of 10^5 rows is rewritten after every group, and
+a grid far larger is a typo more often than a plan (split it into several sweeps)."""
 
 TOP_KEYS = ("nodes", "solver", "compile", "fint", "system", "grid")
 GRID_KEYS = ("subject", "motion", "mass", "mu", "duration", "cost")
@@ -66,23 +77,54 @@ class Case:
         )
 
 
-def _numbers(values: Any, name: str, positive: bool = True) -> tuple[float, ...]:
-    values = values if isinstance(values, (list, tuple)) else [values]
+def _values(values: Any, name: str) -> list[Any]:
+    """A grid axis as a list: one value or a list of values, none given twice."""
+    values = list(values) if isinstance(values, (list, tuple)) else [values]
+    seen: set = set()
+    for value in values:
+        with contextlib.suppress(TypeError):  # unhashable: the type check refuses it
+            if value in seen:
+                raise InputError(f"sweep spec: {name} holds {value!r} twice")
+            seen.add(value)
+    return values
+
+
+def _numbers(
+    values: Any, name: str, low: float, high: float, low_open: bool, unit: str = ""
+) -> tuple[float, ...]:
+    """Finite numbers in ``(low, high]`` (``low_open``) or ``[low, high]``."""
     out = []
-    for v in values:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise InputError(f"sweep spec: {name} must hold finite numbers, got {v!r}")
-        if (positive and v <= 0) or v < 0:
-            raise InputError(f"sweep spec: {name} must hold numbers > 0 (mu >= 0), got {v!r}")
+    if math.isinf(high):
+        shown = f"{'>' if low_open else '>='} {low:g}{unit}"
+    else:
+        shown = f"in {'(' if low_open else '['}{low:g}, {high:g}]{unit}"
+    for v in _values(values, name):
+        number = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+        if not number or v > high or v < low or (low_open and v == low):
+            raise InputError(f"sweep spec: {name}: {v!r} is not a finite number {shown}")
         out.append(float(v))
     return tuple(out)
 
 
 def _strings(values: Any, name: str) -> tuple[str, ...]:
-    values = [values] if isinstance(values, (str, Path)) else list(values)
+    values = _values(str(values) if isinstance(values, Path) else values, name)
     if not all(isinstance(v, (str, Path)) for v in values):
-        raise InputError(f"sweep spec: {name} must hold strings, got {values!r}")
+        bad = next(v for v in values if not isinstance(v, (str, Path)))
+        raise InputError(f"sweep spec: {name} must be a string or a list of strings, got {bad!r}")
     return tuple(str(v) for v in values)
+
+
+def _limits() -> dict[str, tuple[float, float, bool, str]]:
+    """Each number's range, from the modules that own the rules (imported when needed)."""
+    from ..ocp import DURATION_RANGE_S, MAX_FINT_N
+    from ..system import MAX_MU
+
+    return {
+        "mass": (0.0, math.inf, True, " kg"),
+        "mu": (0.0, MAX_MU, False, ""),
+        "duration": (*DURATION_RANGE_S, False, " s"),
+        "fint": (0.0, MAX_FINT_N, True, " N"),
+    }
 
 
 @dataclass(frozen=True)
@@ -120,48 +162,93 @@ class SweepSpec:
     base_dir: str = field(default=".")
 
     def __post_init__(self) -> None:
-        motions = self.motions
-        if isinstance(motions, str) or list(motions) == ["all"]:
-            if motions not in ("all", ["all"], ("all",)):
-                motions = [motions]
-            else:
-                motions = all_motions()
         set_ = object.__setattr__
-        set_(self, "motions", _strings(motions, "motion"))
+        all_ = self.motions in ("all", ["all"], ("all",))
+        set_(self, "motions", _strings(all_motions() if all_ else self.motions, "motion"))
         if self.subjects is not None:
             set_(self, "subjects", _strings(self.subjects, "subject"))
         set_(self, "costs", _strings(self.costs, "cost"))
-        for name in ("masses", "mu", "durations"):
+        # first the size (a 10^6-case grid is refused at once): each subject pattern matches
+        # one file at least, or `subject_files` refuses it
+        self.check_size(len(self.subjects) if self.subjects is not None else 1)
+        limits = _limits()
+        for name, key in (("masses", "mass"), ("mu", "mu"), ("durations", "duration")):
             value = getattr(self, name)
             if value is not None:
-                set_(self, name, _numbers(value, name, positive=name != "mu"))
+                set_(self, name, _numbers(value, key, *limits[key]))
         try:
             set_(self, "nodes", check_nodes(self.nodes))
         except InputError as error:
             raise InputError(f"sweep spec: {error}") from None
-        if self.compile not in ("auto", True, False):
+        if not (isinstance(self.compile, bool) or self.compile == "auto"):
             raise InputError(
                 f"sweep spec: compile must be 'auto', true or false, not {self.compile!r}"
             )
         if self.solver not in ("ipopt", "fatrop"):
             raise InputError(f"sweep spec: solver must be 'ipopt' or 'fatrop', not {self.solver!r}")
-        _numbers(self.fint, "fint")
+        if isinstance(self.fint, (list, tuple)):
+            raise InputError(f"sweep spec: fint must be one number [N], got {self.fint!r}")
+        set_(self, "fint", _numbers(self.fint, "fint", *limits["fint"])[0])
+        if self.system is not None and not isinstance(self.system, (str, Path)):
+            raise InputError(f"sweep spec: system must be a file name, got {self.system!r}")
+        targets = target_set()["targets"]
         for motion in self.motions:
             parts = motion.split("-")
-            targets = target_set()["targets"]
             if len(parts) != 2 or parts[0] == parts[1] or not set(parts) <= set(targets):
                 raise InputError(
                     f"sweep spec: motion {motion!r} is not START-GOAL between targets "
                     f"{', '.join(sorted(targets))} (or 'all')"
                 )
         for cost in self.costs:
-            parse_cost(cost)  # raises InputError naming the cost
+            try:
+                parse_cost(cost)
+            except InputError as error:
+                raise InputError(f"sweep spec: cost {cost!r}: {error}") from None
+
+    def axes(self, subjects: int) -> dict[str, int]:
+        """The number of values on each axis of the grid (a default counts as one value)."""
+
+        def count(values: Any) -> int:  # also before the numbers are checked
+            return len(values) if isinstance(values, (list, tuple)) else 1
+
+        return {
+            "subject": subjects,
+            "motion": len(self.motions),
+            "mass": count(self.masses),
+            "mu": count(self.mu),
+            "duration": count(self.durations),
+            "cost": len(self.costs),
+        }
+
+    def check_size(self, subjects: int) -> int:
+        """The number of cases with ``subjects`` subjects: computed from the axes' lengths, the
+        grid is not expanded; an empty grid or one of more than `MAX_CASES` cases is an
+        `InputError` (giving the count)."""
+        axes = self.axes(subjects)
+        total = math.prod(axes.values())
+        if total == 0:
+            empty = ", ".join(name for name, n in axes.items() if n == 0)
+            raise InputError(f"sweep spec: the grid is empty ({empty} has no value)")
+        if total > MAX_CASES:
+            plural = {"subject": "subjects", "motion": "motions", "mass": "masses"}
+            plural.update(duration="durations", cost="costs")
+            listed = " x ".join(f"{n} {plural.get(k, k)}" for k, n in axes.items() if n > 1)
+            raise InputError(
+                f"sweep spec: the grid has {total:,} cases ({listed}), more than the limit of "
+                f"{MAX_CASES:,} cases of one sweep; split it into several sweeps"
+            )
+        return total
 
     @classmethod
     def from_toml(cls, path: str | Path) -> SweepSpec:
         """Read a spec file (see the module's docstring for every key)."""
         path = Path(path)
-        table = read_toml(path)
+        try:
+            table = read_toml(path)
+        except UnicodeDecodeError as error:  # a binary file
+            raise InputError(f"{path}: not a TOML text file (not UTF-8: {error.reason})") from None
+        except OSError as error:
+            raise InputError(f"{path}: cannot be read ({error.strerror or error})") from None
         unknown = sorted(set(table) - set(TOP_KEYS))
         if unknown:
             raise InputError(
@@ -209,7 +296,12 @@ class SweepSpec:
         return path if path.is_absolute() else Path(self.base_dir) / path
 
     def cases(self, subjects: list[str], mass: float, mu: float) -> list[Case]:
-        """Every case of the grid; ``subjects`` are the labels, ``mass``/``mu`` the defaults."""
+        """Every case of the grid; ``subjects`` are the labels, ``mass``/``mu`` the defaults.
+
+        Raises:
+            InputError: the grid is empty or holds more than `MAX_CASES` cases (counted first).
+        """
+        self.check_size(len(subjects))
         default = lambda values, value: (value,) if values is None else values  # noqa: E731
         product = itertools.product(
             subjects,
@@ -219,12 +311,7 @@ class SweepSpec:
             default(self.durations, target_set()["duration_s"]),
             self.costs,
         )
-        cases = [Case(*values) for values in product]
-        if not cases:
-            empty = [k for k in ("subjects", "motions", "masses", "mu", "durations", "costs")]
-            empty = [k for k in empty if getattr(self, k) is not None and not getattr(self, k)]
-            raise InputError(f"sweep spec: the grid is empty ({', '.join(empty)} has no value)")
-        return cases
+        return [Case(*values) for values in product]
 
     def settings(self) -> dict[str, Any]:
         """What every case shares: a resumed sweep must have the same (grid may differ)."""

@@ -1,25 +1,37 @@
 """A sweep's results table: ``DIR/results.parquet`` (or ``.csv``) and ``DIR/sweep.json``.
 
-The table is rewritten atomically (a temporary file renamed over it) after every finished group
-of cases, so that an interrupted sweep loses at most the groups in flight.
+The table is rewritten atomically (`bimanual.output.write_files`: a temporary file of a unique
+name, renamed over it) after every finished group of cases, so that an interrupted sweep loses
+at most the groups in flight. The folder is checked when the store is made and locked while it
+is open (`bimanual.sweeps.folder`): two sweeps never write one table.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import math
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..output import write_files
+from .folder import RECORD, RESULTS, SweepLock, check_sweep_dir, read_record, read_table
 from .spec import CASE_COLUMNS
 
 
 class ResultsStore:
-    """``DIR/results.parquet`` (or ``.csv``) and ``DIR/sweep.json``, rewritten atomically."""
+    """``DIR/results.parquet`` (or ``.csv``) and ``DIR/sweep.json``, rewritten atomically.
+
+    ``ResultsStore(out)`` checks ``out`` (`check_sweep_dir`, nothing written); ``with
+    store.open():`` creates and locks the folder and reads its rows. ``out=None``: the rows are
+    kept in memory only.
+    """
 
     def __init__(self, out: str | Path | None):
-        self.out = Path(out) if out is not None else None
+        self.out = check_sweep_dir(out) if out is not None else None
         self.rows: list[dict[str, Any]] = []
         try:
             import pyarrow  # noqa: F401
@@ -27,31 +39,35 @@ class ResultsStore:
             self.format = "parquet"
         except ImportError:  # pragma: no cover
             self.format = "csv"
-        if self.out is not None:
-            self.out.mkdir(parents=True, exist_ok=True)
+
+    @contextlib.contextmanager
+    def open(self) -> Iterator[ResultsStore]:
+        """Hold the folder's lock (a second sweep into it is refused) and read its rows."""
+        if self.out is None:
+            yield self
+            return
+        with SweepLock(self.out):
+            check_sweep_dir(self.out)  # again: another sweep may have written since
             self.rows = self._read()
+            yield self
 
     @property
     def path(self) -> Path | None:
         return None if self.out is None else self.out / f"results.{self.format}"
 
     def _read(self) -> list[dict[str, Any]]:
-        import pandas as pd
-
-        for fmt in ("parquet", "csv"):
-            path = self.out / f"results.{fmt}"
-            if path.is_file():
-                frame = pd.read_parquet(path) if fmt == "parquet" else pd.read_csv(path)
-                return frame.to_dict("records")
+        for name in RESULTS:
+            if (self.out / name).is_file():
+                return read_table(self.out / name).to_dict("records")
         return []
 
     def check_settings(self, meta: dict[str, Any]) -> None:
         """Refuse an ``out`` folder written with other shared settings; else record them."""
         if self.out is None:
             return
-        path = self.out / "sweep.json"
+        path = self.out / RECORD
         if path.is_file():
-            before = json.loads(path.read_text())
+            before = read_record(path)
             old, new = before["settings"], meta["settings"]
             changed = [k for k in new if old.get(k) != new[k]]
             if changed:
@@ -61,7 +77,7 @@ class ResultsStore:
                     "only the grid may change between runs: use another --out folder"
                 )
             meta = {**meta, "grids": before.get("grids", []) + meta["grids"]}
-        _write_text(path, json.dumps(meta, indent=2, default=str) + "\n")
+        write_files(self.out, {RECORD: json.dumps(meta, indent=2, default=str) + "\n"})
 
     def finished(self) -> set[str]:
         return {r["case_key"] for r in self.rows if r.get("status") != "lost"}
@@ -79,9 +95,7 @@ class ResultsStore:
 
         first = [*CASE_COLUMNS, "status", "message"]
         if self.out is not None and self.path.is_file() and keys is not None:
-            frame = (
-                pd.read_parquet(self.path) if self.format == "parquet" else pd.read_csv(self.path)
-            )
+            frame = read_table(self.path)
         else:
             frame = pd.DataFrame(self.rows)
         if frame.empty:
@@ -95,12 +109,13 @@ class ResultsStore:
 
     def _write(self) -> None:
         frame = _arrow_safe(self.frame())
-        partial = self.path.with_name(f".{self.path.name}.partial")
         if self.format == "parquet":
-            frame.to_parquet(partial, index=False)
+            buffer = io.BytesIO()
+            frame.to_parquet(buffer, index=False)
+            data: str | bytes = buffer.getvalue()
         else:  # pragma: no cover
-            frame.to_csv(partial, index=False)
-        partial.replace(self.path)
+            data = frame.to_csv(index=False)
+        write_files(self.out, {self.path.name: data})
 
 
 def _missing(value: Any) -> bool:
@@ -114,9 +129,3 @@ def _arrow_safe(frame):
         if len(kinds) > 1 and not kinds <= {int, float, bool}:
             frame[column] = [None if _missing(v) else str(v) for v in frame[column]]
     return frame
-
-
-def _write_text(path: Path, text: str) -> None:
-    partial = path.with_name(f".{path.name}.partial")
-    partial.write_text(text)
-    partial.replace(path)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import tempfile
 import time
 from collections import OrderedDict
@@ -19,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InfeasibleProblemError, InputError, ProblemError
+from ..output import write_text
 from ..system import SIDES, BimanualSystem
 from .spec import Case
 
@@ -39,13 +39,6 @@ def recipe_hash(recipe: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(recipe, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def _write_atomically(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
-    partial.write_bytes(data)
-    partial.replace(path)
-
-
 def build_system(recipe: dict[str, Any], mass: float, mu: float) -> BimanualSystem:
     """The recipe's system with handle mass ``mass`` [kg] and friction ``mu`` (cached)."""
     digest = recipe_hash(recipe)
@@ -57,7 +50,8 @@ def build_system(recipe: dict[str, Any], mass: float, mu: float) -> BimanualSyst
     for side in SIDES:
         path = folder / f"{side}_arm.urdf"
         if not path.is_file() or path.read_text() != recipe["urdf"][side]:
-            _write_atomically(path, recipe["urdf"][side].encode())
+            folder.mkdir(parents=True, exist_ok=True)
+            write_text(path, recipe["urdf"][side])  # a temporary file of a unique name
     base = BimanualSystem.from_description(recipe["description"], folder)
     system = base.replace(handle=base.handle.with_mass(mass), mu=mu)
     _SYSTEMS[key] = system
