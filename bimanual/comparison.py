@@ -16,8 +16,9 @@ from typing import Any
 import numpy as np
 
 from .distribution import Distribution, distribute
+from .json_text import json_text
 from .ocp import solve
-from .output import json_text, replace_dir
+from .output import replace_dir
 from .protocols import stacked
 from .solution import Solution
 from .system import BimanualSystem

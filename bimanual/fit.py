@@ -30,7 +30,7 @@ from .fit_profiles import (
     model_profiles,
     trial_profiles,
 )
-from .output import jsonable
+from .json_text import jsonable
 from .solution import Solution
 from .system import BimanualSystem
 from .task import Task

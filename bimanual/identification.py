@@ -63,8 +63,8 @@ from .identifiability import (  # noqa: F401 (FLAT, INDISTINGUISHABLE re-exporte
     INDISTINGUISHABLE,
     identifiability,
 )
+from .json_text import jsonable
 from .ocp import NX, solve
-from .output import jsonable
 from .protocols import stacked
 from .solution import Solution
 from .system import BimanualSystem

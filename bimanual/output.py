@@ -38,21 +38,19 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import json
-import math
 import os
 import shutil
 import tempfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import Any
-
-import numpy as np
 
 from .errors import InputError
 
 MARKER = ".bimanual-result"
 """Name of the marker file in every folder the toolkit writes."""
 
+SWEEP_RECORD = "sweep.json"
+"""The file that makes a folder a sweep's: never replaced by another command's result."""
 _PARTIAL = ".partial-"
 _OLD = ".old-"
 
@@ -125,12 +123,21 @@ def _can_write_in(folder: Path) -> bool:
     """Whether a file can be created in ``folder``: tried, not inferred from the permission
     bits (which say nothing of a read-only mount, ``/proc``, or a process running as root)."""
     try:
+        times = os.stat(folder)
         descriptor, name = tempfile.mkstemp(prefix=".bimanual-probe-", dir=folder)
     except OSError:
         return False
     os.close(descriptor)
     os.unlink(name)
+    with contextlib.suppress(OSError):  # the probe leaves the folder as it was, mtime included
+        os.utime(folder, ns=(times.st_atime_ns, times.st_mtime_ns))
     return True
+
+
+def _looks_writable(folder: Path) -> bool:
+    """Whether files can be added to an existing ``folder``, without writing into it: its
+    permission bits, and a file system that is not mounted read-only."""
+    return os.access(folder, os.W_OK | os.X_OK) and not os.statvfs(folder).f_flag & os.ST_RDONLY
 
 
 def check_output_dir(path: str | Path, option: str = "--out", replace: bool = True) -> Path:
@@ -158,14 +165,19 @@ def check_output_dir(path: str | Path, option: str = "--out", replace: bool = Tr
                 f"{_describe(option)}{path} is the working directory or holds it; "
                 "give a new folder for the results"
             )
+        if replace and (path / SWEEP_RECORD).is_file():
+            raise InputError(
+                f"{_describe(option)}{path} holds a sweep, which only bimanual sweep adds to "
+                "(its rows would be lost); give another folder"
+            )
         if any(path.iterdir()) and not is_toolkit_dir(path):
             raise InputError(
                 f"{_describe(option)}{path} exists and was not written by bimanual (no {MARKER} "
                 "file in it); give a new or empty folder, or remove it yourself"
             )
-        if not _can_write_in(path):
+        if not replace and not _looks_writable(path):  # files are added into it
             raise InputError(f"{_describe(option)}folder {path} is not writable")
-    _check_parent(path, option)
+    _check_parent(path, option)  # a replaced folder is built beside it, in its parent
     return path
 
 
@@ -369,26 +381,3 @@ def _temporary_copy(target: Path, content: str | bytes) -> Path:
         temporary.unlink()
         raise
     return temporary
-
-
-def jsonable(value: Any) -> Any:
-    """``value`` with NaN and infinity (invalid JSON) as ``None``, NumPy scalars and arrays as
-    Python numbers and lists, tuples as lists: the one JSON sanitiser of the toolkit."""
-    if isinstance(value, Mapping):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
-
-
-def json_text(data: Any) -> str:
-    """``data`` as indented JSON text (`jsonable` first; never ``NaN``), with a final newline."""
-    return json.dumps(jsonable(data), indent=2, allow_nan=False, default=str) + "\n"

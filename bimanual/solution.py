@@ -23,8 +23,9 @@ import numpy as np
 from .checks import Check
 from .contact import ContactForces
 from .csv_table import csv_text, read_csv, write_csv
+from .json_text import jsonable
 from .options import OcpOptions
-from .output import jsonable, replace_dir
+from .output import replace_dir
 from .path_metrics import (
     SIGNIFICANT_AMPLITUDE,
     max_perpendicular_deviation,

@@ -21,7 +21,7 @@ from .checks import checks_from_summary
 from .contact import PALM_COLUMNS, ContactForces
 from .csv_table import read_csv, write_csv
 from .errors import InputError
-from .output import json_text
+from .json_text import json_text
 from .protocols import stacked
 from .readers import read_json
 from .system import BimanualSystem

@@ -73,6 +73,15 @@ class Scratch:
         """A copy of trial 1 with its text changed by ``change``."""
         return self.file(name, change(Path(self.trial).read_text()))
 
+    def sweep_spec(self, huge: bool = False) -> str:
+        """A sweep spec of one case (N = 10), or of 1,008,000 cases."""
+        if not huge:
+            return self.file("spec.toml", 'nodes = 10\n[grid]\nmotion = ["1-3"]\n')
+        mu = [round(0.5 + 0.001 * i, 4) for i in range(1000)]
+        durations = [round(0.5 + 0.01 * i, 3) for i in range(84)]
+        grid = f'motion = ["all"]\nmu = {mu}\nduration = {durations}\n'
+        return self.file("huge.toml", f"nodes = 10\n[grid]\n{grid}")
+
     def spatial_result(self, change: Callable[[Path], None]) -> str:
         """A copy of a 3-D result folder (human pair, N = 10) with one change."""
         folder = self.tmp / "spatial"
@@ -521,6 +530,50 @@ CASES = [
             ("empty", lambda s: "", "needs a folder name"),
         )
     ],
+    *[
+        Case(f"sweep-{name}", lambda s, b=build: ["sweep", *b(s)], 2, message)
+        for name, build, message in (
+            (
+                "spec-binary",
+                lambda s: [s.file("b.toml", b"\x00\xff"), "--out", str(s.tmp / "o")],
+                "not a TOML text file",
+            ),
+            ("out-file", lambda s: [s.sweep_spec(), "--out", s.file("a_file")], "existing file"),
+            ("out-thesis", lambda s: [s.sweep_spec(), "--out", s.thesis()], "not written by"),
+            (
+                "out-not-writable",
+                lambda s: [s.sweep_spec(), "--out", NOT_WRITABLE],
+                "cannot be created",
+            ),
+            (
+                "huge",
+                lambda s: [s.sweep_spec(huge=True), "--out", str(s.tmp / "o")],
+                "1,008,000 cases",
+            ),
+            (
+                "scheduler-nobody",
+                lambda s: [
+                    s.sweep_spec(),
+                    "--out",
+                    str(s.tmp / "o"),
+                    "--scheduler",
+                    "tcp://127.0.0.1:9",
+                ],
+                "nothing listens there",
+            ),
+            (
+                "workers-0",
+                lambda s: [s.sweep_spec(), "--out", str(s.tmp / "o"), "--workers", "0"],
+                "--workers",
+            ),
+        )
+    ],
+    Case(
+        "solve-out-sweep",
+        lambda s: [*SOLVE, "--out", str(Path(s.file("sweep/sweep.json", "{}")).parent)],
+        2,
+        "holds a sweep",
+    ),
     Case(
         "analyze-json-folder",
         lambda s: ["analyze", s.trials, "--out", str(s.tmp / "o"), "--json", s.folder("j")],

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from bimanual.errors import InputError
+from bimanual.json_text import json_text
 from bimanual.output import (
     MARKER,
     check_output_dir,
     check_output_file,
     is_toolkit_dir,
-    json_text,
     replace_dir,
     write_files,
     write_text,

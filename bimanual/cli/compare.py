@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..output import check_output_dir, check_output_file, jsonable
+from ..json_text import jsonable
+from ..output import check_output_dir, check_output_file
 from .arguments import (
     add_command,
     add_distribution_options,

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 
 from ..errors import InputError
-from ..output import check_output_dir, check_output_file, jsonable
+from ..json_text import jsonable
+from ..output import check_output_dir, check_output_file
 from .arguments import add_command, add_distribution_options, add_json_option, distribution_values
 from .report import EXIT_OK, EXIT_PROBLEM, number, report, report_infeasible, write_json
 from .types import FORCE

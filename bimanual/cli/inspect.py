@@ -6,7 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
-from ..output import check_output_dir, jsonable, replace_dir
+from ..json_text import jsonable
+from ..output import check_output_dir, replace_dir
 from .arguments import add_command, add_system_options, robot_system_from_args, system_from_args
 from .report import EXIT_OK
 

@@ -9,7 +9,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ..output import destination, json_text, replace_dir, write_text
+from ..json_text import json_text
+from ..output import destination, replace_dir, write_text
 
 EXIT_OK, EXIT_INPUT, EXIT_PROBLEM, EXIT_INTERRUPTED = 0, 2, 3, 130
 

@@ -8,7 +8,8 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from ..output import check_output_dir, check_output_file, jsonable
+from ..json_text import jsonable
+from ..output import check_output_dir, check_output_file
 from .arguments import (
     add_command,
     add_json_option,

@@ -8,9 +8,9 @@ import sys
 from collections import Counter
 from pathlib import Path
 
-from ..errors import InputError
 from .arguments import add_command
 from .report import EXIT_OK
+from .types import WORKERS
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -23,8 +23,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from ..sweeps.cluster import check_scheduler
     from ..sweeps.folder import check_sweep_dir
 
-    if args.scheduler is None and args.workers < 1:
-        raise InputError(f"--workers must be a positive integer, got {args.workers}")
     check_sweep_dir(args.out)
     if args.scheduler is not None:
         check_scheduler(args.scheduler)
@@ -81,7 +79,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "--scheduler", metavar="ADDRESS", help="existing Dask scheduler, tcp://HOST:PORT"
     )
     sweep.add_argument(
-        "--workers", type=int, default=2, metavar="N", help="local worker processes (default 2)"
+        "--workers", type=WORKERS, default=2, metavar="N", help="local worker processes (default 2)"
     )
     sweep.add_argument(
         "--save-cases", action="store_true", help="also write DIR/cases/<case>/ per solved case"

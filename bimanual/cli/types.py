@@ -44,17 +44,22 @@ class Range:
         return math.isfinite(value) and above and below
 
     def text(self) -> str:
+        low, high = _shown(self.low), _shown(self.high)
         if self.high == math.inf:
-            bound = f"> {self.low:g}" if self.low_open else f">= {self.low:g}"
+            bound = f"> {low}" if self.low_open else f">= {low}"
         elif self.low == -math.inf:
-            bound = f"< {self.high:g}" if self.high_open else f"<= {self.high:g}"
+            bound = f"< {high}" if self.high_open else f"<= {high}"
         else:
-            bound = (
-                f"{'(' if self.low_open else '['}{self.low:g}, {self.high:g}"
-                f"{')' if self.high_open else ']'}"
-            )
+            bound = f"{'(' if self.low_open else '['}{low}, {high}{')' if self.high_open else ']'}"
             bound = f"in {bound}"
         return f"{bound}{' ' + self.unit if self.unit else ''}"
+
+
+def _shown(value: float) -> str:
+    """A bound as text: integers in full (2^32 - 1 is 4294967295), others as ``:g``."""
+    if math.isfinite(value) and float(value).is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    return f"{value:g}"
 
 
 def integer(low: int, high: int) -> Callable[[str], int]:

@@ -108,7 +108,8 @@ class Distribution:
         files are written all or none (`bimanual.output.write_files`), so a failure leaves the
         earlier files as they were.
         """
-        from ..output import check_output_dir, json_text, write_files
+        from ..json_text import json_text
+        from ..output import check_output_dir, write_files
         from ..solution import csv_text
 
         out_dir = check_output_dir(out_dir, "--out", replace=False)

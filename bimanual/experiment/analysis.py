@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..handle import Handle
-from ..output import json_text
+from ..json_text import json_text
 from ..path_metrics import (
     max_perpendicular_deviation,
     normalized_amplitude,

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..output import json_text
+from ..json_text import json_text
 from .analysis import (
     AnalysisOptions,
     AnalysisResult,

@@ -49,7 +49,7 @@ from scipy.interpolate import CubicHermiteSpline
 from ..choices import KINEMATICS
 from ..contact import PALM_SIGN, contact_point_in_object
 from ..errors import InputError
-from ..output import json_text
+from ..json_text import json_text
 from ..path_metrics import minimum_jerk
 from .trials import SENSOR_COLUMNS, Manipulandum
 

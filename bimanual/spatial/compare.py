@@ -45,7 +45,8 @@ class SpatialComparison:
         """``global/`` (the solve's files), ``local/`` (the distribution's) and ``compare.json``
         (the figure: `bimanual.figures.save`), written into a temporary sibling that replaces
         ``out_dir`` at the end (`bimanual.output.replace_dir`)."""
-        from ..output import json_text, replace_dir
+        from ..json_text import json_text
+        from ..output import replace_dir
 
         with replace_dir(out_dir) as folder:
             self.global_solution.save(folder / "global")

@@ -109,7 +109,8 @@ class SpatialDistribution:
     def save(self, out_dir) -> Path:
         """Write ``distribution.csv`` and ``dist_summary.json`` into ``out_dir`` (a new folder
         or one the toolkit wrote, such as the solve's; all or none)."""
-        from ..output import check_output_dir, json_text, write_files
+        from ..json_text import json_text
+        from ..output import check_output_dir, write_files
         from ..solution import csv_text
 
         out_dir = check_output_dir(out_dir, "--out", replace=False)

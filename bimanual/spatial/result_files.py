@@ -18,7 +18,7 @@ import numpy as np
 
 from ..checks import checks_from_summary
 from ..errors import InputError
-from ..output import json_text
+from ..json_text import json_text
 from ..readers import read_json_object, read_npz
 from ..task import Task
 from .contact_frames import SIDES

@@ -25,10 +25,10 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..output import MARKER, check_output_dir, write_text
+from ..output import MARKER, SWEEP_RECORD, check_output_dir, write_text
 
 RESULTS = ("results.parquet", "results.csv")
-RECORD = "sweep.json"
+RECORD = SWEEP_RECORD
 LOCK = ".sweep.lock"
 OWNER = ".sweep.owner"
 _NAMES = {*RESULTS, RECORD, "cases", LOCK, OWNER, MARKER}
