@@ -71,9 +71,17 @@ def solve(
     # CasADi may swallow a Ctrl-C that comes while it builds the problem (it checks for it
     # inside its own code and goes on): a recorded one is raised once the solve returns
     with watch_sigint() as interrupted:
-        solution = model.call(
-            "solve", system, task, cost=cost, warm_start=warm_start, options=options
-        )
+        try:
+            solution = model.call(
+                "solve", system, task, cost=cost, warm_start=warm_start, options=options
+            )
+        except Exception:
+            # a Ctrl-C raised inside C code (CasADi's SWIG wrappers) comes out as another
+            # exception, a SystemError "returned a result with an exception set": it is the
+            # interrupt
+            if interrupted():
+                raise KeyboardInterrupt from None
+            raise
     if interrupted():
         raise KeyboardInterrupt
     return solution

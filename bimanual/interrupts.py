@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 import threading
 from collections.abc import Callable, Iterator
 
@@ -34,8 +35,19 @@ def watch_sigint() -> Iterator[Callable[[], bool]]:
         else:
             raise KeyboardInterrupt
 
+    previous_hook = sys.unraisablehook
+
+    def unraisable(info) -> None:
+        # a Ctrl-C that lands in a callback Python cannot raise from (a weakref callback of
+        # the import system, a finaliser) would be printed as "Exception ignored ... Traceback"
+        # and dropped: it is recorded above, and the caller raises it again
+        if not isinstance(info.exc_value, KeyboardInterrupt):
+            previous_hook(info)
+
     signal.signal(signal.SIGINT, handler)
+    sys.unraisablehook = unraisable
     try:
         yield lambda: bool(received)
     finally:
         signal.signal(signal.SIGINT, previous)
+        sys.unraisablehook = previous_hook

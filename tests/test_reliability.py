@@ -142,3 +142,27 @@ def test_a_cutoff_above_the_nyquist_frequency_names_the_rate(trials_source):
     result = analyze(trials, options=AnalysisOptions(cutoff_hz=rate))
     assert not result.trials
     assert f"Nyquist frequency {rate / 2:g} Hz" in result.rejected[0]["error"]
+
+
+@pytest.mark.parametrize("delay_s", [0.0, 0.4, 0.9, 1.6])
+def test_ctrl_c_at_any_moment_is_one_line_and_exit_130(tmp_path, delay_s):
+    """Ctrl-C while the command imports, builds or solves: exit 130, one line, no traceback,
+    no hang (a Ctrl-C in the first second deadlocked two importing threads; one inside
+    CasADi's C code came out as a SystemError traceback)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    args = ["solve", "1-3", "--nodes", "1000", "--no-compile", "--out", str(tmp_path / "r")]
+    process = subprocess.Popen(
+        [sys.executable, "-m", "bimanual.cli", *args], stderr=subprocess.PIPE, text=True
+    )
+    assert process.stderr.readline().startswith("solving")
+    time.sleep(delay_s)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr
+    assert "Traceback" not in stderr and "Exception ignored" not in stderr, stderr
+    assert stderr.strip().splitlines()[-1].startswith("bimanual: interrupted")
+    assert not (tmp_path / "r").exists() and list(tmp_path.glob(".*")) == []

@@ -4,4 +4,8 @@ import sys
 
 from . import main
 
-sys.exit(main())
+try:
+    status = main()
+except KeyboardInterrupt:  # a Ctrl-C that came while main reported another one
+    status = 130
+sys.exit(status)

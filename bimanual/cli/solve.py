@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib
-import threading
 from pathlib import Path
 from typing import Any
 
@@ -30,15 +28,13 @@ def cmd_solve(args: argparse.Namespace) -> int:
     json_path = check_output_file(args.json)
     robots = robot_system_from_args(args)
     system = robots if robots is not None else system_from_args(args)
-    plotting = None if args.no_figures else _import_in_background("matplotlib.pyplot")
     solution = progress_solve(system, task, args)
 
     def write(folder: Path) -> None:
         solution.write_into(folder)
-        if plotting is not None:
+        if not args.no_figures:
             from ..figures import close, plot
 
-            plotting.join()
             close(plot(solution, folder))
 
     out = write_result(out, solution.status == "solved", write)
@@ -52,25 +48,6 @@ def _checks_table(summary: dict[str, Any]) -> str:
     rows = [("status", summary["status"]), ("objective", f"{summary['objective']:.6g}")]
     rows += [(c["name"], f"{c['value']:.3g}") for c in summary["checks"].values()]
     return _aligned(rows)
-
-
-def _import_in_background(module: str) -> threading.Thread:
-    """Import ``module`` in a thread while the caller goes on (join it before use).
-
-    The solver releases the GIL while it iterates, so matplotlib (some 0.4 s to import)
-    is imported during the solve on a second core. A failed import is left to the caller's
-    own import, which raises it where it belongs.
-    """
-
-    def run() -> None:
-        try:
-            importlib.import_module(module)
-        except Exception:  # noqa: BLE001 - the main thread's import reports it
-            pass
-
-    thread = threading.Thread(target=run, name=f"import {module}", daemon=True)
-    thread.start()
-    return thread
 
 
 def _summary_table(summary: dict[str, Any]) -> str:
