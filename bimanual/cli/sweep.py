@@ -56,12 +56,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _quiet_dask(level: int = logging.ERROR) -> None:
-    """Keep Dask's INFO lines (scheduler, nanny, worker addresses) off the terminal."""
+    """Keep Dask's INFO lines (scheduler, nanny, worker addresses) off the terminal, and the
+    event loops' "Exception in callback" reports altogether: they come from the loop's own
+    callbacks when a Ctrl-C or a closing cluster cancels them (the sweep's errors reach it as
+    exceptions of its futures, and go to its table)."""
     import distributed  # noqa: F401 - configures its loggers on import
 
     for name in list(logging.root.manager.loggerDict):
-        if name.split(".")[0] in ("distributed", "tornado", "bokeh", "asyncio"):
+        if name.split(".")[0] in ("distributed", "bokeh"):
             logging.getLogger(name).setLevel(level)
+    for name in ("tornado", "asyncio"):  # parents: their children, made later, inherit it
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
