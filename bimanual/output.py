@@ -45,6 +45,7 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 from .errors import InputError
+from .writable import can_write_in, check_name_length, looks_writable
 
 MARKER = ".bimanual-result"
 """Name of the marker file in every folder the toolkit writes."""
@@ -59,36 +60,35 @@ def _describe(option: str) -> str:
     return f"{option} " if option else ""
 
 
-# what the toolkit writes into a result folder (for folders written before the marker existed)
-_KNOWN_NAMES = {
-    "solution.csv",
-    "summary.json",
-    "system.json",
-    "distribution.csv",
-    "dist_summary.json",
-    "compare.json",
-    "global",
-    "local",
-    MARKER,
-}
-_KNOWN_SUFFIXES = (".urdf", ".png")
+COMMANDS_SHARING = {"distribute": {"solve"}}
+"""Commands that add their files to another command's folder (distribute: a solve's)."""
 
 
 def is_toolkit_dir(path: str | Path) -> bool:
-    """Whether ``path`` is a folder written by the toolkit.
+    """Whether ``path`` is a folder written by the toolkit: it holds the `MARKER` file."""
+    return (Path(path) / MARKER).is_file()
 
-    It is when it holds the `MARKER` file; a folder written before the marker existed counts
-    when it holds a ``system.json`` and nothing but the files the toolkit writes.
-    """
-    path = Path(path)
-    if (path / MARKER).is_file():
-        return True
-    if not (path / "system.json").is_file():
-        return False
-    return all(
-        entry.name in _KNOWN_NAMES or entry.name.endswith(_KNOWN_SUFFIXES)
-        for entry in path.iterdir()
-    )
+
+def written_by(path: str | Path) -> str | None:
+    """The command whose result ``path`` holds, as its marker records it (None: not recorded)."""
+    marker = Path(path) / MARKER
+    try:
+        text = marker.read_text(errors="replace")
+    except OSError:
+        return None
+    for line in text.splitlines():
+        if line.startswith("command: "):
+            return line.split(": ", 1)[1].strip() or None
+    return None
+
+
+def _check_same_command(path: Path, option: str, command: str | None) -> None:
+    other = written_by(path) if command else None
+    if other and other != command and other not in COMMANDS_SHARING.get(command, ()):
+        raise InputError(
+            f"{_describe(option)}{path} holds the result of bimanual {other}, which bimanual "
+            f"{command} does not replace; give another folder"
+        )
 
 
 def _contains_working_directory(path: Path) -> bool:
@@ -113,34 +113,15 @@ def _check_parent(path: Path, option: str) -> None:
         parent = ancestor
     elif not parent.is_dir():
         raise InputError(f"{_describe(option)}{path}: {parent} is a file, not a folder")
-    if not _can_write_in(parent):
+    if not can_write_in(parent):
         raise InputError(
             f"{_describe(option)}{path} cannot be created: folder {parent} is not writable"
         )
 
 
-def _can_write_in(folder: Path) -> bool:
-    """Whether a file can be created in ``folder``: tried, not inferred from the permission
-    bits (which say nothing of a read-only mount, ``/proc``, or a process running as root)."""
-    try:
-        times = os.stat(folder)
-        descriptor, name = tempfile.mkstemp(prefix=".bimanual-probe-", dir=folder)
-    except OSError:
-        return False
-    os.close(descriptor)
-    os.unlink(name)
-    with contextlib.suppress(OSError):  # the probe leaves the folder as it was, mtime included
-        os.utime(folder, ns=(times.st_atime_ns, times.st_mtime_ns))
-    return True
-
-
-def _looks_writable(folder: Path) -> bool:
-    """Whether files can be added to an existing ``folder``, without writing into it: its
-    permission bits, and a file system that is not mounted read-only."""
-    return os.access(folder, os.W_OK | os.X_OK) and not os.statvfs(folder).f_flag & os.ST_RDONLY
-
-
-def check_output_dir(path: str | Path, option: str = "--out", replace: bool = True) -> Path:
+def check_output_dir(
+    path: str | Path, option: str = "--out", replace: bool = True, command: str | None = None
+) -> Path:
     """Check that a result folder can be written at ``path``; returns it as a `Path`.
 
     Args:
@@ -157,6 +138,7 @@ def check_output_dir(path: str | Path, option: str = "--out", replace: bool = Tr
     if str(path).strip() in ("", "-"):  # Path("") would be the working directory
         raise InputError(f"{_describe(option)}needs a folder name, got {str(path)!r}")
     path = Path(path)
+    check_name_length(path, option)
     if path.exists() and not path.is_dir():
         raise InputError(f"{_describe(option)}{path} is an existing file, not a folder")
     if path.is_dir():
@@ -175,7 +157,8 @@ def check_output_dir(path: str | Path, option: str = "--out", replace: bool = Tr
                 f"{_describe(option)}{path} exists and was not written by bimanual (no {MARKER} "
                 "file in it); give a new or empty folder, or remove it yourself"
             )
-        if not replace and not _looks_writable(path):  # files are added into it
+        _check_same_command(path, option, command)
+        if not replace and not looks_writable(path):  # files are added into it
             raise InputError(f"{_describe(option)}folder {path} is not writable")
     _check_parent(path, option)  # a replaced folder is built beside it, in its parent
     return path
@@ -193,12 +176,13 @@ def check_output_file(path: str | Path | None, option: str = "--json") -> Path |
     if str(path).strip() == "":
         raise InputError(f"{_describe(option)}needs a file name")
     path = Path(path)
+    check_name_length(path, option)
     if path.is_dir():
         raise InputError(f"{_describe(option)}{path} is a folder, not a file")
     parent = path.resolve().parent
     if not parent.is_dir():
         raise InputError(f"{_describe(option)}{path}: folder {parent} does not exist")
-    if not _can_write_in(parent):
+    if not can_write_in(parent):
         raise InputError(f"{_describe(option)}{path}: folder {parent} is not writable")
     if path.exists() and not os.access(path, os.W_OK):
         raise InputError(f"{_describe(option)}{path} exists and is read-only")
@@ -239,7 +223,9 @@ def _remove(entry: Path) -> None:
 
 
 @contextlib.contextmanager
-def replace_dir(path: str | Path, option: str = "--out", succeeded: bool = True) -> Iterator[Path]:
+def replace_dir(
+    path: str | Path, option: str = "--out", succeeded: bool = True, command: str | None = None
+) -> Iterator[Path]:
     """A temporary sibling folder that replaces ``path`` when the block ends without error.
 
     The folder gets the `MARKER`, which records whether the run ``succeeded``. An existing
@@ -249,7 +235,7 @@ def replace_dir(path: str | Path, option: str = "--out", succeeded: bool = True)
     that two runs finishing at once into one ``path`` each replace it whole, one after the
     other. A failed run should not replace a result that succeeded: give it `destination`.
     """
-    path = check_output_dir(path, option)
+    path = check_output_dir(path, option, command=command)
     path.parent.mkdir(parents=True, exist_ok=True)
     remove_stale_partials(path)
     partial = Path(
@@ -257,7 +243,7 @@ def replace_dir(path: str | Path, option: str = "--out", succeeded: bool = True)
     )
     try:
         yield partial
-        _write_marker(partial, succeeded)
+        _write_marker(partial, succeeded, command)
         os.chmod(partial, 0o777 & ~_umask())
         with _locked(path.parent):
             _swap(partial, path)
@@ -295,11 +281,12 @@ def _locked(folder: Path) -> Iterator[None]:
         os.close(descriptor)  # closing releases the lock
 
 
-def _write_marker(folder: Path, succeeded: bool) -> None:
+def _write_marker(folder: Path, succeeded: bool, command: str | None = None) -> None:
     status = "succeeded" if succeeded else "failed"
-    (folder / MARKER).write_text(
-        f"written by bimanual; the folder may be replaced by it\nstatus: {status}\n"
-    )
+    lines = ["written by bimanual; the folder may be replaced by it", f"status: {status}"]
+    if command:
+        lines.append(f"command: {command}")
+    (folder / MARKER).write_text("\n".join(lines) + "\n")
 
 
 def holds_success(path: str | Path) -> bool:
@@ -319,14 +306,16 @@ def holds_success(path: str | Path) -> bool:
     return status == "solved"
 
 
-def destination(path: str | Path, succeeded: bool, option: str = "--out") -> Path:
+def destination(
+    path: str | Path, succeeded: bool, option: str = "--out", command: str | None = None
+) -> Path:
     """Where a run writes its result: ``path``, unless the run failed and ``path`` holds a
     result that succeeded; then beside it, ``<path>.failed`` (checked as ``path`` was), so that
     a failed or refused run never replaces a result that solved."""
     path = Path(path)
     if succeeded or not holds_success(path):
         return path
-    return check_output_dir(path.with_name(path.name + ".failed"), option)
+    return check_output_dir(path.with_name(path.name + ".failed"), option, command=command)
 
 
 def _umask() -> int:
@@ -335,7 +324,9 @@ def _umask() -> int:
     return mask
 
 
-def write_files(folder: str | Path, files: Mapping[str, str | bytes]) -> None:
+def write_files(
+    folder: str | Path, files: Mapping[str, str | bytes], command: str | None = None
+) -> None:
     """Write several files into ``folder`` all or none: every temporary file first, then renames.
 
     The folder is created if needed and gets the `MARKER` (the toolkit wrote into it).
@@ -350,7 +341,7 @@ def write_files(folder: str | Path, files: Mapping[str, str | bytes]) -> None:
         for temporary, target in written:
             os.replace(temporary, target)
         if not (folder / MARKER).exists():
-            _write_marker(folder, succeeded=True)
+            _write_marker(folder, succeeded=True, command=command)
     finally:
         for temporary, _ in written:
             if temporary.exists():

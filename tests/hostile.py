@@ -568,6 +568,36 @@ CASES = [
             ),
         )
     ],
+    *[
+        Case(
+            f"{name}-into-trials",
+            lambda s, b=build: [*b(s), "--out", s.trials],
+            2,
+            "holds the result of bimanual simulate-trials",
+        )
+        for name, build in (
+            ("solve", lambda s: SOLVE),
+            ("analyze", lambda s: ["analyze", s.trial]),
+            ("predict", lambda s: [*PREDICT, s.trial]),
+            ("compare", lambda s: ["compare", "1-3", "--nodes", "10", "--no-compile"]),
+            ("inspect", lambda s: ["inspect"]),
+            ("urdf", lambda s: ["urdf", "--height", "1.7", "--mass", "70"]),
+        )
+    ],
+    Case(
+        "identify-out-user-system",
+        lambda s: [
+            *IDENTIFY,
+            *s.trial_files,
+            "--out",
+            str(Path(s.file("mine/system.json", '{"mine": 1}')).parent),
+        ],
+        2,
+        "not written by",
+    ),
+    Case("robot-empty", lambda s: [*SOLVE, "--robot", ""], 2, "--robot must be"),
+    Case("out-name-too-long", lambda s: [*SOLVE, "--out", "o/" + "a" * 300], 2, "at most 200"),
+    Case("json-name-too-long", lambda s: [*SOLVE, "--json", "b" * 300 + ".json"], 2, "at most 200"),
     Case(
         "solve-out-sweep",
         lambda s: [*SOLVE, "--out", str(Path(s.file("sweep/sweep.json", "{}")).parent)],

@@ -95,6 +95,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except InputError as error:
         say(f"bimanual: error: {error}")
         return EXIT_INPUT
+    except OSError as error:  # the file system's refusal (a name too long, a device, a race)
+        where = f"{error.filename}: " if error.filename else ""
+        say(f"bimanual: error: {where}{error.strerror or error}")
+        return EXIT_INPUT
     except ProblemError as error:
         say(f"bimanual: {error}")
         return EXIT_PROBLEM

@@ -29,7 +29,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     out = check_output_dir(
         args.out
         if args.out is not None
-        else Path("results") / f"analysis-{args.motion or 'session'}"
+        else Path("results") / f"analysis-{args.motion or 'session'}",
+        command=args.command,
     )
     json_path = check_output_file(args.json)  # checked before the work, as the folder
     session = load_session(
@@ -45,7 +46,10 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     result = analyze(session, options=options)
     force_subjects = args.force_subjects.split(",") if args.force_subjects else None
     out = write_result(  # an analysis replaces an earlier one whole, or not at all
-        out, bool(result.trials), lambda folder: save(result, folder, force_subjects=force_subjects)
+        out,
+        bool(result.trials),
+        lambda folder: save(result, folder, force_subjects=force_subjects),
+        command=args.command,
     )
     summary = json.loads((out / "summary.json").read_text())
     tolerance = summary["motion_tolerance"]

@@ -104,7 +104,7 @@ def add_system_options(parser: argparse.ArgumentParser, spatial: bool = True) ->
 
 def robot_system_from_args(args: argparse.Namespace):
     """The 3-D system of --robot and --bases (None without --robot)."""
-    if not getattr(args, "robot", None):
+    if getattr(args, "robot", None) is None:
         for option in ("bases", "object_motion"):
             if getattr(args, option, None):
                 raise InputError(f"--{option.replace('_', '-')} needs --robot")

@@ -37,9 +37,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from ..figures import save
 
     task = task_from_args(args)
-    out = check_output_dir(
-        args.out if args.out is not None else Path("results") / f"compare-{task.name}"
-    )
+    default = Path("results") / f"compare-{task.name}"
+    out = check_output_dir(args.out if args.out is not None else default, command=args.command)
     json_path = check_output_file(args.json)
     robots = robot_system_from_args(args)
     system = robots if robots is not None else system_from_args(args)
@@ -58,7 +57,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
         **ocp_values(args),
     )
     out = write_result(
-        out, comparison.global_solution.status == "solved", lambda folder: save(comparison, folder)
+        out,
+        comparison.global_solution.status == "solved",
+        lambda folder: save(comparison, folder),
+        command=args.command,
     )
     summary = jsonable(comparison.summary())
     for key in (

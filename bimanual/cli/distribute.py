@@ -23,7 +23,9 @@ def cmd_distribute(args: argparse.Namespace) -> int:
             + (f": {solution.message}" if solution.message else "")
             + "); distribute needs a solved trajectory"
         )
-    out = check_output_dir(args.out if args.out is not None else args.result_dir, replace=False)
+    out = check_output_dir(
+        args.out if args.out is not None else args.result_dir, replace=False, command=args.command
+    )
     json_path = check_output_file(args.json)
     distribution = distribute(solution.system, solution, **_given(args))
     distribution.save(out)

@@ -17,7 +17,9 @@ def cmd_identify(args: argparse.Namespace) -> int:
     from ..figures import save
     from ..identification import identify
 
-    out = check_output_dir(args.out)  # before the work: a bad folder wastes no solve
+    out = check_output_dir(
+        args.out, command=args.command
+    )  # before the work: a bad folder wastes no solve
     system = system_from_args(args)
     terms = [t.strip() for t in args.terms.split(",") if t.strip()]
     result = analysed_trials(args.files, args.motion, args.cutoff, need_all=True)
@@ -40,7 +42,12 @@ def cmd_identify(args: argparse.Namespace) -> int:
     )
     identification.options["analysis"] = {"cutoff_hz": args.cutoff}
     solved = not identification.identifiability.get("failed_solves")
-    out = write_result(out, solved, lambda folder: save(identification, folder))
+    out = write_result(
+        out,
+        solved,
+        lambda folder: save(identification, folder),
+        command=args.command,
+    )
     weights = ", ".join(f"{k} {v:.3f}" for k, v in identification.weights.items())
     print(f"weights: {weights}")
     for term, (low, high) in identification.ci95.items():

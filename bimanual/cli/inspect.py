@@ -17,14 +17,14 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     from ..inspection import describe_system
 
     if args.out:
-        check_output_dir(args.out)
+        check_output_dir(args.out, command=args.command)
     robots = robot_system_from_args(args)
     if robots is not None:
         from ..spatial.inspection import describe_spatial_system
 
         print(describe_spatial_system(robots))
         if args.out:
-            with replace_dir(args.out) as folder:
+            with replace_dir(args.out, command=args.command) as folder:
                 (Path(folder) / "system.json").write_text(
                     json.dumps(jsonable(robots.describe()), indent=2) + "\n"
                 )
@@ -33,7 +33,7 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     system = system_from_args(args)
     print(describe_system(system))
     if args.out:
-        with replace_dir(args.out) as folder:
+        with replace_dir(args.out, command=args.command) as folder:
             system.save(folder)
         print(f"\nwrote {Path(args.out) / 'system.json'} and the URDF files next to it")
     return EXIT_OK

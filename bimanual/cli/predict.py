@@ -18,7 +18,9 @@ def cmd_predict(args: argparse.Namespace) -> int:
     from ..figures import save
     from ..fit import predict_trial
 
-    out = check_output_dir(args.out)  # before the work: a bad folder wastes no solve
+    out = check_output_dir(
+        args.out, command=args.command
+    )  # before the work: a bad folder wastes no solve
     system = system_from_args(args)
     result = analysed_trials(args.files, args.motion, args.cutoff)
     for item in result.rejected:
@@ -47,7 +49,12 @@ def cmd_predict(args: argparse.Namespace) -> int:
         "files": [t.file for t in trials],
     }
     fit.info["analysis"] = {"cutoff_hz": args.cutoff}
-    out = write_result(out, fit.solution.status == "solved", lambda folder: save(fit, folder))
+    out = write_result(
+        out,
+        fit.solution.status == "solved",
+        lambda folder: save(fit, folder),
+        command=args.command,
+    )
     m = fit.metrics
     print(f"trial {trial.file}: {fit.solution.status}")
     print(f"path RMSE          {1000 * m['path_rmse_m']:.2f} mm")

@@ -31,15 +31,17 @@ def write_json(path: str | Path | None, data: dict[str, Any]) -> None:
         write_text(path, text)
 
 
-def write_result(out: Path, succeeded: bool, write: Callable[[Path], Any]) -> Path:
+def write_result(
+    out: Path, succeeded: bool, write: Callable[[Path], Any], command: str | None = None
+) -> Path:
     """Write a run's result folder with ``write(folder)``, atomically (`replace_dir`); returns
     where it went.
 
     A run that did not succeed never replaces an earlier result that did: it goes beside it
     (`bimanual.output.destination`, ``<out>.failed``), and a line on standard error says so.
     """
-    target = destination(out, succeeded)
-    with replace_dir(target, succeeded=succeeded) as folder:
+    target = destination(out, succeeded, command=command)
+    with replace_dir(target, succeeded=succeeded, command=command) as folder:
         write(folder)
     if target != out:
         say(

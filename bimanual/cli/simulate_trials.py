@@ -35,7 +35,9 @@ def cmd_simulate_trials(args: argparse.Namespace) -> int:
     elif args.grip_base is not None:
         raise InputError("--grip-base goes with --grip-speed or --grip-acceleration")
     bend = Bend(skew=args.skew, radius_m=args.radius, grip_base_N=args.grip_base, **grip)
-    out = check_output_dir(args.out)  # before the solve: a bad folder wastes no work
+    out = check_output_dir(
+        args.out, command=args.command
+    )  # before the solve: a bad folder wastes no work
     system = system_from_args(args)
     task = task_from_args(args)
     if bend.radius_m is not None:  # refused before the solve, not after
@@ -46,7 +48,9 @@ def cmd_simulate_trials(args: argparse.Namespace) -> int:
     if solution.status != "solved":
         say(f"bimanual: {solution.status}: {solution.message}")
         return EXIT_PROBLEM
-    with replace_dir(out) as partial:  # a new set of trials replaces the old one whole
+    with replace_dir(
+        out, command=args.command
+    ) as partial:  # a new set of trials replaces the old one whole
         paths = simulate_trials(
             solution,
             partial,

@@ -24,7 +24,9 @@ from .report import EXIT_OK, EXIT_PROBLEM, number, report, say, write_json, writ
 def cmd_solve(args: argparse.Namespace) -> int:
     """Predict a movement with the optimal control model and write its files."""
     task = task_from_args(args)
-    out = check_output_dir(args.out if args.out is not None else Path("results") / task.name)
+    out = check_output_dir(
+        args.out if args.out is not None else Path("results") / task.name, command=args.command
+    )
     json_path = check_output_file(args.json)
     robots = robot_system_from_args(args)
     system = robots if robots is not None else system_from_args(args)
@@ -37,7 +39,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
             close(plot(solution, folder))
 
-    out = write_result(out, solution.status == "solved", write)
+    out = write_result(out, solution.status == "solved", write, command=args.command)
     summary = jsonable(solution.summary())
     table = _summary_table(summary) if robots is None else _checks_table(summary)
     return _finish_solve(args, solution, summary, table, out, json_path)

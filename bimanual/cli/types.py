@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 from ..options import NODES_RANGE
 
-MAX_TRIALS = 10_000
-"""Trials one ``simulate-trials`` run may write (a few MB each at 1 kHz)."""
+MAX_TRIALS = 1000
+"""Trials one ``simulate-trials`` run may write (about 0.1 s and 80 kB each: two minutes)."""
 MAX_BOOTSTRAP = 100_000
 """Bootstrap resamples of an identification (each one refits the error grid: cheap)."""
 MAX_SEED = 2**32 - 1

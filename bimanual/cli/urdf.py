@@ -18,7 +18,7 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     from ..anthropometry import Subject
     from ..urdf_writer import write_arm_urdfs
 
-    check_output_dir(args.out, replace=False)
+    check_output_dir(args.out, replace=False, command=args.command)
     if args.subject:
         subject = Subject.from_toml(args.subject)
     else:
@@ -28,7 +28,9 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="bimanual-urdf-") as build:
         built = write_arm_urdfs(subject, build)
         files = {path.name: path.read_text() for path in built.values()}
-    write_files(args.out, files)  # both or neither, never over a folder of someone else's
+    write_files(
+        args.out, files, command=args.command
+    )  # both or neither, never over a folder of someone else's
     paths = {side: Path(args.out) / path.name for side, path in built.items()}
     for side, path in paths.items():
         print(f"{side}: {path}")
