@@ -336,8 +336,11 @@ def test_cli_sweep_killed_then_resumed(tmp_path):
     )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and process.poll() is None:
-        if results.is_file() and len(pd.read_parquet(results)) >= 2:
-            break
+        try:  # the table is replaced (renamed) while it is read: read it again then
+            if results.is_file() and len(pd.read_parquet(results)) >= 2:
+                break
+        except OSError:
+            pass
         time.sleep(0.2)
     os.killpg(process.pid, signal.SIGKILL)  # the sweep and its workers, all at once
     process.wait()
