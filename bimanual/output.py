@@ -69,17 +69,21 @@ def is_toolkit_dir(path: str | Path) -> bool:
     return (Path(path) / MARKER).is_file()
 
 
-def written_by(path: str | Path) -> str | None:
-    """The command whose result ``path`` holds, as its marker records it (None: not recorded)."""
-    marker = Path(path) / MARKER
+def _marker_field(path: str | Path, key: str) -> str | None:
+    """The value of ``key: value`` in ``path``'s marker (None: no marker, or not recorded)."""
     try:
-        text = marker.read_text(errors="replace")
+        text = (Path(path) / MARKER).read_text(errors="replace")
     except OSError:
         return None
     for line in text.splitlines():
-        if line.startswith("command: "):
+        if line.startswith(f"{key}: "):
             return line.split(": ", 1)[1].strip() or None
     return None
+
+
+def written_by(path: str | Path) -> str | None:
+    """The command whose result ``path`` holds, as its marker records it (None: not recorded)."""
+    return _marker_field(path, "command")
 
 
 def _check_same_command(path: Path, option: str, command: str | None) -> None:
@@ -295,10 +299,9 @@ def holds_success(path: str | Path) -> bool:
     path = Path(path)
     if not path.is_dir() or not is_toolkit_dir(path):
         return False
-    marker = path / MARKER
-    text = marker.read_text(errors="replace") if marker.is_file() else ""
-    if "status: " in text:
-        return "status: succeeded" in text
+    status = _marker_field(path, "status")
+    if status is not None:
+        return status == "succeeded"
     try:
         status = json.loads((path / "summary.json").read_text()).get("status", "solved")
     except (OSError, ValueError, AttributeError):

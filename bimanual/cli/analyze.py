@@ -22,10 +22,6 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     from ..figures import save
     from ..handle import Handle
 
-    if args.motion_tolerance is not None and not args.motion_tolerance > 0:
-        raise InputError(
-            f"--motion-tolerance must be a positive distance [m], got {args.motion_tolerance}"
-        )
     out = check_output_dir(
         args.out
         if args.out is not None

@@ -26,6 +26,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..output import MARKER, SWEEP_RECORD, check_output_dir, write_text
+from ..writable import looks_writable
 
 RESULTS = ("results.parquet", "results.csv")
 RECORD = SWEEP_RECORD
@@ -92,7 +93,7 @@ def check_sweep_dir(out: str | Path, option: str = "--out") -> Path:
     """
     out = Path(out)
     if out.is_dir() and not (out / MARKER).exists() and _holds_only_sweep_files(out):
-        if not os.access(out, os.W_OK | os.X_OK):  # a sweep folder from before the marker
+        if not looks_writable(out):  # a sweep folder from before the marker
             raise InputError(f"{option} folder {out} is not writable")
     else:
         check_output_dir(out, option, replace=False)

@@ -243,12 +243,7 @@ class SweepSpec:
     def from_toml(cls, path: str | Path) -> SweepSpec:
         """Read a spec file (see the module's docstring for every key)."""
         path = Path(path)
-        try:
-            table = read_toml(path)
-        except UnicodeDecodeError as error:  # a binary file
-            raise InputError(f"{path}: not a TOML text file (not UTF-8: {error.reason})") from None
-        except OSError as error:
-            raise InputError(f"{path}: cannot be read ({error.strerror or error})") from None
+        table = read_toml(path)  # a missing, binary or malformed file: an InputError naming it
         unknown = sorted(set(table) - set(TOP_KEYS))
         if unknown:
             raise InputError(
