@@ -16,6 +16,7 @@ Objective = Literal["min_torque", "min_fint", "min_torque_fint"]
 Kinematics = Literal["encoders", "pose"]
 Contact = Literal["rays", "polyhedral", "closed-form", "corners"]
 Derivatives = Literal["implicit", "ad"]
+Grip = Literal["coulomb", "margin", "stop", "chance", "coupled"]
 
 SOLVERS: tuple[str, ...] = get_args(Solver)
 HESSIANS: tuple[str, ...] = get_args(Hessian)
@@ -23,6 +24,7 @@ OBJECTIVES: tuple[str, ...] = get_args(Objective)
 KINEMATICS: tuple[str, ...] = get_args(Kinematics)
 CONTACTS: tuple[str, ...] = get_args(Contact)
 DERIVATIVES: tuple[str, ...] = get_args(Derivatives)
+GRIPS: tuple[str, ...] = get_args(Grip)
 
 INFEASIBLE_SOLVER_STATUSES = frozenset({"Infeasible_Problem_Detected"})
 """Solver return statuses that mean the NLP is infeasible (IPOPT's), not that it failed."""

@@ -43,7 +43,19 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
-from .choices import CONTACTS, DERIVATIVES, HESSIANS, SOLVERS, Contact, Derivatives, Hessian, Solver
+from .choices import (
+    CONTACTS,
+    DERIVATIVES,
+    GRIPS,
+    HESSIANS,
+    SOLVERS,
+    Contact,
+    Derivatives,
+    Grip,
+    Hessian,
+    Solver,
+)
+from . import grip_models
 from .errors import InputError, OptionError
 
 NODES_RANGE = (10, 2000)
@@ -119,6 +131,22 @@ class OcpOptions:
         derivatives: 3-D spatial arms: ``"implicit"`` (first derivatives by the implicit
             function theorem) or ``"ad"`` (CasADi's AD, which the exact Hessian needs);
             ``None``: ``"ad"`` with the exact Hessian, else ``"implicit"``.
+        grip: the grip model, what the palms must keep beyond holding the handle
+            (`bimanual.grip_models`): ``"coulomb"`` (default, the paper's friction cones only),
+            ``"margin"``, ``"stop"``, ``"chance"`` or ``"coupled"``.
+        safety_margin: ``grip="margin"``: the margin ``SM`` over slip (dimensionless).
+        reaction_time: ``grip="stop"``: the time ``Delta`` within which the grip must be able
+            to stop the handle [s].
+        slip_probability: ``grip="chance"``: the admitted probability of slip ``P`` per palm.
+        noise_cv: ``grip="chance"``: the coefficient of variation ``k`` of the signal-dependent
+            force noise (dimensionless).
+        timing_error: ``grip="chance"``: the timing error ``tau_p`` of the grip [s].
+        grip_offset: ``grip="coupled"``: the grip ``G0`` at zero load [N].
+        grip_gain: ``grip="coupled"``: the grip's gain ``k`` on the load (dimensionless).
+        viscosity: cost ``commanded_torque_change``: the joint viscosity ``B`` of the left and
+            right arm [N m s/rad].
+        arm_weights: the weights ``(w_left, w_right)`` of each arm's share of every per-arm cost
+            term (dominant and non-dominant arm); default ``(1, 1)``.
     """
 
     nodes: int | None = None
@@ -140,6 +168,16 @@ class OcpOptions:
     contact: Contact | None = None
     friction_facets: int | None = None
     derivatives: Derivatives | None = None
+    grip: Grip | None = None
+    safety_margin: float | None = None
+    reaction_time: float | None = None
+    slip_probability: float | None = None
+    noise_cv: float | None = None
+    timing_error: float | None = None
+    grip_offset: float | None = None
+    grip_gain: float | None = None
+    viscosity: tuple[float, float] | None = None
+    arm_weights: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         for name, value in self.given().items():
@@ -246,6 +284,38 @@ def _compile(name: str, value: Any) -> bool | str:
     return value
 
 
+def _grip_parameter(name: str, value: Any) -> float:
+    return grip_models.parameter(name).check(value)
+
+
+ARM_PAIR_HIGH = {"viscosity": 10.0, "arm_weights": 100.0}
+"""Upper bounds of the per-arm pairs: viscosity [N m s/rad], arm weights (dimensionless)."""
+
+
+def _arm_pair(name: str, value: Any) -> tuple[float, float]:
+    """``(left, right)`` numbers in ``[0, ARM_PAIR_HIGH[name]]``; one number for both arms."""
+    high = ARM_PAIR_HIGH[name]
+    unit = " N m s/rad" if name == "viscosity" else ""
+    values = [value] if isinstance(value, numbers.Real) else value
+    try:
+        pair = [v for v in values]
+    except TypeError:
+        pair = []
+    if len(pair) == 1:
+        pair = pair * 2
+    ok = len(pair) == 2 and all(
+        isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v) for v in pair
+    )
+    if not ok or not all(0 <= v <= high for v in pair):
+        raise InputError(
+            f"{name} must be one number or a (left, right) pair in [0, {high:g}]{unit}, "
+            f"got {value!r}"
+        )
+    if name == "arm_weights" and not any(v > 0 for v in pair):
+        raise InputError(f"arm_weights must not both be zero, got {value!r}")
+    return float(pair[0]), float(pair[1])
+
+
 _CHECKS = {
     "nodes": lambda name, value: check_nodes(value, name),
     "solver": _choice(SOLVERS),
@@ -266,6 +336,10 @@ _CHECKS = {
     "contact": _choice(CONTACTS),
     "friction_facets": _integer_at_least(4, 32),
     "derivatives": _choice(DERIVATIVES),
+    "grip": _choice(GRIPS),
+    **{name: _grip_parameter for name in grip_models.PARAMETER_NAMES},
+    "viscosity": _arm_pair,
+    "arm_weights": _arm_pair,
 }
 OPTION_NAMES: tuple[str, ...] = tuple(f.name for f in fields(OcpOptions))
 
@@ -300,7 +374,11 @@ class ModelOptions:
             values, why = self.refused.get(name, ((), ""))
             if value in values:
                 raise OptionError(name, value, f"{self.model} model", why)
-        return OcpOptions(**{**{k: v for k, v in self.defaults.items() if v is not None}, **given})
+        resolved = {**{k: v for k, v in self.defaults.items() if v is not None}, **given}
+        grip = resolved.get("grip", "coulomb")
+        parameters = {name: given.get(name) for name in grip_models.PARAMETER_NAMES}
+        resolved.update(grip_models.resolved(grip, parameters, self.model))
+        return OcpOptions(**resolved)
 
     def recorded(self, options: OcpOptions) -> dict[str, Any]:
         """The options this model uses, by name (what a summary records)."""
@@ -322,6 +400,10 @@ PLANAR = ModelOptions(
         "hessian": "gauss-newton",
         "compile": "auto",
         "print_level": 0,
+        "grip": "coulomb",
+        **dict.fromkeys(grip_models.PARAMETER_NAMES),
+        "viscosity": None,
+        "arm_weights": None,
     },
     refused={},
 )
@@ -348,6 +430,10 @@ SPATIAL = ModelOptions(
         "contact": "rays",
         "friction_facets": 8,
         "derivatives": None,
+        "grip": "coulomb",
+        **dict.fromkeys(grip_models.PARAMETER_NAMES),
+        "viscosity": None,
+        "arm_weights": None,
     },
     refused={"solver": (("fatrop",), "the 3-D problem is solved by IPOPT only")},
 )

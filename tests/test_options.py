@@ -11,6 +11,7 @@ import math
 import pytest
 
 import bimanual as bm
+from bimanual import grip_models
 from bimanual.errors import InputError
 from bimanual.models import MODELS, model_of
 from bimanual.ocp import planar_options
@@ -46,7 +47,25 @@ OTHER_VALUE = {
     "contact": "polyhedral",
     "friction_facets": 12,
     "derivatives": "ad",
+    "grip": "margin",
+    "safety_margin": 0.2,
+    "reaction_time": 0.2,
+    "slip_probability": 0.05,
+    "noise_cv": 0.2,
+    "timing_error": 0.0,
+    "grip_offset": 3.0,
+    "grip_gain": 1.5,
+    "viscosity": (0.1, 0.2),
+    "arm_weights": (2.0, 1.0),
 }
+# a grip model's parameter is given with its grip model (alone it is refused by name)
+GRIP_OF = {p.name: grip for grip, ps in grip_models.PARAMETERS.items() for p in ps}
+
+
+def given_alone(name: str) -> OcpOptions:
+    """``OcpOptions`` with option ``name`` at its other value (and its grip model, if any)."""
+    extra = {"grip": GRIP_OF[name]} if name in GRIP_OF else {}
+    return OcpOptions(**{name: OTHER_VALUE[name]}, **extra)
 
 
 def test_the_table_names_every_option_once():
@@ -57,7 +76,7 @@ def test_the_table_names_every_option_once():
 
 @pytest.mark.parametrize("name", OPTION_NAMES)
 def test_the_planar_model_takes_or_refuses_each_option_by_name(name):
-    given = OcpOptions(**{name: OTHER_VALUE[name]})
+    given = given_alone(name)
     if name not in PLANAR.defaults:
         with pytest.raises(InputError) as error:
             planar_options(given)
@@ -72,7 +91,7 @@ def test_the_planar_model_takes_or_refuses_each_option_by_name(name):
 
 @pytest.mark.parametrize("name", OPTION_NAMES)
 def test_the_3d_model_takes_or_refuses_each_option_by_name(name):
-    given = OcpOptions(**{name: OTHER_VALUE[name]})
+    given = given_alone(name)
     if name == "solver":  # fatrop is the planar model's only
         with pytest.raises(InputError) as error:
             spatial_options(given)
