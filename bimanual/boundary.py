@@ -9,10 +9,12 @@ and the palm), `check_unique` refuses free conditions the cost cannot choose, an
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import grip_models
 from .errors import InfeasibleProblemError, InputError, UnreachablePoseError
 from .protocols import stacked
 from .solution import Solution
@@ -131,6 +133,45 @@ def _check_end_grip(system, task, where, pose, velocity, tau, values) -> None:
             f"and shear {shear:g} N put the centre of pressure off the palm "
             f"(half-width {system.handle.palm_half_width:g} m) with fint = {fint:g} N"
         )
+
+
+def grip_values(options) -> dict[str, float]:
+    """The grip model's parameters of resolved ``options``, by name."""
+    return {p.name: getattr(options, p.name) for p in grip_models.PARAMETERS[options.grip]}
+
+
+def with_grip_ends(system: BimanualSystem, task: Task, options) -> Task:
+    """``task`` with the grip model's ends: the default end squeezes become the least the
+    model admits at rest (`grip_models.rest_interaction_force`); an end whose squeeze, shear
+    and twist are given must keep the model's rows (else `InfeasibleProblemError`)."""
+    grip = options.grip
+    if grip == "coulomb":
+        return task
+    values = grip_values(options)
+    least = grip_models.rest_interaction_force(grip, values, system.mu, system.fz, options.fn_min)
+    task = task.with_default_fint(least)
+    for k, where in enumerate(("start", "goal")):
+        end = task.end_state(k)
+        internal = [end[key] for key in ("fint", "shear", "twist")]
+        if any(v is None for v in internal):
+            continue  # the end constraints keep the rows
+        pose, velocity = end["pose"], end["velocity"]
+        tau = system.grip(pose, velocity, end["acceleration"], *internal)
+        f = system.contact_forces(pose, velocity, tau)
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        along = (c * velocity[0] + s * velocity[1], -s * velocity[0] + c * velocity[1], 0.0)
+        palms = {side: (getattr(f, f"fn_{side}"), getattr(f, f"ft_{side}"),
+                        getattr(f, f"fz_{side}")) for side in ("left", "right")}
+        margin = grip_models.grip_margin(
+            grip, values, palms, system.mu, system.handle.mass, along
+        )
+        if margin < -1e-9:
+            raise InfeasibleProblemError(
+                f"grip model {grip_models.describe(grip, values)}: the grip at the {where} "
+                f"(fint = {internal[0]:g} N) is outside the model's limit by {-margin:.3g} N; "
+                f"at rest it needs fint >= {least:.4g} N (leave --fint out to get it)"
+            )
+    return task
 
 
 def check_unique(system: BimanualSystem, task: Task) -> None:

@@ -172,6 +172,11 @@ def _norm(*components):
     return (sum(c**2 for c in components) + SMOOTHING_N2) ** 0.5
 
 
+def load(ft, fz):
+    """``L = sqrt(ft^2 + fz^2)`` [N], the load a palm carries (smoothed by `SMOOTHING_N2`)."""
+    return _norm(ft, fz)
+
+
 def grip_rows(
     grip: str,
     palms: Mapping[str, tuple],
@@ -193,7 +198,7 @@ def grip_rows(
     """
     from .contact import PALM_SIGN  # the one place the palm sign is written
 
-    loads = {side: _norm(ft, fz) for side, (fn, ft, fz) in palms.items()}
+    loads = {side: load(ft, fz) for side, (fn, ft, fz) in palms.items()}
     rows, names = [], []
     if grip == "margin":
         (margin,) = numbers
@@ -210,11 +215,11 @@ def grip_rows(
     elif grip == "chance":
         z, k, timing = numbers
         for side, (fn, _, _) in palms.items():
-            load = loads[side]
+            carried = loads[side]
             rate = 0 if load_rates is None else load_rates[side]
-            spread = (k**2 * mu**2 * fn**2 + k**2 * load**2 + (timing * rate) ** 2
+            spread = (k**2 * mu**2 * fn**2 + k**2 * carried**2 + (timing * rate) ** 2
                       + SMOOTHING_N2) ** 0.5
-            rows.append(mu * fn - load - z * spread)
+            rows.append(mu * fn - carried - z * spread)
             names.append(f"grip_chance_{side}")
     elif grip == "coupled":
         offset, gain = numbers
@@ -222,6 +227,37 @@ def grip_rows(
         rows.append(fint - offset - gain * sum(loads.values()))
         names.append("grip_coupling")
     return rows, names
+
+
+def grip_margin(
+    grip: str,
+    values: Mapping[str, float],
+    palms: Mapping[str, tuple],
+    mu: float,
+    mass: float,
+    velocity=(0.0, 0.0, 0.0),
+    times=None,
+) -> float:
+    """The least of ``grip``'s rows [N] over instants (``+inf`` for Coulomb): ``palms`` holds
+    arrays of ``(fn, ft, fz)`` per side, ``velocity`` the handle's in object axes [m/s].
+
+    Given the instants ``times`` [s], chance's load rates are the central differences of the
+    loads (`numpy.gradient`), left out at the first and last instant as in the NLP; without
+    ``times`` they are left out everywhere (a grip at rest).
+    """
+    import numpy as np
+
+    rates = None
+    if grip == "chance" and times is not None:
+        rates = {}
+        for side, (_, ft, fz) in palms.items():
+            rate = np.gradient(np.asarray(load(np.asarray(ft), np.asarray(fz))), times)
+            rate[[0, -1]] = 0.0
+            rates[side] = rate
+    rows, _ = grip_rows(
+        grip, palms, mu, mass, parameter_vector(grip, values), velocity, rates
+    )
+    return float(min((np.min(row) for row in rows), default=math.inf))
 
 
 def rest_interaction_force(

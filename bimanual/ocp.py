@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from . import grip_models
 from .boundary import (  # noqa: F401  (the names of the boundary state, as before)
     EndCondition,
     _check_end_grip,
@@ -49,6 +50,7 @@ from .boundary import (  # noqa: F401  (the names of the boundary state, as befo
     check_unique,
     end_states,
     initial_guess,
+    with_grip_ends,
 )
 from .choices import Solver
 from .costs import parse_cost, with_regularization
@@ -92,7 +94,9 @@ def shooting_problem(
     """
     options = planar_options(options)
     patterns = end_patterns if options.solver == "fatrop" else ((False,) * 3, (False,) * 3)
-    key = (system.structure_key, tuple(weights), options, patterns)
+    # the grip model's numbers are parameters of the NLP: one problem serves all of them
+    shape = replace(options, **dict.fromkeys(grip_models.PARAMETER_NAMES))
+    key = (system.structure_key, tuple(weights), shape, patterns)
     return cached_problem(
         _PROBLEMS, key, lambda: ShootingProblem(system, weights, options, patterns), MAX_PROBLEMS
     )
@@ -168,6 +172,7 @@ def solve(
     """
     options = _checked_options(system, task, nodes, solver, options, option_values)
     weights = with_regularization(parse_cost(cost))
+    task = with_grip_ends(system, task, options)
     check_unique(system, task)
     start, goal = end_states(system, task)
     if warm_start is not None:
@@ -183,7 +188,7 @@ def solve(
         problem, warm = shooting_problem(
             system, weights, options, (start.pattern(), goal.pattern())
         )
-        raw = problem.solve(start, goal, task.duration, guess, weights, system)
+        raw = problem.solve(start, goal, task.duration, guess, weights, system, options)
     if interrupted():
         raise KeyboardInterrupt
     states, controls = raw.w[:NX].T, raw.w[NX:, :-1].T

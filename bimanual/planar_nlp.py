@@ -20,12 +20,13 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from . import grip_models
 from .boundary import EndCondition, _end_condition
 from .contact import FRICTION_SMOOTHING_N2, PALM_INDEX
 from .costs import CONTROL_ONLY_COSTS, COST_RESIDUALS, NodeExpressions
@@ -33,11 +34,12 @@ from .errors import InputError, OptionError
 from .nlp_cache import COMPILER_FLAGS, source_fingerprint
 from .options import PLANAR, OcpOptions
 from .system import BimanualSystem, system_parameter
+from .system_functions import SIDES
 from .transcription import Kernels, MultipleShooting, RawResult, cost_derivatives, with_jacobian
 from .transcription.kernels import substep_kernels
 
 NX, NU = 12, 6
-KERNEL_OPTIONS = ("cop_limit", "joint_limits")
+KERNEL_OPTIONS = ("cop_limit", "joint_limits", "grip")
 """The fields of `OcpOptions` that shape the kernels (and so the compiled library's key)."""
 
 
@@ -64,6 +66,60 @@ def planar_options(options: OcpOptions | None) -> OcpOptions:
         if options.hessian is None:
             options = replace(options, hessian="exact")
     return PLANAR.resolve(options)
+
+
+def grip_size(options: OcpOptions) -> int:
+    """How many numbers the grip model adds to ``theta`` (`grip_numbers`)."""
+    return len(grip_models.PARAMETERS[options.grip or "coulomb"])
+
+
+def grip_numbers(options: OcpOptions) -> np.ndarray:
+    """The grip model's numbers, the tail of the NLP's ``theta`` (`grip_models.parameter_vector`)."""
+    grip = options.grip or "coulomb"
+    values = {p.name: getattr(options, p.name) for p in grip_models.PARAMETERS[grip]}
+    return np.array(grip_models.parameter_vector(grip, values), dtype=float)
+
+
+@dataclass(frozen=True)
+class GripTerms:
+    """What the grip models read at a planar node: the palm components, the handle's velocity
+    in object axes and the loads' rates ``dL_i/dt = (dL_i/dx) xdot(x, u)``."""
+
+    x: ca.SX
+    u: ca.SX
+    xdot: ca.SX
+    palm: ca.SX
+    theta: ca.SX
+    numbers: ca.SX
+
+    def rows(self, grip: str, with_rate: bool) -> tuple[list, list[str]]:
+        palm, theta = self.palm, self.theta
+        palms = {
+            side: tuple(palm[PALM_INDEX[f"{name}_{side}"]] for name in ("fn", "ft", "fz"))
+            for side in SIDES
+        }
+        phi, (vx, vy) = self.x[2], (self.x[3], self.x[4])
+        velocity = (  # the handle's velocity in object axes
+            ca.cos(phi) * vx + ca.sin(phi) * vy,
+            -ca.sin(phi) * vx + ca.cos(phi) * vy,
+            0.0,
+        )
+        rates = None
+        if with_rate:
+            rates = {
+                side: ca.jtimes(grip_models.load(ft, fz), self.x, self.xdot)
+                for side, (_, ft, fz) in palms.items()
+            }
+        numbers = [self.numbers[k] for k in range(self.numbers.numel())]
+        return grip_models.grip_rows(
+            grip,
+            palms,
+            system_parameter(theta, "mu"),
+            system_parameter(theta, "mass"),
+            numbers,
+            velocity=velocity,
+            load_rates=rates,
+        )
 
 
 class IntervalModel:
@@ -95,9 +151,11 @@ class IntervalModel:
         x, u = ca.SX.sym("x", NX), ca.SX.sym("u", NU)
         w = ca.SX.sym("w", len(weights))
         h = ca.SX.sym("h")
-        theta = ca.SX.sym("theta", system.theta.size)
+        # theta: the system's numbers, then the grip model's (`grip_numbers`)
+        theta = ca.SX.sym("theta", system.theta.size + grip_size(options))
+        theta_system = theta[: system.theta.size]
         self.options = options
-        pdd, palm = system.parametric.motion(x[:3], x[3:6], x[6:], theta)[:2]
+        pdd, palm = system.parametric.motion(x[:3], x[3:6], x[6:], theta_system)[:2]
         xdot = ca.vertcat(x[3:6], pdd, u)
         node = NodeExpressions(x=x, u=u, xdot=xdot, pdd=pdd, palm=palm)
         dynamics = ca.Function("dynamics", [x, u, theta], [xdot])
@@ -142,11 +200,19 @@ class IntervalModel:
                 _differentiable(True, True, False, False, False),
             )
             self._cost_units = (substep_cost, with_jacobian(substep_cost, x, u, dt, w, theta))
-        self.path, self.path_bounds = self._path_constraints(system, options, x, palm, theta)
+        grip = GripTerms(x, u, xdot, palm, theta, theta[system.theta.size :])
+        self.path_control = options.grip == "chance"  # its rows read the load's rate
+        self.path, self.path_bounds = self._path_constraints(
+            system, options, x, palm, theta, grip, with_rate=self.path_control
+        )
+        path_at_ends = self.path
+        if self.path_control:  # no control at the end nodes: the rows without the load's rate
+            path_at_ends = self._path_constraints(system, options, x, palm, theta, grip)[0]
         # value and Jacobian of each of them, by SX AD of one interval's expressions (the NLP
         # assembles its constraint Jacobian from these blocks: `ShootingProblem`)
         self.substep_jacobian = with_jacobian(self.substep, x, u, dt, theta)
-        self.path_jacobian = with_jacobian(self.path, x, theta)
+        path_inputs = (x, u, theta) if self.path_control else (x, theta)
+        self.path_jacobian = with_jacobian(self.path, *path_inputs)
         column = {name: palm[index] for name, index in PALM_INDEX.items()}
         internal = ca.vertcat(  # squeeze, internal shear, internal twist
             column["fint"],
@@ -156,7 +222,7 @@ class IntervalModel:
         self.end = ca.Function(
             "interval_end",
             [x, theta],
-            [ca.vertcat(pdd, internal, self.path(x, theta))],
+            [ca.vertcat(pdd, internal, path_at_ends(x, theta))],
             ["x", "theta"],
             ["g"],
             _differentiable(True, False),
@@ -190,7 +256,8 @@ class IntervalModel:
         else:
             step = substep_kernels(substeps, substep, substep_jacobian, *cost)
             step, cost = step[:2], step[2:]
-        return Kernels(*step, path, path_jacobian, end, end_jacobian, *cost)
+        kernels = Kernels(*step, path, path_jacobian, end, end_jacobian, *cost)
+        return replace(kernels, path_control=self.path_control)
 
     def path_limits(self, system: BimanualSystem) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds of `path` for ``system`` (its joint limits; the rest fixed)."""
@@ -204,7 +271,9 @@ class IntervalModel:
         return lower, upper
 
     @staticmethod
-    def _path_constraints(system, options, x, palm, theta):
+    def _path_constraints(system, options, x, palm, theta, grip, with_rate=False):
+        """Friction cones, normal forces, centres of pressure, the grip model's rows
+        (`bimanual.grip_models`; the load's rate only ``with_rate``) and joint limits."""
         mu = system_parameter(theta, "mu")
         half_width = system_parameter(theta, "palm_half_width")
         fn, ft, fz, mz = (
@@ -225,21 +294,28 @@ class IntervalModel:
                 lower += [0.0, 0.0]
                 upper += [np.inf, np.inf]
                 names += [f"centre_of_pressure_{side}"] * 2
+        rows, row_names = grip.rows(options.grip, with_rate)
+        values += rows
+        lower, upper, names = lower + [0.0] * len(rows), upper + [np.inf] * len(rows), names + row_names
         if options.joint_limits:
-            q_left, q_right = system.parametric.ik(x[:3], theta)
+            q_left, q_right = system.parametric.ik(x[:3], theta[: system.theta.size])
             for side, q in (("left", q_left), ("right", q_right)):
                 arm = system.arms[side]
                 values.append(q)
                 lower += list(np.maximum(arm.lower, -1e6))
                 upper += list(np.minimum(arm.upper, 1e6))
                 names += [f"joint_limit_{side}_{arm.model.names[j + 1]}" for j in range(arm.nq)]
+        if with_rate:
+            inputs, input_names, diff = [x, grip.u, theta], ["x", "u", "theta"], (True, True, False)
+        else:
+            inputs, input_names, diff = [x, theta], ["x", "theta"], (True, False)
         path = ca.Function(
             "interval_path",
-            [x, theta],
+            inputs,
             [ca.vertcat(*values)],
-            ["x", "theta"],
+            input_names,
             ["g"],
-            _differentiable(True, False),
+            _differentiable(*diff),
         )
         return path, (np.array(lower), np.array(upper), names)
 
@@ -337,9 +413,11 @@ class ShootingProblem(MultipleShooting):
         guess: np.ndarray,
         weights: dict[str, float],
         system: BimanualSystem | None = None,
+        options: OcpOptions | None = None,
     ) -> RawResult:
         """Solve for one boundary state (`EndCondition` or whole end states) and duration [s],
-        for ``system`` (of this problem's structure; default the one it was built from)."""
+        for ``system`` (of this problem's structure; default the one it was built from) and
+        the grip model's numbers of ``options`` (default this problem's)."""
         system = system or self.system
         if system.structure_key != self.system.structure_key:
             raise InputError(
@@ -347,7 +425,10 @@ class ShootingProblem(MultipleShooting):
             )
         lower, upper, lbg, ubg = self.bounds(start, goal, system)
         params = np.r_[
-            duration / self.options.nodes, [weights[k] for k in self.weights], system.theta
+            duration / self.options.nodes,
+            [weights[k] for k in self.weights],
+            system.theta,
+            grip_numbers(options or self.options),
         ]
         return self.run(guess, params, lower, upper, lbg, ubg)
 

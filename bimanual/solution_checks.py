@@ -6,6 +6,8 @@
   [m, m/s, N m, mixed in one maximum];
 - boundary errors: ``|value - given|`` at the start and the goal for the pose, velocity and
   acceleration, and for ``fint``, ``shear``, ``twist`` where the task gives them [SI];
+- grip model (`bimanual.grip_models`): the least of its rows over the nodes [N], with the
+  handle's velocity in object axes and, for ``chance``, the loads' rates by central differences;
 - margins (lower bounds): friction ``min mu fn - |(ft, fz)|`` [N], normal force
   ``min fn - fn_min`` [N], centre of pressure ``min a fn - |mz|`` [N m], joint limits [rad or m],
   torque limit ``torque_limit - max |tau|`` [N m] when one is set.
@@ -22,6 +24,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from . import grip_models
 from .checks import Check
 from .options import PLANAR, OcpOptions
 from .protocols import stacked
@@ -37,7 +40,11 @@ TOLERANCES = {
     "cop_margin": -1e-7,  # min of a fn - |mz| [N m]
     "joint_limit_margin": -1e-8,  # min distance inside the joint limits [rad or m]
     "torque_limit_margin": -1e-6,  # min of torque_limit - |tau| when one is set [N m]
+    "grip_margin": -1e-6,  # min of the grip model's rows [N] (bimanual.grip_models)
 }
+CHANCE_RATE_TOLERANCE = -1e-2
+"""[N] ``grip_margin`` of ``grip="chance"``: its load rates are central differences of the
+nodes here, exact derivatives in the NLP (their difference moves the timing term a little)."""
 REINTEGRATION_MAX_EVALUATIONS = 3000  # a converged solution needs fewer than 300 (0.03 s)
 REINTEGRATION_MAX_SECONDS = 10.0
 UPPER_BOUNDS = ("dynamics_residual", "boundary_error")  # the others are margins (lower bounds)
@@ -121,6 +128,22 @@ def joint_limit_margin(solution: PlanarSolution) -> float:
     return float(min(margins))
 
 
+def planar_grip_margin(solution: PlanarSolution, options: OcpOptions, times=True) -> float:
+    """The least of the grip model's rows over the nodes of ``solution`` [N]."""
+    f, phi = solution.forces, solution.p[:, 2]
+    vx, vy = solution.pd[:, 0], solution.pd[:, 1]
+    velocity = (np.cos(phi) * vx + np.sin(phi) * vy, -np.sin(phi) * vx + np.cos(phi) * vy, 0.0)
+    palms = {side: (getattr(f, f"fn_{side}"), getattr(f, f"ft_{side}"), getattr(f, f"fz_{side}"))
+             for side in ("left", "right")}
+    grip = options.grip
+    values = {p.name: getattr(options, p.name) for p in grip_models.PARAMETERS[grip]}
+    system = solution.system
+    return grip_models.grip_margin(
+        grip, values, palms, system.mu, system.handle.mass, velocity,
+        solution.t if times else None,
+    )
+
+
 def check_values(solution: PlanarSolution, options: OcpOptions | None = None) -> dict[str, Check]:
     """Every check of `TOLERANCES` that applies under ``options`` (default the planar model's),
     by name, in the order of `TOLERANCES`."""
@@ -136,6 +159,11 @@ def check_values(solution: PlanarSolution, options: OcpOptions | None = None) ->
         "cop_margin": f.min_cop_margin if options.cop_limit else math.inf,
         "joint_limit_margin": joint_limit_margin(solution),
     }
+    tolerances = dict(TOLERANCES)
+    if options.grip != "coulomb":
+        values["grip_margin"] = planar_grip_margin(solution, options)
+        if options.grip == "chance":
+            tolerances["grip_margin"] = CHANCE_RATE_TOLERANCE
     if options.torque_limit is not None:
         values["torque_limit_margin"] = options.torque_limit - float(
             np.abs(stacked(solution.tau)).max()
@@ -144,7 +172,7 @@ def check_values(solution: PlanarSolution, options: OcpOptions | None = None) ->
         name: Check.of(
             name,
             value,
-            TOLERANCES[name],
+            tolerances[name],
             name not in UPPER_BOUNDS,
             detail if name == "dynamics_residual" else "",
         )

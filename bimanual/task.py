@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import asdict, dataclass, field
+from dataclasses import replace, asdict, dataclass, field
 from functools import lru_cache
 from typing import Any
 
@@ -72,6 +72,17 @@ def _pose(values, name: str) -> tuple[float, float, float]:
     return tuple(float(v) for v in array)
 
 
+class DefaultFint(tuple):
+    """The end squeezes a task takes when none is given (the toolkit's 10 N at both ends,
+    ``interaction_force_N`` of ``models/targets.toml``): a grip model other than Coulomb
+    replaces them by the least it admits at rest (`Task.with_default_fint`)."""
+
+    __slots__ = ()
+
+
+DEFAULT_FINT = DefaultFint((10.0, 10.0))
+
+
 def _end_pair(value, key: str) -> tuple[float | None, float | None]:
     """``value`` as a (start, end) pair of floats or ``None`` (free)."""
     if value is None or _is_real(value) or isinstance(value, str):
@@ -124,7 +135,7 @@ class Task:
     start: tuple[float, float, float]
     goal: tuple[float, float, float]
     duration: float = 1.0
-    fint: tuple[float | None, float | None] = (10.0, 10.0)
+    fint: tuple[float | None, float | None] = DEFAULT_FINT
     shear: tuple[float | None, float | None] = (0.0, 0.0)
     twist: tuple[float | None, float | None] = (0.0, 0.0)
     name: str = field(default="motion")
@@ -143,8 +154,11 @@ class Task:
                 f"duration must be a positive number of seconds, got {self.duration!r}"
             )
         object.__setattr__(self, "duration", float(self.duration))
+        default_fint = isinstance(self.fint, DefaultFint)
         for key in INTERNAL:
             object.__setattr__(self, key, _end_pair(getattr(self, key), key))
+        if default_fint:  # not given: kept marked, for the grip models (`with_default_fint`)
+            object.__setattr__(self, "fint", DefaultFint(self.fint))
         if any(v is not None and v < 0 for v in self.fint):
             raise InputError(f"fint must be >= 0 N (the palms can only push), got {self.fint}")
         if self.twist == (None, None):
@@ -162,7 +176,7 @@ class Task:
         defaults = target_set()
         if str(start) == str(goal):
             raise InputError(f"start and goal are the same target {start!r}")
-        kwargs.setdefault("fint", defaults["interaction_force_N"])
+        kwargs.setdefault("fint", DefaultFint((defaults["interaction_force_N"],) * 2))
         return cls(
             start=target_pose(start),
             goal=target_pose(goal),
@@ -261,6 +275,18 @@ class Task:
             "acceleration": np.array(getattr(self, f"{where}_acceleration")),
             **{key: getattr(self, key)[end] for key in INTERNAL},
         }
+
+    @property
+    def fint_is_default(self) -> bool:
+        """Whether the end squeezes are the default ones (not given)."""
+        return isinstance(self.fint, DefaultFint)
+
+    def with_default_fint(self, fint: float) -> Task:
+        """This task with ``fint`` [N] at both ends when its end squeezes were not given (a grip
+        model's least at rest); else this task."""
+        if not self.fint_is_default:
+            return self
+        return replace(self, fint=(fint, fint))
 
     @property
     def free_conditions(self) -> list[str]:

@@ -15,7 +15,9 @@ numbers) as inputs that are not differentiated:
     cost_gradient(x, u, h, w, theta) -> (r, J_r^T r)      with J_r = dr/d(x, u)
     cost_gauss_newton(x, u, h, w, theta) -> triu(J_r^T J_r)
 
-A model may also have, at the inner nodes, algebraic variables ``z`` (path constraints
+The path constraints may read the node's control too (``path_control``: ``path(x, u, theta)``,
+``path_jacobian -> (c, dc/d(x, u))``; a grip model on the load's rate does). A model may also
+have, at the inner nodes, algebraic variables ``z`` (path constraints
 ``path(x, z, theta)``, ``path_jacobian -> (c, dc/d(x, z))``), and end constraints of the goal
 other than those of the start (``goal``, ``goal_jacobian``); an end constraint may take its own
 parameters as a third input (``end(x, theta, p_start)``, ``goal(x, theta, p_goal)``), which
@@ -96,9 +98,11 @@ class Kernels:
     compiled: bool = False
     goal: ca.Function | None = None  # the goal's end constraints, if not those of the start
     goal_jacobian: ca.Function | None = None
+    path_control: bool = False  # path(x, u, theta): the path constraints read the node's control
 
     def functions(self) -> tuple[ca.Function, ...]:
-        values = (getattr(self, f.name) for f in fields(self) if f.name != "compiled")
+        flags = ("compiled", "path_control")
+        values = (getattr(self, f.name) for f in fields(self) if f.name not in flags)
         return tuple(value for value in values if value is not None)
 
     @property
@@ -125,7 +129,7 @@ class Kernels:
     @property
     def algebraic_size(self) -> int:
         """Algebraic variables ``z`` per inner node (the path's middle input, if any)."""
-        return self.path.size1_in(1) if self.path.n_in() == 3 else 0
+        return self.path.size1_in(1) if self.path.n_in() == 3 and not self.path_control else 0
 
     @property
     def end_parameter_sizes(self) -> tuple[int, int]:

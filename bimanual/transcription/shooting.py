@@ -144,8 +144,10 @@ class MultipleShooting:
         h = params[0]
         return (h, *(params[int(a) : int(b)] for a, b in zip(offsets[1:-1], offsets[2:])))
 
-    def _path_inputs(self, states, algebraic, theta) -> list[ca.MX]:
+    def _path_inputs(self, states, algebraic, theta, controls=None) -> list[ca.MX]:
         n = self.options.nodes
+        if self.kernels.path_control:
+            return [states[:, 1:n], controls[:, 1:n], theta]
         if self.stage_layout.nz:
             return [states[:, 1:n], algebraic, theta]
         return [states[:, 1:n], theta]
@@ -175,7 +177,7 @@ class MultipleShooting:
         h, weights, theta, p_start, p_goal = self._parameters(kernels, params)
         x_next = kernels.step.map(n)(states[:, :n], controls, h, theta)
         residuals = kernels.cost_residual.map(n)(states[:, :n], controls, h, weights, theta)
-        path = kernels.path.map(n - 1)(*self._path_inputs(states, algebraic, theta))
+        path = kernels.path.map(n - 1)(*self._path_inputs(states, algebraic, theta, controls))
         ends = self._ends(kernels, states, theta, p_start, p_goal, jacobian=False)
         nlp = {
             "x": variables,
@@ -239,18 +241,21 @@ class MultipleShooting:
         n_path, n_start = layout.path_size, layout.start_size
         h, _, theta, p_start, p_goal = self._parameters(kernels, params)
         x_next, step = kernels.step_jacobian.map(n, "thread", 2)(states[:, :n], controls, h, theta)
-        path_inputs = self._path_inputs(states, algebraic, theta)
+        path_inputs = self._path_inputs(states, algebraic, theta, controls)
         path, path_jacobian = kernels.path_jacobian.map(n - 1)(*path_inputs)
+        with_control = kernels.path_control  # dc/d(x, u) instead of dc/dx
         ends = self._ends(kernels, states, theta, p_start, p_goal, jacobian=True)
         g = stage_order(states[:, 1:] - x_next, path, [value for value, _ in ends])
         steps = ca.horzsplit(step, nx + nu)
-        paths = ca.horzsplit(path_jacobian, nx + nz)
+        paths = ca.horzsplit(path_jacobian, nx + (nu if with_control else nz))
         blocks = [ca.vertcat(-steps[0], ca.horzcat(ends[0][1], ca.MX(n_start, nu)))]
         for k in range(1, n):
             if nz:
                 defect = ca.horzcat(-steps[k], ca.MX(nx, nz))
                 p_x, p_z = paths[k - 1][:, :nx], paths[k - 1][:, nx:]
                 blocks.append(ca.vertcat(defect, ca.horzcat(p_x, ca.MX(n_path, nu), p_z)))
+            elif with_control:
+                blocks.append(ca.vertcat(-steps[k], paths[k - 1]))
             else:
                 blocks.append(ca.vertcat(-steps[k], ca.horzcat(paths[k - 1], ca.MX(n_path, nu))))
         blocks.append(ends[1][1])
