@@ -160,11 +160,11 @@ def with_grip_ends(system: BimanualSystem, task: Task, options) -> Task:
         f = system.contact_forces(pose, velocity, tau)
         c, s = math.cos(pose[2]), math.sin(pose[2])
         along = (c * velocity[0] + s * velocity[1], -s * velocity[0] + c * velocity[1], 0.0)
-        palms = {side: (getattr(f, f"fn_{side}"), getattr(f, f"ft_{side}"),
-                        getattr(f, f"fz_{side}")) for side in ("left", "right")}
-        margin = grip_models.grip_margin(
-            grip, values, palms, system.mu, system.handle.mass, along
-        )
+        palms = {
+            side: (getattr(f, f"fn_{side}"), getattr(f, f"ft_{side}"), getattr(f, f"fz_{side}"))
+            for side in ("left", "right")
+        }
+        margin = grip_models.grip_margin(grip, values, palms, system.mu, system.handle.mass, along)
         if margin < -1e-9:
             raise InfeasibleProblemError(
                 f"grip model {grip_models.describe(grip, values)}: the grip at the {where} "

@@ -93,20 +93,47 @@ class GripParameter:
 PARAMETERS: dict[str, tuple[GripParameter, ...]] = {
     "coulomb": (),
     "margin": (
-        GripParameter("safety_margin", 0.3, 0.0, 2.0, "", "margin SM over slip (0.1-0.4 in "
-                      "the grip literature)"),
+        GripParameter(
+            "safety_margin",
+            0.3,
+            0.0,
+            2.0,
+            "",
+            "margin SM over slip (0.1-0.4 in the grip literature)",
+        ),
     ),
     "stop": (
-        GripParameter("reaction_time", 0.12, 0.0, 2.0, "s", "time Delta within which the grip "
-                      "must be able to stop the handle", low_open=True),
+        GripParameter(
+            "reaction_time",
+            0.12,
+            0.0,
+            2.0,
+            "s",
+            "time Delta within which the grip must be able to stop the handle",
+            low_open=True,
+        ),
     ),
     "chance": (
-        GripParameter("slip_probability", 0.01, 0.0, 0.5, "", "admitted probability P of slip "
-                      "per palm and instant", low_open=True, high_open=True),
-        GripParameter("noise_cv", 0.1, 0.0, 1.0, "", "coefficient of variation k of the "
-                      "signal-dependent force noise", high_open=True),
-        GripParameter("timing_error", 0.02, 0.0, 0.5, "s", "SD tau_p of the grip's timing "
-                      "error"),
+        GripParameter(
+            "slip_probability",
+            0.01,
+            0.0,
+            0.5,
+            "",
+            "admitted probability P of slip per palm and instant",
+            low_open=True,
+            high_open=True,
+        ),
+        GripParameter(
+            "noise_cv",
+            0.1,
+            0.0,
+            1.0,
+            "",
+            "coefficient of variation k of the signal-dependent force noise",
+            high_open=True,
+        ),
+        GripParameter("timing_error", 0.02, 0.0, 0.5, "s", "SD tau_p of the grip's timing error"),
     ),
     "coupled": (
         GripParameter("grip_offset", 2.0, 0.0, 200.0, "N", "grip G0 at zero load"),
@@ -135,8 +162,10 @@ def resolved(grip: str, given: Mapping[str, Any], model: str) -> dict[str, float
         if value is not None and name not in own:
             users = [g for g, ps in PARAMETERS.items() if name in {p.name for p in ps}]
             raise OptionError(
-                name, value, f"{model} model with grip={grip!r}", f"{name} is a parameter of "
-                f"grip={users[0]!r}"
+                name,
+                value,
+                f"{model} model with grip={grip!r}",
+                f"{name} is a parameter of grip={users[0]!r}",
             )
     values = {
         name: p.default if given.get(name) is None else p.check(given[name])
@@ -217,8 +246,9 @@ def grip_rows(
         for side, (fn, _, _) in palms.items():
             carried = loads[side]
             rate = 0 if load_rates is None else load_rates[side]
-            spread = (k**2 * mu**2 * fn**2 + k**2 * carried**2 + (timing * rate) ** 2
-                      + SMOOTHING_N2) ** 0.5
+            spread = (
+                k**2 * mu**2 * fn**2 + k**2 * carried**2 + (timing * rate) ** 2 + SMOOTHING_N2
+            ) ** 0.5
             rows.append(mu * fn - carried - z * spread)
             names.append(f"grip_chance_{side}")
     elif grip == "coupled":
@@ -254,9 +284,7 @@ def grip_margin(
             rate = np.gradient(np.asarray(load(np.asarray(ft), np.asarray(fz))), times)
             rate[[0, -1]] = 0.0
             rates[side] = rate
-    rows, _ = grip_rows(
-        grip, palms, mu, mass, parameter_vector(grip, values), velocity, rates
-    )
+    rows, _ = grip_rows(grip, palms, mu, mass, parameter_vector(grip, values), velocity, rates)
     return float(min((np.min(row) for row in rows), default=math.inf))
 
 

@@ -43,6 +43,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
+from . import grip_models
 from .choices import (
     CONTACTS,
     DERIVATIVES,
@@ -55,7 +56,6 @@ from .choices import (
     Hessian,
     Solver,
 )
-from . import grip_models
 from .errors import InputError, OptionError
 
 NODES_RANGE = (10, 2000)

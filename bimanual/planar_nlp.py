@@ -296,7 +296,11 @@ class IntervalModel:
                 names += [f"centre_of_pressure_{side}"] * 2
         rows, row_names = grip.rows(options.grip, with_rate)
         values += rows
-        lower, upper, names = lower + [0.0] * len(rows), upper + [np.inf] * len(rows), names + row_names
+        lower, upper, names = (
+            lower + [0.0] * len(rows),
+            upper + [np.inf] * len(rows),
+            names + row_names,
+        )
         if options.joint_limits:
             q_left, q_right = system.parametric.ik(x[:3], theta[: system.theta.size])
             for side, q in (("left", q_left), ("right", q_right)):

@@ -133,13 +133,20 @@ def planar_grip_margin(solution: PlanarSolution, options: OcpOptions, times=True
     f, phi = solution.forces, solution.p[:, 2]
     vx, vy = solution.pd[:, 0], solution.pd[:, 1]
     velocity = (np.cos(phi) * vx + np.sin(phi) * vy, -np.sin(phi) * vx + np.cos(phi) * vy, 0.0)
-    palms = {side: (getattr(f, f"fn_{side}"), getattr(f, f"ft_{side}"), getattr(f, f"fz_{side}"))
-             for side in ("left", "right")}
+    palms = {
+        side: (getattr(f, f"fn_{side}"), getattr(f, f"ft_{side}"), getattr(f, f"fz_{side}"))
+        for side in ("left", "right")
+    }
     grip = options.grip
     values = {p.name: getattr(options, p.name) for p in grip_models.PARAMETERS[grip]}
     system = solution.system
     return grip_models.grip_margin(
-        grip, values, palms, system.mu, system.handle.mass, velocity,
+        grip,
+        values,
+        palms,
+        system.mu,
+        system.handle.mass,
+        velocity,
         solution.t if times else None,
     )
 

@@ -33,8 +33,9 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
+from .. import grip_models
 from ..checks import Check
-from ..contact import contact_point_in_object
+from ..contact import contact_point_in_object, palm_wrench_components
 from ..options import OcpOptions
 from .contact import cone_certificate
 from .contact_frames import SIDES
@@ -54,8 +55,10 @@ TOLERANCES = {
     "velocity_limit_margin": -1e-7,
     "torque_limit_margin": -1e-7,
     "boundary_error": 1e-6,
+    "grip_margin": -1e-6,
 }
 LOWER_BOUNDS = {
+    "grip_margin",
     "wrench_cone",
     "normal_force",
     "joint_limit_margin",
@@ -159,7 +162,25 @@ def run_checks(solution, options: OcpOptions) -> dict[str, Check]:
     if options.torque_limits or options.torque_limit is not None:
         add_check(checks, "torque_limit_margin", margins["torque"])
     add_check(checks, "boundary_error", boundary_error(solution))
+    if options.grip != "coulomb":
+        add_check(checks, "grip_margin", grip_margin(solution, options), options.grip)
     return checks
+
+
+def grip_margin(solution, options: OcpOptions) -> float:
+    """The least of the grip model's rows over the nodes [N] (`bimanual.grip_models`), from
+    the palm wrenches and the handle's velocity in object axes (plane motion)."""
+    system = solution.system
+    palms = {}
+    for side in SIDES:
+        parts = palm_wrench_components(solution.wrench[side].T, side)
+        palms[side] = (parts["fn"], parts["ft"], parts["fz"])
+    phi, vx, vy = solution.p[:, 2], solution.pd[:, 0], solution.pd[:, 1]
+    velocity = (np.cos(phi) * vx + np.sin(phi) * vy, -np.sin(phi) * vx + np.cos(phi) * vy, 0.0)
+    values = {q.name: getattr(options, q.name) for q in grip_models.PARAMETERS[options.grip]}
+    return grip_models.grip_margin(
+        options.grip, values, palms, system.mu, system.handle.mass, velocity
+    )
 
 
 def free_handle_residual(solution, k: int, world: dict[str, np.ndarray], handle) -> np.ndarray:

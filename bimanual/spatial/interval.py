@@ -25,6 +25,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from .. import grip_models
 from ..contact import FRICTION_SMOOTHING_N2, palm_wrench_components
 from ..options import OcpOptions
 from ..transcription import Kernels, cost_derivatives
@@ -195,9 +196,11 @@ class SpatialIntervalModel:
         (palm axes) and hold-level residual."""
         system, options = self.system, self.options
         values, lower, upper, names = [], [], [], []
+        palms = {}
         for side, wrench in zip(SIDES, wrenches):
             parts = palm_wrench_components(wrench, side)
             fn = parts["fn"]
+            palms[side] = (fn, parts["ft"], parts["fz"])
             if system.planar:
                 values += [
                     system.mu * fn
@@ -242,11 +245,37 @@ class SpatialIntervalModel:
                 upper + [np.inf],
                 names + [f"normal_force_{side}"],
             )
+        rows, row_names = spatial_grip_rows(system, options, x, palms)
+        values += rows
+        lower, upper, names = (
+            lower + [0.0] * len(rows),
+            upper + [np.inf] * len(rows),
+            names + row_names,
+        )
         if not system.planar and options.hold_level and system.motion.name == "plane":
             values.append(hold)
             lower, upper = lower + [0.0] * 3, upper + [0.0] * 3
             names += ["hold_level"] * 3
         return ca.vertcat(*values), np.array(lower), np.array(upper), names
+
+
+def spatial_grip_rows(system: SpatialSystem, options: OcpOptions, x, palms) -> tuple[list, list]:
+    """The grip model's rows at a node (`bimanual.grip_models`), its numbers constants of the
+    graph (the 3-D NLP has no system parameters), the handle's velocity in object axes from
+    ``pd`` of the plane motion; no load rate (``timing_error`` is 0 in 3-D)."""
+    if options.grip == "coulomb":
+        return [], []
+    p, pd = system.split(x)[0], system.split(x)[3]
+    velocity = (
+        ca.cos(p[2]) * pd[0] + ca.sin(p[2]) * pd[1],
+        -ca.sin(p[2]) * pd[0] + ca.cos(p[2]) * pd[1],
+        0.0,
+    )
+    values = {q.name: getattr(options, q.name) for q in grip_models.PARAMETERS[options.grip]}
+    numbers = grip_models.parameter_vector(options.grip, values)
+    return grip_models.grip_rows(
+        options.grip, palms, system.mu, system.handle.mass, numbers, velocity=velocity
+    )
 
 
 def corner_variables(system: SpatialSystem, options: OcpOptions) -> int:

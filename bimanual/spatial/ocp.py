@@ -45,6 +45,8 @@ from typing import Any
 
 import numpy as np
 
+from .. import grip_models
+from ..contact import palm_wrench_components
 from ..errors import InfeasibleProblemError, InputError, OptionError
 from ..options import SPATIAL, OcpOptions, gather_options
 from ..task import END_DERIVATIVES, Task
@@ -72,6 +74,16 @@ def spatial_options(options: OcpOptions | None = None) -> OcpOptions:
     derivatives not given are ``"ad"`` with the exact Hessian, else ``"implicit"``; the exact
     Hessian with ``derivatives="implicit"`` is refused (it needs second derivatives).
     """
+    given = (options or OcpOptions()).given()
+    if given.get("grip") == "chance":  # no load rate in the 3-D path constraints
+        if given.get("timing_error", 0.0) != 0.0:
+            raise OptionError(
+                "timing_error",
+                given["timing_error"],
+                "3-D model",
+                "its path constraints carry no rate of the palms' load; give timing_error=0",
+            )
+        options = replace(options, timing_error=0.0)
     options = SPATIAL.resolve(options)
     if options.compile == "auto":
         options = replace(options, compile=True)
@@ -110,6 +122,38 @@ def _cone_name(options: OcpOptions) -> str:
     if options.contact == "closed-form":
         return "friction pyramids of mu / sqrt(2) inscribed in the corners' Coulomb cones"
     return f"{options.friction_facets}-gon pyramids inscribed in the corners' Coulomb cones"
+
+
+def with_spatial_grip_ends(system: SpatialSystem, task: Task, options: OcpOptions) -> Task:
+    """``task`` with the grip model's ends (as the planar `bimanual.boundary.with_grip_ends`):
+    the default end squeezes become the least the model admits at rest, each palm carrying its
+    share of the weight; given end grips must keep the model's rows (`InfeasibleProblemError`)."""
+    grip = options.grip
+    if grip == "coulomb":
+        return task
+    values = {q.name: getattr(options, q.name) for q in grip_models.PARAMETERS[grip]}
+    share = system.weight_share
+    shares = (share * system.weight, (1 - share) * system.weight)
+    least = grip_models.rest_interaction_force(grip, values, system.mu, shares, options.fn_min)
+    task = task.with_default_fint(least)
+    for k, where in enumerate(("start", "goal")):
+        pose = (task.start, task.goal)[k]
+        fint, shear, twist = (getattr(task, key)[k] for key in ("fint", "shear", "twist"))
+        world = system.end_wrenches(pose, fint, shear, twist)
+        palms = {}
+        for side in SIDES:
+            rotation, _ = system.palm_target(system.motion.embed(pose), side)
+            palm = np.r_[rotation.T @ world[side][:3], rotation.T @ world[side][3:]]
+            parts = palm_wrench_components(palm, side)
+            palms[side] = (parts["fn"], parts["ft"], parts["fz"])
+        margin = grip_models.grip_margin(grip, values, palms, system.mu, system.handle.mass)
+        if margin < -1e-9:
+            raise InfeasibleProblemError(
+                f"grip model {grip_models.describe(grip, values)}: the grip at the {where} "
+                f"(fint = {fint:g} N) is outside the model's limit by {-margin:.3g} N; at rest "
+                f"it needs fint >= {least:.4g} N (leave fint out to get it)"
+            )
+    return task
 
 
 def check_end_grips(system: SpatialSystem, task: Task, options: OcpOptions) -> None:
@@ -182,6 +226,14 @@ def solve(
         for side in SIDES:
             target = system.palm_target_se3(system.motion.embed(pose), side)
             system.arms[side].ik(target, what=f"the {where} pose")
+    if options.grip == "stop" and system.motion.name != "plane":
+        raise OptionError(
+            "grip",
+            "stop",
+            "3-D model with the free handle",
+            "the stop model reads the handle's velocity in the plane; use object_motion='plane'",
+        )
+    task = with_spatial_grip_ends(system, task, options)
     check_end_grips(system, task, options)
     problem, warm = spatial_problem(system, options)
     states, controls, corners = initial_guess(system, problem, task)
