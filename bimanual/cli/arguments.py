@@ -9,10 +9,21 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from ..choices import HESSIANS, OBJECTIVES, SOLVERS
+from ..choices import GRIPS, HESSIANS, OBJECTIVES, SOLVERS
+from ..grip_models import PARAMETER_NAMES as GRIP_PARAMETER_NAMES
 from ..errors import InputError, OptionError
 from .report import say
-from .types import DURATION, FACETS, FORCE, FRICTION, HANDLE_MASS, NODES, TORQUE_LIMIT, WEIGHT
+from .types import (
+    DURATION,
+    FACETS,
+    FORCE,
+    FRICTION,
+    HANDLE_MASS,
+    NODES,
+    TORQUE_LIMIT,
+    WEIGHT,
+    grip_parameter,
+)
 
 
 def add_command(
@@ -227,6 +238,29 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--torque-limit", type=TORQUE_LIMIT, help="bound on every joint torque [N m]"
     )
+    add_grip_options(parser)
+
+
+def add_grip_options(parser: argparse.ArgumentParser) -> None:
+    """``--grip NAME`` and the grip models' parameters (`bimanual.grip_models`)."""
+    from ..grip_models import PARAMETERS
+
+    group = parser.add_argument_group("grip model")
+    group.add_argument(
+        "--grip",
+        choices=GRIPS,
+        help="what the palms keep beyond holding the handle: coulomb (default, the paper's "
+        "cones), margin, stop, chance, coupled; the end squeezes not given become the least "
+        "the model admits at rest",
+    )
+    for grip, parameters in PARAMETERS.items():
+        for p in parameters:
+            unit = f" [{p.unit}]" if p.unit else ""
+            group.add_argument(
+                f"--{p.name.replace('_', '-')}",
+                type=grip_parameter(p.name),
+                help=f"--grip {grip}: {p.meaning}{unit}, in {p.interval()} (default {p.default:g})",
+            )
 
 
 def task_from_args(args: argparse.Namespace):
@@ -273,6 +307,8 @@ OPTION_FLAGS = {
     "goal_velocity": "--goal-velocity",
     "start_acceleration": "--start-acceleration",
     "goal_acceleration": "--goal-acceleration",
+    "grip": "--grip",
+    **{name: f"--{name.replace('_', '-')}" for name in GRIP_PARAMETER_NAMES},
 }
 """The command-line flag of each option (`bimanual.options.OcpOptions`, the per-instant QPs')."""
 SWITCHES = {"compile", "cop_limit"}
@@ -304,8 +340,15 @@ def ocp_values(args: argparse.Namespace) -> dict[str, Any]:
         "fn_min": args.fn_min,
         "cop_limit": False if args.no_cop_limit else None,
         "torque_limit": args.torque_limit,
+        **grip_values(args),
     }
     return {name: value for name, value in values.items() if value is not None}
+
+
+def grip_values(args: argparse.Namespace) -> dict[str, Any]:
+    """The grip model's options the user gave (`add_grip_options`)."""
+    names = ("grip", *GRIP_PARAMETER_NAMES)
+    return {name: getattr(args, name) for name in names if getattr(args, name, None) is not None}
 
 
 def progress_solve(system, task, args: argparse.Namespace, **extra):

@@ -102,6 +102,14 @@ NODES = integer(*NODES_RANGE)
 SEED = integer(0, MAX_SEED)
 HANDLE_MASS = number(Range(0.0, 100.0, low_open=True, unit="kg"))
 FRICTION = number(Range(0.0, 10.0, low_open=True))
+
+
+def grip_parameter(name: str) -> Callable[[str], float]:
+    """The argparse type of a grip model's parameter, its range that of `bimanual.grip_models`."""
+    from ..grip_models import parameter
+
+    p = parameter(name)
+    return number(Range(p.low, p.high, low_open=p.low_open, high_open=p.high_open, unit=p.unit))
 DURATION = number(Range(0.0, 60.0, low_open=True, unit="s"))
 FORCE = number(Range(0.0, 1e4, unit="N"))
 TORQUE_LIMIT = number(Range(0.0, 1e4, low_open=True, unit="N m"))
