@@ -110,6 +110,8 @@ def grip_parameter(name: str) -> Callable[[str], float]:
 
     p = parameter(name)
     return number(Range(p.low, p.high, low_open=p.low_open, high_open=p.high_open, unit=p.unit))
+
+
 DURATION = number(Range(0.0, 60.0, low_open=True, unit="s"))
 FORCE = number(Range(0.0, 1e4, unit="N"))
 TORQUE_LIMIT = number(Range(0.0, 1e4, low_open=True, unit="N m"))
