@@ -10,8 +10,8 @@ from collections.abc import Callable
 from typing import Any
 
 from ..choices import GRIPS, HESSIANS, OBJECTIVES, SOLVERS
-from ..grip_models import PARAMETER_NAMES as GRIP_PARAMETER_NAMES
 from ..errors import InputError, OptionError
+from ..grip_models import PARAMETER_NAMES as GRIP_PARAMETER_NAMES
 from .report import say
 from .types import (
     DURATION,
