@@ -1,0 +1,301 @@
+"""The scorecard: every model variant solved over the twelve motions on Dask, held against the
+paper's findings (`bimanual.scorecard.findings`).
+
+Per variant the jobs are the twelve motions between the targets (the end interaction force of
+the target set, 10 N) and `findings.HEAVY_MOTIONS` with the interaction force free at both ends
+for the 0.85 kg and the 1.95 kg handle: 16 solves. They run on a Dask `LocalCluster` of
+``workers`` processes (`bimanual.sweeps.cluster`), a few jobs of one variant per task so that a
+worker reuses the NLP it built; ``workers=0`` solves in this process (no Dask).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from .findings import FINDINGS, HEAVY_MOTIONS, Trace, evaluate, pearson
+from .variants import Variant, parameter_text, run_jobs, variants_from
+
+logger = logging.getLogger(__name__)
+
+DEFAULT_NODES = 50
+JOBS_PER_TASK = 4
+
+
+def all_motions() -> list[str]:
+    from ..sweeps.spec import all_motions as motions
+
+    return motions()
+
+
+def jobs_of(motions: list[str]) -> list[tuple[str, str, str, bool]]:
+    """``(key, motion, handle, free_fint)`` of a variant: the motions, then the heavy ones."""
+    jobs = [(m, m, "light", False) for m in motions]
+    for motion in HEAVY_MOTIONS:
+        jobs += [(f"{motion}@{h}", motion, h, True) for h in ("light", "heavy")]
+    return jobs
+
+
+@dataclass
+class Scorecard:
+    """A scorecard's result: the findings table (long form), the per-job metrics, the inputs.
+
+    ``rows``: one per model and finding, columns ``model, finding, paper, model_value, holds,
+    status, message, detail`` and the model's parameters. ``metrics``: one per model and job.
+    """
+
+    variants: list[Variant]
+    rows: list[dict[str, Any]]
+    metrics: list[dict[str, Any]]
+    nodes: int
+    motions: list[str]
+    elapsed_s: float = math.nan
+    workers: int = 0
+    statuses: dict[str, dict[str, str]] = field(default_factory=dict)
+    system: Any = None
+
+    @property
+    def parameter_columns(self) -> list[str]:
+        columns: list[str] = []
+        for variant in self.variants:
+            columns += [k for k in variant.parameters if k not in columns]
+        return columns
+
+    def holds_count(self) -> dict[str, int]:
+        """Findings that hold, by model."""
+        return {v.name: sum(r["holds"] for r in self.rows if r["model"] == v.name)
+                for v in self.variants}
+
+    def table(self) -> dict[tuple[str, str], dict[str, Any]]:
+        return {(r["model"], r["finding"]): r for r in self.rows}
+
+    def description(self) -> dict[str, Any]:
+        """``scorecard.json``: findings with their rules, the variants, nodes, versions."""
+        from .findings import GRIP_LOAD_RANGE, RADIUS_WIDENING, RISE_FRACTION, SHEAR_RATIO_LIMIT
+
+        return {
+            "findings": [f.to_dict() for f in FINDINGS],
+            "thresholds": {
+                "radius_widening": RADIUS_WIDENING,
+                "rise_fraction": RISE_FRACTION,
+                "shear_ratio_limit": SHEAR_RATIO_LIMIT,
+                "grip_load_range": list(GRIP_LOAD_RANGE),
+            },
+            "models": [v.to_dict() for v in self.variants],
+            "model_status": self.statuses,
+            "holds_count": self.holds_count(),
+            "nodes": self.nodes,
+            "motions": self.motions,
+            "heavy_motions": list(HEAVY_MOTIONS),
+            "jobs": [key for key, *_ in jobs_of(self.motions)],
+            "workers": self.workers,
+            "elapsed_s": self.elapsed_s,
+            "versions": versions(),
+        }
+
+    def save(self, out: str | Path, command: str | None = "scorecard") -> Path:
+        from .files import save_scorecard
+
+        return save_scorecard(self, out, command)
+
+
+def versions() -> dict[str, str]:
+    import platform
+    from importlib import metadata
+
+    from .. import __version__
+
+    found = {"bimanual": __version__, "python": platform.python_version()}
+    for name in ("numpy", "scipy", "casadi", "pin", "distributed", "matplotlib"):
+        try:
+            found[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pass
+    return found
+
+
+def scorecard(
+    models: Any = None,
+    system: Any = None,
+    nodes: int = DEFAULT_NODES,
+    workers: int = 2,
+    client: Any = None,
+    motions: list[str] | None = None,
+    out: str | Path | None = None,
+) -> Scorecard:
+    """Solve every model variant over the motions and hold it against the paper's findings.
+
+    Args:
+        models: a spec file (TOML, `bimanual.scorecard.variants`), ``{name: options}``, a
+            list of `Variant`, or ``None`` for the shipped ``models/scorecard.toml``. The
+            paper's model comes first (added when missing).
+        system: the planar system every variant starts from (default the shipped one).
+        nodes: shooting intervals of every solve.
+        workers: processes of the local Dask cluster; ``0`` solves in this process.
+        client: a ``distributed.Client`` to use instead of a local cluster.
+        motions: a subset of the twelve motions (findings that need others are ``missing``).
+        out: write the files there as well (`Scorecard.save`).
+
+    A variant that is refused or whose solves fail stays in the table (``holds`` false,
+    ``model_value`` NaN, its ``status`` and ``message``); nothing a variant does ends the run.
+    """
+    from ..handle import Handle
+    from ..options import check_nodes
+    from ..system import BimanualSystem
+    from .variants import read_spec
+
+    started = time.perf_counter()
+    nodes = check_nodes(nodes)
+    if out is not None:
+        from ..output import check_output_dir
+
+        check_output_dir(out, "--out", command="scorecard")
+    if models is None or isinstance(models, (str, Path)):
+        variants = read_spec(models)
+    else:
+        variants = variants_from(models)
+    every = all_motions()
+    motions = list(every if motions is None else motions)
+    bad = sorted(set(motions) - set(every))
+    if bad or not motions:
+        raise InputError(f"motions must be among {', '.join(every)}; got {', '.join(bad) or 'none'}")
+    base = system if system is not None else BimanualSystem.default()
+    heavy_handle = Handle.named("heavy")
+    statuses: dict[str, dict[str, str]] = {}
+    groups = []
+    for variant in variants:
+        try:
+            variant.check()
+            light, heavy = variant.systems(base, heavy_handle)
+        except Exception as error:  # noqa: BLE001 - a refused variant is its rows, not the end
+            text = str(error) if isinstance(error, InputError) else f"{type(error).__name__}: {error}"
+            statuses[variant.name] = {"status": "refused", "message": text}
+            continue
+        statuses[variant.name] = {"status": "pending", "message": ""}
+        jobs = jobs_of(motions)
+        for i in range(0, len(jobs), JOBS_PER_TASK):
+            groups.append({"variant": variant, "systems": {"light": light, "heavy": heavy},
+                           "jobs": jobs[i:i + JOBS_PER_TASK], "nodes": nodes})
+    results = _run(groups, workers, client)
+    result = _assemble(variants, results, statuses, nodes, motions)
+    result.system = base
+    result.elapsed_s = time.perf_counter() - started
+    result.workers = workers if client is None else -1
+    if out is not None:
+        result.save(out)
+    return result
+
+
+def _run(groups: list[dict], workers: int, client: Any) -> list[dict[str, Any]]:
+    if not groups:
+        return []
+    if client is None and workers == 0:
+        return [row for group in groups for row in run_jobs(group)]
+    from ..sweeps.cluster import close, local_client
+
+    own_client = own_cluster = None
+    interrupted = False
+    try:
+        if client is None:
+            own_client, own_cluster = local_client(workers)
+            client = own_client
+        futures = [client.submit(run_jobs, group, pure=False) for group in groups]
+        rows = []
+        for group, future in zip(groups, futures):
+            try:
+                rows += future.result()
+            except Exception as error:  # noqa: BLE001 - a lost task is its jobs' rows
+                rows += [
+                    {"model": group["variant"].name, "job": key, "motion": motion,
+                     "handle": handle, "fint_ends": "free" if free else "given",
+                     "status": "error", "message": f"{type(error).__name__}: {error}"}
+                    for key, motion, handle, free in group["jobs"]
+                ]
+        return rows
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
+    finally:
+        close(own_client, own_cluster, interrupted)
+
+
+def job_metrics(trace: Trace) -> dict[str, float]:
+    """The per-motion numbers of ``scorecard_metrics.csv``."""
+    from ..path_metrics import max_perpendicular_deviation, signed_radius_of_curvature
+
+    radius = signed_radius_of_curvature(trace.xy)
+    s = (trace.t - trace.t[0]) / (trace.t[-1] - trace.t[0])
+    dominance = trace.fn_left - trace.fn_right
+    return {
+        "radius_m": math.inf if radius is None else radius,
+        "path_deviation_m": max_perpendicular_deviation(trace.xy),
+        "peak_speed_mps": float(np.max(trace.speed)),
+        "fint_start_N": float(trace.fint[0]),
+        "fint_mean_N": float(np.mean(trace.fint)),
+        "fint_min_N": float(np.min(trace.fint)),
+        "fint_max_N": float(np.max(trace.fint)),
+        "fint_end_N": float(trace.fint[-1]),
+        "fint_peak_time": float(s[int(np.argmax(trace.fint))]),
+        "speed_fint_correlation": pearson(trace.speed, trace.fint),
+        "shear_ratio_max": float(
+            np.max(np.abs(trace.ft_left - trace.ft_right) / np.maximum(trace.fint, 1e-9))
+        ),
+        "peak_resultant_N": float(np.max(trace.resultant)),
+        "grip_load_ratio": float(np.max(trace.fint) / np.max(trace.resultant)),
+        "left_dominance_first_half_N": float(np.mean(dominance[s < 0.5])),
+        "left_dominance_second_half_N": float(np.mean(dominance[s > 0.5])),
+    }
+
+
+def _assemble(variants, results, statuses, nodes, motions) -> Scorecard:
+    by_model: dict[str, list[dict]] = {}
+    for row in results:
+        by_model.setdefault(row["model"], []).append(row)
+    findings_rows: list[dict[str, Any]] = []
+    metrics: list[dict[str, Any]] = []
+    for variant in variants:
+        parameters = {k: parameter_text(v) for k, v in variant.parameters.items()}
+        state = statuses[variant.name]
+        traces = {}
+        for row in by_model.get(variant.name, []):
+            entry = {k: v for k, v in row.items() if k != "trace"}
+            if row.get("status") == "solved" and "trace" in row:
+                arrays = {k: (np.asarray(v) if isinstance(v, list) else v)
+                          for k, v in row["trace"].items()}
+                trace = Trace(**arrays)
+                traces[row["job"]] = trace
+                entry.update(job_metrics(trace))
+            metrics.append(entry)
+        if state["status"] == "refused":
+            outcomes = [(f, None, "refused", state["message"]) for f in FINDINGS]
+        else:
+            jobs = by_model.get(variant.name, [])
+            unsolved = [r["job"] for r in jobs if r.get("status") != "solved"]
+            state["status"] = "solved" if not unsolved else "partial" if traces else "failed"
+            state["message"] = (
+                "" if not unsolved else
+                f"{len(unsolved)} of {len(jobs)} solves not solved: "
+                + "; ".join(f"{r['job']}: {r.get('status')} {r.get('message', '')}".strip()
+                            for r in jobs if r.get("status") != "solved")[:400]
+            )
+            outcomes = evaluate(traces)
+        for finding, outcome, status, message in outcomes:
+            findings_rows.append({
+                "model": variant.name,
+                "finding": finding.name,
+                "paper": finding.paper,
+                "model_value": math.nan if outcome is None else outcome.model_value,
+                "holds": False if outcome is None else bool(outcome.holds),
+                "status": status,
+                "message": message,
+                "detail": "" if outcome is None else outcome.detail,
+                **parameters,
+            })
+    return Scorecard(variants, findings_rows, metrics, nodes, motions, statuses=statuses)
