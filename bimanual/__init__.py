@@ -50,6 +50,8 @@ _EXPORTS = {
     "SweepSpec": "sweeps",
     "sweep": "sweeps",
     "plot_sweep": "sweeps",
+    "scorecard": "scorecards",
+    "Scorecard": "scorecards",
 }
 
 
@@ -96,6 +98,8 @@ __all__ = [
     "predict_trial",
     "solve",
     "sweep",
+    "scorecard",
+    "Scorecard",
     "BimanualError",
     "BimanualSystem",
     "ContactForces",

@@ -29,6 +29,7 @@ from . import (
     identify,
     inspect,
     predict,
+    scorecard,
     simulate_trials,
     solve,
     sweep,
@@ -48,6 +49,7 @@ COMMANDS = (
     predict,
     identify,
     sweep,
+    scorecard,
 )
 """The command modules, in the order of ``bimanual --help``."""
 

@@ -1,8 +1,8 @@
 """The scorecard: model variants solved over the twelve motions, held against the paper.
 
 `scorecard` runs it (on Dask) and returns a `Scorecard`; the findings and their rules are in
-`bimanual.scorecard.findings`, the variants and their spec file in
-`bimanual.scorecard.variants`, the files in `bimanual.scorecard.files`. The command line's
+`bimanual.scorecards.findings`, the variants and their spec file in
+`bimanual.scorecards.variants`, the files in `bimanual.scorecards.files`. The command line's
 ``bimanual scorecard [SPEC.toml] --out DIR`` is `bimanual.cli.scorecard`.
 """
 

@@ -2,7 +2,7 @@
 
 - ``scorecard.csv``: long form, a row per model and finding, columns `COLUMNS` then the
   models' parameters (empty where a model leaves one at its default);
-- ``scorecard_metrics.csv``: a row per model and solve (`bimanual.scorecard.run.job_metrics`);
+- ``scorecard_metrics.csv``: a row per model and solve (`bimanual.scorecards.run.job_metrics`);
 - ``scorecard.json``: the findings with their rules, the models, nodes, motions, versions;
 - ``scorecard.png``: models by findings, each cell coloured by whether it holds, its value;
 - ``system.json`` and the URDF copies of the system every model starts from.
@@ -54,15 +54,21 @@ def metrics_csv(card) -> str:
     return _csv(card.metrics, columns)
 
 
+def write_scorecard(card, folder: str | Path) -> None:
+    """Write the scorecard's files into an existing ``folder`` (no checks, not atomic)."""
+    folder = Path(folder)
+    (folder / "scorecard.csv").write_text(findings_csv(card))
+    (folder / "scorecard_metrics.csv").write_text(metrics_csv(card))
+    (folder / "scorecard.json").write_text(json_text(card.description()))
+    if card.system is not None:
+        card.system.save(folder)
+    from .figure import close, plot_scorecard
+
+    close(plot_scorecard(card, folder / "scorecard.png"))
+
+
 def save_scorecard(card, out: str | Path, command: str | None = "scorecard") -> Path:
     """Write the scorecard's files into ``out`` (replaced whole, atomically)."""
     with replace_dir(out, command=command) as folder:
-        (folder / "scorecard.csv").write_text(findings_csv(card))
-        (folder / "scorecard_metrics.csv").write_text(metrics_csv(card))
-        (folder / "scorecard.json").write_text(json_text(card.description()))
-        if card.system is not None:
-            card.system.save(folder)
-        from .figure import close, plot_scorecard
-
-        close(plot_scorecard(card, folder / "scorecard.png"))
+        write_scorecard(card, folder)
     return Path(out)

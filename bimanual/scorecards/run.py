@@ -1,5 +1,5 @@
 """The scorecard: every model variant solved over the twelve motions on Dask, held against the
-paper's findings (`bimanual.scorecard.findings`).
+paper's findings (`bimanual.scorecards.findings`).
 
 Per variant the jobs are the twelve motions between the targets (the end interaction force of
 the target set, 10 N) and `findings.HEAVY_MOTIONS` with the interaction force free at both ends
@@ -133,7 +133,7 @@ def scorecard(
     """Solve every model variant over the motions and hold it against the paper's findings.
 
     Args:
-        models: a spec file (TOML, `bimanual.scorecard.variants`), ``{name: options}``, a
+        models: a spec file (TOML, `bimanual.scorecards.variants`), ``{name: options}``, a
             list of `Variant`, or ``None`` for the shipped ``models/scorecard.toml``. The
             paper's model comes first (added when missing).
         system: the planar system every variant starts from (default the shipped one).

@@ -1,0 +1,39 @@
+"""Wall time of the default scorecard: every model of ``models/scorecard.toml`` over the
+twelve motions and the heavy-handle pair (16 solves a model), N = 50, 2 Dask workers.
+
+The time includes the local cluster's start and each worker's build of the NLPs it meets (one
+per cost). Models whose option or cost this build does not have are refused at once and cost
+nothing. Target: under 5 minutes on the 2-core machine.
+
+    python benchmarks/scorecard.py [--workers 2] [--nodes 50] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections import Counter
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--nodes", type=int, default=50)
+    parser.add_argument("--out", default=None, help="also write the scorecard's folder")
+    args = parser.parse_args()
+
+    import bimanual as bm
+
+    started = time.perf_counter()
+    card = bm.scorecard(None, nodes=args.nodes, workers=args.workers, out=args.out)
+    elapsed = time.perf_counter() - started
+    statuses = Counter(state["status"] for state in card.statuses.values())
+    solves = Counter(row.get("status") for row in card.metrics)
+    print(f"models: {len(card.variants)} ({dict(statuses)}); solves: {dict(solves)}")
+    for name, count in card.holds_count().items():
+        print(f"  {name:<14} {count:>2} findings hold")
+    print(f"scorecard: {elapsed:.1f} s wall with {args.workers} workers, N = {args.nodes}")
+
+
+if __name__ == "__main__":
+    main()
