@@ -5,6 +5,11 @@ The time includes the local cluster's start and each worker's build of the NLPs 
 per cost). Models whose option or cost this build does not have are refused at once and cost
 nothing. Target: under 5 minutes on the 2-core machine.
 
+Measured (branch score, the grip options, ``commanded_torque_change`` and ``object_damping`` not
+wired yet: 8 models solved, 2 refused, 128 solves, uncompiled, cold NLP cache of no library):
+331.8 s, with the two cores shared with other work (load average about 6) — over the target
+under that load; not measured on an idle machine.
+
     python benchmarks/scorecard.py [--workers 2] [--nodes 50] [--out DIR]
 """
 
