@@ -6,8 +6,8 @@ and palm wrenches ``F_i`` [N, N, N m] made of
 
 - an internal part with squeeze ``fint`` [N], shear ``ft_left - ft_right`` [N] and twist
   ``mz_left - mz_right`` [N m] (`bimanual.contact.internal_palm_components`), and
-- an accelerating part with zero internal components whose sum is ``M_obj pdd``
-  (`accelerating_wrenches`).
+- an accelerating part with zero internal components whose sum is ``M_obj pdd + c [v; 0]``
+  (`accelerating_wrenches`; ``c`` the manipulandum's drag [N s/m], ``v`` the velocity of ``P``).
 
 The static grip is the case ``pd = pdd = 0``. The functions take the system (a
 `BimanualSystem`) as their first argument; its methods check the inputs first.
@@ -32,8 +32,8 @@ def grip_torques(system, p, pd, pdd, fint: float, shear: float, twist: float) ->
         np.array(v) for v in system.functions.inverse_dynamics(p, pd, pdd)
     )
     wrenches = [wrench_from_palm(*components[k], p[2], width, side) for k, side in enumerate(SIDES)]
-    if np.any(pdd != 0):
-        accelerating = accelerating_wrenches(system.handle, p[2], pdd)
+    if np.any(pdd != 0) or (system.handle.object_damping and np.any(pd[:2] != 0)):
+        accelerating = accelerating_wrenches(system.handle, p[2], pdd, pd)
         wrenches = [w + a for w, a in zip(wrenches, accelerating)]
     return tau_free.ravel() + np.concatenate(
         [gamma_t_left @ wrenches[0], gamma_t_right @ wrenches[1]]
@@ -72,18 +72,19 @@ def grip_torques_at_instants(system, p, pd, pdd, fint, shear, twist) -> np.ndarr
         wrench = np.einsum(
             "nij,nj->ni", wrench_map(p[:, 2], width, side), np.column_stack(components[k])
         )
-        if np.any(pdd != 0):
+        if np.any(pdd != 0) or (system.handle.object_damping and np.any(pd[:, :2] != 0)):
             wrench = wrench + np.array(
-                [accelerating_wrenches(system.handle, p[i, 2], pdd[i])[k] for i in range(n)]
+                [accelerating_wrenches(system.handle, p[i, 2], pdd[i], pd[i])[k] for i in range(n)]
             )
         blocks = gamma_t.reshape(3, n, 3).transpose(1, 0, 2)  # n x 3 x 3: Gamma_i^T by instant
         torques[k] = torques[k] + np.einsum("nij,nj->ni", blocks, wrench)
     return np.hstack(torques)
 
 
-def accelerating_wrenches(handle, phi: float, pdd: np.ndarray) -> list[np.ndarray]:
+def accelerating_wrenches(handle, phi: float, pdd: np.ndarray, pd=None) -> list[np.ndarray]:
     """Palm wrenches [N, N, N m] (left, right) with zero squeeze, shear and twist that sum to
-    ``M_obj pdd``, ``M_obj = diag(m, m, I_zz)`` of ``handle``, at object angle ``phi`` [rad]."""
+    ``M_obj pdd + c [v; 0]``, ``M_obj = diag(m, m, I_zz)`` and drag ``c`` [N s/m] of ``handle``,
+    at object angle ``phi`` [rad] and velocity ``pd`` (``v = pd[:2]``; none: at rest)."""
     width = handle.width
     columns = []  # wrench of both palms per unit palm component (fn, ft, mz) left, right
     for side in SIDES:
@@ -94,7 +95,10 @@ def accelerating_wrenches(handle, phi: float, pdd: np.ndarray) -> list[np.ndarra
         [[1, 0, 0, 1, 0, 0], [0, 1, 0, 0, -1, 0], [0, 0, 1, 0, 0, -1]], dtype=float
     )  # fint, shear, twist
     mass = np.array([handle.mass, handle.mass, handle.inertia_zz])
-    components = np.linalg.solve(np.vstack([net, internal]), np.r_[mass * pdd, np.zeros(3)])
+    force = mass * np.asarray(pdd, dtype=float)
+    if pd is not None and handle.object_damping:
+        force = force + handle.object_damping * np.r_[pd[0], pd[1], 0.0]
+    components = np.linalg.solve(np.vstack([net, internal]), np.r_[force, np.zeros(3)])
     return [net[:, :3] @ components[:3], net[:, 3:] @ components[3:]]
 
 

@@ -31,7 +31,22 @@ def _handle_values(name: str) -> dict:
         name=name,
         inertia_xx=row.get("inertia_xx_kgm2"),
         inertia_yy=row.get("inertia_yy_kgm2"),
+        object_damping=row.get("object_damping_Nspm", 0.0),
     )
+
+
+OBJECT_DAMPING_RANGE = (0.0, 100.0)
+"""Admitted viscous drag ``c`` of the manipulandum [N s/m] (a robot manipulandum's damping
+rarely exceeds a few tens of N s/m)."""
+
+
+def check_object_damping(value, name: str = "object_damping") -> float:
+    """``value`` as the drag ``c`` [N s/m], checked: a finite number in `OBJECT_DAMPING_RANGE`."""
+    low, high = OBJECT_DAMPING_RANGE
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not (ok and math.isfinite(value) and low <= value <= high):
+        raise InputError(f"{name} must be a number in [{low:g}, {high:g}] N s/m, got {value!r}")
+    return float(value)
 
 
 _DEFAULT = _handle_values("light")  # the defaults live in models/handles.toml only
@@ -53,6 +68,10 @@ class Handle:
         inertia_xx: inertia about the object's x axis (left to right palm) through ``P``
             [kg m^2]; only the handle free in SE(3) needs it (`bimanual.spatial.motion`).
         inertia_yy: inertia about the object's y axis through ``P`` [kg m^2]; idem.
+        object_damping: viscous drag ``c`` of the manipulandum on the handle's linear velocity
+            [N s/m], in `OBJECT_DAMPING_RANGE`: the object's equation of motion becomes
+            ``M_obj pdd = F_left + F_right - c [v; 0]`` (``v`` the velocity of ``P``; no drag on
+            the rotation). Default 0, the paper's free handle.
     """
 
     mass: float = _DEFAULT["mass"]
@@ -64,8 +83,10 @@ class Handle:
     name: str = _DEFAULT["name"]
     inertia_xx: float | None = _DEFAULT["inertia_xx"]
     inertia_yy: float | None = _DEFAULT["inertia_yy"]
+    object_damping: float = _DEFAULT["object_damping"]
 
     def __post_init__(self) -> None:
+        check_object_damping(self.object_damping)
         for key in ("mass", "inertia_zz", "width", "palm_half_width", "inertia_xx", "inertia_yy"):
             value = getattr(self, key)
             if value is None and key in ("inertia_xx", "inertia_yy"):
@@ -92,6 +113,12 @@ class Handle:
             if values[key] is not None:
                 values[key] = values[key] * mass / self.mass
         values.update(mass=mass)
+        return Handle(**values)
+
+    def with_object_damping(self, damping: float) -> Handle:
+        """The same handle with the drag ``c`` = ``damping`` [N s/m] of the manipulandum."""
+        values = asdict(self)
+        values.update(object_damping=check_object_damping(damping))
         return Handle(**values)
 
     def to_dict(self) -> dict:

@@ -7,11 +7,13 @@ With both palms holding, the closed chain has the object's three degrees of free
   ``Gamma_i = T_i J_i`` maps joint rates to the object's velocity (``T_i`` shifts the palm
   twist to ``P``) and ``a_i = Gammadot_i qd_i`` is the acceleration drift;
 - arm: ``M_i qdd_i + h_i = tau_i - Gamma_i^T F_i``;
-- object: ``M_obj pdd = F_left + F_right``.
+- object: ``M_obj pdd = F_left + F_right - c [v; 0]`` (``c`` the manipulandum's drag [N s/m],
+  ``v`` the velocity of ``P``; 0 by default).
 
 Eliminating ``q`` and ``F`` with ``Lambda_i = Gamma_i^-T M_i Gamma_i^-1``:
 
-``(M_obj + sum Lambda_i) pdd = sum Gamma_i^-T (tau_i - h_i) + Lambda_i a_i``  (``pdd = A + B tau``)
+``(M_obj + sum Lambda_i) pdd = sum (Gamma_i^-T (tau_i - h_i) + Lambda_i a_i) - c [v; 0]``
+(``pdd = A + B tau``)
 
 ``F_i = Gamma_i^-T (tau_i - h_i) - Lambda_i (pdd - a_i)``.
 

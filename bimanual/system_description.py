@@ -2,7 +2,8 @@
 
 A description holds the two arms (URDF path, base ``[x, y, yaw]`` [m, m, rad], palm frame), the
 handle (``mass`` [kg], ``inertia_zz`` [kg m^2], ``width`` and ``palm_half_width`` [m], force
-sensor positions [m]), ``mu``, ``gravity`` [m/s^2], ``weight_share`` and, optionally, the
+sensor positions [m], the manipulandum's drag ``object_damping`` [N s/m], 0 when missing),
+``mu``, ``gravity`` [m/s^2], ``weight_share`` and, optionally, the
 anthropometric subject. Reading checks every entry for its type; a wrong one is a `ModelError`
 naming its key (`BimanualSystem` then checks the ranges).
 """
@@ -93,6 +94,7 @@ def system_arguments(description: dict, folder: Path, label: str = "system") -> 
         sensor_left=tuple(entries.numbers("object.sensor_left", 2, (-width / 2, 0.0))),
         sensor_right=tuple(entries.numbers("object.sensor_right", 2, (width / 2, 0.0))),
         name=entries.text("object.name", "handle"),
+        object_damping=entries.number("object.object_damping", 0.0),
     )
     subject = entries.get("subject", None)
     if subject is not None and not isinstance(subject, dict):
@@ -136,6 +138,7 @@ def describe_system(system, urdf_names: dict[str, str] | None = None) -> dict[st
             "palm_half_width": obj["palm_half_width"],
             "sensor_left": obj["sensor_left"],
             "sensor_right": obj["sensor_right"],
+            "object_damping": obj["object_damping"],
         },
         "mu": system.mu,
         "gravity": system.gravity,

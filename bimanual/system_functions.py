@@ -12,8 +12,9 @@ to the object's centre ``P`` (lever ``r_i = -+ (w/2) e_x(phi)``):
 ``a_i = T_i Jdot_i qd_i + phid^2 r_i`` [m/s^2, rad/s^2]. With
 ``Lambda_i = Gamma_i^-T M_i Gamma_i^-1`` and the object's inertia ``M_obj = diag(m, m, I_zz)``:
 
-- ``motion``: ``pdd = (M_obj + sum Lambda_i)^-1 sum (Gamma_i^-T (tau_i - h_i) + Lambda_i a_i)``
-  and ``F_i = Gamma_i^-T (tau_i - h_i) - Lambda_i (pdd - a_i)`` [N, N, N m], with the palm
+- ``motion``: ``pdd = (M_obj + sum Lambda_i)^-1 (sum (Gamma_i^-T (tau_i - h_i) + Lambda_i a_i)
+  - c [v; 0])``, with the manipulandum's drag ``c`` [N s/m] on the velocity ``v`` of ``P``
+  (object: ``M_obj pdd = F_left + F_right - c [v; 0]``), and ``F_i = Gamma_i^-T (tau_i - h_i) - Lambda_i (pdd - a_i)`` [N, N, N m], with the palm
   components of `bimanual.contact.palm_components`;
 - ``inverse_dynamics``: ``tau_free_i = M_i Gamma_i^-1 (pdd - a_i) + h_i`` [N m] and
   ``Gamma_i^T``, so that ``tau_i = tau_free_i + Gamma_i^T F_i``;
@@ -46,9 +47,11 @@ SYSTEM_PARAMETERS = (
     "mu",
     "gravity",
     "weight_share",
+    "object_damping",
 )
 """The system's own entries of ``theta``, in order (handle [kg, kg m^2, m, m], mu, g [m/s^2],
-the left palm's share of the weight); the arms' entries follow."""
+the left palm's share of the weight, the manipulandum's drag ``c`` [N s/m]); the arms' entries
+follow."""
 
 
 def system_parameter(theta, name: str):
@@ -95,6 +98,7 @@ def theta_vector(system) -> np.ndarray:
         "mu": system.mu,
         "gravity": system.gravity,
         "weight_share": system.weight_share,
+        "object_damping": handle.object_damping,
     }
     return np.r_[
         [own[name] for name in SYSTEM_PARAMETERS],
@@ -135,7 +139,9 @@ def parametric_functions(system) -> SystemFunctions:
     mass_object = ca.diag(ca.vertcat(mass, mass, inertia_zz))
     terms = {side: arm_closure_terms(system, side, p, pd, theta) for side in SIDES}
     total_inertia = mass_object
-    rhs = ca.SX.zeros(3)
+    # the manipulandum's viscous drag -c v on the velocity v of P (none on the rotation)
+    damping = system_parameter(theta, "object_damping")
+    rhs = -damping * ca.vertcat(pd[0], pd[1], 0)
     parts = {}
     for k, side in enumerate(SIDES):
         q, qd, gamma, gamma_inv, mass_matrix, bias, drift = terms[side]
