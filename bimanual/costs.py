@@ -3,18 +3,37 @@
 Every cost is ``J = integral of L(x, u) dt`` over the movement, with state ``x = [p, pd, tau]``
 and control ``u = taudot``. A cost is a weighted sum of named terms:
 
-============== =================================================== ============================
-name           integrand ``L``                                     units of ``L``
-============== =================================================== ============================
-torque_change  ``1/2 |taudot|^2`` (paper eq. 11, Uno & Kawato)     (N m / s)^2
-min_jerk       ``1/2 |p'''|^2`` (Flash & Hogan), object jerk        (m / s^3)^2, (rad / s^3)^2
-torque         ``1/2 |tau|^2``                                      (N m)^2
-fint_change    ``1/2 (d fint / dt)^2``                              (N / s)^2
-============== =================================================== ============================
+======================= ============================================ =========================
+name                    integrand ``L``                              units of ``L``
+======================= ============================================ =========================
+torque_change           ``1/2 |taudot|^2`` (paper eq. 11, Uno &      (N m / s)^2
+                        Kawato)
+commanded_torque_change ``1/2 |d/dt (tau + B qd)|^2 =                (N m / s)^2
+                        1/2 |taudot + B qdd|^2`` (Nakano et al.
+                        1999), joint viscosity ``B`` per arm
+min_jerk                ``1/2 |p'''|^2`` (Flash & Hogan), object     (m / s^3)^2, (rad / s^3)^2
+                        jerk
+torque                  ``1/2 |tau|^2``                              (N m)^2
+fint_change             ``1/2 (d fint / dt)^2``                      (N / s)^2
+======================= ============================================ =========================
 
-``p'''`` and ``d fint/dt`` follow from the chain rule, ``(d/dx expr) . xdot``. Costs that do not
-fix the internal forces (``min_jerk``, ``fint_change``) leave the optimum non-unique; the
-problem then adds ``REGULARIZATION * torque_change`` (a tiny weight, reported in the summary).
+``p'''`` and ``d fint/dt`` follow from the chain rule, ``(d/dx expr) . xdot``; the joint
+accelerations of the commanded torque change from the closure, ``qdd_i = Gamma_i^-1 (pdd - a_i)``
+(`bimanual.system_functions.joint_accelerations`). ``B = B_i`` [N m s/rad] is the option
+``viscosity = (B_left, B_right)`` (default 0: then the term equals ``torque_change``).
+
+Per-arm terms (`PER_ARM_COSTS`: ``torque_change``, ``commanded_torque_change``, ``torque``) sum
+both arms' shares, each weighted by its arm weight (option ``arm_weights = (w_left, w_right)``,
+default ``(1, 1)``): ``L = w_left L_left + w_right L_right``. The object-level terms
+(``min_jerk``, ``fint_change``) have no arm weights. The NLP's cost parameters are
+``w = [term weights, COST_PARAMETERS]`` (`cost_parameter_values`), so that one compiled library
+serves every weight, arm weight and viscosity.
+
+A cost without a torque-rate term (`TORQUE_RATE_COSTS`) leaves the optimum non-unique
+(``min_jerk``, ``fint_change`` do not fix the internal forces) or ill-posed (``torque`` prices
+no torque jump: its optimum jumps in the first interval, and IPOPT ran into its iteration limit
+on every motion); the problem then adds ``REGULARIZATION * torque_change`` (a tiny weight,
+reported in the summary's cost).
 """
 
 from __future__ import annotations
@@ -28,7 +47,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from .contact import PALM_INDEX
-from .errors import InputError
+from .errors import InputError, OptionError
 
 REGULARIZATION = 1e-4
 # one term of a cost string: an optional weight (a decimal number), then a name; terms joined by +
@@ -46,6 +65,13 @@ class NodeExpressions:
     xdot: ca.SX  # state derivative f(x, u)
     pdd: ca.SX  # object acceleration (3)
     palm: ca.SX  # palm components in the order of contact.PALM_COLUMNS (9)
+    qdd: ca.SX | None = None  # joint accelerations of both arms [rad/s^2] (commanded cost only)
+    viscosity: ca.SX | None = None  # joint viscosity B of each joint, u's order [N m s/rad]
+
+
+def _commanded_torque_change(node: NodeExpressions) -> ca.SX:
+    """``d/dt (tau + B qd) = taudot + B qdd`` [N m / s], per joint."""
+    return node.u + node.viscosity * node.qdd
 
 
 def _torque_change(node: NodeExpressions) -> ca.SX:
@@ -67,6 +93,7 @@ def _fint_change(node: NodeExpressions) -> ca.SX:
 # Each cost is 1/2 |r(x, u)|^2 with the residual r given here (least-squares form).
 COST_RESIDUALS: dict[str, Callable[[NodeExpressions], ca.SX]] = {
     "torque_change": _torque_change,
+    "commanded_torque_change": _commanded_torque_change,
     "min_jerk": _min_jerk,
     "torque": _torque,
     "fint_change": _fint_change,
@@ -77,8 +104,16 @@ ALIASES = {
     "jerk": "min_jerk",
     "min_torque": "torque",
     "min_fint_change": "fint_change",
+    "min_commanded_torque_change": "commanded_torque_change",
 }
-INTERNAL_FORCE_DETERMINED = {"torque_change", "torque"}
+INTERNAL_FORCE_DETERMINED = {"torque_change", "commanded_torque_change", "torque"}
+TORQUE_RATE_COSTS = {"torque_change", "commanded_torque_change"}
+"""Terms that price the torque rate: without one, `with_regularization` adds one."""
+PER_ARM_COSTS = ("torque_change", "commanded_torque_change", "torque")
+"""Terms that sum a share of each arm (residuals in the order of ``u``: left joints, then right),
+weighted by the arm weights."""
+COST_PARAMETERS = ("arm_weight_left", "arm_weight_right", "viscosity_left", "viscosity_right")
+"""The cost parameters after the term weights in ``w`` (dimensionless, N m s/rad)."""
 
 
 def parse_cost(cost: str | Mapping[str, float]) -> dict[str, float]:
@@ -116,8 +151,51 @@ def parse_cost(cost: str | Mapping[str, float]) -> dict[str, float]:
 
 
 def with_regularization(weights: dict[str, float]) -> dict[str, float]:
-    """Add ``REGULARIZATION * torque_change`` when no term with a positive weight fixes the
-    internal forces (a zero weight keeps its place: the NLP's terms stay the same)."""
-    if any(weights[name] > 0 for name in INTERNAL_FORCE_DETERMINED & set(weights)):
+    """Add ``REGULARIZATION * torque_change`` when no term with a positive weight prices the
+    torque rate (`TORQUE_RATE_COSTS`; module docstring), to a zero weight too (it keeps its
+    place: the NLP's terms stay the same)."""
+    if any(weights[name] > 0 for name in TORQUE_RATE_COSTS & set(weights)):
         return dict(weights)
     return {**weights, "torque_change": REGULARIZATION}
+
+
+def check_cost_options(weights: Mapping[str, float], viscosity, arm_weights) -> None:
+    """Refuse (`OptionError`) ``viscosity`` without a ``commanded_torque_change`` term of
+    positive weight, and ``arm_weights`` other than ``(1, 1)`` without a per-arm term of positive
+    weight (`PER_ARM_COSTS`), in the cost ``weights`` as given (before `with_regularization`)."""
+    terms = "+".join(weights)
+    if viscosity is not None and not weights.get("commanded_torque_change", 0.0) > 0:
+        raise OptionError(
+            "viscosity",
+            viscosity,
+            f"cost {terms!r}",
+            "the joint viscosity enters only the cost commanded_torque_change: add it, "
+            "e.g. --cost commanded_torque_change",
+        )
+    if arm_weights is not None and tuple(arm_weights) != (1.0, 1.0):
+        if not any(weights.get(name, 0.0) > 0 for name in PER_ARM_COSTS):
+            raise OptionError(
+                "arm_weights",
+                arm_weights,
+                f"cost {terms!r}",
+                f"arm weights weigh only the per-arm terms {', '.join(PER_ARM_COSTS)}; "
+                "the object-level terms have none",
+            )
+
+
+def cost_parameter_values(viscosity, arm_weights) -> list[float]:
+    """The values of `COST_PARAMETERS`: the arm weights (default 1, 1), then the viscosities
+    [N m s/rad] (default 0, 0)."""
+    left, right = arm_weights if arm_weights is not None else (1.0, 1.0)
+    b_left, b_right = viscosity if viscosity is not None else (0.0, 0.0)
+    return [float(left), float(right), float(b_left), float(b_right)]
+
+
+def arm_weighted(residual, arm_weights, sizes: tuple[int, int]):
+    """A per-arm residual (left joints, then right) scaled by ``sqrt(w_left)``, ``sqrt(w_right)``
+    so that ``1/2 |r|^2 = w_left 1/2 |r_left|^2 + w_right 1/2 |r_right|^2``."""
+    left, right = sizes
+    return ca.vertcat(
+        ca.sqrt(arm_weights[0]) * residual[:left],
+        ca.sqrt(arm_weights[1]) * residual[left : left + right],
+    )

@@ -51,7 +51,7 @@ from .boundary import (  # noqa: F401  (the names of the boundary state, as befo
     initial_guess,
 )
 from .choices import Solver
-from .costs import parse_cost, with_regularization
+from .costs import check_cost_options, parse_cost, with_regularization
 from .errors import InputError
 from .interrupts import watch_sigint
 from .options import PLANAR, OcpOptions, default_substeps, gather_options  # noqa: F401
@@ -167,7 +167,9 @@ def solve(
         InfeasibleProblemError: the end grips violate friction or centre-of-pressure limits.
     """
     options = _checked_options(system, task, nodes, solver, options, option_values)
-    weights = with_regularization(parse_cost(cost))
+    given = parse_cost(cost)
+    check_cost_options(given, options.viscosity, options.arm_weights)
+    weights = with_regularization(given)
     check_unique(system, task)
     start, goal = end_states(system, task)
     if warm_start is not None:

@@ -28,11 +28,20 @@ import numpy as np
 
 from .boundary import EndCondition, _end_condition
 from .contact import FRICTION_SMOOTHING_N2, PALM_INDEX
-from .costs import CONTROL_ONLY_COSTS, COST_RESIDUALS, NodeExpressions
+from .costs import (
+    CONTROL_ONLY_COSTS,
+    COST_PARAMETERS,
+    COST_RESIDUALS,
+    PER_ARM_COSTS,
+    NodeExpressions,
+    arm_weighted,
+    cost_parameter_values,
+)
 from .errors import InputError, OptionError
 from .nlp_cache import COMPILER_FLAGS, source_fingerprint
 from .options import PLANAR, OcpOptions
 from .system import BimanualSystem, system_parameter
+from .system_functions import joint_accelerations
 from .transcription import Kernels, MultipleShooting, RawResult, cost_derivatives, with_jacobian
 from .transcription.kernels import substep_kernels
 
@@ -93,18 +102,33 @@ class IntervalModel:
 
     def __init__(self, system: BimanualSystem, weights: dict[str, float], options: OcpOptions):
         x, u = ca.SX.sym("x", NX), ca.SX.sym("u", NU)
-        w = ca.SX.sym("w", len(weights))
+        # w: the term weights, then COST_PARAMETERS (arm weights, viscosities)
+        w = ca.SX.sym("w", len(weights) + len(COST_PARAMETERS))
+        arm_weights, viscosity = w[len(weights) : len(weights) + 2], w[len(weights) + 2 :]
         h = ca.SX.sym("h")
         theta = ca.SX.sym("theta", system.theta.size)
         self.options = options
         pdd, palm = system.parametric.motion(x[:3], x[3:6], x[6:], theta)[:2]
         xdot = ca.vertcat(x[3:6], pdd, u)
+        arm_sizes = (system.arms["left"].nq, system.arms["right"].nq)
         node = NodeExpressions(x=x, u=u, xdot=xdot, pdd=pdd, palm=palm)
+        if "commanded_torque_change" in weights:  # qdd only where it is needed
+            node = replace(
+                node,
+                qdd=joint_accelerations(system, x[:3], x[3:6], pdd, theta),
+                viscosity=ca.vertcat(
+                    ca.repmat(viscosity[0], arm_sizes[0], 1),
+                    ca.repmat(viscosity[1], arm_sizes[1], 1),
+                ),
+            )
         dynamics = ca.Function("dynamics", [x, u, theta], [xdot])
-        residual_terms = ca.vertcat(*[COST_RESIDUALS[name](node) for name in weights])
-        sizes = [COST_RESIDUALS[name](node).numel() for name in weights]
-        scale = ca.vertcat(*[ca.repmat(ca.sqrt(w[k]), n, 1) for k, n in enumerate(sizes)])
-        residual = ca.Function("residual", [x, u, w, theta], [scale * residual_terms])
+        terms = []
+        for k, name in enumerate(weights):  # sqrt(w_k) r_k; per-arm terms by arm weight too
+            term = COST_RESIDUALS[name](node)
+            if name in PER_ARM_COSTS:
+                term = arm_weighted(term, arm_weights, arm_sizes)
+            terms.append(ca.sqrt(w[k]) * term)
+        residual = ca.Function("residual", [x, u, w, theta], [ca.vertcat(*terms)])
         # one RK4 substep of length dt; the interval of h is `substeps` of them (in MX, from the
         # substep's units: `substep_kernels`), so that the C code does not grow with them
         dt = ca.SX.sym("dt")
@@ -346,8 +370,12 @@ class ShootingProblem(MultipleShooting):
                 "this NLP was built for another arm structure; build one for this system"
             )
         lower, upper, lbg, ubg = self.bounds(start, goal, system)
+        cost_parameters = cost_parameter_values(self.options.viscosity, self.options.arm_weights)
         params = np.r_[
-            duration / self.options.nodes, [weights[k] for k in self.weights], system.theta
+            duration / self.options.nodes,
+            [weights[k] for k in self.weights],
+            cost_parameters,
+            system.theta,
         ]
         return self.run(guess, params, lower, upper, lbg, ubg)
 

@@ -128,6 +128,16 @@ def arm_closure_terms(system, side: str, p, pd, theta):
     return q, qd, gamma, gamma_inv, mass_matrix, bias, drift
 
 
+def joint_accelerations(system, p, pd, pdd, theta):
+    """Joint accelerations of both arms (left joints, then right) [rad/s^2 or m/s^2] for the
+    object's ``p, pd, pdd``, as SX of them and ``theta``: ``qdd_i = Gamma_i^-1 (pdd - a_i)``."""
+    accelerations = []
+    for side in SIDES:
+        _, _, _, gamma_inv, _, _, drift = arm_closure_terms(system, side, p, pd, theta)
+        accelerations.append(ca.mtimes(gamma_inv, pdd - drift))
+    return ca.vertcat(*accelerations)
+
+
 def parametric_functions(system) -> SystemFunctions:
     """The ``ik``, ``motion`` and ``inverse_dynamics`` functions (module docstring) with
     ``theta`` as their last input."""
