@@ -12,7 +12,19 @@ from typing import Any
 from ..choices import HESSIANS, OBJECTIVES, SOLVERS
 from ..errors import InputError, OptionError
 from .report import say
-from .types import DURATION, FACETS, FORCE, FRICTION, HANDLE_MASS, NODES, TORQUE_LIMIT, WEIGHT
+from .types import (
+    ARM_WEIGHTS,
+    DURATION,
+    FACETS,
+    FORCE,
+    FRICTION,
+    HANDLE_MASS,
+    NODES,
+    OBJECT_DAMPING,
+    TORQUE_LIMIT,
+    VISCOSITY,
+    WEIGHT,
+)
 
 
 def add_command(
@@ -77,6 +89,13 @@ def add_system_options(parser: argparse.ArgumentParser, spatial: bool = True) ->
     group.add_argument("--mass", type=HANDLE_MASS, help="handle mass [kg] (inertia scales with it)")
     group.add_argument("--mu", type=FRICTION, help="friction coefficient palm-handle")
     group.add_argument(
+        "--object-damping",
+        type=OBJECT_DAMPING,
+        metavar="C",
+        help="viscous drag of the manipulandum on the handle's velocity, force -C v [N s/m] "
+        "(default 0)",
+    )
+    group.add_argument(
         "--robot",
         metavar="NAME[,NAME]",
         help=argparse.SUPPRESS
@@ -135,6 +154,11 @@ def robot_system_from_args(args: argparse.Namespace):
         if not (math.isfinite(args.mass) and args.mass > 0):
             raise InputError(f"--mass must be a positive number of kg, got {args.mass}")
         kwargs["handle"] = Handle.named("light").with_mass(args.mass)
+    if getattr(args, "object_damping", None) is not None:
+        from ..handle import Handle
+
+        handle = kwargs.get("handle", Handle.named("light"))
+        kwargs["handle"] = handle.with_object_damping(args.object_damping)
     return SpatialSystem.from_robots(names[0], names[-1], bases=bases, **kwargs)
 
 
@@ -168,6 +192,9 @@ def system_from_args(args: argparse.Namespace):
         changes["handle"] = system.handle.with_mass(args.mass)
     if getattr(args, "mu", None) is not None:
         changes["mu"] = args.mu
+    if getattr(args, "object_damping", None) is not None:
+        handle = changes.get("handle", system.handle)
+        changes["handle"] = handle.with_object_damping(args.object_damping)
     return system.replace(**changes) if changes else system
 
 
@@ -227,6 +254,34 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--torque-limit", type=TORQUE_LIMIT, help="bound on every joint torque [N m]"
     )
+    add_cost_options(group)
+
+
+def add_cost_options(group) -> None:
+    """``--viscosity`` and ``--arm-weights``, the options of the per-arm cost terms."""
+    group.add_argument(
+        "--viscosity",
+        type=VISCOSITY,
+        metavar="B[,BR]",
+        help="joint viscosity of the cost commanded_torque_change [N m s/rad], both arms or "
+        "LEFT,RIGHT (default 0)",
+    )
+    group.add_argument(
+        "--arm-weights",
+        type=ARM_WEIGHTS,
+        metavar="WL,WR",
+        help="weights of the left and right arm's share of the per-arm cost terms "
+        "(torque_change, commanded_torque_change, torque; default 1,1)",
+    )
+
+
+def cost_option_values(args: argparse.Namespace) -> dict[str, Any]:
+    """``viscosity`` and ``arm_weights`` where given."""
+    values = {
+        "viscosity": getattr(args, "viscosity", None),
+        "arm_weights": getattr(args, "arm_weights", None),
+    }
+    return {name: value for name, value in values.items() if value is not None}
 
 
 def task_from_args(args: argparse.Namespace):
@@ -264,6 +319,9 @@ OPTION_FLAGS = {
     "fn_min": "--fn-min",
     "cop_limit": "--no-cop-limit",
     "torque_limit": "--torque-limit",
+    "viscosity": "--viscosity",
+    "arm_weights": "--arm-weights",
+    "object_damping": "--object-damping",
     "facets": "--facets",
     "fint_weight": "--fint-weight",
     "objective": "--objective",
@@ -305,7 +363,8 @@ def ocp_values(args: argparse.Namespace) -> dict[str, Any]:
         "cop_limit": False if args.no_cop_limit else None,
         "torque_limit": args.torque_limit,
     }
-    return {name: value for name, value in values.items() if value is not None}
+    values = {name: value for name, value in values.items() if value is not None}
+    return {**values, **cost_option_values(args)}
 
 
 def progress_solve(system, task, args: argparse.Namespace, **extra):

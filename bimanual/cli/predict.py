@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 
 from ..output import check_output_dir
-from .arguments import add_command, add_system_options, system_from_args
+from .arguments import (
+    add_command,
+    add_cost_options,
+    add_system_options,
+    cost_option_values,
+    system_from_args,
+)
 from .fit_options import add_fit_options, analysed_trials, fint_mode
 from .report import EXIT_OK, EXIT_PROBLEM, say, write_result
 from .types import SEED
@@ -40,6 +46,7 @@ def cmd_predict(args: argparse.Namespace) -> int:
         group=trials if len(trials) > 1 else None,
         nodes=args.nodes,
         compile=False if args.no_compile else "auto",
+        **cost_option_values(args),
     )
     fit.info["picked"] = {
         "method": args.pick,
@@ -90,6 +97,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     predict.add_argument(
         "--cost", default="torque_change", help="cost, e.g. torque_change+0.1*min_jerk"
     )
+    add_cost_options(predict)
     add_fit_options(predict)
     add_system_options(predict, spatial=False)
     return predict

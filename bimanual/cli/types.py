@@ -18,7 +18,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from ..options import NODES_RANGE
+from ..handle import OBJECT_DAMPING_RANGE
+from ..options import ARM_PAIR_HIGH, NODES_RANGE
 
 MAX_TRIALS = 1000
 """Trials one ``simulate-trials`` run may write (about 0.1 s and 80 kB each: two minutes)."""
@@ -97,10 +98,35 @@ def number(bounds: Range = Range()) -> Callable[[str], float]:
     return parse
 
 
+def arm_pair(bounds: Range) -> Callable[[str], tuple[float, float]]:
+    """An argparse type: ``B`` (both arms) or ``BL,BR`` (left, right), each within ``bounds``."""
+
+    def parse(text: str) -> tuple[float, float]:
+        parts = text.split(",")
+        try:
+            values = [float(part) for part in parts]
+        except ValueError:
+            values = []
+        if len(values) == 1:
+            values = values * 2
+        if len(values) != 2 or not all(bounds.holds(v) for v in values):
+            raise argparse.ArgumentTypeError(
+                f"must be one number or LEFT,RIGHT, each {bounds.text()}, got {text!r}"
+            )
+        return values[0], values[1]
+
+    parse.__name__ = "arm pair"
+    parse.range = bounds  # type: ignore[attr-defined]
+    return parse
+
+
 POSITIVE = Range(0.0, low_open=True)
 NODES = integer(*NODES_RANGE)
 SEED = integer(0, MAX_SEED)
 HANDLE_MASS = number(Range(0.0, 100.0, low_open=True, unit="kg"))
+OBJECT_DAMPING = number(Range(*OBJECT_DAMPING_RANGE, unit="N s/m"))
+VISCOSITY = arm_pair(Range(0.0, ARM_PAIR_HIGH["viscosity"], unit="N m s/rad"))
+ARM_WEIGHTS = arm_pair(Range(0.0, ARM_PAIR_HIGH["arm_weights"]))
 FRICTION = number(Range(0.0, 10.0, low_open=True))
 DURATION = number(Range(0.0, 60.0, low_open=True, unit="s"))
 FORCE = number(Range(0.0, 1e4, unit="N"))
