@@ -9,9 +9,10 @@ Pinocchio:
 - ``equation_of_motion``: ``|pin.rnea(q, qd, qdd) + J^T w - tau|`` [N m], ``J`` by
   ``pin.getFrameJacobian``, with the solution's accelerations and palm wrenches ``w``;
 - ``closure_acceleration``: ``pin.getFrameClassicalAcceleration`` against ``A pdd + b``;
-- ``handle_dynamics``: in the plane ``M_obj pdd - sum A^T w``; free in SE(3), Pinocchio's RNEA
-  of the handle as a free flyer (`motion.handle_model`) against the palms' wrenches about its
-  centre, in its axes [N, N m];
+- ``handle_dynamics``: in the plane ``M_obj pdd + c [v; 0] - sum A^T w``; free in SE(3),
+  Pinocchio's RNEA of the handle as a free flyer (`motion.handle_model`) plus the drag
+  ``c R^T v_P`` against the palms' wrenches about its centre, in its axes [N, N m] (``c`` the
+  manipulandum's drag, `bimanual.handle.Handle.object_damping`);
 - ``dynamics_residual``: the states re-integrated over each interval by SciPy's DOP853 with the
   closed-chain dynamics assembled from Pinocchio's ``crba``, ``nle`` and frame Jacobians, against
   the next node [state units];
@@ -132,7 +133,8 @@ def run_checks(solution, options: OcpOptions) -> dict[str, Check]:
             margins["torque"] = min(margins["torque"], np.min(elim - np.abs(solution.tau[side][k])))
             margins["cone"] = min(margins["cone"], cone_margin(solution, side, k))
         if system.motion.name == "plane":
-            residual = mass @ solution.pdd[k] - generalized
+            drag = system.handle.object_damping * np.r_[solution.pd[k][:2], 0.0]
+            residual = mass @ solution.pdd[k] + drag - generalized
         else:
             residual = free_handle_residual(solution, k, world_sum, handle)
         worst["obj"] = max(worst["obj"], np.abs(residual).max())
@@ -180,6 +182,7 @@ def free_handle_residual(solution, k: int, world: dict[str, np.ndarray], handle)
     ]
     q = np.r_[centre, pin.Quaternion(rotation).coeffs()]
     needed = pin.rnea(*handle, q, v_local, a_local)
+    needed[:3] += rotation.T @ (system.handle.object_damping * twist[:3])  # against the drag
     total = np.zeros(6)
     for side in SIDES:
         w = world[side]

@@ -8,10 +8,11 @@ palms' contact variables of a node (the transcription's algebraic variables ``z`
     path(x, c, theta) -> g                  the palms' contact constraints at nodes 1..N-1
     end(x, theta, w_start) -> [closure_pose(x), tau - g(q) - J^T w_start]       (start)
     goal(x, theta, [w_goal, d]) -> [tau - g(q) - J^T w_goal, d_i^T qd_i]        (goal)
-    cost_residual(x, u, h, w, theta) = sqrt(h) u
+    cost_residual(x, u, h, w, theta) = sqrt(h) [sqrt(w_l) u_l; sqrt(w_r) u_r]
 
-``theta`` and ``w`` are empty (the system's numbers are not parameters of the 3-D NLP), so the
-NLP's parameters are ``[h, w_start (12), w_goal (12), d (nq_l + nq_r)]``. For spatial arms
+``w = [w_left, w_right]`` are the arm weights (option ``arm_weights``, default 1, 1), ``theta`` is
+empty (the system's numbers are not parameters of the 3-D NLP), so the NLP's parameters are
+``[h, w (2), w_start (12), w_goal (12), d (nq_l + nq_r)]``. For spatial arms
 (``derivatives="implicit"``) the step's and the path's Jacobians are those of the implicit
 function theorem (`step.rk4_step`, `step.closed_chain_solution`), MX functions of the
 closed-chain kernels (compiled, `bimanual.spatial.kernels`); the transcription assembles the
@@ -26,6 +27,7 @@ import casadi as ca
 import numpy as np
 
 from ..contact import FRICTION_SMOOTHING_N2, palm_wrench_components
+from ..costs import arm_weighted
 from ..options import OcpOptions
 from ..transcription import Kernels, cost_derivatives
 from .contact import corner_cone_margins, pyramid_rays
@@ -78,11 +80,11 @@ class SpatialIntervalModel:
         self.path, self.path_jacobian = self._path_kernels(x, c, theta, closed_chain)
         self.end, self.end_jacobian, self.goal, self.goal_jacobian = self._end_kernels(x, theta)
         xs, us, hs = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("h")
-        ws, thetas = ca.SX.sym("w", 0), ca.SX.sym("theta", 0)
+        ws, thetas = ca.SX.sym("w", 2), ca.SX.sym("theta", 0)  # w: the arm weights
         self.cost_residual = ca.Function(
             "cost_residual",
             [xs, us, hs, ws, thetas],
-            [ca.sqrt(hs) * us],
+            [ca.sqrt(hs) * arm_weighted(us, ws, system.sizes)],
             ["x", "u", "h", "w", "theta"],
             ["r"],
             {"is_diff_in": [True, True, False, False, False]},

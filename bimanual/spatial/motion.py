@@ -14,7 +14,10 @@ Each model gives, as CasADi SX expressions of ``p`` and ``pd = dp/dt``:
   coordinates, ``M(p) pdd + bias(p, pd) = sum_i A_i^T lambda_i`` for the palm wrenches
   ``lambda_i`` (world axes, at the contact points ``c_i``, ``A_i = [[I, -[c_i - P]x], [0, I]] A_P``).
 
-**Plane**: ``M = diag(m, m, I_zz)``, ``bias = 0``: the guide of the plane (planar arms: the
+Both add the manipulandum's viscous drag ``-c v_P`` (``c = handle.object_damping`` [N s/m]) to
+the forces on the handle: ``bias += A_P^T [c v_P; 0]`` (the linear velocity only).
+
+**Plane**: ``M = diag(m, m, I_zz)``, ``bias = c [xd, yd, 0]``: the guide of the plane (planar arms: the
 joints' bearings; spatial arms: the palms, by the optimal control's hold-level constraints)
 carries the weight and the tilting moments.
 
@@ -78,8 +81,17 @@ class PlaneMotion:
         mass = self.handle.mass
         return ca.diag(ca.vertcat(mass, mass, self.handle.inertia_zz))
 
+    def drag(self, p, pd):
+        """``A_P^T [c v_P; 0]``: the manipulandum's drag on the coordinates (zero when c = 0)."""
+        damping = self.handle.object_damping
+        if not damping:
+            return ca.SX.zeros(self.dof, 1)
+        a = self.twist_map(p)
+        velocity = ca.mtimes(a[:3, :], pd)
+        return ca.mtimes(a[:3, :].T, damping * velocity)
+
     def bias(self, p, pd):
-        return ca.SX.zeros(3, 1)
+        return self.drag(p, pd)
 
     def embed(self, pose) -> np.ndarray:
         """The coordinates of a planar pose ``[x, y, phi]`` (a task's start or goal)."""
@@ -139,7 +151,7 @@ class FreeMotion(PlaneMotion):
         inertia = self.world_inertia(p)
         euler = ca.mtimes(inertia, omega_drift) + ca.cross(omega, ca.mtimes(inertia, omega))
         newton = ca.vertcat(0, 0, self.handle.mass * self.gravity)
-        return ca.mtimes(self.twist_map(p).T, ca.vertcat(newton, euler))
+        return ca.mtimes(self.twist_map(p).T, ca.vertcat(newton, euler)) + self.drag(p, pd)
 
     def embed(self, pose) -> np.ndarray:
         return np.r_[np.asarray(pose, dtype=float), 0.0, 0.0, 0.0]

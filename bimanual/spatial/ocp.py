@@ -4,7 +4,8 @@ State ``x = [p, q_l, q_r, pd, qd_l, qd_r, tau_l, tau_r]`` (`SpatialSystem`), con
 ``u = taudot`` piecewise constant on ``N`` intervals of ``h = T / N``, each integrated by RK4
 (``substeps`` steps) of the closed-chain dynamics. The problem:
 
-    min   1/2 sum_k h |u_k|^2                           (= 1/2 integral |taudot|^2 dt, exact)
+    min   1/2 sum_k h (w_l |u_k,l|^2 + w_r |u_k,r|^2)   (= 1/2 integral |taudot|^2 dt, exact;
+                                                         arm weights w_l, w_r default 1)
     s.t.  x_{k+1} = F(x_k, u_k)                         (continuity)
           closure(x_0) = 0                              (both palms on the handle)
           p fixed at both ends, pd_0 = 0, qd = 0 at both ends (rest)
@@ -45,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from ..costs import check_cost_options, cost_parameter_values, parse_cost
 from ..errors import InfeasibleProblemError, InputError, OptionError
 from ..options import SPATIAL, OcpOptions, gather_options
 from ..task import END_DERIVATIVES, Task
@@ -90,6 +92,30 @@ def spatial_options(options: OcpOptions | None = None) -> OcpOptions:
 def SpatialOptions(**values: Any) -> OcpOptions:  # noqa: N802 - the former class's name
     """`OcpOptions` with the 3-D model's defaults filled in (`spatial_options`)."""
     return spatial_options(OcpOptions(**values))
+
+
+def check_cost(cost) -> None:
+    """Refuse every cost but the torque change (`OptionError` naming the cost and why).
+
+    ``commanded_torque_change`` needs the joint accelerations ``qdd(x)`` of the closed chain in
+    the cost residual; the 3-D cost kernels are those of a control-only residual ``sqrt(h) u``
+    (exact, constant Gauss-Newton Hessian), and the closed chain's ``qdd`` would need the
+    implicit-function derivatives in the cost as well: solve it with the planar model.
+    """
+    weights = parse_cost(cost)
+    if weights == {"torque_change": 1.0}:  # per-arm weights: the option arm_weights
+        return
+    if "commanded_torque_change" in weights:
+        raise OptionError(
+            "cost",
+            cost,
+            "3-D model",
+            "commanded_torque_change needs the closed chain's joint accelerations in the cost, "
+            "which the 3-D cost kernels (sqrt(h) u only) do not have; use the planar model",
+        )
+    raise OptionError(
+        "cost", cost, "3-D model", "it minimises the torque change only, cost='torque_change'"
+    )
 
 
 def check_task(system: SpatialSystem, task: Task) -> None:
@@ -160,13 +186,11 @@ def solve(
 
     if not isinstance(system, SpatialSystem):
         raise InputError(f"system must be a SpatialSystem, got {type(system).__name__}")
-    if cost not in ("torque_change", "min_torque_change", {"torque_change": 1.0}):
-        raise OptionError(
-            "cost", cost, "3-D model", "it minimises the torque change only, cost='torque_change'"
-        )
+    check_cost(cost)
     check_task(system, task)
     options = gather_options(options, nodes=nodes, solver=solver, **option_values)
     options = spatial_options(options).with_substeps(task.duration)
+    check_cost_options(parse_cost(cost), options.viscosity, options.arm_weights)
     if not options.cop_limit and not system.planar:
         raise OptionError(
             "cop_limit",
@@ -193,7 +217,13 @@ def solve(
     result, stats, solve_time = run_solver(
         problem.solver,
         x0=problem.pack(states, controls, corners),
-        p=np.r_[task.duration / options.nodes, w_start, w_goal, null_directions(system, states)],
+        p=np.r_[
+            task.duration / options.nodes,
+            cost_parameter_values(None, options.arm_weights)[:2],
+            w_start,
+            w_goal,
+            null_directions(system, states),
+        ],
         lbx=lbx,
         ubx=ubx,
         lbg=lbg,
