@@ -46,7 +46,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .costs import parse_cost
+from .costs import cost_parameter_values, parse_cost
 from .errors import InputError
 from .experiment.analysis import TrialResult
 from .fit import (
@@ -143,6 +143,10 @@ class _TermValues:
         self.terms = terms
         self.interval = IntervalModel(system, {t: 1.0 for t in terms}, options)
         self.theta = system.theta  # the system's numbers, parameters of the interval functions
+        # after the term weights: the arm weights and viscosities (`bimanual.costs`)
+        self.cost_parameters = cost_parameter_values(
+            getattr(options, "viscosity", None), getattr(options, "arm_weights", None)
+        )
 
     def __call__(self, solution: Solution) -> dict[str, float]:
         n = solution.nodes
@@ -152,7 +156,7 @@ class _TermValues:
         mapped = self.interval.cost_residual.map(n)
         out = {}
         for k, term in enumerate(self.terms):
-            unit = np.eye(len(self.terms))[k]
+            unit = np.r_[np.eye(len(self.terms))[k], self.cost_parameters]
             residual = np.array(mapped(states[:NX, :n], controls, h, ca.DM(unit), self.theta))
             out[term] = float(0.5 * np.sum(residual**2))
         return out

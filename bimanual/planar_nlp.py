@@ -370,14 +370,22 @@ class ShootingProblem(MultipleShooting):
                 "this NLP was built for another arm structure; build one for this system"
             )
         lower, upper, lbg, ubg = self.bounds(start, goal, system)
+        params = self.parameters(duration, weights, system)
+        return self.run(guess, params, lower, upper, lbg, ubg)
+
+    def parameters(
+        self, duration: float, weights: dict[str, float], system: BimanualSystem | None = None
+    ) -> np.ndarray:
+        """The NLP's parameters ``[h, w, theta]`` for a movement of ``duration`` [s]: ``h = T /
+        N``, ``w`` the term weights then the arm weights and viscosities of this problem's
+        options (`bimanual.costs.cost_parameter_values`), ``theta`` the system's numbers."""
         cost_parameters = cost_parameter_values(self.options.viscosity, self.options.arm_weights)
-        params = np.r_[
+        return np.r_[
             duration / self.options.nodes,
             [weights[k] for k in self.weights],
             cost_parameters,
-            system.theta,
+            (system or self.system).theta,
         ]
-        return self.run(guess, params, lower, upper, lbg, ubg)
 
     def path_constraint_names(self) -> list[str]:
         return self.interval.path_bounds[2]

@@ -323,7 +323,7 @@ def test_block_sparse_constraint_jacobian_equals_automatic_differentiation(
     task = Task.between_targets(1, 3)
     guess = problem._flatten(initial_guess(system, task, options.nodes))
     w = guess + 1e-3 * np.random.default_rng(1).standard_normal(guess.size)
-    params = np.r_[task.duration / options.nodes, list(weights.values()), system.theta]
+    params = problem.parameters(task.duration, weights, system)
     constraints = problem.solver.get_function("nlp_g")
     x = ca.MX.sym("x", guess.size)
     p = ca.MX.sym("p", params.size)
