@@ -33,7 +33,7 @@ A cost without a torque-rate term (`TORQUE_RATE_COSTS`) leaves the optimum non-u
 (``min_jerk``, ``fint_change`` do not fix the internal forces) or ill-posed (``torque`` prices
 no torque jump: its optimum jumps in the first interval, and IPOPT ran into its iteration limit
 on every motion); the problem then adds ``REGULARIZATION * torque_change`` (a tiny weight,
-reported in the summary's cost).
+reported in the summary's cost), with ``torque`` ``TORQUE_REGULARIZATION`` times its weight.
 """
 
 from __future__ import annotations
@@ -50,6 +50,10 @@ from .contact import PALM_INDEX
 from .errors import InputError, OptionError
 
 REGULARIZATION = 1e-4
+TORQUE_REGULARIZATION = 1e-3
+"""The torque-change weight per unit weight of ``torque`` when no torque-rate term is given
+[s^2]: with `REGULARIZATION` the torque transient at the start is too fast for RK4 steps of
+0.01 s (dynamics residual 1.1-1.7e-6 on 1-3, 2-3, 3-2), with 1e-3 it is resolved."""
 # one term of a cost string: an optional weight (a decimal number), then a name; terms joined by +
 _TERM = re.compile(
     r"(?:(?P<weight>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\*)?(?P<name>[a-z_]+)(?:\+(?=.)|$)"
@@ -153,10 +157,12 @@ def parse_cost(cost: str | Mapping[str, float]) -> dict[str, float]:
 def with_regularization(weights: dict[str, float]) -> dict[str, float]:
     """Add ``REGULARIZATION * torque_change`` when no term with a positive weight prices the
     torque rate (`TORQUE_RATE_COSTS`; module docstring), to a zero weight too (it keeps its
-    place: the NLP's terms stay the same)."""
+    place: the NLP's terms stay the same); with a ``torque`` term of weight ``w_tau`` the
+    larger ``max(REGULARIZATION, TORQUE_REGULARIZATION w_tau)``."""
     if any(weights[name] > 0 for name in TORQUE_RATE_COSTS & set(weights)):
         return dict(weights)
-    return {**weights, "torque_change": REGULARIZATION}
+    weight = max(REGULARIZATION, TORQUE_REGULARIZATION * weights.get("torque", 0.0))
+    return {**weights, "torque_change": weight}
 
 
 def check_cost_options(weights: Mapping[str, float], viscosity, arm_weights) -> None:

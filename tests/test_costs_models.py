@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import bimanual as bm
-from bimanual.costs import REGULARIZATION
+from bimanual.costs import TORQUE_REGULARIZATION
 from bimanual.errors import InputError, OptionError
 
 NODES = 30
@@ -160,7 +160,7 @@ def test_torque_cost_solves_with_its_regularisation(system, task):
     solution = bm.solve(system, task, nodes=NODES, cost="torque")
     assert solution.status == "solved", solution.message
     assert solution.iterations < 100
-    assert solution.cost == {"torque": 1.0, "torque_change": REGULARIZATION}
+    assert solution.cost == {"torque": 1.0, "torque_change": TORQUE_REGULARIZATION}
 
 
 def test_options_without_their_terms_are_refused_by_name(system, task):

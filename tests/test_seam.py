@@ -44,6 +44,10 @@ REFUSED_BY_SOLVE = {
     ),
     "--system": (("--system", "system.json"), "give --robot or --system, not both"),
     "--bases": (("--bases=0,0,0,0;1,0,0,0",), "bases cannot be given"),
+    "--viscosity": (
+        ("--viscosity", "0.5"),
+        "--viscosity 0.5,0.5 is not supported by the cost 'torque_change'",
+    ),
 }
 REFUSED_BY_COMPARE = {
     **REFUSED_BY_SOLVE,
@@ -83,6 +87,18 @@ RECORDED_IN_SECOND_SOLVE = {
         lambda: Subject.from_toml("models/subjects/default.toml").to_dict(),
     ),
     "--object-motion": (("--object-motion", "se3"), "summary.json", ("object_motion",), "se3"),
+    "--arm-weights": (
+        ("--arm-weights", "2,1"),
+        "summary.json",
+        ("options", "arm_weights"),
+        [2.0, 1.0],
+    ),
+    "--object-damping": (
+        ("--object-damping", "3"),
+        "system.json",
+        ("object", "object_damping"),
+        3.0,
+    ),
 }
 OF_THE_COMMAND = {"--out", "--json", "--no-figures", "-h", "--help"}
 
