@@ -85,12 +85,15 @@ def shooting_problem(
     The in-process cache holds the `MAX_PROBLEMS` most recently used problems, keyed by the
     system's `BimanualSystem.structure_key` (not the system: another subject, handle, ``mu``
     or gravity of the same structure reuses the problem with its own ``theta``), the cost
-    terms, the options and fatrop's pattern. The boundary
+    terms, the options (not the arm weights and viscosities: parameters) and fatrop's pattern.
+    The boundary
     state enters as bounds: it never rebuilds the NLP (with fatrop, which fixes which
     constraints are equalities when it is built, a new pattern of free internal conditions
     does). Returns the problem and whether it was already built (a warm build).
     """
-    options = planar_options(options)
+    # the arm weights and viscosities are parameters (`ShootingProblem.parameters`): one NLP
+    # serves all of them
+    options = replace(planar_options(options), viscosity=None, arm_weights=None)
     patterns = end_patterns if options.solver == "fatrop" else ((False,) * 3, (False,) * 3)
     key = (system.structure_key, tuple(weights), options, patterns)
     return cached_problem(
@@ -185,7 +188,7 @@ def solve(
         problem, warm = shooting_problem(
             system, weights, options, (start.pattern(), goal.pattern())
         )
-        raw = problem.solve(start, goal, task.duration, guess, weights, system)
+        raw = problem.solve(start, goal, task.duration, guess, weights, system, options)
     if interrupted():
         raise KeyboardInterrupt
     states, controls = raw.w[:NX].T, raw.w[NX:, :-1].T

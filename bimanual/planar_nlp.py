@@ -361,25 +361,33 @@ class ShootingProblem(MultipleShooting):
         guess: np.ndarray,
         weights: dict[str, float],
         system: BimanualSystem | None = None,
+        options: OcpOptions | None = None,
     ) -> RawResult:
         """Solve for one boundary state (`EndCondition` or whole end states) and duration [s],
-        for ``system`` (of this problem's structure; default the one it was built from)."""
+        for ``system`` (of this problem's structure; default the one it was built from), with
+        the arm weights and viscosities of ``options`` (default this problem's)."""
         system = system or self.system
         if system.structure_key != self.system.structure_key:
             raise InputError(
                 "this NLP was built for another arm structure; build one for this system"
             )
         lower, upper, lbg, ubg = self.bounds(start, goal, system)
-        params = self.parameters(duration, weights, system)
+        params = self.parameters(duration, weights, system, options)
         return self.run(guess, params, lower, upper, lbg, ubg)
 
     def parameters(
-        self, duration: float, weights: dict[str, float], system: BimanualSystem | None = None
+        self,
+        duration: float,
+        weights: dict[str, float],
+        system: BimanualSystem | None = None,
+        options: OcpOptions | None = None,
     ) -> np.ndarray:
         """The NLP's parameters ``[h, w, theta]`` for a movement of ``duration`` [s]: ``h = T /
-        N``, ``w`` the term weights then the arm weights and viscosities of this problem's
-        options (`bimanual.costs.cost_parameter_values`), ``theta`` the system's numbers."""
-        cost_parameters = cost_parameter_values(self.options.viscosity, self.options.arm_weights)
+        N``, ``w`` the term weights then the arm weights and viscosities of ``options`` (default
+        this problem's; `bimanual.costs.cost_parameter_values`), ``theta`` the system's
+        numbers."""
+        options = options or self.options
+        cost_parameters = cost_parameter_values(options.viscosity, options.arm_weights)
         return np.r_[
             duration / self.options.nodes,
             [weights[k] for k in self.weights],

@@ -229,7 +229,8 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--cost",
         default="torque_change",
-        help="cost, e.g. torque_change, min_jerk, torque, fint_change, or torque_change+0.1*min_jerk",
+        help="cost, e.g. torque_change, commanded_torque_change, min_jerk, torque, fint_change, "
+        "or torque_change+0.1*min_jerk",
     )
     group.add_argument(
         "--solver", choices=SOLVERS, help="NLP solver (default ipopt; fatrop: planar arms only)"
