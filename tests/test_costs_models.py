@@ -198,3 +198,18 @@ def test_spatial_model_drag_and_arm_weights_match_the_planar_model(system, task)
     assert not spatial.failed_checks()
     assert spatial.objective == pytest.approx(reduced.objective, rel=1e-6)
     assert np.abs(spatial.p - reduced.p).max() < 1e-6
+
+
+def test_sweep_spec_carries_the_cost_options_and_refuses_them_without_their_terms():
+    """A sweep's viscosity and arm weights are settings every case shares (absent when not
+    given, so that older sweeps resume); each cost of the grid is checked against them."""
+    from bimanual.sweeps.spec import SweepSpec
+
+    spec = SweepSpec(costs=("commanded_torque_change",), viscosity=(0.5, 0.3), arm_weights=2.0)
+    assert spec.settings()["viscosity"] == [0.5, 0.3]
+    assert spec.settings()["arm_weights"] == [2.0, 2.0]
+    assert "viscosity" not in SweepSpec().settings()
+    with pytest.raises(InputError, match="cost 'torque_change'.*viscosity"):
+        SweepSpec(costs=("commanded_torque_change", "torque_change"), viscosity=0.5)
+    with pytest.raises(InputError, match="arm_weights"):
+        SweepSpec(costs=("min_jerk",), arm_weights=(2.0, 1.0))

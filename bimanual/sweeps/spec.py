@@ -6,6 +6,8 @@ A spec file is TOML; every key may be left out for its default, an unknown key i
     solver = "ipopt"            # or "fatrop"
     compile = "auto"            # "auto", true or false: see bimanual.sweep (compile policy)
     fint = 10.0                 # interaction force at both ends [N]
+    viscosity = [0.5, 0.5]      # joint viscosity of commanded_torque_change [N m s/rad]
+    arm_weights = [1.0, 1.0]    # weights of the left and right arm's per-arm cost terms
     system = "system.json"      # template system (default: the shipped one)
     [grid]
     subject = ["models/subjects/default.toml", "tall.toml"]  # subject TOML files or globs
@@ -17,7 +19,10 @@ A spec file is TOML; every key may be left out for its default, an unknown key i
 
 Paths in the file are relative to the file. Defaults: no subject (the template system's own
 arms), motion ``["1-3"]``, the template's handle mass and ``mu``, the target set's duration
-(1.0 s), the cost ``"torque_change"``.
+(1.0 s), the cost ``"torque_change"``, no viscosity and arm weights (1, 1) (both are checked as
+`bimanual.OcpOptions` fields and against every cost of the grid, `bimanual.costs`). The
+manipulandum's drag is the template system's (``object.object_damping`` of its
+``system.json``).
 
 Every field is checked when the spec is made, with an `InputError` naming the field: its type,
 the numbers' ranges (mass > 0 kg, ``mu`` in [0, `bimanual.system.MAX_MU`], durations in
@@ -38,7 +43,8 @@ from typing import Any
 
 from ..costs import parse_cost
 from ..errors import InputError
-from ..options import check_nodes
+from ..costs import check_cost_options
+from ..options import OcpOptions, check_nodes
 from ..readers import read_toml
 from ..task import target_set
 
@@ -46,7 +52,16 @@ MAX_CASES = 100_000
 """Cases of one sweep at most: a results table of 10^5 rows is rewritten after every group, and
 a grid far larger is a typo more often than a plan (split it into several sweeps)."""
 
-TOP_KEYS = ("nodes", "solver", "compile", "fint", "system", "grid")
+TOP_KEYS = (
+    "nodes",
+    "solver",
+    "compile",
+    "fint",
+    "system",
+    "viscosity",
+    "arm_weights",
+    "grid",
+)
 GRID_KEYS = ("subject", "motion", "mass", "mu", "duration", "cost")
 CASE_COLUMNS = ("subject", "motion", "mass", "mu", "duration", "cost")
 
@@ -145,6 +160,8 @@ class SweepSpec:
             ``False``.
         fint: interaction force at both ends [N].
         system: a ``system.json`` template (``None``: the template passed to `sweep`).
+        viscosity: ``(B_left, B_right)`` of the cost ``commanded_torque_change`` [N m s/rad].
+        arm_weights: ``(w_left, w_right)`` of the per-arm cost terms.
         base_dir: folder the relative paths start from (a spec file's folder).
     """
 
@@ -159,6 +176,8 @@ class SweepSpec:
     compile: bool | str = "auto"
     fint: float = 10.0
     system: str | None = None
+    viscosity: tuple[float, float] | None = None
+    arm_weights: tuple[float, float] | None = None
     base_dir: str = field(default=".")
 
     def __post_init__(self) -> None:
@@ -199,9 +218,15 @@ class SweepSpec:
                     f"sweep spec: motion {motion!r} is not START-GOAL between targets "
                     f"{', '.join(sorted(targets))} (or 'all')"
                 )
+        try:
+            checked = OcpOptions(viscosity=self.viscosity, arm_weights=self.arm_weights)
+        except InputError as error:
+            raise InputError(f"sweep spec: {error}") from None
+        set_(self, "viscosity", checked.viscosity)
+        set_(self, "arm_weights", checked.arm_weights)
         for cost in self.costs:
             try:
-                parse_cost(cost)
+                check_cost_options(parse_cost(cost), self.viscosity, self.arm_weights)
             except InputError as error:
                 raise InputError(f"sweep spec: cost {cost!r}: {error}") from None
 
@@ -310,7 +335,11 @@ class SweepSpec:
 
     def settings(self) -> dict[str, Any]:
         """What every case shares: a resumed sweep must have the same (grid may differ)."""
-        return {"nodes": self.nodes, "solver": self.solver, "fint": self.fint}
+        settings = {"nodes": self.nodes, "solver": self.solver, "fint": self.fint}
+        for name in ("viscosity", "arm_weights"):  # only when given: older sweeps resume
+            if getattr(self, name) is not None:
+                settings[name] = list(getattr(self, name))
+        return settings
 
     def to_dict(self) -> dict[str, Any]:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}

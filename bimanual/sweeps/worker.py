@@ -101,6 +101,7 @@ def solve_case(system: BimanualSystem, case: Case, settings: dict[str, Any]):
         nodes=settings["nodes"],
         solver=settings["solver"],
         compile=settings["compile"],
+        **{k: tuple(settings[k]) for k in ("viscosity", "arm_weights") if k in settings},
     )
 
 
