@@ -14,7 +14,8 @@ to the object's centre ``P`` (lever ``r_i = -+ (w/2) e_x(phi)``):
 
 - ``motion``: ``pdd = (M_obj + sum Lambda_i)^-1 (sum (Gamma_i^-T (tau_i - h_i) + Lambda_i a_i)
   - c [v; 0])``, with the manipulandum's drag ``c`` [N s/m] on the velocity ``v`` of ``P``
-  (object: ``M_obj pdd = F_left + F_right - c [v; 0]``), and ``F_i = Gamma_i^-T (tau_i - h_i) - Lambda_i (pdd - a_i)`` [N, N, N m], with the palm
+  (object: ``M_obj pdd = F_left + F_right - c [v; 0]``), and
+  ``F_i = Gamma_i^-T (tau_i - h_i) - Lambda_i (pdd - a_i)`` [N, N, N m], with the palm
   components of `bimanual.contact.palm_components`;
 - ``inverse_dynamics``: ``tau_free_i = M_i Gamma_i^-1 (pdd - a_i) + h_i`` [N m] and
   ``Gamma_i^T``, so that ``tau_i = tau_free_i + Gamma_i^T F_i``;

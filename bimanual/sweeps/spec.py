@@ -41,9 +41,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..costs import parse_cost
+from ..costs import check_cost_options, parse_cost
 from ..errors import InputError
-from ..costs import check_cost_options
 from ..options import OcpOptions, check_nodes
 from ..readers import read_toml
 from ..task import target_set
