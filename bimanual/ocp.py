@@ -53,7 +53,7 @@ from .boundary import (  # noqa: F401  (the names of the boundary state, as befo
     with_grip_ends,
 )
 from .choices import Solver
-from .costs import parse_cost, with_regularization
+from .costs import check_cost_options, parse_cost, with_regularization
 from .errors import InputError
 from .interrupts import watch_sigint
 from .options import PLANAR, OcpOptions, default_substeps, gather_options  # noqa: F401
@@ -87,12 +87,15 @@ def shooting_problem(
     The in-process cache holds the `MAX_PROBLEMS` most recently used problems, keyed by the
     system's `BimanualSystem.structure_key` (not the system: another subject, handle, ``mu``
     or gravity of the same structure reuses the problem with its own ``theta``), the cost
-    terms, the options and fatrop's pattern. The boundary
+    terms, the options (not the arm weights and viscosities: parameters) and fatrop's pattern.
+    The boundary
     state enters as bounds: it never rebuilds the NLP (with fatrop, which fixes which
     constraints are equalities when it is built, a new pattern of free internal conditions
     does). Returns the problem and whether it was already built (a warm build).
     """
-    options = planar_options(options)
+    # the arm weights and viscosities are parameters (`ShootingProblem.parameters`): one NLP
+    # serves all of them
+    options = replace(planar_options(options), viscosity=None, arm_weights=None)
     patterns = end_patterns if options.solver == "fatrop" else ((False,) * 3, (False,) * 3)
     # the grip model's numbers are parameters of the NLP: one problem serves all of them
     shape = replace(options, **dict.fromkeys(grip_models.PARAMETER_NAMES))
@@ -171,7 +174,9 @@ def solve(
         InfeasibleProblemError: the end grips violate friction or centre-of-pressure limits.
     """
     options = _checked_options(system, task, nodes, solver, options, option_values)
-    weights = with_regularization(parse_cost(cost))
+    given = parse_cost(cost)
+    check_cost_options(given, options.viscosity, options.arm_weights)
+    weights = with_regularization(given)
     task = with_grip_ends(system, task, options)
     check_unique(system, task)
     start, goal = end_states(system, task)

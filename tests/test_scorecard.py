@@ -20,18 +20,24 @@ N = 41
 S = np.linspace(0.0, 1.0, N)
 
 
-def trace(motion="1-3", xy=None, speed=None, fint=None, dominance=None, shear=None,
-          resultant=None) -> Trace:
+def trace(
+    motion="1-3", xy=None, speed=None, fint=None, dominance=None, shear=None, resultant=None
+) -> Trace:
     """A trace with the given arrays, the others bland (straight path, constant forces)."""
     xy = np.column_stack([S, 0 * S]) if xy is None else xy
     fint = np.full(N, 10.0) if fint is None else np.asarray(fint, float)
     dominance = np.zeros(N) if dominance is None else dominance
     shear = np.zeros(N) if shear is None else shear
     return Trace(
-        motion=motion, t=S.copy(), xy=xy,
+        motion=motion,
+        t=S.copy(),
+        xy=xy,
         speed=np.sin(np.pi * S) if speed is None else speed,
-        fint=fint, fn_left=(fint + dominance) / 2, fn_right=(fint - dominance) / 2,
-        ft_left=shear / 2, ft_right=-shear / 2,
+        fint=fint,
+        fn_left=(fint + dominance) / 2,
+        fn_right=(fint - dominance) / 2,
+        ft_left=shear / 2,
+        ft_right=-shear / 2,
         resultant=np.full(N, 8.33) if resultant is None else resultant,
     )
 
@@ -70,8 +76,20 @@ def test_the_wrong_sign_a_radius_out_of_range_and_a_straight_path_do_not_hold():
 def _twelve(deviations: dict[str, float]) -> dict[str, Trace]:
     """Twelve motions whose paths bow by the given deviation [m] (default 0.01 m)."""
     out = {}
-    for motion in ("1-2", "1-3", "1-4", "2-1", "2-3", "2-4", "3-1", "3-2", "3-4", "4-1",
-                   "4-2", "4-3"):
+    for motion in (
+        "1-2",
+        "1-3",
+        "1-4",
+        "2-1",
+        "2-3",
+        "2-4",
+        "3-1",
+        "3-2",
+        "3-4",
+        "4-1",
+        "4-2",
+        "4-3",
+    ):
         bow = deviations.get(motion, 0.01)
         out[motion] = trace(motion, xy=np.column_stack([S, 4 * bow * S * (1 - S)]))
     return out
@@ -133,7 +151,10 @@ def test_fint_higher_near_the_body_is_a_negative_correlation_with_y():
 
 
 def test_shear_ratio_left_palm_first_grip_load_and_heavy_handle():
-    traces = {"1-3": trace("1-3", shear=np.full(N, 0.3)), "2-3": trace("2-3", shear=np.full(N, 0.6))}
+    traces = {
+        "1-3": trace("1-3", shear=np.full(N, 0.3)),
+        "2-3": trace("2-3", shear=np.full(N, 0.6)),
+    }
     shear = fd.shear_ratio_max(traces)
     assert shear.model_value == pytest.approx(0.06) and not shear.holds and "2-3" in shear.detail
     assert fd.shear_ratio_max({"1-3": traces["1-3"]}).holds  # 0.03 < 0.05
@@ -141,11 +162,16 @@ def test_shear_ratio_left_palm_first_grip_load_and_heavy_handle():
     outcome = fd.left_palm_first_13(pushing)
     assert outcome.holds and outcome.model_value > 0.6
     assert not fd.left_palm_first_13({"1-3": trace("1-3", dominance=-np.cos(np.pi * S))}).holds
-    ratio = fd.grip_load_ratio({"2-3": trace("2-3", fint=np.full(N, 10.0), resultant=np.full(N, 10.0))})
+    ratio = fd.grip_load_ratio(
+        {"2-3": trace("2-3", fint=np.full(N, 10.0), resultant=np.full(N, 10.0))}
+    )
     assert ratio.model_value == pytest.approx(1.0) and ratio.holds
     assert not fd.grip_load_ratio({"2-3": trace("2-3", fint=np.full(N, 40.0))}).holds
-    heavy = {f"{m}@{h}": trace(m, fint=np.full(N, f)) for m in fd.HEAVY_MOTIONS
-             for h, f in (("light", 10.0), ("heavy", 23.0))}
+    heavy = {
+        f"{m}@{h}": trace(m, fint=np.full(N, f))
+        for m in fd.HEAVY_MOTIONS
+        for h, f in (("light", 10.0), ("heavy", 23.0))
+    }
     assert fd.heavy_raises_fint(heavy).model_value == pytest.approx(13.0)
 
 
@@ -163,15 +189,22 @@ def test_the_default_spec_has_the_paper_first_and_a_variant_of_each_new_model():
     variants = read_spec(None)
     assert variants[0].name == PAPER and not variants[0].parameters and len(variants) >= 9
     keys = {k: v for variant in variants for k, v in variant.parameters.items()}
-    assert {"grip", "safety_margin", "reaction_time", "viscosity", "object_damping",
-            "arm_weights"} <= set(keys)
+    assert {
+        "grip",
+        "safety_margin",
+        "reaction_time",
+        "viscosity",
+        "object_damping",
+        "arm_weights",
+    } <= set(keys)
     grips = {v.parameters.get("grip") for v in variants}
     assert {"margin", "stop", "chance", "coupled"} <= grips
 
 
 def test_variants_split_options_from_system_changes_and_refuse_by_name():
-    variant = Variant.from_table("v", {"grip": "margin", "safety_margin": 0.3, "mu": 0.8,
-                                       "object_damping": 5.0, "mass": 1.2})
+    variant = Variant.from_table(
+        "v", {"grip": "margin", "safety_margin": 0.3, "mu": 0.8, "object_damping": 5.0, "mass": 1.2}
+    )
     assert variant.options == {"grip": "margin", "safety_margin": 0.3}
     assert variant.system == {"mu": 0.8, "object_damping": 5.0, "mass": 1.2}
     with pytest.raises(Exception, match="gripp"):
@@ -191,18 +224,46 @@ def test_command_line_writes_the_files_and_a_failing_variant_stays_in_the_table(
     spec.write_text('[models.paper]\n[models.unknown_cost]\ncost = "no_such_cost"\n')
     out = tmp_path / "card"
     done = subprocess.run(
-        [sys.executable, "-m", "bimanual.cli", "scorecard", str(spec), "--nodes", "20",
-         "--motions", "1-3", "--workers", "1", "--out", str(out)],
-        capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "bimanual.cli",
+            "scorecard",
+            str(spec),
+            "--nodes",
+            "20",
+            "--motions",
+            "1-3",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert done.returncode == 0, done.stderr
-    for name in ("scorecard.csv", "scorecard_metrics.csv", "scorecard.json", "scorecard.png",
-                 "system.json"):
+    for name in (
+        "scorecard.csv",
+        "scorecard_metrics.csv",
+        "scorecard.json",
+        "scorecard.png",
+        "system.json",
+    ):
         assert (out / name).is_file(), name
     assert "command: scorecard" in (out / ".bimanual-result").read_text()
     rows = list(csv.DictReader((out / "scorecard.csv").open()))
-    assert {"model", "finding", "paper", "model_value", "holds", "status", "message",
-            "cost"} <= set(rows[0])
+    assert {
+        "model",
+        "finding",
+        "paper",
+        "model_value",
+        "holds",
+        "status",
+        "message",
+        "cost",
+    } <= set(rows[0])
     assert len(rows) == 2 * len(fd.FINDINGS)
     bad = [r for r in rows if r["model"] == "unknown_cost"]
     assert all(r["holds"] == "false" and r["model_value"] == "nan" for r in bad)
@@ -217,6 +278,9 @@ def test_command_line_writes_the_files_and_a_failing_variant_stays_in_the_table(
     assert description["model_status"]["unknown_cost"]["status"] == "refused"
     metrics = list(csv.DictReader((out / "scorecard_metrics.csv").open()))
     assert {(r["model"], r["job"]) for r in metrics} == {
-        ("paper", "1-3"), ("paper", "4-1@light"), ("paper", "4-1@heavy"),
-        ("paper", "1-4@light"), ("paper", "1-4@heavy"),
+        ("paper", "1-3"),
+        ("paper", "4-1@light"),
+        ("paper", "4-1@heavy"),
+        ("paper", "1-4@light"),
+        ("paper", "1-4@heavy"),
     }

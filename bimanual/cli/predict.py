@@ -7,8 +7,10 @@ import argparse
 from ..output import check_output_dir
 from .arguments import (
     add_command,
+    add_cost_options,
     add_grip_options,
     add_system_options,
+    cost_option_values,
     grip_values,
     system_from_args,
 )
@@ -46,6 +48,7 @@ def cmd_predict(args: argparse.Namespace) -> int:
         group=trials if len(trials) > 1 else None,
         nodes=args.nodes,
         compile=False if args.no_compile else "auto",
+        **cost_option_values(args),
         **grip_values(args),
     )
     fit.info["picked"] = {
@@ -97,6 +100,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     predict.add_argument(
         "--cost", default="torque_change", help="cost, e.g. torque_change+0.1*min_jerk"
     )
+    add_cost_options(predict)
     add_fit_options(predict)
     add_grip_options(predict)
     add_system_options(predict, spatial=False)

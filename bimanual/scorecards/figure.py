@@ -45,8 +45,7 @@ def plot_scorecard(card, path: str | Path | None = None):
     width = 2.0 + 0.9 * len(FINDING_NAMES)
     height = 1.8 + 0.45 * len(models)
     figure, axes = plt.subplots(figsize=(width, height))
-    axes.imshow(codes, cmap=ListedColormap([MISSING, FAILS, HOLDS]), vmin=0, vmax=2,
-                aspect="auto")
+    axes.imshow(codes, cmap=ListedColormap([MISSING, FAILS, HOLDS]), vmin=0, vmax=2, aspect="auto")
     for i, label_row in enumerate(labels):
         for j, label in enumerate(label_row):
             axes.text(j, i, label, ha="center", va="center", fontsize=7)

@@ -165,7 +165,9 @@ def radius_outcome(radius: float | None, subjects: tuple[float, ...]) -> Outcome
     low = (1 - RADIUS_WIDENING) * min(magnitudes)
     high = (1 + RADIUS_WIDENING) * max(magnitudes)
     holds = math.copysign(1.0, radius) == sign and low <= abs(radius) <= high
-    return Outcome(float(radius), bool(holds), f"|r| in [{low:.3f}, {high:.3f}] m, sign {sign:+.0f}")
+    return Outcome(
+        float(radius), bool(holds), f"|r| in [{low:.3f}, {high:.3f}] m, sign {sign:+.0f}"
+    )
 
 
 def _table1(motion: str) -> Callable[[Traces], Outcome]:
@@ -182,9 +184,7 @@ def _deviation(traces: Traces, motion: str) -> float:
 
 
 def straightest_is_13(traces: Traces) -> Outcome:
-    others = [
-        m for m in traces if "@" not in m and m not in SAGITTAL and m != "1-3"
-    ]
+    others = [m for m in traces if "@" not in m and m not in SAGITTAL and m != "1-3"]
     if len(others) < 9:
         missing = 9 - len(others)
         raise MissingMotion(f"{missing} of the nine other non-sagittal motions")
@@ -198,7 +198,9 @@ def sagittal_below_frontal(traces: Traces) -> Outcome:
     sagittal = np.mean([_deviation(traces, m) for m in SAGITTAL])
     frontal = np.mean([_deviation(traces, m) for m in FRONTAL])
     ratio = float(sagittal / max(frontal, 1e-12))
-    return Outcome(ratio, ratio < 1, f"sagittal {sagittal * 1e3:.2f} mm, frontal {frontal * 1e3:.2f} mm")
+    return Outcome(
+        ratio, ratio < 1, f"sagittal {sagittal * 1e3:.2f} mm, frontal {frontal * 1e3:.2f} mm"
+    )
 
 
 def fint_speed_correlation_min(traces: Traces) -> Outcome:
@@ -313,31 +315,76 @@ def _radius_finding(motion: str) -> Finding:
 
 FINDINGS: tuple[Finding, ...] = (
     *(_radius_finding(m) for m in TABLE1_M),
-    Finding("straightest_is_1-3", "< 1", "section 4 (oblique motions), discussion",
-            straightest_is_13,
-            "path deviation of 1-3 over the least of the nine other non-sagittal; holds < 1"),
-    Finding("sagittal_spread_below_frontal", "< 1 (0.01 m vs 0.05 m)", "section 4, Figs. 4-5",
-            sagittal_below_frontal,
-            "mean path deviation sagittal (1-4, 4-1) over frontal (2-3, 3-2); holds < 1"),
-    Finding("fint_speed_correlation_min", "> 0", "section 4 (Force history), discussion",
-            fint_speed_correlation_min,
-            "least over the twelve motions of corr(speed, fint) over the nodes; holds > 0"),
-    Finding("fint_rises_4-1", ">= 0.5 (late peak)", "section 4, Fig. 9", fint_rises_41,
-            f"t/T of fint's peak in 4-1; holds: peak > start by {RISE_FRACTION:.0%}, t/T >= 0.5"),
-    Finding("fint_rises_then_falls_1-4", "< 0.5 (peak, then fall)", "section 4, Fig. 10",
-            fint_rises_then_falls_14,
-            f"t/T of fint's peak in 1-4; holds: peak > start by {RISE_FRACTION:.0%}, t/T < 0.5"),
-    Finding("fint_higher_near_body", "< 0", "section 4 (Force history)", fint_higher_near_body,
-            "corr(y, fint) over the nodes of 1-4 and 4-1; holds < 0"),
-    Finding("shear_ratio_max", f"< {SHEAR_RATIO_LIMIT} (negligible)", "section 4 (Force history)",
-            shear_ratio_max,
-            f"max |ft_left - ft_right| / fint over the twelve motions; holds < {SHEAR_RATIO_LIMIT}"),
-    Finding("left_palm_first_1-3", "> 0", "section 4, Fig. 12b", left_palm_first_13,
-            "min(mean first half, -mean second half) of fn_left - fn_right in 1-3 [N]; holds > 0"),
-    Finding("grip_load_ratio", "about 1 (8-11 N / 10 N)", "discussion", grip_load_ratio,
-            f"peak fint / peak resultant (weight included) in 2-3; holds in {list(GRIP_LOAD_RANGE)}"),
-    Finding("heavy_handle_raises_fint", "> 0", "section 4.3, Fig. 15", heavy_raises_fint,
-            "mean fint 1.95 kg minus 0.85 kg over 4-1, 1-4, fint free at the ends [N]; holds > 0"),
+    Finding(
+        "straightest_is_1-3",
+        "< 1",
+        "section 4 (oblique motions), discussion",
+        straightest_is_13,
+        "path deviation of 1-3 over the least of the nine other non-sagittal; holds < 1",
+    ),
+    Finding(
+        "sagittal_spread_below_frontal",
+        "< 1 (0.01 m vs 0.05 m)",
+        "section 4, Figs. 4-5",
+        sagittal_below_frontal,
+        "mean path deviation sagittal (1-4, 4-1) over frontal (2-3, 3-2); holds < 1",
+    ),
+    Finding(
+        "fint_speed_correlation_min",
+        "> 0",
+        "section 4 (Force history), discussion",
+        fint_speed_correlation_min,
+        "least over the twelve motions of corr(speed, fint) over the nodes; holds > 0",
+    ),
+    Finding(
+        "fint_rises_4-1",
+        ">= 0.5 (late peak)",
+        "section 4, Fig. 9",
+        fint_rises_41,
+        f"t/T of fint's peak in 4-1; holds: peak > start by {RISE_FRACTION:.0%}, t/T >= 0.5",
+    ),
+    Finding(
+        "fint_rises_then_falls_1-4",
+        "< 0.5 (peak, then fall)",
+        "section 4, Fig. 10",
+        fint_rises_then_falls_14,
+        f"t/T of fint's peak in 1-4; holds: peak > start by {RISE_FRACTION:.0%}, t/T < 0.5",
+    ),
+    Finding(
+        "fint_higher_near_body",
+        "< 0",
+        "section 4 (Force history)",
+        fint_higher_near_body,
+        "corr(y, fint) over the nodes of 1-4 and 4-1; holds < 0",
+    ),
+    Finding(
+        "shear_ratio_max",
+        f"< {SHEAR_RATIO_LIMIT} (negligible)",
+        "section 4 (Force history)",
+        shear_ratio_max,
+        f"max |ft_left - ft_right| / fint over the twelve motions; holds < {SHEAR_RATIO_LIMIT}",
+    ),
+    Finding(
+        "left_palm_first_1-3",
+        "> 0",
+        "section 4, Fig. 12b",
+        left_palm_first_13,
+        "min(mean first half, -mean second half) of fn_left - fn_right in 1-3 [N]; holds > 0",
+    ),
+    Finding(
+        "grip_load_ratio",
+        "about 1 (8-11 N / 10 N)",
+        "discussion",
+        grip_load_ratio,
+        f"peak fint / peak resultant (weight included) in 2-3; holds in {list(GRIP_LOAD_RANGE)}",
+    ),
+    Finding(
+        "heavy_handle_raises_fint",
+        "> 0",
+        "section 4.3, Fig. 15",
+        heavy_raises_fint,
+        "mean fint 1.95 kg minus 0.85 kg over 4-1, 1-4, fint free at the ends [N]; holds > 0",
+    ),
 )
 """The findings, in the order of the table and figure."""
 

@@ -70,8 +70,10 @@ class Scorecard:
 
     def holds_count(self) -> dict[str, int]:
         """Findings that hold, by model."""
-        return {v.name: sum(r["holds"] for r in self.rows if r["model"] == v.name)
-                for v in self.variants}
+        return {
+            v.name: sum(r["holds"] for r in self.rows if r["model"] == v.name)
+            for v in self.variants
+        }
 
     def table(self) -> dict[tuple[str, str], dict[str, Any]]:
         return {(r["model"], r["finding"]): r for r in self.rows}
@@ -165,7 +167,9 @@ def scorecard(
     motions = list(every if motions is None else motions)
     bad = sorted(set(motions) - set(every))
     if bad or not motions:
-        raise InputError(f"motions must be among {', '.join(every)}; got {', '.join(bad) or 'none'}")
+        raise InputError(
+            f"motions must be among {', '.join(every)}; got {', '.join(bad) or 'none'}"
+        )
     base = system if system is not None else BimanualSystem.default()
     heavy_handle = Handle.named("heavy")
     statuses: dict[str, dict[str, str]] = {}
@@ -175,14 +179,22 @@ def scorecard(
             variant.check()
             light, heavy = variant.systems(base, heavy_handle)
         except Exception as error:  # noqa: BLE001 - a refused variant is its rows, not the end
-            text = str(error) if isinstance(error, InputError) else f"{type(error).__name__}: {error}"
+            text = (
+                str(error) if isinstance(error, InputError) else f"{type(error).__name__}: {error}"
+            )
             statuses[variant.name] = {"status": "refused", "message": text}
             continue
         statuses[variant.name] = {"status": "pending", "message": ""}
         jobs = jobs_of(motions)
         for i in range(0, len(jobs), JOBS_PER_TASK):
-            groups.append({"variant": variant, "systems": {"light": light, "heavy": heavy},
-                           "jobs": jobs[i:i + JOBS_PER_TASK], "nodes": nodes})
+            groups.append(
+                {
+                    "variant": variant,
+                    "systems": {"light": light, "heavy": heavy},
+                    "jobs": jobs[i : i + JOBS_PER_TASK],
+                    "nodes": nodes,
+                }
+            )
     results = _run(groups, workers, client)
     result = _assemble(variants, results, statuses, nodes, motions)
     result.system = base
@@ -213,9 +225,15 @@ def _run(groups: list[dict], workers: int, client: Any) -> list[dict[str, Any]]:
                 rows += future.result()
             except Exception as error:  # noqa: BLE001 - a lost task is its jobs' rows
                 rows += [
-                    {"model": group["variant"].name, "job": key, "motion": motion,
-                     "handle": handle, "fint_ends": "free" if free else "given",
-                     "status": "error", "message": f"{type(error).__name__}: {error}"}
+                    {
+                        "model": group["variant"].name,
+                        "job": key,
+                        "motion": motion,
+                        "handle": handle,
+                        "fint_ends": "free" if free else "given",
+                        "status": "error",
+                        "message": f"{type(error).__name__}: {error}",
+                    }
                     for key, motion, handle, free in group["jobs"]
                 ]
         return rows
@@ -267,8 +285,10 @@ def _assemble(variants, results, statuses, nodes, motions) -> Scorecard:
         for row in by_model.get(variant.name, []):
             entry = {k: v for k, v in row.items() if k != "trace"}
             if row.get("status") == "solved" and "trace" in row:
-                arrays = {k: (np.asarray(v) if isinstance(v, list) else v)
-                          for k, v in row["trace"].items()}
+                arrays = {
+                    k: (np.asarray(v) if isinstance(v, list) else v)
+                    for k, v in row["trace"].items()
+                }
                 trace = Trace(**arrays)
                 traces[row["job"]] = trace
                 entry.update(job_metrics(trace))
@@ -280,22 +300,28 @@ def _assemble(variants, results, statuses, nodes, motions) -> Scorecard:
             unsolved = [r["job"] for r in jobs if r.get("status") != "solved"]
             state["status"] = "solved" if not unsolved else "partial" if traces else "failed"
             state["message"] = (
-                "" if not unsolved else
-                f"{len(unsolved)} of {len(jobs)} solves not solved: "
-                + "; ".join(f"{r['job']}: {r.get('status')} {r.get('message', '')}".strip()
-                            for r in jobs if r.get("status") != "solved")[:400]
+                ""
+                if not unsolved
+                else f"{len(unsolved)} of {len(jobs)} solves not solved: "
+                + "; ".join(
+                    f"{r['job']}: {r.get('status')} {r.get('message', '')}".strip()
+                    for r in jobs
+                    if r.get("status") != "solved"
+                )[:400]
             )
             outcomes = evaluate(traces)
         for finding, outcome, status, message in outcomes:
-            findings_rows.append({
-                "model": variant.name,
-                "finding": finding.name,
-                "paper": finding.paper,
-                "model_value": math.nan if outcome is None else outcome.model_value,
-                "holds": False if outcome is None else bool(outcome.holds),
-                "status": status,
-                "message": message,
-                "detail": "" if outcome is None else outcome.detail,
-                **parameters,
-            })
+            findings_rows.append(
+                {
+                    "model": variant.name,
+                    "finding": finding.name,
+                    "paper": finding.paper,
+                    "model_value": math.nan if outcome is None else outcome.model_value,
+                    "holds": False if outcome is None else bool(outcome.holds),
+                    "status": status,
+                    "message": message,
+                    "detail": "" if outcome is None else outcome.detail,
+                    **parameters,
+                }
+            )
     return Scorecard(variants, findings_rows, metrics, nodes, motions, statuses=statuses)

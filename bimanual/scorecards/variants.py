@@ -59,7 +59,8 @@ class Variant:
 
         handle_fields = {f.name for f in dataclasses.fields(bimanual.Handle)}
         system = {
-            k: v for k, v in table.items()
+            k: v
+            for k, v in table.items()
             if k in SYSTEM_KEYS or k in HANDLE_KEYS or k in handle_fields
         }
         options = {k: _plain(v) for k, v in table.items() if k not in system}
@@ -196,8 +197,13 @@ def run_jobs(group: dict[str, Any]) -> list[dict[str, Any]]:
     cost = options.pop("cost", "torque_change")
     for key, motion, handle, free in group["jobs"]:
         started = time.perf_counter()
-        row = {"model": variant.name, "job": key, "motion": motion, "handle": handle,
-               "fint_ends": "free" if free else "given"}
+        row = {
+            "model": variant.name,
+            "job": key,
+            "motion": motion,
+            "handle": handle,
+            "fint_ends": "free" if free else "given",
+        }
         try:
             task = Task.parse_motion(motion, **({"fint": (None, None)} if free else {}))
             solution = api.solve(
