@@ -20,15 +20,14 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from . import grip_models
 from .boundary import EndCondition, _end_condition
-from .contact import FRICTION_SMOOTHING_N2, PALM_INDEX
+from .contact import PALM_INDEX
 from .costs import (
     CONTROL_ONLY_COSTS,
     COST_PARAMETERS,
@@ -41,8 +40,9 @@ from .costs import (
 from .errors import InputError, OptionError
 from .nlp_cache import COMPILER_FLAGS, source_fingerprint
 from .options import PLANAR, OcpOptions
-from .system import BimanualSystem, system_parameter
-from .system_functions import SIDES, joint_accelerations
+from .planar_path import GripTerms, grip_numbers, grip_size, path_constraints
+from .system import BimanualSystem
+from .system_functions import joint_accelerations
 from .transcription import Kernels, MultipleShooting, RawResult, cost_derivatives, with_jacobian
 from .transcription.kernels import substep_kernels
 
@@ -74,60 +74,6 @@ def planar_options(options: OcpOptions | None) -> OcpOptions:
         if options.hessian is None:
             options = replace(options, hessian="exact")
     return PLANAR.resolve(options)
-
-
-def grip_size(options: OcpOptions) -> int:
-    """How many numbers the grip model adds to ``theta`` (`grip_numbers`)."""
-    return len(grip_models.PARAMETERS[options.grip or "coulomb"])
-
-
-def grip_numbers(options: OcpOptions) -> np.ndarray:
-    """The grip model's numbers, the tail of the NLP's ``theta`` (`grip_models.parameter_vector`)."""
-    grip = options.grip or "coulomb"
-    values = {p.name: getattr(options, p.name) for p in grip_models.PARAMETERS[grip]}
-    return np.array(grip_models.parameter_vector(grip, values), dtype=float)
-
-
-@dataclass(frozen=True)
-class GripTerms:
-    """What the grip models read at a planar node: the palm components, the handle's velocity
-    in object axes and the loads' rates ``dL_i/dt = (dL_i/dx) xdot(x, u)``."""
-
-    x: ca.SX
-    u: ca.SX
-    xdot: ca.SX
-    palm: ca.SX
-    theta: ca.SX
-    numbers: ca.SX
-
-    def rows(self, grip: str, with_rate: bool) -> tuple[list, list[str]]:
-        palm, theta = self.palm, self.theta
-        palms = {
-            side: tuple(palm[PALM_INDEX[f"{name}_{side}"]] for name in ("fn", "ft", "fz"))
-            for side in SIDES
-        }
-        phi, (vx, vy) = self.x[2], (self.x[3], self.x[4])
-        velocity = (  # the handle's velocity in object axes
-            ca.cos(phi) * vx + ca.sin(phi) * vy,
-            -ca.sin(phi) * vx + ca.cos(phi) * vy,
-            0.0,
-        )
-        rates = None
-        if with_rate:
-            rates = {
-                side: ca.jtimes(grip_models.load(ft, fz), self.x, self.xdot)
-                for side, (_, ft, fz) in palms.items()
-            }
-        numbers = [self.numbers[k] for k in range(self.numbers.numel())]
-        return grip_models.grip_rows(
-            grip,
-            palms,
-            system_parameter(theta, "mu"),
-            system_parameter(theta, "mass"),
-            numbers,
-            velocity=velocity,
-            load_rates=rates,
-        )
 
 
 class IntervalModel:
@@ -225,12 +171,12 @@ class IntervalModel:
             self._cost_units = (substep_cost, with_jacobian(substep_cost, x, u, dt, w, theta))
         grip = GripTerms(x, u, xdot, palm, theta, theta[system.theta.size :])
         self.path_control = options.grip == "chance"  # its rows read the load's rate
-        self.path, self.path_bounds = self._path_constraints(
+        self.path, self.path_bounds = path_constraints(
             system, options, x, palm, theta, grip, with_rate=self.path_control
         )
         path_at_ends = self.path
         if self.path_control:  # no control at the end nodes: the rows without the load's rate
-            path_at_ends = self._path_constraints(system, options, x, palm, theta, grip)[0]
+            path_at_ends = path_constraints(system, options, x, palm, theta, grip)[0]
         # value and Jacobian of each of them, by SX AD of one interval's expressions (the NLP
         # assembles its constraint Jacobian from these blocks: `ShootingProblem`)
         self.substep_jacobian = with_jacobian(self.substep, x, u, dt, theta)
@@ -292,59 +238,6 @@ class IntervalModel:
             lower[-nq:] = np.concatenate([np.maximum(arm.lower, -1e6) for arm in arms])
             upper[-nq:] = np.concatenate([np.minimum(arm.upper, 1e6) for arm in arms])
         return lower, upper
-
-    @staticmethod
-    def _path_constraints(system, options, x, palm, theta, grip, with_rate=False):
-        """Friction cones, normal forces, centres of pressure, the grip model's rows
-        (`bimanual.grip_models`; the load's rate only ``with_rate``) and joint limits."""
-        mu = system_parameter(theta, "mu")
-        half_width = system_parameter(theta, "palm_half_width")
-        fn, ft, fz, mz = (
-            {side: palm[PALM_INDEX[f"{name}_{side}"]] for side in ("left", "right")}
-            for name in ("fn", "ft", "fz", "mz")
-        )
-        values, lower, upper, names = [], [], [], []
-        for side in ("left", "right"):
-            values += [
-                mu * fn[side] - ca.sqrt(ft[side] ** 2 + fz[side] ** 2 + FRICTION_SMOOTHING_N2),
-                fn[side],
-            ]
-            lower += [0.0, options.fn_min]
-            upper += [np.inf, np.inf]
-            names += [f"friction_{side}", f"normal_force_{side}"]
-            if options.cop_limit:
-                values += [half_width * fn[side] - mz[side], half_width * fn[side] + mz[side]]
-                lower += [0.0, 0.0]
-                upper += [np.inf, np.inf]
-                names += [f"centre_of_pressure_{side}"] * 2
-        rows, row_names = grip.rows(options.grip, with_rate)
-        values += rows
-        lower, upper, names = (
-            lower + [0.0] * len(rows),
-            upper + [np.inf] * len(rows),
-            names + row_names,
-        )
-        if options.joint_limits:
-            q_left, q_right = system.parametric.ik(x[:3], theta[: system.theta.size])
-            for side, q in (("left", q_left), ("right", q_right)):
-                arm = system.arms[side]
-                values.append(q)
-                lower += list(np.maximum(arm.lower, -1e6))
-                upper += list(np.minimum(arm.upper, 1e6))
-                names += [f"joint_limit_{side}_{arm.model.names[j + 1]}" for j in range(arm.nq)]
-        if with_rate:
-            inputs, input_names, diff = [x, grip.u, theta], ["x", "u", "theta"], (True, True, False)
-        else:
-            inputs, input_names, diff = [x, theta], ["x", "theta"], (True, False)
-        path = ca.Function(
-            "interval_path",
-            inputs,
-            [ca.vertcat(*values)],
-            input_names,
-            ["g"],
-            _differentiable(*diff),
-        )
-        return path, (np.array(lower), np.array(upper), names)
 
 
 class ShootingProblem(MultipleShooting):
