@@ -48,6 +48,22 @@ REFUSED_BY_SOLVE = {
         ("--viscosity", "0.5"),
         "--viscosity 0.5,0.5 is not supported by the cost 'torque_change'",
     ),
+    # a grip model's parameter without its grip model (the default coulomb)
+    **{
+        flag: (
+            (flag, value),
+            f"{flag} {value} is not supported by the 3-D model with grip='coulomb' "
+            f"({flag[2:].replace('-', '_')} is a parameter of grip=",
+        )
+        for flag, value in (
+            ("--reaction-time", "0.2"),
+            ("--slip-probability", "0.05"),
+            ("--noise-cv", "0.2"),
+            ("--timing-error", "0.1"),
+            ("--grip-offset", "3"),
+            ("--grip-gain", "1.5"),
+        )
+    },
 }
 REFUSED_BY_COMPARE = {
     **REFUSED_BY_SOLVE,
@@ -70,6 +86,13 @@ RECORDED_IN_SOLVE = {
     "--mass": (("--mass", "1.0"), "system.json", ("object", "mass"), 1.0),
     "--mu": (("--mu", "1.2"), "system.json", ("mu",), 1.2),
     "--robot": (ROBOT, "system.json", ("kind",), "spatial"),
+    "--grip": (("--grip", "margin"), "summary.json", ("options", "grip"), "margin"),
+    "--safety-margin": (
+        ("--safety-margin", "0.2"),
+        "summary.json",
+        ("options", "safety_margin"),
+        0.2,
+    ),
 }
 RECORDED_IN_SECOND_SOLVE = {
     "--start": (("--start", "0,0.35,0"), "summary.json", ("task", "start"), [0.0, 0.35, 0.0]),

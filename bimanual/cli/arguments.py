@@ -9,12 +9,12 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from ..choices import GRIPS, HESSIANS, OBJECTIVES, SOLVERS
+from ..choices import HESSIANS, OBJECTIVES, SOLVERS
 from ..errors import InputError, OptionError
 from ..grip_models import PARAMETER_NAMES as GRIP_PARAMETER_NAMES
+from .model_options import add_cost_options, add_grip_options, cost_option_values, grip_values
 from .report import say
 from .types import (
-    ARM_WEIGHTS,
     DURATION,
     FACETS,
     FORCE,
@@ -23,9 +23,7 @@ from .types import (
     NODES,
     OBJECT_DAMPING,
     TORQUE_LIMIT,
-    VISCOSITY,
     WEIGHT,
-    grip_parameter,
 )
 
 
@@ -261,55 +259,6 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
     add_grip_options(parser)
 
 
-def add_cost_options(group) -> None:
-    """``--viscosity`` and ``--arm-weights``, the options of the per-arm cost terms."""
-    group.add_argument(
-        "--viscosity",
-        type=VISCOSITY,
-        metavar="B[,BR]",
-        help="joint viscosity of the cost commanded_torque_change [N m s/rad], both arms or "
-        "LEFT,RIGHT (default 0)",
-    )
-    group.add_argument(
-        "--arm-weights",
-        type=ARM_WEIGHTS,
-        metavar="WL,WR",
-        help="weights of the left and right arm's share of the per-arm cost terms "
-        "(torque_change, commanded_torque_change, torque; default 1,1)",
-    )
-
-
-def cost_option_values(args: argparse.Namespace) -> dict[str, Any]:
-    """``viscosity`` and ``arm_weights`` where given."""
-    values = {
-        "viscosity": getattr(args, "viscosity", None),
-        "arm_weights": getattr(args, "arm_weights", None),
-    }
-    return {name: value for name, value in values.items() if value is not None}
-
-
-def add_grip_options(parser: argparse.ArgumentParser) -> None:
-    """``--grip NAME`` and the grip models' parameters (`bimanual.grip_models`)."""
-    from ..grip_models import PARAMETERS
-
-    group = parser.add_argument_group("grip model")
-    group.add_argument(
-        "--grip",
-        choices=GRIPS,
-        help="what the palms keep beyond holding the handle: coulomb (default, the paper's "
-        "cones), margin, stop, chance, coupled; the end squeezes not given become the least "
-        "the model admits at rest",
-    )
-    for grip, parameters in PARAMETERS.items():
-        for p in parameters:
-            unit = f" [{p.unit}]" if p.unit else ""
-            group.add_argument(
-                f"--{p.name.replace('_', '-')}",
-                type=grip_parameter(p.name),
-                help=f"--grip {grip}: {p.meaning}{unit}, in {p.interval()} (default {p.default:g})",
-            )
-
-
 def task_from_args(args: argparse.Namespace):
     from ..task import Task
 
@@ -373,6 +322,8 @@ def unsupported_option_message(error: OptionError) -> str:
     value = error.value
     if isinstance(value, (list, tuple)):
         value = ",".join(f"{v:g}" for v in value)
+    elif isinstance(value, float):
+        value = f"{value:g}"  # as it was typed: 3, not 3.0
     given = flag if error.option in SWITCHES else f"{flag} {value}"
     return f"{given} is not supported by the {error.model}" + (
         f" ({error.reason})" if error.reason else ""
@@ -394,12 +345,6 @@ def ocp_values(args: argparse.Namespace) -> dict[str, Any]:
     }
     values = {name: value for name, value in values.items() if value is not None}
     return {**values, **cost_option_values(args)}
-
-
-def grip_values(args: argparse.Namespace) -> dict[str, Any]:
-    """The grip model's options the user gave (`add_grip_options`)."""
-    names = ("grip", *GRIP_PARAMETER_NAMES)
-    return {name: getattr(args, name) for name in names if getattr(args, name, None) is not None}
 
 
 def progress_solve(system, task, args: argparse.Namespace, **extra):

@@ -19,7 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..handle import OBJECT_DAMPING_RANGE
-from ..options import ARM_PAIR_HIGH, NODES_RANGE
+from ..option_checks import ARM_PAIR_HIGH, NODES_RANGE
 
 MAX_TRIALS = 1000
 """Trials one ``simulate-trials`` run may write (about 0.1 s and 80 kB each: two minutes)."""
