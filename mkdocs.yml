@@ -42,6 +42,7 @@ nav:
       - 6. Model against recording: tutorials/model-vs-recording.md
       - 7. Sweeps: tutorials/sweeps.md
       - 8. Robot arms in 3-D: tutorials/robot-arms.md
+      - 9. What the paper could not explain: tutorials/open-questions.md
   - Concepts:
       - The model: concepts/model.md
       - Friction and the palm: concepts/contact.md

@@ -52,6 +52,7 @@ _EXPORTS = {
     "plot_sweep": "sweeps",
     "scorecard": "scorecards",
     "Scorecard": "scorecards",
+    "fit_scorecard": "scorecards",
 }
 
 
@@ -100,6 +101,7 @@ __all__ = [
     "sweep",
     "scorecard",
     "Scorecard",
+    "fit_scorecard",
     "BimanualError",
     "BimanualSystem",
     "ContactForces",

@@ -8,7 +8,9 @@ import argparse
 from ..output import check_output_dir
 from .arguments import add_command
 from .report import EXIT_OK, say, write_result
-from .types import NODES, WORKERS
+from .types import NODES, WORKERS, integer
+
+EVALUATIONS = integer(0, 100)
 
 
 def cmd_scorecard(args: argparse.Namespace) -> int:
@@ -18,6 +20,8 @@ def cmd_scorecard(args: argparse.Namespace) -> int:
     motions = None
     if args.motions is not None:
         motions = [m.strip() for m in args.motions.split(",") if m.strip()]
+    if args.fit is not None:
+        return _fit(args, out)
     from ..scorecards.run import scorecard  # CasADi, Dask: after the quick checks
     from ..scorecards.variants import read_spec
 
@@ -50,6 +54,64 @@ def cmd_scorecard(args: argparse.Namespace) -> int:
         print(f"{variant.name:<20} {counts[variant.name]:>2}/{total} findings hold{note}")
     print(f"{card.elapsed_s:.1f} s; table {out}/scorecard.csv, figure {out}/scorecard.png")
     return EXIT_OK
+
+
+def _fit(args: argparse.Namespace, out) -> int:
+    """``--fit``: each model's grid and local search (`bimanual.scorecards.fit`), written as
+    ``fit.json`` and ``fit.csv`` (one row per evaluated point)."""
+    from ..errors import InputError
+
+    if args.spec is not None:
+        raise InputError("give a scorecard SPEC.toml or --fit FIT.toml, not both")
+    if args.motions is not None or args.system is not None:
+        raise InputError(
+            "--fit scores the twelve motions of the shipped system: no --motions, --system"
+        )
+    from ..scorecards.fit import fit_scorecard, read_fit_spec
+    from .sweep import _quiet_dask
+
+    spec = read_fit_spec(None if args.fit == "" else args.fit)
+    models = None
+    if args.fit_models is not None:
+        models = [m.strip() for m in args.fit_models.split(",") if m.strip()]
+    _quiet_dask()
+    say(f"fit: {len(models or spec)} models, N = {args.nodes}, {args.workers} workers ...")
+    fits = fit_scorecard(
+        spec, nodes=args.nodes, workers=args.workers, evaluations=args.evaluations, models=models
+    )
+    out = write_result(out, True, lambda f: _write_fit(fits, args, f), command=args.command)
+    for model, fit in fits.items():
+        best = fit.best
+        print(
+            f"{model:<12} best {best.parameters}: {best.holds} findings hold, "
+            f"radius error {best.radius_error_m:.3g} m ({len(fit.grid)} grid, "
+            f"{len(fit.searched)} searched)"
+        )
+    return EXIT_OK
+
+
+def _write_fit(fits, args: argparse.Namespace, folder) -> None:
+    from pathlib import Path
+
+    from ..json_text import json_text
+
+    folder = Path(folder)
+    description = {
+        "nodes": args.nodes,
+        "evaluations": args.evaluations,
+        "fits": {model: fit.to_dict() for model, fit in fits.items()},
+    }
+    (folder / "fit.json").write_text(json_text(description))
+    lines = ["model,stage,parameters,holds,radius_error_m,score,status"]
+    for model, fit in fits.items():
+        for stage, points in (("grid", fit.grid), ("search", fit.searched)):
+            for p in points:
+                text = ";".join(f"{k}={v}" for k, v in p.parameters.items())
+                lines.append(
+                    f'{model},{stage},"{text}",{p.holds},{p.radius_error_m:.6g},{p.score:.6g},'
+                    f"{p.status}"
+                )
+    (folder / "fit.csv").write_text("\n".join(lines) + "\n")
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -89,5 +151,23 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "--system",
         metavar="FILE",
         help="system.json every model starts from (default: the shipped one)",
+    )
+    parser.add_argument(
+        "--fit",
+        metavar="FIT.toml",
+        nargs="?",
+        const="",
+        help="fit each model's parameters to the findings instead: a grid, then a local "
+        "search (default grids: models/scorecard_fit.toml)",
+    )
+    parser.add_argument(
+        "--fit-models", metavar="LIST", help="--fit: a comma-separated subset of its models"
+    )
+    parser.add_argument(
+        "--evaluations",
+        type=EVALUATIONS,
+        default=6,
+        metavar="K",
+        help="--fit: scorecards of the local search per model (default 6; 0: the grid only)",
     )
     return parser

@@ -18,6 +18,8 @@ _EXPORTS = {
     "read_spec": "variants",
     "FINDINGS": "findings",
     "Trace": "findings",
+    "fit_scorecard": "fit",
+    "ModelFit": "fit",
 }
 
 __all__ = sorted(_EXPORTS)

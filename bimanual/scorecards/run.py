@@ -131,6 +131,7 @@ def scorecard(
     client: Any = None,
     motions: list[str] | None = None,
     out: str | Path | None = None,
+    paper: bool = True,
 ) -> Scorecard:
     """Solve every model variant over the motions and hold it against the paper's findings.
 
@@ -144,6 +145,7 @@ def scorecard(
         client: a ``distributed.Client`` to use instead of a local cluster.
         motions: a subset of the twelve motions (findings that need others are ``missing``).
         out: write the files there as well (`Scorecard.save`).
+        paper: add the paper's model first when ``models`` leaves it out.
 
     A variant that is refused or whose solves fail stays in the table (``holds`` false,
     ``model_value`` NaN, its ``status`` and ``message``); nothing a variant does ends the run.
@@ -162,7 +164,7 @@ def scorecard(
     if models is None or isinstance(models, (str, Path)):
         variants = read_spec(models)
     else:
-        variants = variants_from(models)
+        variants = variants_from(models, paper=paper)
     every = all_motions()
     motions = list(every if motions is None else motions)
     bad = sorted(set(motions) - set(every))

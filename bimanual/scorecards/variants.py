@@ -148,8 +148,11 @@ def read_spec(path: str | Path | None) -> list[Variant]:
     return variants_from(models, str(path))
 
 
-def variants_from(models: dict[str, Any] | list[Variant], label: str = "models") -> list[Variant]:
-    """Variants from ``{name: table}`` or a list of `Variant`; ``paper`` first (added)."""
+def variants_from(
+    models: dict[str, Any] | list[Variant], label: str = "models", paper: bool = True
+) -> list[Variant]:
+    """Variants from ``{name: table}`` or a list of `Variant`; ``paper`` first (added unless
+    ``paper`` is false)."""
     if isinstance(models, dict):
         variants = []
         for name, table in models.items():
@@ -166,7 +169,7 @@ def variants_from(models: dict[str, Any] | list[Variant], label: str = "models")
     if paper and paper[0].parameters:
         raise InputError(f"{label}: {PAPER!r} is the paper's model and takes no options")
     rest = [v for v in variants if v.name != PAPER]
-    return [Variant(PAPER), *rest]
+    return [Variant(PAPER), *rest] if paper or any(v.name == PAPER for v in variants) else rest
 
 
 # -- what a worker runs ---------------------------------------------------------------------
