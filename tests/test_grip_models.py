@@ -159,3 +159,21 @@ def test_the_3d_model_refuses_the_timing_error_and_solves_a_grip_model():
     assert solution.checks["equation_of_motion"].passed
     assert solution.checks["grip_margin"].value > -1e-6
     assert solution.fint[0] == pytest.approx(10.84005, abs=1e-6)
+
+
+def test_a_sweep_spec_takes_a_grip_model_and_refuses_a_stray_parameter(tmp_path):
+    from bimanual.sweeps.spec import SweepSpec
+    from bimanual.sweeps.worker import solve_case
+
+    path = tmp_path / "spec.toml"
+    path.write_text('nodes = 20\ngrip = "stop"\nreaction_time = 0.2\n[grid]\nmotion = ["1-3"]\n')
+    spec = SweepSpec.from_toml(path)
+    settings = {**spec.settings(), "compile": False}
+    assert settings["grip"] == "stop" and settings["reaction_time"] == 0.2
+    assert settings["fint"] is None  # no fint: the ends at the model's least at rest
+    case = spec.cases(["-"], 0.85, 1.0)[0]
+    solution = solve_case(bm.BimanualSystem.default(), case, settings)
+    assert solution.status == "solved" and solution.forces.fint[0] == pytest.approx(8.3385)
+    path.write_text('grip = "margin"\nreaction_time = 0.2\n')
+    with pytest.raises(InputError, match="sweep spec: option reaction_time=0.2"):
+        SweepSpec.from_toml(path)

@@ -8,6 +8,8 @@ A spec file is TOML; every key may be left out for its default, an unknown key i
     fint = 10.0                 # interaction force at both ends [N]
     viscosity = [0.5, 0.5]      # joint viscosity of commanded_torque_change [N m s/rad]
     arm_weights = [1.0, 1.0]    # weights of the left and right arm's per-arm cost terms
+    grip = "stop"               # grip model (bimanual.grip_models), with its parameters:
+    reaction_time = 0.2         # e.g. stop's [s]; without fint, the ends at the model's least
     system = "system.json"      # template system (default: the shipped one)
     [grid]
     subject = ["models/subjects/default.toml", "tall.toml"]  # subject TOML files or globs
@@ -43,6 +45,7 @@ from typing import Any
 
 from ..costs import check_cost_options, parse_cost
 from ..errors import InputError
+from ..grip_models import PARAMETER_NAMES as GRIP_PARAMETER_NAMES
 from ..options import OcpOptions, check_nodes
 from ..readers import read_toml
 from ..task import target_set
@@ -59,6 +62,8 @@ TOP_KEYS = (
     "system",
     "viscosity",
     "arm_weights",
+    "grip",
+    *GRIP_PARAMETER_NAMES,
     "grid",
 )
 GRID_KEYS = ("subject", "motion", "mass", "mu", "duration", "cost")
@@ -157,7 +162,10 @@ class SweepSpec:
         solver: ``"ipopt"`` or ``"fatrop"``.
         compile: ``"auto"`` (compile an NLP only when enough cases share it), ``True`` or
             ``False``.
-        fint: interaction force at both ends [N].
+        fint: interaction force at both ends [N]; ``None`` (a spec with a ``grip`` and no
+            ``fint``): the least the grip model admits at rest.
+        grip: the grip model (`bimanual.grip_models`), ``None`` for the default Coulomb cones.
+        grip_parameters: its parameters by option name (``reaction_time``, ...).
         system: a ``system.json`` template (``None``: the template passed to `sweep`).
         viscosity: ``(B_left, B_right)`` of the cost ``commanded_torque_change`` [N m s/rad].
         arm_weights: ``(w_left, w_right)`` of the per-arm cost terms.
@@ -173,10 +181,12 @@ class SweepSpec:
     nodes: int = 100
     solver: str = "ipopt"
     compile: bool | str = "auto"
-    fint: float = 10.0
+    fint: float | None = 10.0
     system: str | None = None
     viscosity: tuple[float, float] | None = None
     arm_weights: tuple[float, float] | None = None
+    grip: str | None = None
+    grip_parameters: dict[str, float] = field(default_factory=dict)
     base_dir: str = field(default=".")
 
     def __post_init__(self) -> None:
@@ -206,7 +216,15 @@ class SweepSpec:
             raise InputError(f"sweep spec: solver must be 'ipopt' or 'fatrop', not {self.solver!r}")
         if isinstance(self.fint, (list, tuple)):
             raise InputError(f"sweep spec: fint must be one number [N], got {self.fint!r}")
-        set_(self, "fint", _numbers(self.fint, "fint", *limits["fint"])[0])
+        if self.fint is not None or self.grip is None:
+            set_(self, "fint", _numbers(self.fint, "fint", *limits["fint"])[0])
+        if self.grip is not None or self.grip_parameters:
+            from ..options import PLANAR
+
+            try:
+                PLANAR.resolve(OcpOptions(grip=self.grip, **self.grip_parameters))
+            except (InputError, TypeError) as error:
+                raise InputError(f"sweep spec: {error}") from None
         if self.system is not None and not isinstance(self.system, (str, Path)):
             raise InputError(f"sweep spec: system must be a file name, got {self.system!r}")
         targets = target_set()["targets"]
@@ -285,7 +303,12 @@ class SweepSpec:
         names = {"subject": "subjects", "motion": "motions", "mass": "masses"}
         names.update({"duration": "durations", "cost": "costs", "mu": "mu"})
         values: dict[str, Any] = {names[k]: v for k, v in grid.items()}
-        values.update({k: v for k, v in table.items() if k != "grid"})
+        values.update(
+            {k: v for k, v in table.items() if k != "grid" and k not in GRIP_PARAMETER_NAMES}
+        )
+        values["grip_parameters"] = {k: table[k] for k in GRIP_PARAMETER_NAMES if k in table}
+        if "grip" in table and "fint" not in table:
+            values["fint"] = None  # the ends at the grip model's least at rest
         return cls(**values, base_dir=str(path.resolve().parent))
 
     def subject_files(self) -> list[Path]:
@@ -338,6 +361,9 @@ class SweepSpec:
         for name in ("viscosity", "arm_weights"):  # only when given: older sweeps resume
             if getattr(self, name) is not None:
                 settings[name] = list(getattr(self, name))
+        if self.grip is not None:
+            settings["grip"] = self.grip
+        settings.update(self.grip_parameters)
         return settings
 
     def to_dict(self) -> dict[str, Any]:

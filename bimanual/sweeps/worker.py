@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InfeasibleProblemError, InputError, ProblemError
+from ..grip_models import PARAMETER_NAMES as GRIP_PARAMETER_NAMES
 from ..output import write_text
 from ..system import SIDES, BimanualSystem
 from .spec import Case
@@ -92,7 +93,9 @@ def solve_case(system: BimanualSystem, case: Case, settings: dict[str, Any]):
     from ..models import model_of
     from ..task import Task
 
-    task = Task.parse_motion(case.motion, duration=case.duration, fint=settings["fint"])
+    given = {} if settings["fint"] is None else {"fint": settings["fint"]}
+    task = Task.parse_motion(case.motion, duration=case.duration, **given)
+    grip = {k: v for k, v in settings.items() if k == "grip" or k in GRIP_PARAMETER_NAMES}
     return model_of(system).call(
         "solve",
         system,
@@ -102,6 +105,7 @@ def solve_case(system: BimanualSystem, case: Case, settings: dict[str, Any]):
         solver=settings["solver"],
         compile=settings["compile"],
         **{k: tuple(settings[k]) for k in ("viscosity", "arm_weights") if k in settings},
+        **grip,
     )
 
 
