@@ -44,6 +44,8 @@ WORK = (
     "bimanual.fit.predict_trial",
     "bimanual.identification.identify",
     "bimanual.sweeps.run.sweep",
+    "bimanual.scorecards.run.scorecard",
+    "bimanual.scorecards.fit.fit_scorecard",
     "bimanual.figures.save",
     "bimanual.figures.plot",
 )

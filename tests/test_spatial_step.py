@@ -140,7 +140,8 @@ def test_constraint_jacobian_equals_ad_of_the_nlp():
     }
     states, controls, corners = initial_guess(system, problems["ad"], task)
     w_start, w_goal = end_wrenches(system, task)
-    params = np.r_[0.1, w_start, w_goal, null_directions(system, states)]
+    arm_weights = [1.0, 1.0]  # the NLP's w: the arms' weights of the torque change
+    params = np.r_[0.1, arm_weights, w_start, w_goal, null_directions(system, states)]
     point = problems["ad"].pack(states, controls, corners)
     (g_ad, j_ad), (g_new, j_new) = (
         problems[kind].solver.get_function("nlp_jac_g")(point, params)

@@ -153,6 +153,7 @@ def variants_from(
 ) -> list[Variant]:
     """Variants from ``{name: table}`` or a list of `Variant`; ``paper`` first (added unless
     ``paper`` is false)."""
+    add_paper = paper
     if isinstance(models, dict):
         variants = []
         for name, table in models.items():
@@ -169,7 +170,7 @@ def variants_from(
     if paper and paper[0].parameters:
         raise InputError(f"{label}: {PAPER!r} is the paper's model and takes no options")
     rest = [v for v in variants if v.name != PAPER]
-    return [Variant(PAPER), *rest] if paper or any(v.name == PAPER for v in variants) else rest
+    return [Variant(PAPER), *rest] if add_paper or paper else rest
 
 
 # -- what a worker runs ---------------------------------------------------------------------
