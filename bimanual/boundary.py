@@ -111,10 +111,15 @@ def end_states(system: BimanualSystem, task: Task) -> tuple[EndCondition, EndCon
     return ends[0], ends[1]
 
 
+END_GRIP_TOLERANCE_N = 1e-9
+"""[N] an end grip this far outside a cone is on it (the least squeeze a grip model admits at
+rest lies exactly on the cone: rounding must not make it infeasible)."""
+
+
 def _check_end_grip(system, task, where, pose, velocity, tau, values) -> None:
     fint, shear, twist = values
     forces = system.contact_forces(pose, velocity, tau)
-    if forces.min_friction_margin < 0:
+    if forces.min_friction_margin < -END_GRIP_TOLERANCE_N:
         if task.at_rest:
             needed = system.minimum_interaction_force(shear, twist)
             raise InfeasibleProblemError(
