@@ -177,3 +177,16 @@ def test_a_sweep_spec_takes_a_grip_model_and_refuses_a_stray_parameter(tmp_path)
     path.write_text('grip = "margin"\nreaction_time = 0.2\n')
     with pytest.raises(InputError, match="sweep spec: option reaction_time=0.2"):
         SweepSpec.from_toml(path)
+
+
+@pytest.mark.parametrize("grip", ["stop", "chance", "coupled"])
+def test_the_other_grip_models_solve_a_3d_pair_checked_by_pinocchio(grip):
+    system = bm.from_robot("human")
+    solution = bm.solve(system, bm.Task.parse_motion("1-3"), grip=grip, nodes=20)
+    assert solution.status == "solved", solution.message
+    assert solution.checks["equation_of_motion"].passed  # pin.rnea + J^T w = tau
+    assert solution.checks["grip_margin"].value > -1e-6
+    values = {p.name: p.default for p in grip_models.PARAMETERS[grip]}
+    values["timing_error"] = 0.0  # the 3-D model's (no load rate in its path constraints)
+    least = rest_interaction_force(grip, values, system.mu, (system.weight / 2,) * 2)
+    assert solution.fint[0] == pytest.approx(least, abs=1e-6)

@@ -213,7 +213,8 @@ def _search(fit: ModelFit, base: dict, nodes: int, workers: int, client, evaluat
         return
     low = np.array([BOUNDS[k][0] for k in names])
     high = np.array([BOUNDS[k][1] for k in names])
-    seen: dict[tuple, float] = {}
+    x0 = np.array([float(start.parameters[k]) for k in names])
+    seen: dict[tuple, float] = {tuple(np.round(np.clip(x0, low, high), 6)): start.score}
 
     def objective(z: np.ndarray) -> float:
         values = np.clip(z, low, high)
@@ -230,7 +231,6 @@ def _search(fit: ModelFit, base: dict, nodes: int, workers: int, client, evaluat
         seen[key] = point.score
         return point.score
 
-    x0 = np.array([float(start.parameters[k]) for k in names])
     step = np.maximum(0.25 * np.abs(x0), 0.05 * (high - low))
     simplex = np.vstack([x0] + [x0 + step[i] * np.eye(len(names))[i] for i in range(len(names))])
     minimize(
