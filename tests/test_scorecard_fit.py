@@ -70,7 +70,7 @@ def test_grid_then_search_find_a_known_optimum(monkeypatch):
     elsewhere, and the radius error is |Delta - 0.2|: the search must end near 0.2 s."""
     calls = []
 
-    def scorecard(variants, nodes, workers, client=None, paper=True):
+    def scorecard(variants, nodes, workers, client=None, paper=True, compile=False):
         calls.append(len(variants))
         rows, counts, statuses = [], {}, {}
         for variant in variants:

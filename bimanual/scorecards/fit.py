@@ -157,12 +157,14 @@ def fit_scorecard(
     workers: int = 2,
     evaluations: int = 6,
     models: list[str] | None = None,
+    compile: bool | str = "auto",
 ) -> dict[str, ModelFit]:
     """Fit each model of ``spec`` (a fit spec file, or ``{model: (base, grid)}``; default the
     shipped one) to the findings: the grid in one scorecard run, then at most ``evaluations``
     scorecards of the local search over its scalar parameters (module docstring).
 
-    ``models``: a subset of the spec's models. Returns ``{model: ModelFit}``.
+    ``models``: a subset of the spec's models; ``compile``: the solves' (default ``"auto"``:
+    the libraries compiled during the grid serve the search). Returns ``{model: ModelFit}``.
     """
     from ..sweeps.cluster import close, local_client
     from .run import scorecard
@@ -184,14 +186,14 @@ def fit_scorecard(
                 variants.append(_variant(model, base, parameters))
                 values.append(parameters)
                 owner.append(model)
-        card = scorecard(variants, nodes=nodes, workers=workers, client=client)
+        card = scorecard(variants, nodes=nodes, workers=workers, client=client, compile=compile)
         points = _points(card, variants, values)
         fits = {
             model: ModelFit(model, spec[model][0], [p for p, o in zip(points, owner) if o == model])
             for model in chosen
         }
         for model, fit in fits.items():
-            _search(fit, spec[model][0], nodes, workers, client, evaluations)
+            _search(fit, spec[model][0], nodes, workers, client, evaluations, compile)
         return fits
     finally:
         close(client, cluster, False)
@@ -201,7 +203,9 @@ def _plain(value: Any) -> Any:
     return tuple(value) if isinstance(value, list) else value
 
 
-def _search(fit: ModelFit, base: dict, nodes: int, workers: int, client, evaluations: int) -> None:
+def _search(
+    fit: ModelFit, base: dict, nodes: int, workers: int, client, evaluations: int, compile
+) -> None:
     """Nelder-Mead from the best grid point over its scalar parameters within `BOUNDS`."""
     from scipy.optimize import minimize
 
@@ -225,7 +229,9 @@ def _search(fit: ModelFit, base: dict, nodes: int, workers: int, client, evaluat
             return math.inf
         parameters = {**start.parameters, **{k: float(v) for k, v in zip(names, values)}}
         variant = _variant(fit.model, base, parameters)
-        card = scorecard([variant], nodes=nodes, workers=workers, client=client, paper=False)
+        card = scorecard(
+            [variant], nodes=nodes, workers=workers, client=client, paper=False, compile=compile
+        )
         point = _points(card, [variant], [parameters])[0]
         fit.searched.append(point)
         seen[key] = point.score

@@ -60,6 +60,7 @@ class Scorecard:
     workers: int = 0
     statuses: dict[str, dict[str, str]] = field(default_factory=dict)
     system: Any = None
+    compile: bool | str = False
 
     @property
     def parameter_columns(self) -> list[str]:
@@ -98,6 +99,7 @@ class Scorecard:
             "heavy_motions": list(HEAVY_MOTIONS),
             "jobs": [key for key, *_ in jobs_of(self.motions)],
             "workers": self.workers,
+            "compile": self.compile,
             "elapsed_s": self.elapsed_s,
             "versions": versions(),
         }
@@ -132,6 +134,7 @@ def scorecard(
     motions: list[str] | None = None,
     out: str | Path | None = None,
     paper: bool = True,
+    compile: bool | str = False,
 ) -> Scorecard:
     """Solve every model variant over the motions and hold it against the paper's findings.
 
@@ -146,6 +149,10 @@ def scorecard(
         motions: a subset of the twelve motions (findings that need others are ``missing``).
         out: write the files there as well (`Scorecard.save`).
         paper: add the paper's model first when ``models`` leaves it out.
+        compile: the solves' ``compile`` option where a variant does not give it. Default
+            ``False``: a variant's 16 solves take less time uncompiled than its library takes
+            to compile (about a minute of gcc per grip model and cost); ``"auto"`` pays off
+            when the same variants are scored again (`bimanual.scorecards.fit`).
 
     A variant that is refused or whose solves fail stays in the table (``holds`` false,
     ``model_value`` NaN, its ``status`` and ``message``); nothing a variant does ends the run.
@@ -195,11 +202,13 @@ def scorecard(
                     "systems": {"light": light, "heavy": heavy},
                     "jobs": jobs[i : i + JOBS_PER_TASK],
                     "nodes": nodes,
+                    "compile": compile,
                 }
             )
     results = _run(groups, workers, client)
     result = _assemble(variants, results, statuses, nodes, motions)
     result.system = base
+    result.compile = compile
     result.elapsed_s = time.perf_counter() - started
     result.workers = workers if client is None else -1
     if out is not None:

@@ -197,7 +197,7 @@ def run_jobs(group: dict[str, Any]) -> list[dict[str, Any]]:
 
     variant: Variant = group["variant"]
     rows = []
-    options = dict(variant.options)
+    options = {"compile": group.get("compile", False), **variant.options}
     cost = options.pop("cost", "torque_change")
     for key, motion, handle, free in group["jobs"]:
         started = time.perf_counter()
