@@ -225,6 +225,40 @@ EARLIER = [  # (id, argument builder from the test folder, exit status, message)
         "existing file",
     ),
     ("nodes-0", lambda t: ["solve", "1-3", "--nodes", "0"], 2, "argument --nodes: must be"),
+    # the grip models (issue 23): a parameter of another model, out of range, unsatisfiable
+    ("grip-unknown", lambda t: [*SOLVE, "--grip", "velcro"], 2, "invalid choice: 'velcro'"),
+    (
+        "grip-stray-parameter",
+        lambda t: [*SOLVE, "--grip", "margin", "--reaction-time", "0.1"],
+        2,
+        "--reaction-time 0.1 is not supported by the planar model with grip='margin'",
+    ),
+    ("grip-margin-range", lambda t: [*SOLVE, "--safety-margin", "-1"], 2, "in [0, 2]"),
+    ("grip-noise-range", lambda t: [*SOLVE, "--noise-cv", "1"], 2, "in [0, 1)"),
+    (
+        "grip-chance-unsatisfiable",
+        lambda t: [*SOLVE, "--grip", "chance", "--noise-cv", "0.6"],
+        2,
+        "z k = 1.4 >= 1",
+    ),
+    (
+        "grip-end-below",
+        lambda t: [*SOLVE, "--grip", "margin", "--fint", "10"],
+        3,
+        "needs fint >= 10.84 N",
+    ),
+    (
+        "grip-reaction-zero",
+        lambda t: [*SOLVE, "--grip", "stop", "--reaction-time", "0"],
+        2,
+        "(0, 2]",
+    ),
+    (
+        "scorecard-fit-and-spec",
+        lambda t: ["scorecard", "spec.toml", "--fit", "--out", "sc"],
+        2,
+        "not both",
+    ),
     ("nodes-huge", lambda t: ["solve", "1-3", "--nodes", "100000"], 2, "[10, 2000]"),
     ("duration-huge", lambda t: ["solve", "1-3", "--duration", "1e6"], 2, "--duration"),
     ("duration-tiny", lambda t: ["solve", "1-3", "--duration", "1e-6"], 2, "duration must lie"),
@@ -762,6 +796,10 @@ _TRAJECTORY = {
 }
 
 API_CASES = [
+    ApiCase(
+        "grip-parameter-string", lambda: _solve(grip="stop", reaction_time="0.1"), "reaction_time"
+    ),
+    ApiCase("grip-not-a-name", lambda: _solve(grip=3), "grip must be one of"),
     ApiCase("fn_min-string", lambda: _solve(fn_min="1"), "fn_min"),
     ApiCase("fn_min-none-explicit", lambda: _solve(fn_min=[]), "fn_min"),
     ApiCase("torque_limit-string", lambda: _solve(torque_limit="5"), "torque_limit"),
