@@ -145,36 +145,87 @@ def grip_values(options) -> dict[str, float]:
     return {p.name: getattr(options, p.name) for p in grip_models.PARAMETERS[options.grip]}
 
 
+def _end_margins(system: BimanualSystem, end: dict, fint: float, grip: str, values, options):
+    """``(the grip model's least row, the cones' and palms' least margin)`` at ``end`` (a
+    `Task.end_state`) held with squeeze ``fint`` and the end's own shear, twist, velocity and
+    acceleration [N; N or N m]."""
+    pose, velocity = end["pose"], end["velocity"]
+    tau = system.grip(pose, velocity, end["acceleration"], fint, end["shear"], end["twist"])
+    f = system.contact_forces(pose, velocity, tau)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    along = (c * velocity[0] + s * velocity[1], -s * velocity[0] + c * velocity[1], 0.0)
+    palms = {
+        side: (getattr(f, f"fn_{side}"), getattr(f, f"ft_{side}"), getattr(f, f"fz_{side}"))
+        for side in ("left", "right")
+    }
+    rows = grip_models.grip_margin(grip, values, palms, system.mu, system.handle.mass, along)
+    limits = [f.min_friction_margin, f.min_normal_force - options.fn_min]
+    if options.cop_limit:
+        limits.append(f.min_cop_margin)
+    return rows, min(limits)
+
+
+def least_end_squeeze(system: BimanualSystem, end: dict, options) -> float:
+    """The least ``fint`` [N] at which ``end`` (its shear, twist, velocity and acceleration
+    given) keeps the grip model's rows, the cones, the palms and ``fn_min``: every margin rises
+    with the squeeze, so it is the root of the least of them (Brent's method). At rest with no
+    shear or twist it is `grip_models.rest_interaction_force`'s closed form.
+
+    Raises `InfeasibleProblemError` when no squeeze up to `MAX_END_SQUEEZE_N` holds the end.
+    """
+    from scipy.optimize import brentq
+
+    values = grip_values(options)
+
+    def least_margin(fint: float) -> float:
+        return min(_end_margins(system, end, fint, options.grip, values, options))
+
+    if least_margin(MAX_END_SQUEEZE_N) < 0:
+        raise InfeasibleProblemError(
+            f"grip model {grip_models.describe(options.grip, values)}: no squeeze up to "
+            f"{MAX_END_SQUEEZE_N:g} N holds the end at {list(end['pose'])} with its shear, "
+            "twist, velocity and acceleration"
+        )
+    if least_margin(0.0) >= 0:
+        return 0.0
+    return float(brentq(least_margin, 0.0, MAX_END_SQUEEZE_N, xtol=1e-12))
+
+
+MAX_END_SQUEEZE_N = 5000.0
+"""[N] the largest end squeeze `least_end_squeeze` looks for (`bimanual.ocp.MAX_FINT_N`)."""
+
+
 def with_grip_ends(system: BimanualSystem, task: Task, options) -> Task:
-    """``task`` with the grip model's ends: the default end squeezes become the least the
-    model admits at rest (`grip_models.rest_interaction_force`); an end whose squeeze, shear
-    and twist are given must keep the model's rows (else `InfeasibleProblemError`)."""
+    """``task`` with the grip model's ends: default end squeezes become the least the model
+    admits there (`least_end_squeeze`: the end's own shear, twist, velocity and acceleration;
+    an end with a free shear or twist, whose end constraints keep the rows, the least at rest,
+    `grip_models.rest_interaction_force`); an end whose squeeze, shear and twist are given
+    must keep the model's rows (else `InfeasibleProblemError` naming the least it needs)."""
     grip = options.grip
     if grip == "coulomb":
         return task
     values = grip_values(options)
-    least = grip_models.rest_interaction_force(grip, values, system.mu, system.fz, options.fn_min)
-    task = task.with_default_fint(least)
-    for k, where in enumerate(("start", "goal")):
-        end = task.end_state(k)
-        internal = [end[key] for key in ("fint", "shear", "twist")]
-        if any(v is None for v in internal):
+    rest = grip_models.rest_interaction_force(grip, values, system.mu, system.fz, options.fn_min)
+    ends = [task.end_state(k) for k in (0, 1)]
+    if task.fint_is_default:
+        least = [
+            rest
+            if end["shear"] is None or end["twist"] is None
+            else least_end_squeeze(system, end, options)
+            for end in ends
+        ]
+        task = task.with_default_fint(*least)
+        ends = [task.end_state(k) for k in (0, 1)]
+    for end, where in zip(ends, ("start", "goal")):
+        if any(end[key] is None for key in ("fint", "shear", "twist")):
             continue  # the end constraints keep the rows
-        pose, velocity = end["pose"], end["velocity"]
-        tau = system.grip(pose, velocity, end["acceleration"], *internal)
-        f = system.contact_forces(pose, velocity, tau)
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        along = (c * velocity[0] + s * velocity[1], -s * velocity[0] + c * velocity[1], 0.0)
-        palms = {
-            side: (getattr(f, f"fn_{side}"), getattr(f, f"ft_{side}"), getattr(f, f"fz_{side}"))
-            for side in ("left", "right")
-        }
-        margin = grip_models.grip_margin(grip, values, palms, system.mu, system.handle.mass, along)
+        margin, _ = _end_margins(system, end, end["fint"], grip, values, options)
         if margin < -1e-9:
+            needed = least_end_squeeze(system, end, options)
             raise InfeasibleProblemError(
                 f"grip model {grip_models.describe(grip, values)}: the grip at the {where} "
-                f"(fint = {internal[0]:g} N) is outside the model's limit by {-margin:.3g} N; "
-                f"at rest it needs fint >= {least:.4g} N (leave --fint out to get it)"
+                f"(fint = {end['fint']:g} N) is outside the model's limit by {-margin:.3g} N; "
+                f"it needs fint >= {needed:.4g} N there (leave --fint out to get it)"
             )
     return task
 

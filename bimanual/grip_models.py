@@ -266,24 +266,15 @@ def grip_margin(
     mu: float,
     mass: float,
     velocity=(0.0, 0.0, 0.0),
-    times=None,
+    load_rates: Mapping[str, Any] | None = None,
 ) -> float:
     """The least of ``grip``'s rows [N] over instants (``+inf`` for Coulomb): ``palms`` holds
-    arrays of ``(fn, ft, fz)`` per side, ``velocity`` the handle's in object axes [m/s].
-
-    Given the instants ``times`` [s], chance's load rates are the central differences of the
-    loads (`numpy.gradient`), left out at the first and last instant as in the NLP; without
-    ``times`` they are left out everywhere (a grip at rest).
+    arrays of ``(fn, ft, fz)`` per side, ``velocity`` the handle's in object axes [m/s],
+    ``load_rates`` chance's ``dL_i/dt`` per side [N/s] (``None``: a grip at rest).
     """
     import numpy as np
 
-    rates = None
-    if grip == "chance" and times is not None:
-        rates = {}
-        for side, (_, ft, fz) in palms.items():
-            rate = np.gradient(np.asarray(load(np.asarray(ft), np.asarray(fz))), times)
-            rate[[0, -1]] = 0.0
-            rates[side] = rate
+    rates = load_rates if grip == "chance" else None
     rows, _ = grip_rows(grip, palms, mu, mass, parameter_vector(grip, values), velocity, rates)
     return float(min((np.min(row) for row in rows), default=math.inf))
 

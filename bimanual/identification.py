@@ -138,11 +138,12 @@ class _TermValues:
     """Each cost term's integral over a solution, with the NLP's own quadrature."""
 
     def __init__(self, system: BimanualSystem, terms: list[str], options):
-        from .planar_nlp import IntervalModel
+        from .planar_nlp import IntervalModel, grip_numbers
 
         self.terms = terms
         self.interval = IntervalModel(system, {t: 1.0 for t in terms}, options)
-        self.theta = system.theta  # the system's numbers, parameters of the interval functions
+        # the system's numbers, then the grip model's: the parameters of the interval functions
+        self.theta = np.r_[system.theta, grip_numbers(options)]
         # after the term weights: the arm weights and viscosities (`bimanual.costs`)
         self.cost_parameters = cost_parameter_values(
             getattr(options, "viscosity", None), getattr(options, "arm_weights", None)

@@ -7,7 +7,8 @@
 - boundary errors: ``|value - given|`` at the start and the goal for the pose, velocity and
   acceleration, and for ``fint``, ``shear``, ``twist`` where the task gives them [SI];
 - grip model (`bimanual.grip_models`): the least of its rows over the nodes [N], with the
-  handle's velocity in object axes and, for ``chance``, the loads' rates by central differences;
+  handle's velocity in object axes and, for ``chance``, the loads' rates under each node's
+  control (`load_rates`: a central difference along the system's own dynamics);
 - margins (lower bounds): friction ``min mu fn - |(ft, fz)|`` [N], normal force
   ``min fn - fn_min`` [N], centre of pressure ``min a fn - |mz|`` [N m], joint limits [rad or m],
   torque limit ``torque_limit - max |tau|`` [N m] when one is set.
@@ -26,6 +27,7 @@ from scipy.integrate import solve_ivp
 
 from . import grip_models
 from .checks import Check
+from .contact import PALM_INDEX
 from .options import PLANAR, OcpOptions
 from .protocols import stacked
 
@@ -42,9 +44,7 @@ TOLERANCES = {
     "torque_limit_margin": -1e-6,  # min of torque_limit - |tau| when one is set [N m]
     "grip_margin": -1e-6,  # min of the grip model's rows [N] (bimanual.grip_models)
 }
-CHANCE_RATE_TOLERANCE = -1e-2
-"""[N] ``grip_margin`` of ``grip="chance"``: its load rates are central differences of the
-nodes here, exact derivatives in the NLP (their difference moves the timing term a little)."""
+
 REINTEGRATION_MAX_EVALUATIONS = 3000  # a converged solution needs fewer than 300 (0.03 s)
 REINTEGRATION_MAX_SECONDS = 10.0
 UPPER_BOUNDS = ("dynamics_residual", "boundary_error")  # the others are margins (lower bounds)
@@ -128,8 +128,9 @@ def joint_limit_margin(solution: PlanarSolution) -> float:
     return float(min(margins))
 
 
-def planar_grip_margin(solution: PlanarSolution, options: OcpOptions, times=True) -> float:
-    """The least of the grip model's rows over the nodes of ``solution`` [N]."""
+def planar_grip_margin(solution: PlanarSolution, options: OcpOptions) -> float:
+    """The least of the grip model's rows over the nodes of ``solution`` [N] (chance: with the
+    load rates of `load_rates`)."""
     f, phi = solution.forces, solution.p[:, 2]
     vx, vy = solution.pd[:, 0], solution.pd[:, 1]
     velocity = (np.cos(phi) * vx + np.sin(phi) * vy, -np.sin(phi) * vx + np.cos(phi) * vy, 0.0)
@@ -140,15 +141,39 @@ def planar_grip_margin(solution: PlanarSolution, options: OcpOptions, times=True
     grip = options.grip
     values = {p.name: getattr(options, p.name) for p in grip_models.PARAMETERS[grip]}
     system = solution.system
+    rates = load_rates(solution) if grip == "chance" else None
     return grip_models.grip_margin(
-        grip,
-        values,
-        palms,
-        system.mu,
-        system.handle.mass,
-        velocity,
-        solution.t if times else None,
+        grip, values, palms, system.mu, system.handle.mass, velocity, rates
     )
+
+
+LOAD_RATE_STEP_S = 1e-6
+"""[s] the half-step of `load_rates`' central difference along the state's derivative."""
+
+
+def load_rates(solution: PlanarSolution) -> dict[str, np.ndarray]:
+    """``dL_i/dt`` [N/s] of each palm's load at the nodes, under each node's own control (the
+    right-hand rate, as the NLP's chance rows): ``(L(x + d xdot) - L(x - d xdot)) / 2 d`` with
+    ``xdot = [pd, pdd(x), taudot_k]`` from the system's dynamics and ``d`` =
+    `LOAD_RATE_STEP_S`; zero at the first and last node, where the NLP leaves the rate out."""
+    n = solution.nodes
+    states = np.hstack([solution.p, solution.pd, stacked(solution.tau)])[1:n]
+    controls = stacked(solution.taudot)[1:n]
+    motion = solution.system.functions.motion.map(n - 1)
+
+    def outputs(x):
+        pdd, palm = (np.array(v).T for v in motion(x[:, :3].T, x[:, 3:6].T, x[:, 6:].T)[:2])
+        return pdd, palm
+
+    pdd, _ = outputs(states)
+    xdot = np.hstack([states[:, 3:6], pdd, controls])
+    palms = [outputs(states + sign * LOAD_RATE_STEP_S * xdot)[1] for sign in (1, -1)]
+    rates = {}
+    for side in ("left", "right"):
+        ft, fz = PALM_INDEX[f"ft_{side}"], PALM_INDEX[f"fz_{side}"]
+        ahead, behind = (grip_models.load(palm[:, ft], palm[:, fz]) for palm in palms)
+        rates[side] = np.r_[0.0, (ahead - behind) / (2 * LOAD_RATE_STEP_S), 0.0]
+    return rates
 
 
 def check_values(solution: PlanarSolution, options: OcpOptions | None = None) -> dict[str, Check]:
@@ -169,8 +194,6 @@ def check_values(solution: PlanarSolution, options: OcpOptions | None = None) ->
     tolerances = dict(TOLERANCES)
     if options.grip != "coulomb":
         values["grip_margin"] = planar_grip_margin(solution, options)
-        if options.grip == "chance":
-            tolerances["grip_margin"] = CHANCE_RATE_TOLERANCE
     if options.torque_limit is not None:
         values["torque_limit_margin"] = options.torque_limit - float(
             np.abs(stacked(solution.tau)).max()

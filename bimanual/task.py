@@ -281,12 +281,12 @@ class Task:
         """Whether the end squeezes are the default ones (not given)."""
         return isinstance(self.fint, DefaultFint)
 
-    def with_default_fint(self, fint: float) -> Task:
-        """This task with ``fint`` [N] at both ends when its end squeezes were not given (a grip
-        model's least at rest); else this task."""
+    def with_default_fint(self, start: float, goal: float | None = None) -> Task:
+        """This task with the squeezes ``start`` and ``goal`` [N] (default ``start``) at its ends
+        when its end squeezes were not given (a grip model's least there); else this task."""
         if not self.fint_is_default:
             return self
-        return replace(self, fint=(fint, fint))
+        return replace(self, fint=(start, start if goal is None else goal))
 
     @property
     def free_conditions(self) -> list[str]:

@@ -190,3 +190,82 @@ def test_the_other_grip_models_solve_a_3d_pair_checked_by_pinocchio(grip):
     values["timing_error"] = 0.0  # the 3-D model's (no load rate in its path constraints)
     least = rest_interaction_force(grip, values, system.mu, (system.weight / 2,) * 2)
     assert solution.fint[0] == pytest.approx(least, abs=1e-6)
+
+
+def test_the_assembled_jacobian_with_control_in_the_path_equals_ad_of_the_nlp():
+    """chance's rows read the node's control (``path(x, u, theta)``): the constraint Jacobian
+    the transcription assembles from the kernels equals CasADi's AD of the NLP's own g, the
+    control columns of the rows included (N = 12, 2 substeps, off the initial guess)."""
+    import casadi as ca
+
+    from bimanual.costs import parse_cost, with_regularization
+    from bimanual.ocp import ShootingProblem, initial_guess
+    from bimanual.options import PLANAR, OcpOptions
+
+    system, task = bm.BimanualSystem.default(), bm.Task.between_targets(1, 3)
+    weights = with_regularization(parse_cost("torque_change"))
+    options = PLANAR.resolve(
+        OcpOptions(nodes=12, substeps=2, compile=False, grip="chance", timing_error=0.5)
+    )
+    problem = ShootingProblem(system, weights, options)
+    assert problem.kernels.path_control
+    guess = problem._flatten(initial_guess(system, task, options.nodes))
+    w = guess + 1e-3 * np.random.default_rng(1).standard_normal(guess.size)
+    params = problem.parameters(task.duration, weights, system)
+    constraints = problem.solver.get_function("nlp_g")
+    x, p = ca.MX.sym("x", guess.size), ca.MX.sym("p", params.size)
+    reference = ca.Function("reference", [x, p], [ca.jacobian(constraints(x, p), x)])
+    g, jacobian = problem.constraint_jacobian(w, params)
+    expected = reference(w, params).full()
+    assert np.abs(g.full() - constraints(w, params).full()).max() < 1e-12
+    assert np.abs(jacobian.full() - expected).max() < 1e-10 * np.abs(expected).max()
+    # the rows of node 3 depend on its control u_3 (the timing term)
+    layout, names = problem.stage_layout, problem.path_constraint_names()
+    rows = [layout.stage_row(3) + problem.nx + i for i, n in enumerate(names) if "chance" in n]
+    column = layout.state_offset(3) + problem.nx
+    assert np.abs(expected[rows, column : column + problem.nu]).max() > 1e-9
+
+
+def test_chance_check_agrees_with_the_nlp_at_a_long_timing_error():
+    """The check's load rates (a central difference along the dynamics under each node's
+    control) are the NLP's: a solve at the largest timing error passes its grip check."""
+    system, task = bm.BimanualSystem.default(), bm.Task.parse_motion("1-3")
+    solution = bm.solve(system, task, grip="chance", timing_error=0.5, nodes=20, compile=False)
+    assert solution.status == "solved", solution.message
+    assert abs(solution.checks["grip_margin"].value) < 1e-6  # active: the rows bind
+
+
+def test_default_ends_away_from_rest_take_the_model_least_there():
+    """With a shear or a start velocity the least squeeze is the root of the end's own rows,
+    not the rest closed form (which those ends would violate)."""
+    system = bm.BimanualSystem.default()
+    sheared = bm.solve(
+        system, bm.Task.parse_motion("1-3", shear=2.0), grip="margin", nodes=20, compile=False
+    )
+    assert sheared.status == "solved", sheared.message
+    # margin with shear s: each palm carries ft = s / 2, so fn = (1 + SM) hypot(s / 2, fz) / mu
+    expected = 2 * 1.3 * math.hypot(1.0, system.fz[0]) / system.mu
+    assert sheared.forces.fint[0] == pytest.approx(expected, abs=1e-6)
+    moving = bm.solve(
+        system,
+        bm.Task.parse_motion("1-3", start_velocity=(0.2, 0, 0)),
+        grip="stop",
+        nodes=20,
+        compile=False,
+    )
+    assert moving.status == "solved", moving.message
+    assert moving.forces.fint[0] > moving.forces.fint[-1] == pytest.approx(8.3385, abs=1e-6)
+
+
+def test_the_identification_term_values_take_a_grip_model():
+    """The identification integrates each cost term with the NLP's own quadrature; with a grip
+    model its interval functions take the grip's numbers too, and the torque-change integral of
+    a solution is its objective."""
+    from bimanual.identification import _TermValues
+    from bimanual.options import PLANAR, OcpOptions
+
+    system, task = bm.BimanualSystem.default(), bm.Task.parse_motion("1-3")
+    solution = bm.solve(system, task, grip="margin", nodes=20, compile=False)
+    options = PLANAR.resolve(OcpOptions(nodes=20, substeps=1, compile=False, grip="margin"))
+    values = _TermValues(system, ["torque_change"], options)(solution)
+    assert values["torque_change"] == pytest.approx(solution.objective, rel=1e-9)

@@ -94,3 +94,40 @@ def test_grid_then_search_find_a_known_optimum(monkeypatch):
     best = fit.best
     assert best.holds == 6 and abs(best.parameters["reaction_time"] - 0.2) < 0.05
     assert best.radius_error_m < 0.05  # better than every grid point's (0.08 at best)
+
+
+def test_the_fit_command_writes_its_points(tmp_path):
+    """``bimanual scorecard --fit FIT.toml`` as a user runs it: one model, a grid of one point,
+    no search, N = 10 on one worker; fit.json and fit.csv name the point and what holds."""
+    import csv
+    import json
+    import subprocess
+    import sys
+
+    spec = tmp_path / "fit.toml"
+    spec.write_text('[fit.stop]\ngrip = "stop"\nreaction_time = [0.2]\n')
+    out = tmp_path / "fit"
+    args = [
+        "scorecard",
+        "--fit",
+        str(spec),
+        "--nodes",
+        "10",
+        "--workers",
+        "1",
+        "--evaluations",
+        "0",
+        "--out",
+        str(out),
+    ]
+    done = subprocess.run(
+        [sys.executable, "-m", "bimanual.cli", *args], capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr
+    assert "stop" in done.stdout and "findings hold" in done.stdout
+    description = json.loads((out / "fit.json").read_text())
+    best = description["fits"]["stop"]["best"]
+    assert best["parameters"] == {"reaction_time": 0.2} and best["status"] in ("solved", "partial")
+    rows = list(csv.DictReader((out / "fit.csv").open()))
+    assert [r["stage"] for r in rows] == ["grid"] and rows[0]["parameters"] == "reaction_time=0.2"
+    assert int(rows[0]["holds"]) == len([h for h in rows[0]["holding"].split(";") if h])

@@ -85,12 +85,13 @@ def _fit(args: argparse.Namespace, out) -> int:
         print(
             f"{model:<12} best {best.parameters}: {best.holds} findings hold, "
             f"radius error {best.radius_error_m:.3g} m ({len(fit.grid)} grid, "
-            f"{len(fit.searched)} searched)"
+            f"{len(fit.searched)} searched): {', '.join(best.holding)}"
         )
     return EXIT_OK
 
 
 def _write_fit(fits, args: argparse.Namespace, folder) -> None:
+    import csv
     from pathlib import Path
 
     from ..json_text import json_text
@@ -102,16 +103,36 @@ def _write_fit(fits, args: argparse.Namespace, folder) -> None:
         "fits": {model: fit.to_dict() for model, fit in fits.items()},
     }
     (folder / "fit.json").write_text(json_text(description))
-    lines = ["model,stage,parameters,holds,radius_error_m,score,status"]
-    for model, fit in fits.items():
-        for stage, points in (("grid", fit.grid), ("search", fit.searched)):
-            for p in points:
-                text = ";".join(f"{k}={v}" for k, v in p.parameters.items())
-                lines.append(
-                    f'{model},{stage},"{text}",{p.holds},{p.radius_error_m:.6g},{p.score:.6g},'
-                    f"{p.status}"
-                )
-    (folder / "fit.csv").write_text("\n".join(lines) + "\n")
+    with open(folder / "fit.csv", "w", newline="") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(
+            [
+                "model",
+                "stage",
+                "parameters",
+                "holds",
+                "radius_error_m",
+                "score",
+                "status",
+                "holding",
+            ]
+        )
+        for model, fit in fits.items():
+            for stage, points in (("grid", fit.grid), ("search", fit.searched)):
+                for p in points:
+                    text = ";".join(f"{k}={v}" for k, v in p.parameters.items())
+                    writer.writerow(
+                        [
+                            model,
+                            stage,
+                            text,
+                            p.holds,
+                            f"{p.radius_error_m:.6g}",
+                            f"{p.score:.6g}",
+                            p.status,
+                            ";".join(p.holding),
+                        ]
+                    )
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:

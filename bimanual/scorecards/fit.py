@@ -70,6 +70,7 @@ class Point:
     holds: int
     radius_error_m: float
     status: str
+    holding: list[str] = field(default_factory=list)  # the findings that hold
 
     @property
     def score(self) -> float:
@@ -147,7 +148,8 @@ def _points(card, variants: list[Variant], values: list[dict]) -> list[Point]:
     for variant, parameters in zip(variants, values):
         status = card.statuses[variant.name]["status"]
         error = radius_error(card.rows, variant.name) if status != "refused" else math.inf
-        points.append(Point(parameters, counts[variant.name], error, status))
+        holding = [r["finding"] for r in card.rows if r["model"] == variant.name and r.get("holds")]
+        points.append(Point(parameters, counts[variant.name], error, status, holding))
     return points
 
 

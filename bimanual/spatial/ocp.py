@@ -150,36 +150,82 @@ def _cone_name(options: OcpOptions) -> str:
     return f"{options.friction_facets}-gon pyramids inscribed in the corners' Coulomb cones"
 
 
+def _grip_rows_at_end(system: SpatialSystem, pose, fint, shear, twist, options) -> float:
+    """The least of the grip model's rows [N] for both palms holding the handle at rest at
+    ``pose`` with the internal components ``fint, shear, twist`` (`SpatialSystem.end_wrenches`)."""
+    values = {q.name: getattr(options, q.name) for q in grip_models.PARAMETERS[options.grip]}
+    world = system.end_wrenches(pose, fint, shear, twist)
+    palms = {}
+    for side in SIDES:
+        rotation, _ = system.palm_target(system.motion.embed(pose), side)
+        palm = np.r_[rotation.T @ world[side][:3], rotation.T @ world[side][3:]]
+        parts = palm_wrench_components(palm, side)
+        palms[side] = (parts["fn"], parts["ft"], parts["fz"])
+    return grip_models.grip_margin(options.grip, values, palms, system.mu, system.handle.mass)
+
+
+def least_end_squeeze(system: SpatialSystem, pose, shear, twist, options: OcpOptions) -> float:
+    """The least ``fint`` [N] holding the handle at rest at ``pose`` with the given shear and
+    twist inside the grip model's rows (Brent's method: they rise with the squeeze), inside the
+    cone the problem uses (`cone_least_squeeze`) and with ``fn_min``."""
+    from scipy.optimize import brentq
+
+    high = 5000.0
+    rows = lambda fint: _grip_rows_at_end(system, pose, fint, shear, twist, options)  # noqa: E731
+    if rows(high) < 0:
+        raise InfeasibleProblemError(
+            f"grip model {options.grip}: no squeeze up to {high:g} N holds the handle at {pose}"
+        )
+    least = 0.0 if rows(0.0) >= 0 else float(brentq(rows, 0.0, high, xtol=1e-12))
+    return max(least, cone_least_squeeze(system, pose, shear, twist, options), 2 * options.fn_min)
+
+
 def with_spatial_grip_ends(system: SpatialSystem, task: Task, options: OcpOptions) -> Task:
     """``task`` with the grip model's ends (as the planar `bimanual.boundary.with_grip_ends`):
-    the default end squeezes become the least the model admits at rest, each palm carrying its
-    share of the weight; given end grips must keep the model's rows (`InfeasibleProblemError`)."""
+    the default end squeezes become the least the model and the problem's cone admit there
+    (`least_end_squeeze`); given end grips must keep the model's rows (`InfeasibleProblemError`
+    naming the least)."""
     grip = options.grip
     if grip == "coulomb":
         return task
-    values = {q.name: getattr(options, q.name) for q in grip_models.PARAMETERS[grip]}
-    share = system.weight_share
-    shares = (share * system.weight, (1 - share) * system.weight)
-    least = grip_models.rest_interaction_force(grip, values, system.mu, shares, options.fn_min)
-    task = task.with_default_fint(least)
+    ends = [
+        ((task.start, task.goal)[k], *(getattr(task, key)[k] for key in ("shear", "twist")))
+        for k in (0, 1)
+    ]
+    if task.fint_is_default:
+        task = task.with_default_fint(*(least_end_squeeze(system, *end, options) for end in ends))
     for k, where in enumerate(("start", "goal")):
-        pose = (task.start, task.goal)[k]
-        fint, shear, twist = (getattr(task, key)[k] for key in ("fint", "shear", "twist"))
-        world = system.end_wrenches(pose, fint, shear, twist)
-        palms = {}
-        for side in SIDES:
-            rotation, _ = system.palm_target(system.motion.embed(pose), side)
-            palm = np.r_[rotation.T @ world[side][:3], rotation.T @ world[side][3:]]
-            parts = palm_wrench_components(palm, side)
-            palms[side] = (parts["fn"], parts["ft"], parts["fz"])
-        margin = grip_models.grip_margin(grip, values, palms, system.mu, system.handle.mass)
+        pose, shear, twist = ends[k]
+        fint = task.fint[k]
+        margin = _grip_rows_at_end(system, pose, fint, shear, twist, options)
         if margin < -1e-9:
+            needed = least_end_squeeze(system, pose, shear, twist, options)
             raise InfeasibleProblemError(
-                f"grip model {grip_models.describe(grip, values)}: the grip at the {where} "
-                f"(fint = {fint:g} N) is outside the model's limit by {-margin:.3g} N; at rest "
-                f"it needs fint >= {least:.4g} N (leave fint out to get it)"
+                f"grip model {grip}: the grip at the {where} (fint = {fint:g} N) is outside the "
+                f"model's limit by {-margin:.3g} N; it needs fint >= {needed:.4g} N there "
+                "(leave fint out to get it)"
             )
     return task
+
+
+def cone_least_squeeze(system: SpatialSystem, pose, shear, twist, options: OcpOptions) -> float:
+    """The least ``fint`` [N] whose end grip at ``pose`` lies in the cone the problem uses (0
+    for planar arms and the ``corners`` contact, whose cones `check_end_grips` does not test):
+    the wrench is affine in ``fint``, ``w = w_0 + fint w_1``, so each row ``c`` of the cone asks
+    ``fint >= -c w_0 / c w_1`` where ``c w_1 > 0``."""
+    if system.planar or options.contact == "corners":
+        return 0.0
+    cone = wrench_cone_matrix(system, options)
+    least = 0.0
+    grips = [system.end_wrenches(pose, f, shear, twist) for f in (0.0, 1.0)]
+    for side in SIDES:
+        rotation, _ = system.palm_target(system.motion.embed(pose), side)
+        palm = [np.r_[rotation.T @ g[side][:3], rotation.T @ g[side][3:]] for g in grips]
+        base, slope = cone @ palm[0], cone @ (palm[1] - palm[0])
+        rising = slope > 1e-12
+        if rising.any():
+            least = max(least, float(np.max(-base[rising] / slope[rising])))
+    return least
 
 
 def check_end_grips(system: SpatialSystem, task: Task, options: OcpOptions) -> None:
