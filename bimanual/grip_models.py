@@ -209,10 +209,10 @@ def load(ft, fz):
 def grip_rows(
     grip: str,
     palms: Mapping[str, tuple],
-    mu,
-    mass,
-    numbers,
-    velocity=None,
+    mu: Any,
+    mass: Any,
+    numbers: list,
+    velocity: tuple | None = None,
     load_rates: Mapping[str, Any] | None = None,
 ) -> tuple[list, list[str]]:
     """The rows ``g >= 0`` of ``grip`` at one node, and their names.
@@ -220,7 +220,8 @@ def grip_rows(
     Args:
         grip: the model's name (`PARAMETERS`).
         palms: ``side -> (fn, ft, fz)`` [N], the palm components of `bimanual.contact`.
-        mu: friction coefficient; ``mass``: the handle's mass [kg].
+        mu: friction coefficient (a number or a CasADi symbol).
+        mass: the handle's mass [kg].
         numbers: the model's numbers in the order of `parameter_vector`.
         velocity: ``stop``: the handle's velocity ``(v_x, v_y, v_z)`` in object axes [m/s].
         load_rates: ``chance``: ``side -> dL_i/dt`` [N/s]; ``None`` leaves the timing term out.
