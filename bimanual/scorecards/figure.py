@@ -18,8 +18,12 @@ def _text(value: float) -> str:
     return f"{value:.3g}" if abs(value) >= 1e-3 or value == 0 else f"{value:.1e}"
 
 
-def plot_scorecard(card, path: str | Path | None = None):
-    """Draw the scorecard; saved to ``path`` when given. Returns the figure."""
+def plot_scorecard(card, path: str | Path | None = None, findings_as_rows: bool = False):
+    """Draw the scorecard; saved to ``path`` when given. Returns the figure.
+
+    Models are rows and findings columns (wide, for a file); ``findings_as_rows`` turns the
+    table (tall, for a page's width).
+    """
     import matplotlib
 
     if path is not None:
@@ -31,30 +35,35 @@ def plot_scorecard(card, path: str | Path | None = None):
 
     models = [v.name for v in card.variants]
     table = card.table()
+    counts = card.holds_count()
     codes, labels = [], []
     for model in models:
         code_row, label_row = [], []
         for name in FINDING_NAMES:
             row = table[(model, name)]
-            code = 0 if row["status"] != "ok" else (2 if row["holds"] else 1)
-            code_row.append(code)
+            code_row.append(0 if row["status"] != "ok" else (2 if row["holds"] else 1))
             label_row.append(_text(row["model_value"]) if row["status"] == "ok" else row["status"])
         codes.append(code_row)
         labels.append(label_row)
-    counts = card.holds_count()
-    width = 2.0 + 0.9 * len(FINDING_NAMES)
-    height = 1.8 + 0.45 * len(models)
+    row_names = [f"{m} ({counts[m]}/{len(FINDING_NAMES)})" for m in models]
+    column_names = list(FINDING_NAMES)
+    if findings_as_rows:
+        codes, labels = [list(c) for c in zip(*codes)], [list(c) for c in zip(*labels)]
+        row_names, column_names = column_names, row_names
+    width = 2.6 + 0.85 * len(column_names)
+    height = 1.9 + 0.42 * len(row_names)
     figure, axes = plt.subplots(figsize=(width, height))
     axes.imshow(codes, cmap=ListedColormap([MISSING, FAILS, HOLDS]), vmin=0, vmax=2, aspect="auto")
+    size = 8 if findings_as_rows else 7
     for i, label_row in enumerate(labels):
         for j, label in enumerate(label_row):
-            axes.text(j, i, label, ha="center", va="center", fontsize=7)
-    axes.set_xticks(range(len(FINDING_NAMES)))
-    axes.set_xticklabels(FINDING_NAMES, rotation=40, ha="right", fontsize=7)
-    axes.set_yticks(range(len(models)))
-    axes.set_yticklabels([f"{m} ({counts[m]}/{len(FINDING_NAMES)})" for m in models], fontsize=8)
-    axes.set_xticks([x - 0.5 for x in range(1, len(FINDING_NAMES))], minor=True)
-    axes.set_yticks([y - 0.5 for y in range(1, len(models))], minor=True)
+            axes.text(j, i, label, ha="center", va="center", fontsize=size)
+    axes.set_xticks(range(len(column_names)))
+    axes.set_xticklabels(column_names, rotation=40, ha="right", fontsize=size + 1)
+    axes.set_yticks(range(len(row_names)))
+    axes.set_yticklabels(row_names, fontsize=size + 1)
+    axes.set_xticks([x - 0.5 for x in range(1, len(column_names))], minor=True)
+    axes.set_yticks([y - 0.5 for y in range(1, len(row_names))], minor=True)
     axes.grid(which="minor", color="white", linewidth=1.5)
     axes.tick_params(which="minor", length=0)
     axes.set_title(
