@@ -269,3 +269,36 @@ def test_the_identification_term_values_take_a_grip_model():
     options = PLANAR.resolve(OcpOptions(nodes=20, substeps=1, compile=False, grip="margin"))
     values = _TermValues(system, ["torque_change"], options)(solution)
     assert values["torque_change"] == pytest.approx(solution.objective, rel=1e-9)
+
+
+PAPER_DEFAULT_OBJECTIVE = 3.439030341665918
+"""The default 1-3 solve (N = 100) before the grip models existed (main at 7002b77)."""
+
+
+def test_the_planar_default_is_unchanged_and_coulomb_given_is_the_default():
+    system, task = bm.BimanualSystem.default(), bm.Task.parse_motion("1-3")
+    default = bm.solve(system, task, compile=False)
+    assert default.objective == pytest.approx(PAPER_DEFAULT_OBJECTIVE, rel=1e-12)
+    assert default.iterations == 18
+    given = bm.solve(system, task, compile=False, grip="coulomb")
+    assert given.objective == default.objective and given.iterations == default.iterations
+
+
+@pytest.mark.parametrize(
+    "grip, limit",
+    [
+        ("margin", {"safety_margin": 0.0}),  # the cone itself
+        ("chance", {"noise_cv": 0.0, "timing_error": 0.0}),  # no noise: the cone
+        ("coupled", {"grip_offset": 0.0, "grip_gain": 0.0}),  # fint >= 0: always true
+        ("stop", {"reaction_time": 2.0}),  # m |v| / (2 Delta) ~ 0.1 N: inside the slack
+    ],
+)
+def test_each_grip_model_reduces_to_the_paper_in_its_limit(grip, limit):
+    """With the same 10 N ends, each model's limit is the paper's problem (its rows are the
+    cone or inactive): the same optimum, to the solver's tolerance."""
+    system, task = bm.BimanualSystem.default(), bm.Task.parse_motion("1-3", fint=10.0)
+    paper = bm.solve(system, task, nodes=30, compile=False)
+    model = bm.solve(system, task, nodes=30, compile=False, grip=grip, **limit)
+    assert model.status == "solved", model.message
+    assert model.objective == pytest.approx(paper.objective, rel=1e-6)
+    assert np.abs(model.p - paper.p).max() < 1e-6
