@@ -254,6 +254,12 @@ EARLIER = [  # (id, argument builder from the test folder, exit status, message)
         "(0, 2]",
     ),
     (
+        "scorecard-evaluations-without-fit",
+        lambda t: ["scorecard", "--evaluations", "3", "--out", "sc"],
+        2,
+        "--evaluations goes with --fit",
+    ),
+    (
         "scorecard-fit-and-spec",
         lambda t: ["scorecard", "spec.toml", "--fit", "--out", "sc"],
         2,

@@ -39,6 +39,17 @@ def cost_option_values(args: argparse.Namespace) -> dict[str, Any]:
     return {name: value for name, value in values.items() if value is not None}
 
 
+METAVARS = {
+    "safety_margin": "SM",
+    "reaction_time": "S",
+    "slip_probability": "P",
+    "noise_cv": "K",
+    "timing_error": "S",
+    "grip_offset": "N",
+    "grip_gain": "K",
+}
+
+
 def add_grip_options(parser: argparse.ArgumentParser) -> None:
     """``--grip NAME`` and the grip models' parameters (`bimanual.grip_models`)."""
     from ..grip_models import PARAMETERS
@@ -57,6 +68,7 @@ def add_grip_options(parser: argparse.ArgumentParser) -> None:
             group.add_argument(
                 f"--{p.name.replace('_', '-')}",
                 type=grip_parameter(p.name),
+                metavar=METAVARS[p.name],
                 help=f"--grip {grip}: {p.meaning}{unit}, in {p.interval()} (default {p.default:g})",
             )
 

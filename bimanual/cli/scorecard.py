@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..errors import InputError
 from ..output import check_output_dir
 from .arguments import add_command
 from .report import EXIT_OK, say, write_result
@@ -22,6 +23,9 @@ def cmd_scorecard(args: argparse.Namespace) -> int:
         motions = [m.strip() for m in args.motions.split(",") if m.strip()]
     if args.fit is not None:
         return _fit(args, out)
+    for flag, value in (("--fit-models", args.fit_models), ("--evaluations", args.evaluations)):
+        if value is not None:
+            raise InputError(f"{flag} goes with --fit")
     from ..scorecards.run import scorecard  # CasADi, Dask: after the quick checks
     from ..scorecards.variants import read_spec
 
@@ -59,8 +63,6 @@ def cmd_scorecard(args: argparse.Namespace) -> int:
 def _fit(args: argparse.Namespace, out) -> int:
     """``--fit``: each model's grid and local search (`bimanual.scorecards.fit`), written as
     ``fit.json`` and ``fit.csv`` (one row per evaluated point)."""
-    from ..errors import InputError
-
     if args.spec is not None:
         raise InputError("give a scorecard SPEC.toml or --fit FIT.toml, not both")
     if args.motions is not None or args.system is not None:
@@ -76,8 +78,9 @@ def _fit(args: argparse.Namespace, out) -> int:
         models = [m.strip() for m in args.fit_models.split(",") if m.strip()]
     _quiet_dask()
     say(f"fit: {len(models or spec)} models, N = {args.nodes}, {args.workers} workers ...")
+    evaluations = 6 if args.evaluations is None else args.evaluations
     fits = fit_scorecard(
-        spec, nodes=args.nodes, workers=args.workers, evaluations=args.evaluations, models=models
+        spec, nodes=args.nodes, workers=args.workers, evaluations=evaluations, models=models
     )
     out = write_result(out, True, lambda f: _write_fit(fits, args, f), command=args.command)
     for model, fit in fits.items():
@@ -99,7 +102,7 @@ def _write_fit(fits, args: argparse.Namespace, folder) -> None:
     folder = Path(folder)
     description = {
         "nodes": args.nodes,
-        "evaluations": args.evaluations,
+        "evaluations": 6 if args.evaluations is None else args.evaluations,
         "fits": {model: fit.to_dict() for model, fit in fits.items()},
     }
     (folder / "fit.json").write_text(json_text(description))
@@ -187,7 +190,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument(
         "--evaluations",
         type=EVALUATIONS,
-        default=6,
         metavar="K",
         help="--fit: scorecards of the local search per model (default 6; 0: the grid only)",
     )
