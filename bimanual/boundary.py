@@ -9,7 +9,6 @@ and the palm), `check_unique` refuses free conditions the cost cannot choose, an
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -140,11 +139,6 @@ def _check_end_grip(system, task, where, pose, velocity, tau, values) -> None:
         )
 
 
-def grip_values(options) -> dict[str, float]:
-    """The grip model's parameters of resolved ``options``, by name."""
-    return {p.name: getattr(options, p.name) for p in grip_models.PARAMETERS[options.grip]}
-
-
 def _end_margins(system: BimanualSystem, end: dict, fint: float, grip: str, values, options):
     """``(the grip model's least row, the cones' and palms' least margin)`` at ``end`` (a
     `Task.end_state`) held with squeeze ``fint`` and the end's own shear, twist, velocity and
@@ -152,8 +146,7 @@ def _end_margins(system: BimanualSystem, end: dict, fint: float, grip: str, valu
     pose, velocity = end["pose"], end["velocity"]
     tau = system.grip(pose, velocity, end["acceleration"], fint, end["shear"], end["twist"])
     f = system.contact_forces(pose, velocity, tau)
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    along = (c * velocity[0] + s * velocity[1], -s * velocity[0] + c * velocity[1], 0.0)
+    along = grip_models.object_velocity(pose[2], velocity[0], velocity[1])
     palms = {
         side: (getattr(f, f"fn_{side}"), getattr(f, f"ft_{side}"), getattr(f, f"fz_{side}"))
         for side in ("left", "right")
@@ -175,7 +168,7 @@ def least_end_squeeze(system: BimanualSystem, end: dict, options) -> float:
     """
     from scipy.optimize import brentq
 
-    values = grip_values(options)
+    values = grip_models.values_of(options)
 
     def least_margin(fint: float) -> float:
         return min(_end_margins(system, end, fint, options.grip, values, options))
@@ -204,7 +197,7 @@ def with_grip_ends(system: BimanualSystem, task: Task, options) -> Task:
     grip = options.grip
     if grip == "coulomb":
         return task
-    values = grip_values(options)
+    values = grip_models.values_of(options)
     rest = grip_models.rest_interaction_force(grip, values, system.mu, system.fz, options.fn_min)
     ends = [task.end_state(k) for k in (0, 1)]
     if task.fint_is_default:

@@ -182,6 +182,20 @@ def resolved(grip: str, given: Mapping[str, Any], model: str) -> dict[str, float
     return values
 
 
+def values_of(options: Any) -> dict[str, float]:
+    """The parameters of the grip model of resolved ``options`` (an `OcpOptions`), by name."""
+    return {p.name: getattr(options, p.name) for p in PARAMETERS[options.grip]}
+
+
+def object_velocity(phi, vx, vy) -> tuple:
+    """The handle's velocity ``(v_x, v_y, 0)`` in object axes from its world velocity ``(vx,
+    vy)`` [m/s] at yaw ``phi`` [rad] (numbers or NumPy arrays): ``R(phi)^T v``."""
+    import numpy as np
+
+    c, s = np.cos(phi), np.sin(phi)
+    return c * vx + s * vy, -s * vx + c * vy, 0.0
+
+
 def quantile(slip_probability: float) -> float:
     """``z = Phi^-1(1 - P)``, the standard Gaussian quantile of a slip probability ``P``."""
     return NormalDist().inv_cdf(1.0 - slip_probability)

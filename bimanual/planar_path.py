@@ -33,7 +33,7 @@ def grip_size(options: OcpOptions) -> int:
 def grip_numbers(options: OcpOptions) -> np.ndarray:
     """The grip model's numbers, the tail of the NLP's ``theta`` (`grip_models.parameter_vector`)."""
     grip = options.grip or "coulomb"
-    values = {p.name: getattr(options, p.name) for p in grip_models.PARAMETERS[grip]}
+    values = grip_models.values_of(options)
     return np.array(grip_models.parameter_vector(grip, values), dtype=float)
 
 

@@ -132,14 +132,13 @@ def planar_grip_margin(solution: PlanarSolution, options: OcpOptions) -> float:
     """The least of the grip model's rows over the nodes of ``solution`` [N] (chance: with the
     load rates of `load_rates`)."""
     f, phi = solution.forces, solution.p[:, 2]
-    vx, vy = solution.pd[:, 0], solution.pd[:, 1]
-    velocity = (np.cos(phi) * vx + np.sin(phi) * vy, -np.sin(phi) * vx + np.cos(phi) * vy, 0.0)
+    velocity = grip_models.object_velocity(phi, solution.pd[:, 0], solution.pd[:, 1])
     palms = {
         side: (getattr(f, f"fn_{side}"), getattr(f, f"ft_{side}"), getattr(f, f"fz_{side}"))
         for side in ("left", "right")
     }
     grip = options.grip
-    values = {p.name: getattr(options, p.name) for p in grip_models.PARAMETERS[grip]}
+    values = grip_models.values_of(options)
     system = solution.system
     rates = load_rates(solution) if grip == "chance" else None
     return grip_models.grip_margin(

@@ -177,9 +177,8 @@ def grip_margin(solution, options: OcpOptions) -> float:
     for side in SIDES:
         parts = palm_wrench_components(solution.wrench[side].T, side)
         palms[side] = (parts["fn"], parts["ft"], parts["fz"])
-    phi, vx, vy = solution.p[:, 2], solution.pd[:, 0], solution.pd[:, 1]
-    velocity = (np.cos(phi) * vx + np.sin(phi) * vy, -np.sin(phi) * vx + np.cos(phi) * vy, 0.0)
-    values = {q.name: getattr(options, q.name) for q in grip_models.PARAMETERS[options.grip]}
+    velocity = grip_models.object_velocity(solution.p[:, 2], solution.pd[:, 0], solution.pd[:, 1])
+    values = grip_models.values_of(options)
     return grip_models.grip_margin(
         options.grip, values, palms, system.mu, system.handle.mass, velocity
     )

@@ -273,7 +273,7 @@ def spatial_grip_rows(system: SpatialSystem, options: OcpOptions, x, palms) -> t
         -ca.sin(p[2]) * pd[0] + ca.cos(p[2]) * pd[1],
         0.0,
     )
-    values = {q.name: getattr(options, q.name) for q in grip_models.PARAMETERS[options.grip]}
+    values = grip_models.values_of(options)
     numbers = grip_models.parameter_vector(options.grip, values)
     return grip_models.grip_rows(
         options.grip, palms, system.mu, system.handle.mass, numbers, velocity=velocity

@@ -153,7 +153,7 @@ def _cone_name(options: OcpOptions) -> str:
 def _grip_rows_at_end(system: SpatialSystem, pose, fint, shear, twist, options) -> float:
     """The least of the grip model's rows [N] for both palms holding the handle at rest at
     ``pose`` with the internal components ``fint, shear, twist`` (`SpatialSystem.end_wrenches`)."""
-    values = {q.name: getattr(options, q.name) for q in grip_models.PARAMETERS[options.grip]}
+    values = grip_models.values_of(options)
     world = system.end_wrenches(pose, fint, shear, twist)
     palms = {}
     for side in SIDES:
