@@ -16,42 +16,29 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import asdict, dataclass, field, replace
-from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .errors import InputError
 from .path_metrics import minimum_jerk
-from .readers import read_toml
-from .resources import model_path
+from .targets import TargetSet, resolve_targets, shipped_targets
 
 INTERNAL = ("fint", "shear", "twist")
 ZERO3 = (0.0, 0.0, 0.0)
 END_DERIVATIVES = ("start_velocity", "goal_velocity", "start_acceleration", "goal_acceleration")
 
 
-@lru_cache(maxsize=1)
 def target_set() -> dict[str, Any]:
     """The shipped target set: ``{"targets": {id: pose}, "duration_s": ..., ...}``."""
-    table = read_toml(model_path("targets.toml"))
-    targets = {
-        str(k): tuple(float(v) for v in entry["pose"]) for k, entry in table["targets"].items()
-    }
-    return {
-        "targets": targets,
-        "duration_s": float(table["duration_s"]),
-        "interaction_force_N": float(table["interaction_force_N"]),
-    }
+    return shipped_targets().as_dict()
 
 
-def target_pose(target: int | str) -> np.ndarray:
-    """Pose ``[x, y, phi]`` of a shipped target; an unknown id is an `InputError`."""
-    targets = target_set()["targets"]
-    key = str(target)
-    if key not in targets:
-        raise InputError(f"unknown target {key!r}; known targets: {', '.join(sorted(targets))}")
-    return np.array(targets[key])
+def target_pose(target: int | str, targets: TargetSet | str | Path | None = None) -> np.ndarray:
+    """Pose ``[x, y, phi]`` of a target of ``targets`` (default the shipped set); an unknown
+    id is an `InputError`."""
+    return resolve_targets(targets).pose(target)
 
 
 def _pose(values, name: str) -> tuple[float, float, float]:
@@ -170,24 +157,32 @@ class Task:
 
     @classmethod
     def between_targets(
-        cls, start: int | str, goal: int | str, duration: float | None = None, **kwargs: Any
+        cls,
+        start: int | str,
+        goal: int | str,
+        duration: float | None = None,
+        targets: TargetSet | str | Path | None = None,
+        **kwargs: Any,
     ) -> Task:
-        """The motion between two shipped targets, e.g. ``Task.between_targets(1, 3)``."""
-        defaults = target_set()
+        """The motion between two targets, e.g. ``Task.between_targets(1, 3)``: of the shipped
+        set, or of ``targets`` (a `bimanual.targets.TargetSet` or a target file), whose
+        ``duration_s`` and ``interaction_force_N`` are the defaults."""
+        defaults = resolve_targets(targets)
         if str(start) == str(goal):
             raise InputError(f"start and goal are the same target {start!r}")
-        kwargs.setdefault("fint", DefaultFint((defaults["interaction_force_N"],) * 2))
+        kwargs.setdefault("fint", DefaultFint((defaults.interaction_force_N,) * 2))
         return cls(
-            start=target_pose(start),
-            goal=target_pose(goal),
-            duration=defaults["duration_s"] if duration is None else duration,
+            start=defaults.pose(start),
+            goal=defaults.pose(goal),
+            duration=defaults.duration_s if duration is None else duration,
             name=f"{start}-{goal}",
             **kwargs,
         )
 
     @classmethod
     def parse_motion(cls, motion: str, **kwargs: Any) -> Task:
-        """``"1-3"`` to the task between targets 1 and 3."""
+        """``"1-3"`` to the task between targets 1 and 3 (``targets=`` another set, as
+        `between_targets`)."""
         if not isinstance(motion, str):
             raise InputError(f"motion must be a string START-GOAL (e.g. '1-3'), got {motion!r}")
         parts = motion.split("-")
@@ -218,8 +213,6 @@ class Task:
         Raises:
             InputError: ``fint="measured"`` for a trial without force columns.
         """
-        from pathlib import Path
-
         onset, offset = float(trial.onset), float(trial.offset)
         at = lambda values, time: np.array(  # noqa: E731
             [np.interp(time, trial.t, values[:, j]) for j in range(values.shape[1])]

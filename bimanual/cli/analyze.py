@@ -11,6 +11,7 @@ from ..errors import InputError
 from ..output import check_output_dir, check_output_file
 from .arguments import add_command, add_json_option
 from .report import EXIT_OK, report, say, write_json, write_result
+from .target_options import add_targets_option, targets_from_args
 from .types import CUTOFF, TOLERANCE
 
 PRINTED_TRIAL_ROWS = 40  # a longer per-trial table is only written to trials.csv
@@ -29,16 +30,21 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         command=args.command,
     )
     json_path = check_output_file(args.json)  # checked before the work, as the folder
+    targets = targets_from_args(args)
     session = load_session(
         *args.files,
         subject_from=args.subject_from,
         subject_pattern=args.subject_pattern,
         motion=args.motion,
         manifest=args.manifest,
+        targets=targets,
+        markers=args.markers,
         **({"tolerance_m": args.motion_tolerance} if args.motion_tolerance else {}),
     )
     handle = Handle.named(args.handle)
-    options = AnalysisOptions(cutoff_hz=args.cutoff, zero_phase=not args.causal, handle=handle)
+    options = AnalysisOptions(
+        cutoff_hz=args.cutoff, zero_phase=not args.causal, handle=handle, targets=targets
+    )
     result = analyze(session, options=options)
     force_subjects = args.force_subjects.split(",") if args.force_subjects else None
     out = write_result(  # an analysis replaces an earlier one whole, or not at all
@@ -146,8 +152,16 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "files",
         nargs="+",
         metavar="DIR_OR_FILES",
-        help="session folders (one folder per subject), trial CSV files or glob patterns",
+        help="session folders (one folder per subject), trial files (.csv, or .c3d with "
+        "--markers) or glob patterns",
     )
+    analyze.add_argument(
+        "--markers",
+        metavar="MAP.toml",
+        help="marker map of the C3D files: [pose] left/right markers, optional [forces] "
+        "channels (default: a markers.toml beside each C3D file)",
+    )
+    add_targets_option(analyze)
     analyze.add_argument(
         "--motion",
         metavar="A-B",

@@ -14,6 +14,7 @@ from ..errors import InputError, OptionError
 from ..grip_models import PARAMETER_NAMES as GRIP_PARAMETER_NAMES
 from .model_options import add_cost_options, add_grip_options, cost_option_values, grip_values
 from .report import say
+from .target_options import add_targets_option, targets_from_args
 from .types import (
     DURATION,
     FACETS,
@@ -199,10 +200,11 @@ def system_from_args(args: argparse.Namespace):
 
 
 def add_task_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("motion", nargs="?", help="START-GOAL between targets 1-4, e.g. 1-3")
+    parser.add_argument("motion", nargs="?", help="START-GOAL between targets (1-4), e.g. 1-3")
     group = parser.add_argument_group("task")
     group.add_argument("--start", metavar="X,Y,PHI", help="start pose instead of a target")
     group.add_argument("--goal", metavar="X,Y,PHI", help="goal pose instead of a target")
+    add_targets_option(group)
     group.add_argument("--duration", type=DURATION, help="movement time [s] (default 1.0)")
     group.add_argument(
         "--fint",
@@ -276,6 +278,8 @@ def task_from_args(args: argparse.Namespace):
     if args.start or args.goal:
         if args.motion:
             raise InputError("give a motion START-GOAL or --start/--goal, not both")
+        if getattr(args, "targets", None):
+            raise InputError("--targets goes with a motion START-GOAL, not with --start/--goal")
         if not (args.start and args.goal):
             raise InputError("--start and --goal go together")
         start = float_list(args.start, (3,), "--start")
@@ -283,7 +287,7 @@ def task_from_args(args: argparse.Namespace):
         return Task(start=start, goal=goal, name="custom", **extra)
     if not args.motion:
         raise InputError("a motion (e.g. 1-3) or --start and --goal is required")
-    return Task.parse_motion(args.motion, **extra)
+    return Task.parse_motion(args.motion, targets=targets_from_args(args), **extra)
 
 
 OPTION_FLAGS = {

@@ -7,9 +7,13 @@ res.table, res.mean_path, res.sd_path, res.normalized_velocity; bm.plot(res)
 session = bm.experiment.load_session("data/")     # data/S1/*.csv, data/S2/*.csv, ...
 res = bm.experiment.analyze(session)               # grouped by subject and motion
 res.table, res.by_motion, res.table1, res.save("results/session")
+
+trials = bm.experiment.load_trials("data/S3/*.c3d", markers="data/S3/markers.toml")  # C3D
+session = bm.experiment.load_session("lab/", targets="lab/targets.toml")  # a lab's targets
 """
 
 from .analysis import AnalysisOptions, AnalysisResult, TrialResult, analyze_trial
+from .c3d import MarkerMap, read_marker_map
 from .session import MotionMatch, Session, detect_motion, load_session
 from .session_analysis import SessionResult, analyze, analyze_session
 from .signals import five_point_derivative, low_pass
@@ -21,6 +25,7 @@ __all__ = [
     "AnalysisResult",
     "Bend",
     "Manipulandum",
+    "MarkerMap",
     "MotionMatch",
     "NoiseModel",
     "Session",
@@ -39,6 +44,7 @@ __all__ = [
     "load_trials",
     "low_pass",
     "palm_forces",
+    "read_marker_map",
     "read_trial",
     "simulate_trials",
 ]

@@ -29,6 +29,7 @@ from ..path_metrics import (
     signed_radius_of_curvature,
 )
 from ..path_metrics import significant_components as prescribed_components
+from ..targets import TargetSet
 from ..task import target_pose
 from .signals import CUTOFF_HZ, FILTER_ORDER, five_point_derivative, low_pass
 from .trials import Manipulandum, Trial, TrialError, palm_forces
@@ -49,6 +50,8 @@ class AnalysisOptions:
         amplitude_threshold: without a motion, a component is significant when its measured
             amplitude exceeds this ``(x [m], y [m], phi [rad])``.
         handle: the handle model (sensor placement, palm distance).
+        targets: the target set a trial's motion ``"A-B"`` refers to (``None``: the shipped
+            set, or the session's own).
     """
 
     cutoff_hz: float = CUTOFF_HZ
@@ -58,6 +61,15 @@ class AnalysisOptions:
     points: int = 101
     amplitude_threshold: tuple[float, float, float] = (0.02, 0.02, 0.10)
     handle: Handle = field(default_factory=Handle)
+    targets: TargetSet | None = None
+
+
+def options_dict(options: AnalysisOptions) -> dict[str, Any]:
+    """The options as JSON data (the handle and the target set as their own dictionaries)."""
+    data = asdict(options)
+    data["handle"] = options.handle.to_dict()
+    data["targets"] = None if options.targets is None else options.targets.to_json()
+    return data
 
 
 @dataclass
@@ -151,7 +163,7 @@ def significant_components(
 ) -> list[int]:
     """Components with a non-zero prescribed amplitude (or a large measured one)."""
     if motion:
-        start, goal = (target_pose(k) for k in motion.split("-"))
+        start, goal = (target_pose(k, options.targets) for k in motion.split("-"))
         chosen = prescribed_components(start, goal)
     else:
         amplitude = np.abs(pose[-1] - pose[0])
@@ -365,8 +377,7 @@ class AnalysisResult:
                 "fint_peak_N",
             )
         }
-        options = asdict(self.options)
-        options["handle"] = self.options.handle.to_dict()
+        options = options_dict(self.options)
         return {
             "trials": len(self.trials),
             "rejected": self.rejected,

@@ -3,25 +3,27 @@
 A session is read from folders, files or glob patterns (``data/S1/*.csv``, ``data/S2/*.csv``,
 ...), optionally with a manifest. Every trial gets
 
-- a **subject**: the name of its folder (the first folder below a session folder given as the
-  source, or the file's own folder), or its ``subject`` column (``subject_from="column"``; a
-  manifest's ``subject`` counts as a column), or the part of its path that a regular expression
-  matches (``subject_from="pattern"``: the group named ``subject``, else the first group, else
-  the whole match);
+- a **subject**: its manifest entry's ``subject``, else the name of its folder (the first
+  folder below a session folder given as the source, or the file's own folder); or its
+  ``subject`` column (``subject_from="column"``; a manifest's ``subject`` counts as a column),
+  or the part of its path that a regular expression matches (``subject_from="pattern"``: the
+  group named ``subject``, else the first group, else the whole match);
 - a **motion** ``"A-B"``: the one given to `load_session` for all trials, else the file's
   ``motion`` column, else the manifest's, else **detected** from the recording: the start and
   end poses (the mean of the first and of the last `REST_SAMPLES` raw samples) are matched to
-  the nearest targets of the shipped target set; each must lie within ``tolerance_m`` of the
-  target's position and ``tolerance_rad`` of its orientation. A trial that matches no pair of
-  distinct targets is **unmatched**: it is listed in ``rejected`` with the distances, never
-  guessed.
+  the nearest targets of the target set (the shipped one, or ``targets=``); each must lie
+  within ``tolerance_m`` of the target's position and ``tolerance_rad`` of its orientation.
+  A trial that matches no pair of distinct targets is **unmatched**: it is listed in
+  ``rejected`` with the distances, never guessed.
 
 A manifest is a CSV file ``manifest.csv`` (found in a session folder, or given) with a column
 ``file`` (relative to the manifest's folder) and optional ``subject`` and ``motion`` columns.
 
-Files that cannot be read, unmatched trials, empty subject folders, sources that match no file
-and two different files with the same name in one subject are listed in ``Session.rejected``
-(``file``, ``subject`` where known, ``reason``, ``error``); the rest is kept.
+Trial files are CSV (`bimanual.experiment.trial_format`) or C3D (`bimanual.experiment.c3d`,
+with ``markers=`` or a ``markers.toml`` beside them). Files that cannot be read, unmatched
+trials, empty subject folders, sources that match no file and two different files with the
+same name in one subject are listed in ``Session.rejected`` (``file``, ``subject`` where
+known, ``reason``, ``error``); the rest is kept.
 """
 
 from __future__ import annotations
@@ -35,8 +37,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..readers import expand, files_in, read_csv_rows
-from ..task import target_set
-from .trials import Manipulandum, Trial, TrialError, Trials, read_trial
+from ..targets import TargetSet, resolve_targets
+from .trials import Manipulandum, Trial, TrialError, Trials, check_c3d_markers, read_trial
 
 SubjectSource = Literal["folder", "column", "pattern"]
 SUBJECT_SOURCES = ("folder", "column", "pattern")
@@ -80,14 +82,16 @@ def detect_motion(
     pose: np.ndarray,
     tolerance_m: float = TOLERANCE_M,
     tolerance_rad: float = TOLERANCE_RAD,
-    targets: dict[str, tuple[float, ...]] | None = None,
+    targets: TargetSet | dict[str, tuple[float, ...]] | str | Path | None = None,
 ) -> MotionMatch:
     """Match a recorded pose sequence (n x 3, ``[x, y, phi]``) to a motion between targets.
 
     The start pose is the mean of the first `REST_SAMPLES` samples, the end pose that of the
-    last; each is matched to the nearest target (of ``targets``, default the shipped set).
+    last; each is matched to the nearest target of ``targets`` (a `bimanual.targets.TargetSet`,
+    a target file, or poses by id; default the shipped set).
     """
-    targets = targets or target_set()["targets"]
+    if not (isinstance(targets, dict) and "targets" not in targets):
+        targets = resolve_targets(targets).targets
     pose = np.asarray(pose, dtype=float)
     count = min(REST_SAMPLES, len(pose))
     with np.errstate(over="ignore", invalid="ignore"):
@@ -114,16 +118,10 @@ def detect_motion(
     return MotionMatch(motion, start, end, d_start, d_end, "; ".join(problems))
 
 
-def check_motion(motion: str) -> str:
-    """``motion`` if it names two distinct known targets as ``A-B``; else an `InputError`."""
-    parts = str(motion).strip().split("-")
-    known = target_set()["targets"]
-    if len(parts) != 2 or any(p not in known for p in parts) or parts[0] == parts[1]:
-        raise InputError(
-            f"motion must be START-GOAL between two of the targets {', '.join(sorted(known))} "
-            f"(e.g. 1-3), got {motion!r}"
-        )
-    return "-".join(parts)
+def check_motion(motion: str, targets: TargetSet | str | Path | None = None) -> str:
+    """``motion`` if it names two distinct targets (of ``targets``, default the shipped set)
+    as ``A-B``; else an `InputError`."""
+    return resolve_targets(targets).check_motion(motion)
 
 
 class Session(Trials):
@@ -132,11 +130,13 @@ class Session(Trials):
     ``rejected`` lists what could not be used, each with ``file``, ``reason`` (``unreadable``,
     ``unmatched``, ``no subject``, ``bad motion``, ``duplicate``, ``empty folder``, ``no files``,
     ``missing``: listed in a manifest but absent)
-    and ``error`` (the message); ``tolerance`` records the motion-detection tolerance.
+    and ``error`` (the message); ``tolerance`` records the motion-detection tolerance and
+    ``targets`` the `bimanual.targets.TargetSet` the motions refer to.
     """
 
-    def __init__(self, trials=(), rejected=(), tolerance=None, subject_from="folder"):
+    def __init__(self, trials=(), rejected=(), tolerance=None, subject_from="folder", targets=None):
         super().__init__(trials, rejected)
+        self.targets = resolve_targets(targets)
         self.tolerance = tolerance or {"position_m": TOLERANCE_M, "orientation_rad": TOLERANCE_RAD}
         self.subject_from = subject_from
 
@@ -172,7 +172,10 @@ def _gather(sources, subject_from: str, rejected: list) -> tuple[list, dict]:
         if source_path.is_dir():
             if (source_path / MANIFEST).is_file():
                 manifest.update(_read_manifest(source_path / MANIFEST))
-            found = [p for p in files_in(source_path, ".csv") if p.name != MANIFEST]
+            found = sorted(
+                [p for p in files_in(source_path, ".csv") if p.name != MANIFEST]
+                + files_in(source_path, ".c3d")
+            )
             if subject_from == "folder":
                 for folder in sorted(p for p in source_path.iterdir() if p.is_dir()):
                     if not any(f.is_relative_to(folder) for f in found):
@@ -181,7 +184,7 @@ def _gather(sources, subject_from: str, rejected: list) -> tuple[list, dict]:
                                 "file": str(folder),
                                 "subject": folder.name,
                                 "reason": "empty folder",
-                                "error": f"{folder}: subject folder holds no trial files (*.csv)",
+                                "error": f"{folder}: subject folder holds no trial files (*.csv, *.c3d)",
                             }
                         )
             if not found:
@@ -189,7 +192,7 @@ def _gather(sources, subject_from: str, rejected: list) -> tuple[list, dict]:
                     {
                         "file": str(source_path),
                         "reason": "no files",
-                        "error": f"{source_path}: folder holds no trial files (*.csv)",
+                        "error": f"{source_path}: folder holds no trial files (*.csv, *.c3d)",
                     }
                 )
             for path in found:
@@ -220,9 +223,13 @@ def load_session(
     manipulandum: Manipulandum | None = None,
     tolerance_m: float = TOLERANCE_M,
     tolerance_rad: float = TOLERANCE_RAD,
+    targets: TargetSet | str | Path | None = None,
+    markers=None,
 ) -> Session:
     """Read every trial of ``sources`` (folders, files, glob patterns) with its subject and
-    motion (see the module docstring). Raises `InputError` only for bad arguments or when no
+    motion (see the module docstring), motions between ``targets`` (a target set or file,
+    default the shipped set), C3D files with ``markers`` (a marker map or its file, default a
+    ``markers.toml`` beside each). Raises `InputError` only for bad arguments or when no
     source holds a single trial file; everything else is listed in ``rejected``."""
     if subject_from not in SUBJECT_SOURCES:
         raise InputError(f"subject_from must be one of {SUBJECT_SOURCES}, got {subject_from!r}")
@@ -236,8 +243,9 @@ def load_session(
         raise InputError(
             f"subject pattern {subject_pattern!r} is not a regular expression: {error}"
         ) from None
+    targets = resolve_targets(targets)
     if motion is not None:
-        motion = check_motion(motion)
+        motion = check_motion(motion, targets)
     rejected: list[dict[str, str]] = []
     files, labels_of = _gather(sources, subject_from, rejected)
     if manifest is not None:
@@ -256,12 +264,14 @@ def load_session(
             )
     if not files:
         shown = ", ".join(str(s) for s in sources)
-        raise InputError(f"{shown}: no trial files (*.csv) to analyse")
+        raise InputError(f"{shown}: no trial files (*.csv, *.c3d) to analyse")
+    markers = check_c3d_markers([path for path, _ in files], markers)
     manipulandum = manipulandum or Manipulandum()
     session = Session(
         rejected=rejected,
         tolerance={"position_m": tolerance_m, "orientation_rad": tolerance_rad},
         subject_from=subject_from,
+        targets=targets,
     )
     seen_paths: set[Path] = set()
     names: dict[tuple[str, str], str] = {}
@@ -278,7 +288,7 @@ def load_session(
             continue
         seen_paths.add(resolved)
         try:
-            trial: Trial = read_trial(path, subject=folder_subject, manipulandum=manipulandum)
+            trial: Trial = read_trial(path, folder_subject, manipulandum, markers)
         except TrialError as error:
             reject(path, "unreadable", str(error))
             continue
@@ -302,8 +312,8 @@ def load_session(
                 subject = found.group("subject")
             else:
                 subject = found.group(1) if found.groups() else found.group(0)
-        else:
-            subject = folder_subject
+        else:  # a manifest's subject wins over the folder's name
+            subject = listed.get("subject") or folder_subject
         trial.subject = subject
         key = (subject, trial.name)
         if key in names:
@@ -318,11 +328,11 @@ def load_session(
         given = motion or trial.labels.get("motion") or listed.get("motion")
         if given:
             try:
-                trial.motion = check_motion(given)
+                trial.motion = check_motion(given, targets)
             except InputError as error:
                 reject(path, "bad motion", f"{path}: {error}", subject)
                 continue
-            seen = detect_motion(trial.pose, tolerance_m, tolerance_rad).motion
+            seen = detect_motion(trial.pose, tolerance_m, tolerance_rad, targets).motion
             if seen is not None and seen != trial.motion:  # a label the poses contradict
                 reject(
                     path,
@@ -333,7 +343,7 @@ def load_session(
                 )
                 continue
         else:
-            match = detect_motion(trial.pose, tolerance_m, tolerance_rad)
+            match = detect_motion(trial.pose, tolerance_m, tolerance_rad, targets)
             if match.motion is None:
                 reject(path, "unmatched", f"{path}: matches no motion: {match.reason}", subject)
                 continue

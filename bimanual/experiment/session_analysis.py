@@ -21,7 +21,7 @@ Tables:
 from __future__ import annotations
 
 import csv
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +34,7 @@ from .analysis import (
     analyze_trial,
     copy_manipulanda,
     mean_sd,
+    options_dict,
 )
 from .session import Session, check_motion
 from .trials import Trial, Trials
@@ -171,8 +172,7 @@ class SessionResult:
 
     def summary(self) -> dict[str, Any]:
         """Everything of ``summary.json`` (NaN written as ``null``)."""
-        options = asdict(self.options)
-        options["handle"] = self.options.handle.to_dict()
+        options = options_dict(self.options)
         summary: dict[str, Any] = {
             "trials": len(self.trials),
             "subjects": self.subjects,
@@ -246,8 +246,11 @@ def analyze_session(
     session: Session, motion: str | None = None, options: AnalysisOptions | None = None
 ) -> SessionResult:
     """Analyse every trial of ``session`` with its own motion (or ``motion`` for all) and group
-    the results by subject and motion; trials that fail go to ``rejected`` with the reason."""
+    the results by subject and motion; trials that fail go to ``rejected`` with the reason.
+    The motions refer to ``options.targets``, else to the session's target set."""
     options = options or AnalysisOptions()
+    if options.targets is None:
+        options = replace(options, targets=session.targets)
     rejected = list(session.rejected)
     grouped: dict[tuple[str, str], list[TrialResult]] = {}
     for trial in session:
@@ -286,8 +289,6 @@ def analyze(
     analysed are listed in ``rejected`` with the reason; the others are still analysed. Keyword
     arguments set fields of `AnalysisOptions`, in place of ``options``.
     """
-    if motion is not None:
-        motion = check_motion(motion)
     if options is not None and option_values:
         raise InputError(
             f"give options=AnalysisOptions(...) or the options {', '.join(option_values)} "
@@ -297,6 +298,8 @@ def analyze(
     if unknown:
         raise InputError(f"unknown analysis option(s) {', '.join(unknown)}")
     options = options or AnalysisOptions(**option_values)
+    if motion is not None:
+        motion = check_motion(motion, options.targets or getattr(trials, "targets", None))
     if isinstance(trials, Session):
         return analyze_session(trials, motion, options)
     rejected = list(getattr(trials, "rejected", []))

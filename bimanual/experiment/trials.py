@@ -1,13 +1,8 @@
 """Recorded trials: reading and checking trial files, handle pose and palm forces.
 
-A trial file is a CSV with one row per sample and a time column ``t`` [s]. Kinematics come as
-either manipulandum encoder angles ``q1, q2, q3`` [rad] (turned into the handle pose by the
-manipulandum URDF with Pinocchio) or the pose ``x, y, phi`` directly. Optional forces are the
-readings of the two 6-axis sensors in their own frames: ``fl_x, fl_y, fl_z, ml_x, ml_y, ml_z``
-and ``fr_x ... mr_z`` [N, N m]. A sensor frame has its x axis along the palm normal into the
-handle, z up (the palm frame's axes); its origin is placed by the handle model
-(``sensor_left``, ``sensor_right`` in the object frame). Optional text columns ``subject`` and
-``motion`` (``A-B`` between targets) label the trial; each must hold one value for the whole file.
+A trial is a CSV file (the format of `bimanual.experiment.trial_format`: time ``t`` [s],
+encoder angles ``q1, q2, q3`` or the pose ``x, y, phi``, optional sensor readings
+``fl_x ... mr_z``) or a C3D file read with a marker map (`bimanual.experiment.c3d`).
 """
 
 from __future__ import annotations
@@ -26,21 +21,14 @@ from ..errors import InputError
 from ..handle import Handle
 from ..readers import expand, read_csv_rows
 from ..resources import urdf_path
+from .trial_format import LABEL_COLUMNS, MAX_SAMPLE_STEP_S, SENSOR_COLUMNS, TrialError
 
-SENSOR_COLUMNS = {
-    side: [f"f{side[0]}_{a}" for a in "xyz"] + [f"m{side[0]}_{a}" for a in "xyz"]
-    for side in ("left", "right")
-}
 # the manipulandum stands in front of the subject, its first link pointing at the subject
 MANIPULANDUM_BASE = (0.0, 0.95, -math.pi / 2)
 SAMPLING_TOLERANCE = 0.01  # relative spread of the sample interval accepted as one rate
-LABEL_COLUMNS = ("subject", "motion")  # text columns: one value per file
+MARKER_MAP = "markers.toml"  # the marker map of the C3D files beside it, when none is given
 
 logger = logging.getLogger(__name__)
-
-
-class TrialError(InputError):
-    """A trial file that cannot be analysed; the message names the file, column and row."""
 
 
 @dataclass
@@ -186,10 +174,6 @@ def _check_numbers(path: Path, columns: dict[str, np.ndarray], names: list[str])
             raise TrialError(f"{path}: column {name!r} has {what} at row {bad[0] + 2}")
 
 
-MAX_SAMPLE_STEP_S = 0.05
-"""Longest sampling interval of a trial [s] (20 Hz; the analysis filters at 7.5 Hz)."""
-
-
 def _check_time(path: Path, t: np.ndarray, minimum: int) -> None:
     if t.size < minimum:
         raise TrialError(
@@ -215,12 +199,19 @@ def _check_time(path: Path, t: np.ndarray, minimum: int) -> None:
 
 
 def read_trial(
-    path: str | Path, subject: str | None = None, manipulandum: Manipulandum | None = None
+    path: str | Path,
+    subject: str | None = None,
+    manipulandum: Manipulandum | None = None,
+    markers=None,
 ) -> Trial:
-    """Read and check one trial file; a bad file raises `TrialError` naming it."""
+    """Read and check one trial file, CSV or C3D (``.c3d``, with the marker map ``markers``: a
+    `bimanual.experiment.c3d.MarkerMap` or its file); a bad file raises `TrialError` naming it.
+    """
     from .signals import minimum_samples
 
     path = Path(path)
+    if is_c3d(path):
+        return _read_c3d_trial(path, subject, markers)
     columns, labels = _read_columns(path)  # a missing file, a folder, a broken link: named
     if "t" not in columns:
         raise TrialError(f"{path}: missing column 't'")
@@ -261,13 +252,52 @@ def read_trial(
     )
 
 
+def is_c3d(path: str | Path) -> bool:
+    """Whether ``path`` names a C3D file (by its suffix, ``.c3d`` in any case)."""
+    return Path(path).suffix.lower() == ".c3d"
+
+
+def _read_c3d_trial(path: Path, subject: str | None, markers) -> Trial:
+    from .c3d import read_c3d, resolve_markers
+    from .signals import minimum_samples
+
+    markers = resolve_markers(markers)
+    if markers is None and (path.parent / MARKER_MAP).is_file():
+        markers = resolve_markers(path.parent / MARKER_MAP)
+    if markers is None:
+        raise InputError(
+            f"{path}: a C3D file needs a marker map (--markers MAP.toml on the command line, "
+            f"markers= in Python, or a {MARKER_MAP} beside it)"
+        )
+    t, pose, sensors = read_c3d(path, markers)
+    _check_time(path, t, minimum_samples() + 10)
+    return Trial(str(path), subject or path.parent.name, t, pose, sensors=sensors)
+
+
+def check_c3d_markers(paths, markers):
+    """The marker map of ``markers`` (a map or its file), read once; a C3D file among
+    ``paths`` without one (given, or a `MARKER_MAP` beside it) is an `InputError` naming it."""
+    from .c3d import resolve_markers
+
+    markers = resolve_markers(markers)
+    if markers is None:
+        for path in paths:
+            if is_c3d(path) and not (Path(path).parent / MARKER_MAP).is_file():
+                _read_c3d_trial(Path(path), None, None)  # raises, naming the file
+    return markers
+
+
 def load_trials(
-    *patterns: str | Path, strict: bool = False, manipulandum: Manipulandum | None = None
+    *patterns: str | Path,
+    strict: bool = False,
+    manipulandum: Manipulandum | None = None,
+    markers=None,
 ) -> Trials:
     """Read the trial files matching glob ``patterns`` (sorted); bad files go to ``.rejected``.
 
     With ``strict=True`` the first bad file raises instead. Encoder angles become poses with
-    ``manipulandum`` (the shipped one by default), which the analysis uses again.
+    ``manipulandum`` (the shipped one by default), which the analysis uses again. C3D files
+    (``.c3d``) need ``markers``, a marker map or its TOML file (`bimanual.experiment.c3d`).
     """
     paths: list[Path] = []
     for pattern in patterns:
@@ -283,11 +313,12 @@ def load_trials(
     if len(unique) < len(paths):  # a file named twice (or matched by two patterns) counts once
         logger.warning("%d trial file(s) given more than once, read once", len(paths) - len(unique))
         paths = unique
+    markers = check_c3d_markers(paths, markers)
     manipulandum = manipulandum or Manipulandum()
     trials = Trials()
     for path in paths:
         try:
-            trials.append(read_trial(path, manipulandum=manipulandum))
+            trials.append(read_trial(path, manipulandum=manipulandum, markers=markers))
         except TrialError as error:
             if strict:
                 raise

@@ -11,6 +11,7 @@ A spec file is TOML; every key may be left out for its default, an unknown key i
     grip = "stop"               # grip model (bimanual.grip_models), with its parameters:
     reaction_time = 0.2         # e.g. stop's [s]; without fint, the ends at the model's least
     system = "system.json"      # template system (default: the shipped one)
+    targets = "targets.toml"    # target set of the motions (default: the shipped 1-4)
     [grid]
     subject = ["models/subjects/default.toml", "tall.toml"]  # subject TOML files or globs
     motion = ["1-3", "2-3"]     # or ["all"]: the twelve motions between targets 1-4
@@ -48,7 +49,7 @@ from ..errors import InputError
 from ..grip_models import PARAMETER_NAMES as GRIP_PARAMETER_NAMES
 from ..options import OcpOptions, check_nodes
 from ..readers import read_toml
-from ..task import target_set
+from ..targets import TargetSet, resolve_targets
 
 MAX_CASES = 100_000
 """Cases of one sweep at most: a results table of 10^5 rows is rewritten after every group, and
@@ -60,6 +61,7 @@ TOP_KEYS = (
     "compile",
     "fint",
     "system",
+    "targets",
     "viscosity",
     "arm_weights",
     "grip",
@@ -70,10 +72,9 @@ GRID_KEYS = ("subject", "motion", "mass", "mu", "duration", "cost")
 CASE_COLUMNS = ("subject", "motion", "mass", "mu", "duration", "cost")
 
 
-def all_motions() -> list[str]:
-    """The twelve ordered motions between the shipped targets: ``1-2, 1-3, ..., 4-3``."""
-    targets = sorted(target_set()["targets"])
-    return [f"{a}-{b}" for a, b in itertools.permutations(targets, 2)]
+def all_motions(targets: TargetSet | None = None) -> list[str]:
+    """The ordered motions between the targets (of the shipped set: ``1-2, 1-3, ..., 4-3``)."""
+    return resolve_targets(targets).motions()
 
 
 @dataclass(frozen=True)
@@ -167,6 +168,8 @@ class SweepSpec:
         grip: the grip model (`bimanual.grip_models`), ``None`` for the default Coulomb cones.
         grip_parameters: its parameters by option name (``reaction_time``, ...).
         system: a ``system.json`` template (``None``: the template passed to `sweep`).
+        targets: a target file (relative to ``base_dir``) the motions run between (``None``:
+            the shipped set); its ``duration_s`` is the default duration.
         viscosity: ``(B_left, B_right)`` of the cost ``commanded_torque_change`` [N m s/rad].
         arm_weights: ``(w_left, w_right)`` of the per-arm cost terms.
         base_dir: folder the relative paths start from (a spec file's folder).
@@ -183,6 +186,7 @@ class SweepSpec:
     compile: bool | str = "auto"
     fint: float | None = 10.0
     system: str | None = None
+    targets: str | None = None
     viscosity: tuple[float, float] | None = None
     arm_weights: tuple[float, float] | None = None
     grip: str | None = None
@@ -191,8 +195,12 @@ class SweepSpec:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
+        if self.targets is not None and not isinstance(self.targets, (str, Path)):
+            raise InputError(f"sweep spec: targets must be a file name, got {self.targets!r}")
+        target_set = self.target_set()
         all_ = self.motions in ("all", ["all"], ("all",))
-        set_(self, "motions", _strings(all_motions() if all_ else self.motions, "motion"))
+        motions = target_set.motions() if all_ else self.motions
+        set_(self, "motions", _strings(motions, "motion"))
         if self.subjects is not None:
             set_(self, "subjects", _strings(self.subjects, "subject"))
         set_(self, "costs", _strings(self.costs, "cost"))
@@ -227,7 +235,7 @@ class SweepSpec:
                 raise InputError(f"sweep spec: {error}") from None
         if self.system is not None and not isinstance(self.system, (str, Path)):
             raise InputError(f"sweep spec: system must be a file name, got {self.system!r}")
-        targets = target_set()["targets"]
+        targets = target_set.targets
         for motion in self.motions:
             parts = motion.split("-")
             if len(parts) != 2 or parts[0] == parts[1] or not set(parts) <= set(targets):
@@ -331,6 +339,13 @@ class SweepSpec:
             raise InputError(f"sweep spec: two subject files share the name {twice[0]!r}")
         return files
 
+    def target_set(self) -> TargetSet:
+        """The spec's target set: its ``targets`` file (from ``base_dir``), else the shipped."""
+        if self.targets is None:
+            return resolve_targets(None)
+        path = Path(self.targets)
+        return resolve_targets(path if path.is_absolute() else Path(self.base_dir) / path)
+
     def system_path(self) -> Path | None:
         if self.system is None:
             return None
@@ -350,7 +365,7 @@ class SweepSpec:
             self.motions,
             default(self.masses, mass),
             default(self.mu, mu),
-            default(self.durations, target_set()["duration_s"]),
+            default(self.durations, self.target_set().duration_s),
             self.costs,
         )
         return [Case(*values) for values in product]
@@ -363,6 +378,8 @@ class SweepSpec:
                 settings[name] = list(getattr(self, name))
         if self.grip is not None:
             settings["grip"] = self.grip
+        if self.targets is not None:  # the poses, not the file's name: a resume compares them
+            settings["targets"] = self.target_set().to_json()
         settings.update(self.grip_parameters)
         return settings
 

@@ -94,7 +94,8 @@ def solve_case(system: BimanualSystem, case: Case, settings: dict[str, Any]):
     from ..task import Task
 
     given = {} if settings["fint"] is None else {"fint": settings["fint"]}
-    task = Task.parse_motion(case.motion, duration=case.duration, **given)
+    targets = settings.get("targets")  # a TargetSet's data, or None: the shipped set
+    task = Task.parse_motion(case.motion, duration=case.duration, targets=targets, **given)
     grip = {k: v for k, v in settings.items() if k == "grip" or k in GRIP_PARAMETER_NAMES}
     return model_of(system).call(
         "solve",

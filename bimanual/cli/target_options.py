@@ -1,0 +1,28 @@
+"""``--targets FILE``: a lab's own target set (the format of ``models/targets.toml``), shared by
+the commands whose motions ``A-B`` name targets (``solve``, ``simulate-trials``, ``analyze``,
+``compare``)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_targets_option(parser) -> None:
+    """``--targets FILE`` on ``parser`` (a parser or an argument group)."""
+    parser.add_argument(
+        "--targets",
+        metavar="FILE",
+        help="target set TOML (the format of models/targets.toml) that motions A-B refer to "
+        "and are detected against (default: the shipped targets 1-4)",
+    )
+
+
+def targets_from_args(args: argparse.Namespace):
+    """The `bimanual.targets.TargetSet` of ``--targets``, or ``None`` (the shipped set); a bad
+    file is an `InputError` naming it."""
+    path = getattr(args, "targets", None)
+    if path is None:
+        return None
+    from ..targets import read_targets
+
+    return read_targets(path)
