@@ -51,4 +51,8 @@ nav:
   - Reference:
       - Python API: reference/api.md
       - Command line: reference/cli.md
+      - File formats:
+          - Trial CSV: reference/formats/trial-csv.md
+          - C3D and marker map: reference/formats/c3d.md
+          - Target sets: reference/formats/targets.md
   - Changelog: changelog.md

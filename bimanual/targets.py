@@ -1,14 +1,16 @@
 """Target sets: the named poses that motions ``"A-B"`` run between (``models/targets.toml``).
 
-A target file is TOML (the format of the shipped ``models/targets.toml``)::
+A target file is TOML (the format of the shipped ``models/targets.toml``):
 
-    duration_s = 1.0            # default movement time [s] (optional: 1.0)
-    interaction_force_N = 10.0  # default interaction force at both ends [N] (optional: 10.0)
+```toml
+duration_s = 1.0            # default movement time [s] (optional: 1.0)
+interaction_force_N = 10.0  # default interaction force at both ends [N] (optional: 10.0)
 
-    [targets.1]
-    pose = [0.0, 0.35, 0.0]     # x [m], y [m], phi [rad] of the handle centre P, world frame
-    [targets.2]
-    pose = [-0.10, 0.45, 0.0]
+[targets.1]
+pose = [0.0, 0.35, 0.0]     # x [m], y [m], phi [rad] of the handle centre P, world frame
+[targets.2]
+pose = [-0.10, 0.45, 0.0]
+```
 
 The world frame is the toolkit's: origin midway between the shoulders, x to the subject's right,
 y forward, z up; ``phi`` is the handle's rotation about +z. A set needs two targets at least, no

@@ -29,8 +29,10 @@ TARGET = ROOT / "bimanual" / "data" / "sessions" / "S3"
 SIMULATE = ["simulate-trials", "1-3", "--trials", "4", "--seed", "3", "--nodes", "50"]
 MARKERS = ("LPALM", "RPALM")
 CHANNELS = {  # sensor column of the trial CSV format: analog channel of the C3D
-    **{f"f{s}_{a}": f"F{a}{n}" for s, n in (("l", 1), ("r", 2)) for a in "xyz"},
-    **{f"m{s}_{a}": f"M{a}{n}" for s, n in (("l", 1), ("r", 2)) for a in "xyz"},
+    f"{k}{s}_{a}": f"{k.upper()}{a}{n}"
+    for s, n in (("l", 1), ("r", 2))
+    for k in "fm"
+    for a in "xyz"
 }
 ANALOG_PER_FRAME = 5
 

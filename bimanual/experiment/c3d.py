@@ -1,15 +1,17 @@
 """C3D motion-capture files as trials, with a marker map (read with ezc3d).
 
-A marker map is a small TOML file::
+A marker map is a small TOML file:
 
-    [pose]
-    left = "LPALM"      # marker at the left palm's contact centre
-    right = "RPALM"     # marker at the right palm's contact centre
+```toml
+[pose]
+left = "LPALM"      # marker at the left palm's contact centre
+right = "RPALM"     # marker at the right palm's contact centre
 
-    [forces]            # optional: analog channels of the two 6-axis sensors
-    fl_x = "Fx1"        # keys: the sensor columns of the trial CSV format, fl_x ... mr_z
-    fl_y = "Fy1"        # (all twelve or none), values: ANALOG:LABELS of the C3D
-    ...
+[forces]            # optional: analog channels of the two 6-axis sensors
+fl_x = "Fx1"        # keys: the sensor columns of the trial CSV format, fl_x ... mr_z
+fl_y = "Fy1"        # (all twelve or none), values: ANALOG:LABELS of the C3D
+# ...
+```
 
 Pose. With ``L`` and ``R`` the two markers' positions in the horizontal plane, the handle
 centre is their midpoint ``P = (L + R) / 2`` and the heading is the direction from the left to
