@@ -149,3 +149,17 @@ def test_a_marker_map_beside_the_c3d_files_is_used_when_none_is_given(twin):
     (csv_path.parent / "markers.toml").write_text(map_path.read_text())
     trial = load_trials(c3d, strict=True)[0]
     assert trial.sensors is not None and trial.subject == "S9"
+
+
+def test_a_marker_gap_is_named_with_its_frame(twin, tmp_path):
+    import ezc3d
+
+    csv_path, map_path = twin
+    c3d_path = write_c3d_twin(csv_path, tmp_path / "gap.c3d")
+    c3d = ezc3d.c3d(str(c3d_path))
+    points = c3d["data"]["points"]
+    points[:3, 1, 40:43] = np.nan  # RPALM lost for three frames
+    c3d["data"]["points"] = points
+    c3d.write(str(c3d_path))
+    with pytest.raises(InputError, match="marker 'RPALM' is missing in 3 frame.*first at frame 40"):
+        load_trials(c3d_path, strict=True, markers=map_path)
