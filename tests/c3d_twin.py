@@ -65,8 +65,10 @@ def write_c3d_twin(
     moment_unit: str = "Nm",
     forces: bool = True,
     labels=("LPALM", "RPALM"),
+    to_lab=None,
 ) -> Path:
-    """The C3D twin of a pose trial CSV (see the module docstring)."""
+    """The C3D twin of a pose trial CSV (see the module docstring); ``to_lab`` maps world
+    points [m] (n x 3) to the C3D's coordinates [m] (default: the same)."""
     import ezc3d
 
     columns = read_csv(csv_path)
@@ -78,8 +80,8 @@ def write_c3d_twin(
     scale = {"mm": 1000.0, "m": 1.0}[unit]
     points = np.ones((4, 2, len(t)))
     for k, palm in enumerate((centre - across, centre + across)):  # left, right contact centres
-        points[0, k], points[1, k] = palm[:, 0] * scale, palm[:, 1] * scale
-        points[2, k] = 1.1 * scale  # shoulder height, unused
+        world = np.column_stack([palm, np.full(len(palm), 1.1)])  # at shoulder height
+        points[:3, k] = (world if to_lab is None else to_lab(world)).T * scale
     c3d = ezc3d.c3d()
     c3d["parameters"]["POINT"]["RATE"]["value"] = [rate]
     c3d["parameters"]["POINT"]["LABELS"]["value"] = tuple(labels)

@@ -163,3 +163,22 @@ def test_a_marker_gap_is_named_with_its_frame(twin, tmp_path):
     c3d.write(str(c3d_path))
     with pytest.raises(InputError, match="marker 'RPALM' is missing in 3 frame.*first at frame 40"):
         load_trials(c3d_path, strict=True, markers=map_path)
+
+
+def test_a_lab_frame_is_brought_into_the_world_frame(twin, tmp_path):
+    """C3D X forward, Y to the subject's left, the shoulders' midpoint at (500, 1200, 0) mm:
+    a point (x, y, z) of the world frame is (0.5 + y, 1.2 - x, z) m in the lab's."""
+    csv_path, _ = twin
+    lab = write_c3d_twin(
+        csv_path,
+        tmp_path / "lab.c3d",
+        to_lab=lambda p: np.column_stack([0.5 + p[:, 1], 1.2 - p[:, 0], p[:, 2]]),
+    )
+    frame = '[frame]\nright = "-Y"\nforward = "+X"\norigin = [500, 1200, 0]\n'
+    (tmp_path / "lab.toml").write_text(MAP_TEXT + FORCES_TEXT + frame)
+    expected = load_trials(csv_path, strict=True)[0]
+    got = load_trials(lab, strict=True, markers=tmp_path / "lab.toml")[0]
+    np.testing.assert_allclose(got.pose, expected.pose, atol=1e-6)
+    (tmp_path / "bad.toml").write_text(MAP_TEXT + '[frame]\nright = "+Y"\nforward = "-Y"\n')
+    with pytest.raises(InputError, match=r"bad.toml: \[frame\] right and forward name one axis"):
+        read_marker_map(tmp_path / "bad.toml")

@@ -11,15 +11,24 @@ right = "RPALM"     # marker at the right palm's contact centre
 fl_x = "Fx1"        # keys: the sensor columns of the trial CSV format, fl_x ... mr_z
 fl_y = "Fy1"        # (all twelve or none), values: ANALOG:LABELS of the C3D
 # ...
+
+[frame]             # optional: the toolkit's world frame in the C3D's coordinates
+right = "+X"        # the C3D axis along the subject's right (world +x); default "+X"
+forward = "+Y"      # the C3D axis pointing forward (world +y); default "+Y"
+origin = [0, 0, 0]  # the world origin (midway between the shoulders), in POINT:UNITS
 ```
 
 Pose. With ``L`` and ``R`` the two markers' positions in the horizontal plane, the handle
 centre is their midpoint ``P = (L + R) / 2`` and the heading is the direction from the left to
 the right marker, the object's x axis: ``phi = atan2(R_y - L_y, R_x - L_x)`` (unwrapped over
 the trial), so that ``phi = 0`` when the right marker lies to the subject's right of the left
-one, as in the trial CSV format (`bimanual.experiment.trial_format`). The markers are taken in
-the toolkit's world frame (x to the subject's right, y forward, z up, origin midway between the
-shoulders): the targets that motions are detected against are given in it. Their unit is the
+one, as in the trial CSV format (`bimanual.experiment.trial_format`). The markers are brought
+into the toolkit's world frame (x to the subject's right, y forward, z up, origin midway between
+the shoulders), in which the targets that motions are detected against are given: a point ``c``
+of the C3D has ``x = (c - origin) . e_right`` and ``y = (c - origin) . e_forward``, with
+``e_right`` and ``e_forward`` the C3D axes named in ``[frame]`` (``"+X"``, ``"-Y"``, ``"+Z"``,
+...; two different axes); without ``[frame]`` the C3D's X is the subject's right, its Y
+forward, its origin the world's. The points' unit is the
 C3D's ``POINT:UNITS`` (``mm``, ``cm`` or ``m``); the time of frame ``k`` is
 ``(first_frame + k) / POINT:RATE``. A frame where a marker is missing (a NaN coordinate or a
 negative residual) is refused with the marker and frame named.
@@ -48,7 +57,11 @@ POINT_UNITS_M = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
 FORCE_UNITS_N = {"": 1.0, "n": 1.0}
 MOMENT_UNITS_NM = {"": 1.0, "nm": 1.0, "n.m": 1.0, "n*m": 1.0, "n m": 1.0}
 MOMENT_UNITS_NM.update({"nmm": 1e-3, "n.mm": 1e-3, "n*mm": 1e-3, "n mm": 1e-3})
-MAP_KEYS = ("pose", "forces")
+MAP_KEYS = ("pose", "forces", "frame")
+AXES = {
+    f"{sign}{axis}": (index, float(f"{sign}1")) for sign in "+-" for index, axis in enumerate("XYZ")
+}
+"""C3D axis names of ``[frame]``: coordinate index and sign."""
 
 
 @dataclass(frozen=True)
@@ -58,13 +71,29 @@ class MarkerMap:
     Attributes:
         left, right: the markers at the left and right palm's contact centres.
         forces: analog channel of each sensor column (``fl_x`` ... ``mr_z``), or ``None``.
+        right_axis, forward_axis: the C3D axes along world +x and +y (``"+X"``, ``"-Y"``, ...).
+        origin: the world origin in C3D coordinates, in the C3D's ``POINT:UNITS``.
         source: the map's file (``""`` when made in Python).
     """
 
     left: str
     right: str
     forces: dict[str, str] | None = None
+    right_axis: str = "+X"
+    forward_axis: str = "+Y"
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     source: str = ""
+
+    def to_world(self, points_c3d: np.ndarray, scale: float) -> np.ndarray:
+        """World ``(x, y)`` [m] (n x 2) of C3D points (n x 3, in units of ``scale`` m)."""
+        relative = (np.asarray(points_c3d) - np.asarray(self.origin)) * scale
+        (right, right_sign), (forward, forward_sign) = (
+            AXES[self.right_axis],
+            AXES[self.forward_axis],
+        )
+        return np.column_stack(
+            [right_sign * relative[:, right], forward_sign * relative[:, forward]]
+        )
 
 
 def read_marker_map(path: str | Path) -> MarkerMap:
@@ -86,7 +115,33 @@ def read_marker_map(path: str | Path) -> MarkerMap:
     forces = table.get("forces")
     if forces is not None:
         forces = _read_forces(path, forces)
-    return MarkerMap(pose["left"].strip(), pose["right"].strip(), forces, str(path))
+    frame = _read_frame(path, table.get("frame", {}))
+    return MarkerMap(pose["left"].strip(), pose["right"].strip(), forces, **frame, source=str(path))
+
+
+def _read_frame(path: Path, frame) -> dict:
+    """The ``[frame]`` table as `MarkerMap` fields (checked)."""
+    if not isinstance(frame, dict):
+        raise InputError(f"{path}: [frame] must be a table (right, forward, origin)")
+    unknown = sorted(set(frame) - {"right", "forward", "origin"})
+    if unknown:
+        raise InputError(f"{path}: unknown key(s) in [frame]: {', '.join(unknown)}")
+    right, forward = frame.get("right", "+X"), frame.get("forward", "+Y")
+    for key, axis in (("right", right), ("forward", forward)):
+        if axis not in AXES:
+            raise InputError(
+                f"{path}: [frame] {key} must be a C3D axis ({', '.join(AXES)}), got {axis!r}"
+            )
+    if AXES[right][0] == AXES[forward][0]:
+        raise InputError(f"{path}: [frame] right and forward name one axis ({right}, {forward})")
+    origin = frame.get("origin", [0.0, 0.0, 0.0])
+    numbers = isinstance(origin, list) and len(origin) == 3
+    numbers = numbers and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in origin
+    )
+    if not numbers or not all(math.isfinite(v) for v in origin):
+        raise InputError(f"{path}: [frame] origin must be three finite numbers, got {origin!r}")
+    return {"right_axis": right, "forward_axis": forward, "origin": tuple(map(float, origin))}
 
 
 def _read_forces(path: Path, forces) -> dict[str, str]:
@@ -141,10 +196,10 @@ def _point_scale(path: Path, c3d) -> float:
     return POINT_UNITS_M[unit]
 
 
-def _marker(path: Path, c3d, name: str, scale: float, labels: list[str]) -> np.ndarray:
-    """A marker's horizontal position [m] per frame (n x 2)."""
+def _marker(path: Path, c3d, name: str, scale: float, markers: MarkerMap, labels) -> np.ndarray:
+    """A marker's horizontal position [m] in the world frame, per frame (n x 2)."""
     index = labels.index(name)
-    xyz = np.asarray(c3d["data"]["points"][:3, index, :], dtype=float).T * scale
+    xyz = np.asarray(c3d["data"]["points"][:3, index, :], dtype=float).T
     residuals = c3d["data"].get("meta_points", {}).get("residuals")
     gone = ~np.all(np.isfinite(xyz), axis=1)
     if residuals is not None and np.size(residuals):
@@ -155,7 +210,7 @@ def _marker(path: Path, c3d, name: str, scale: float, labels: list[str]) -> np.n
             f"{path}: marker {name!r} is missing in {frames.size} frame(s), first at frame "
             f"{frames[0]}; fill the gap or cut the trial"
         )
-    return xyz[:, :2]
+    return markers.to_world(xyz, scale)
 
 
 def _analog_scale(path: Path, c3d, index: int, column: str, channel: str) -> float:
@@ -228,7 +283,7 @@ def read_c3d(path: str | Path, markers: MarkerMap) -> tuple[np.ndarray, np.ndarr
         )
     scale = _point_scale(path, c3d)
     left, right = (
-        _marker(path, c3d, name, scale, labels) for name in (markers.left, markers.right)
+        _marker(path, c3d, name, scale, markers, labels) for name in (markers.left, markers.right)
     )
     frames = len(left)
     rate = float(c3d["header"]["points"]["frame_rate"])
