@@ -275,7 +275,7 @@ def export_motion(
         rate: frames per second [Hz] to resample at (default: the solution's nodes).
 
     Returns:
-        The exported frames (after resampling; a TRC's own frames are `MotionExport.uniform`).
+        The frames written (``resampled`` when they were interpolated between the nodes).
 
     Raises:
         InputError: an unknown format, a folder that holds no result, a solve that did not
@@ -289,6 +289,8 @@ def export_motion(
     motion = motion_of(solution)
     if rate is not None:
         motion = motion.resampled_at(rate)
+    if format == "trc":
+        motion = motion.uniform()
     write_text(path, exported_text(motion, format, Path(path).name))
     return motion
 
