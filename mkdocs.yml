@@ -51,4 +51,10 @@ nav:
   - Reference:
       - Python API: reference/api.md
       - Command line: reference/cli.md
+      - File formats:
+          - Subject TOML: reference/formats/subject-toml.md
+          - system.json: reference/formats/system-json.md
+          - Sweep TOML: reference/formats/sweep-toml.md
+          - Output files: reference/formats/outputs.md
+          - OpenSim exports: reference/formats/opensim.md
   - Changelog: changelog.md
