@@ -4,7 +4,7 @@
 
 - ``mot``: an OpenSim motion file of the joint coordinates. Header (`mot_text`)::
 
-      <name>
+      bimanual <name>
       version=1
       nRows=<frames>
       nColumns=<1 + joints>
@@ -12,9 +12,10 @@
       endheader
       time<TAB>left_1<TAB>...
 
-  then one tab-separated row per frame: time [s], and each joint named as its ``q_`` column of
-  ``solution.csv`` without the prefix (planar ``left_1 ... right_3``; 3-D
-  ``left_<joint name>``). Revolute joints in degrees (``q`` [rad] x 180/pi), prismatic ones
+  (the name line starts with a letter: OpenSim's reader takes a first line of digits and
+  dashes, such as ``1-3``, for data), then one tab-separated row per frame: time [s], and each
+  joint named as its ``q_`` column of ``solution.csv`` without the prefix (planar
+  ``left_1 ... right_3``; 3-D ``left_<joint name>``). Revolute joints in degrees (``q`` [rad] x 180/pi), prismatic ones
   in metres (OpenSim's ``inDegrees`` converts rotational coordinates only).
 - ``trc``: the marker file of OpenSim's TRC reader (`trc_text`): the handle centre ``P`` and the
   palms' contact centres (`MARKERS`) in millimetres (`TRC_UNITS`: the unit motion-capture
@@ -190,7 +191,7 @@ def mot_text(motion: MotionExport) -> str:
     """An OpenSim motion file (``.mot``) of the joint coordinates, revolute ones in degrees."""
     columns = {"time": motion.t, **_degrees(motion)}
     header = [
-        motion.name,
+        f"bimanual {motion.name}",
         "version=1",
         f"nRows={len(motion.t)}",
         f"nColumns={len(columns)}",

@@ -100,7 +100,7 @@ def test_mot_holds_the_joint_angles_in_degrees(planar, tmp_path):
     name, header, labels, rows = read_mot(out)
     solution = table(planar / "solution.csv")
     joints = q_columns(solution, "left") + q_columns(solution, "right")
-    assert name == "1-3"
+    assert name == "bimanual 1-3"
     assert header["version"] == "1" and header["inDegrees"] == "yes"
     assert int(header["nRows"]) == rows.shape[0] == len(solution)
     assert int(header["nColumns"]) == rows.shape[1] == len(labels) == 1 + len(joints)
@@ -305,3 +305,74 @@ def test_a_3d_result_exports_degrees_and_forward_kinematics(spatial_source, tmp_
         assert np.abs(data[:, columns] - fk).max() < 1e-2  # 10 micrometres
     handle = np.column_stack([solution["x"], solution["y"], np.zeros(len(solution))])
     assert np.abs(data[:, 2:5] - toolkit_to_opensim_mm(handle)).max() < 1e-5
+
+
+# -- OpenSim's own readers ------------------------------------------------------------------------
+
+OPENSIM_READER = """
+import json, sys
+import opensim as osim
+
+mot, trc = sys.argv[1], sys.argv[2]
+motion = osim.TimeSeriesTable(mot)
+markers = osim.MarkerData(trc)
+units = markers.getUnits().getAbbreviation()
+markers.convertToUnits(osim.Units(osim.Units.Meters))
+frames = markers.getNumFrames()
+print(json.dumps({
+    "labels": list(motion.getColumnLabels()),
+    "in_degrees": motion.getTableMetaDataAsString("inDegrees"),
+    "time": list(motion.getIndependentColumn()),
+    "columns": [list(motion.getDependentColumnAtIndex(j).to_numpy())
+                for j in range(motion.getNumColumns())],
+    "units": units,
+    "rate": markers.getDataRate(),
+    "frames": frames,
+    "markers": {
+        markers.getMarkerNames().get(m): [
+            [markers.getFrame(k).getMarker(m).get(i) for i in range(3)] for k in range(frames)
+        ]
+        for m in range(markers.getMarkerNames().getSize())
+    },
+}))
+"""
+
+
+def test_opensim_reads_the_files_as_written(planar, tmp_path):
+    """OpenSim 4's own readers (``TimeSeriesTable`` for the ``.mot``, ``MarkerData`` for the
+    ``.trc``, converted by OpenSim to metres), in a process of their own (OpenSim's library
+    carries a CasADi of its own that clashes with the toolkit's in one process), hold the
+    degrees of ``solution.csv``'s radians and the palm frames of Pinocchio's forward
+    kinematics."""
+    import subprocess
+    import sys
+
+    from bimanual.exports import export_motion
+
+    probe = subprocess.run([sys.executable, "-c", "import opensim"], capture_output=True)
+    if probe.returncode != 0:
+        pytest.skip("the opensim package is not installed")
+    mot, trc = tmp_path / "1-3.mot", tmp_path / "1-3.trc"
+    export_motion(planar, mot)
+    export_motion(planar, trc)
+    read = subprocess.run(
+        [sys.executable, "-c", OPENSIM_READER, str(mot), str(trc)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert read.returncode == 0, read.stderr
+    opensim = json.loads(read.stdout.splitlines()[-1])
+    solution = table(planar / "solution.csv")
+    joints = q_columns(solution, "left") + q_columns(solution, "right")
+    assert opensim["labels"] == [n[2:] for n in joints] and opensim["in_degrees"] == "yes"
+    assert np.allclose(opensim["time"], solution["t"], atol=1e-12)
+    for values, name in zip(opensim["columns"], joints):
+        assert np.abs(np.array(values) - np.degrees(solution[name])).max() < 1e-6
+    assert opensim["units"] == "mm" and opensim["rate"] == pytest.approx(20.0)
+    assert opensim["frames"] == len(solution)
+    system = BimanualSystem.from_json(planar / "system.json")
+    for side in ("left", "right"):
+        q = np.column_stack([solution[n] for n in q_columns(solution, side)])
+        expected = toolkit_to_opensim_mm(palm_fk(system.arms[side], q)) / 1000.0
+        assert np.abs(np.array(opensim["markers"][f"palm_{side}"]) - expected).max() < 1e-6
