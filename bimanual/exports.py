@@ -15,8 +15,9 @@
   (the name line starts with a letter: OpenSim's reader takes a first line of digits and
   dashes, such as ``1-3``, for data), then one tab-separated row per frame: time [s], and each
   joint named as its ``q_`` column of ``solution.csv`` without the prefix (planar
-  ``left_1 ... right_3``; 3-D ``left_<joint name>``). Revolute joints in degrees (``q`` [rad] x 180/pi), prismatic ones
-  in metres (OpenSim's ``inDegrees`` converts rotational coordinates only).
+  ``left_1 ... right_3``; 3-D ``left_<joint name>``). Revolute joints in degrees
+  (``q`` [rad] x 180/pi), prismatic ones in metres (OpenSim's ``inDegrees`` converts
+  rotational coordinates only).
 - ``trc``: the marker file of OpenSim's TRC reader (`trc_text`): the handle centre ``P`` and the
   palms' contact centres (`MARKERS`) in millimetres (`TRC_UNITS`: the unit motion-capture
   systems write and OpenSim's example files use; OpenSim scales by the ``Units`` field), in
