@@ -282,6 +282,15 @@ def export_motion(
     Raises:
         InputError: an unknown format, a folder that holds no result, a solve that did not
             succeed, a rate that is not positive, a path that cannot be written.
+
+    Example:
+        ```python
+        import bimanual as bm
+
+        solution = bm.solve(bm.BimanualSystem.default(), bm.Task.between_targets(1, 3))
+        motion = bm.export_motion(solution, "1-3.trc", rate=100)  # 101 frames, mm
+        bm.export_motion("results/1-3", "1-3.mot")  # a result folder of bimanual solve
+        ```
     """
     format = _format_of(path, format)
     path = check_output_file(path, "--out")
