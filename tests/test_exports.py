@@ -231,6 +231,8 @@ def test_a_failed_solve_is_refused(planar, tmp_path, cli):
     summary = json.loads((failed / "summary.json").read_text())
     summary.update(status="failed", message="IPOPT: Maximum_Iterations_Exceeded")
     (failed / "summary.json").write_text(json.dumps(summary))
+    marker = (failed / ".bimanual-result").read_text().replace("succeeded", "failed")
+    (failed / ".bimanual-result").write_text(marker)  # as solve marks a failed run
     out = tmp_path / "x.mot"
     result = cli("export", failed, "--format", "mot", "--out", out)
     assert result.returncode == 2
@@ -254,6 +256,7 @@ def test_an_earlier_file_is_kept_when_the_export_is_refused(tmp_path, cli):
         ("empty", (), "empty: system.json not found (not a result folder"),
         ("planar", ("--format", "osim"), "argument --format: invalid choice: 'osim'"),
         ("planar", ("--rate", "0"), "argument --rate: must be a number"),
+        ("planar", ("--rate", "0.5"), "--rate 0.5 Hz gives fewer than two frames in 1 s"),
     ],
 )
 def test_bad_input_is_exit_2_naming_it(setup, extra, message, planar, tmp_path, cli):
