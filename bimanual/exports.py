@@ -1,32 +1,35 @@
 """A predicted movement in the formats of OpenSim and motion capture: ``.mot``, ``.trc``, CSV.
 
-`export_motion` writes one file from a solution (either model) or its result folder:
+`export_motion` writes one file from a solution (either model) or its result folder.
 
-- ``mot``: an OpenSim motion file of the joint coordinates. Header (`mot_text`)::
+**mot**: an OpenSim motion file of the joint coordinates (`mot_text`), a header
 
-      bimanual <name>
-      version=1
-      nRows=<frames>
-      nColumns=<1 + joints>
-      inDegrees=yes
-      endheader
-      time<TAB>left_1<TAB>...
+```text
+bimanual 1-3
+version=1
+nRows=21
+nColumns=7
+inDegrees=yes
+endheader
+time    left_1    left_2    left_3    right_1    right_2    right_3
+```
 
-  (the name line starts with a letter: OpenSim's reader takes a first line of digits and
-  dashes, such as ``1-3``, for data), then one tab-separated row per frame: time [s], and each
-  joint named as its ``q_`` column of ``solution.csv`` without the prefix (planar
-  ``left_1 ... right_3``; 3-D ``left_<joint name>``). Revolute joints in degrees
-  (``q`` [rad] x 180/pi), prismatic ones in metres (OpenSim's ``inDegrees`` converts
-  rotational coordinates only).
-- ``trc``: the marker file of OpenSim's TRC reader (`trc_text`): the handle centre ``P`` and the
-  palms' contact centres (`MARKERS`) in millimetres (`TRC_UNITS`: the unit motion-capture
-  systems write and OpenSim's example files use; OpenSim scales by the ``Units`` field), in
-  OpenSim's ground axes (`OPENSIM_AXES`: X forward, Y up, Z to the subject's right, a rotation
-  of the toolkit's x right, y forward, z up; origin the toolkit's, midway between the shoulders
-  at shoulder height). Frames at a uniform rate: the nodes when they are uniform, else
-  resampled (linear interpolation) at ``(frames - 1) / duration``.
-- ``csv``: time, the same joint coordinates and marker points as a plain CSV in SI units and
-  the toolkit's world axes, the unit in each column name (`csv_columns`).
+then one tab-separated row per frame: time [s] and each joint, named as its ``q_`` column of
+``solution.csv`` without the prefix (planar ``left_1 ... right_3``; 3-D ``left_<joint>``).
+Revolute joints are in degrees (``q`` [rad] x 180/pi), prismatic ones in metres (OpenSim's
+``inDegrees`` converts rotational coordinates only). The name line starts with a letter:
+OpenSim's reader takes a first line of digits and dashes, such as ``1-3``, for data.
+
+**trc**: the marker file of OpenSim's TRC reader (`trc_text`): the handle centre ``P`` and the
+palms' contact centres (`MARKERS`) in millimetres (`TRC_UNITS`: the unit motion-capture systems
+write and OpenSim's example files use; OpenSim scales by the ``Units`` field), in OpenSim's
+ground axes (`OPENSIM_AXES`: X forward, Y up, Z to the subject's right, a rotation of the
+toolkit's x right, y forward, z up; the origin the toolkit's, midway between the shoulders at
+shoulder height). Frames at a uniform rate: the nodes when they are uniform, else resampled
+(linear interpolation) at ``(frames - 1) / duration``.
+
+**csv**: time, the same joint coordinates and marker points as a plain CSV in SI units and the
+toolkit's world axes, the unit in each column's name (`csv_columns`).
 
 The palm points are the contact centres ``P + R(p) [-+ w/2, 0, 0]`` of the handle's pose
 (`bimanual.contact.contact_point_in_object`; equal to the palm frames' forward kinematics while
@@ -34,12 +37,14 @@ the grasp holds), ``P`` their midpoint. ``rate`` [Hz] resamples every format ont
 ``t = 0, 1/rate, ...`` (linear interpolation between nodes; the end kept when it falls on the
 grid). A solve that did not succeed is refused (`InputError`): its motion is not a prediction.
 
-Example::
+Example:
 
-    import bimanual as bm
+```python
+import bimanual as bm
 
-    bm.export_motion("results/1-3", "1-3.mot")               # joint angles for OpenSim
-    bm.export_motion("results/1-3", "1-3.trc", format="trc")  # handle and palm markers
+bm.export_motion("results/1-3", "1-3.mot")  # joint angles for OpenSim
+bm.export_motion("results/1-3", "1-3.trc", format="trc")  # handle and palm markers
+```
 """
 
 from __future__ import annotations
