@@ -352,7 +352,10 @@ def test_opensim_reads_the_files_as_written(planar, tmp_path):
 
     from bimanual.exports import export_motion
 
-    probe = subprocess.run([sys.executable, "-c", "import opensim"], capture_output=True)
+    # OpenSim writes opensim.log into the working folder: the test's own
+    probe = subprocess.run(
+        [sys.executable, "-c", "import opensim"], capture_output=True, cwd=tmp_path
+    )
     if probe.returncode != 0:
         pytest.skip("the opensim package is not installed")
     mot, trc = tmp_path / "1-3.mot", tmp_path / "1-3.trc"
@@ -363,6 +366,7 @@ def test_opensim_reads_the_files_as_written(planar, tmp_path):
         capture_output=True,
         text=True,
         timeout=120,
+        cwd=tmp_path,
     )
     assert read.returncode == 0, read.stderr
     opensim = json.loads(read.stdout.splitlines()[-1])
