@@ -13,6 +13,7 @@ conditions on the result (`bimanual.solution_checks`). Files (contracts,
 
 from __future__ import annotations
 
+import importlib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -267,6 +268,16 @@ class Solution(PerArmQuantities):
     def write_into(self, folder: str | Path) -> None:
         """Write the result files into an existing ``folder`` (no checks, not atomic)."""
         write_solution_files(self, folder)
+
+    def animate(self, path: str | Path, trial: Any = None) -> Path:
+        """Write a self-contained HTML replay of the movement to ``path`` and return it
+        (`bimanual.replays.write_replay`; ``trial``: a trial CSV file, `Trial` or `TrialResult`
+        whose handle path is drawn beside, aligned by normalised time ``t / T``).
+
+        Example: ``bm.solve(system, bm.Task.between_targets(1, 3)).animate("motion.html")``.
+        The replays sit above the results (results are data): they are looked up at call time.
+        """
+        return importlib.import_module("bimanual.replays").write_replay(self, path, trial)
 
     @classmethod
     def load(cls, result_dir: str | Path) -> Solution:

@@ -24,6 +24,7 @@ from .. import __version__
 from ..errors import InputError, OptionError, ProblemError
 from . import (
     analyze,
+    animate,
     compare,
     distribute,
     identify,
@@ -42,6 +43,7 @@ COMMANDS = (
     inspect,
     urdf,
     solve,
+    animate,
     distribute,
     compare,
     analyze,

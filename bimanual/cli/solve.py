@@ -36,8 +36,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
         solution.write_into(folder)
         if not args.no_figures:
             from ..figures import close, plot
+            from ..replays import write_replay
 
             close(plot(solution, folder))
+            write_replay(solution, folder / "motion.html")
 
     out = write_result(out, solution.status == "solved", write, command=args.command)
     summary = jsonable(solution.summary())
@@ -109,7 +111,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     solve.add_argument(
         "--no-figures",
         action="store_true",
-        help="data files only, no figures (in Python, bm.plot(bm.load_solution(DIR), DIR) draws them)",
+        help="data files only: no figures, no motion.html replay (in Python, "
+        "bm.plot(bm.load_solution(DIR), DIR) draws the figures, .animate(FILE) the replay)",
     )
     add_json_option(solve)
     return solve

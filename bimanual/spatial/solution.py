@@ -12,6 +12,7 @@ states, the wrench cones, the hold level, the limits and the boundary conditions
 
 from __future__ import annotations
 
+import importlib
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -206,6 +207,16 @@ class SpatialSolution(PerArmQuantities):
         from ..output import write_files
 
         write_files(folder, self.files())
+
+    def animate(self, path: str | Path, trial: Any = None) -> Path:
+        """Write a self-contained HTML replay of the movement to ``path`` and return it
+        (`bimanual.replays.write_replay`; ``trial``: a trial CSV file, `Trial` or `TrialResult`
+        whose handle path is drawn beside, aligned by normalised time ``t / T``).
+
+        Example: ``bm.solve(system, bm.Task.between_targets(1, 3)).animate("motion.html")``.
+        The replays sit above the results (results are data): they are looked up at call time.
+        """
+        return importlib.import_module("bimanual.replays").write_replay(self, path, trial)
 
     @classmethod
     def load(cls, result_dir: str | Path) -> SpatialSolution:

@@ -1,0 +1,42 @@
+"""Movement replays: a self-contained HTML page that plays a predicted movement.
+
+`replay_html` returns the page's text (or a ``<div>`` to embed in a docs page), `write_replay`
+writes it; ``solution.animate(path, trial=None)`` does the same from a solution. A planar
+solution is drawn from above (`bimanual.replays.planar`), a 3-D one with its links' meshes
+(`bimanual.replays.spatial`); the player itself is `bimanual.replays.page`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from .page import MAX_FRAMES, figure_html, frame_nodes, write_html
+
+__all__ = ["MAX_FRAMES", "frame_nodes", "replay_figure", "replay_html", "write_replay"]
+
+
+def replay_figure(solution: Any, trial: Any = None):
+    """The plotly figure (with its frames) of a planar or 3-D solution; ``trial`` (a trial CSV,
+    `bimanual.experiment.Trial` or `TrialResult`) is drawn beside a planar one."""
+    if getattr(solution.system, "model", "planar") == "spatial":
+        from .spatial import spatial_replay
+
+        return spatial_replay(solution, trial)
+    from .planar import planar_replay
+
+    return planar_replay(solution, trial)
+
+
+def replay_html(
+    solution: Any, trial: Any = None, full_html: bool = True, include_plotlyjs: bool = True
+) -> str:
+    """The replay of ``solution`` as HTML text: a whole page, or with ``full_html=False`` a
+    ``<div>`` and its script for a docs page (``markdown-exec``: ``print(replay_html(...,
+    full_html=False))`` in a ``python exec="on" html="1"`` block)."""
+    return figure_html(replay_figure(solution, trial), full_html, include_plotlyjs)
+
+
+def write_replay(solution: Any, path: str | Path, trial: Any = None) -> Path:
+    """Write the replay page of ``solution`` to ``path`` (atomically) and return the path."""
+    return write_html(path, replay_html(solution, trial))

@@ -1,0 +1,154 @@
+"""The replay player: animation frames of a movement, play/pause and a time slider, as HTML.
+
+A replay is a plotly figure whose ``frames`` hold the moving traces at instants of the solution
+(at most `MAX_FRAMES`, the nodes subsampled evenly, first and last kept), with a play/pause menu
+(``updatemenus``) and a slider over time (``sliders``). The page is self-contained: plotly's
+JavaScript is inlined (``include_plotlyjs=True``), no script, style sheet, font or image is read
+from another host, and the plotly logo link is off.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+MAX_FRAMES = 60
+"""Most frames of a replay: the nodes are subsampled to at most this many instants."""
+
+PLOT_CONFIG = {"displaylogo": False, "responsive": True}
+"""The plotly ``config`` of a replay page (no link to plotly's site)."""
+
+
+def frame_nodes(nodes: int, max_frames: int = MAX_FRAMES) -> np.ndarray:
+    """Node indices of the frames: ``min(nodes + 1, max_frames)`` evenly spread over ``0..nodes``,
+    the first and the last node included, none twice."""
+    count = min(nodes + 1, max(2, int(max_frames)))
+    return np.unique(np.round(np.linspace(0, nodes, count)).astype(int))
+
+
+def frame_label(t: float, duration: float) -> str:
+    """The slider label of a frame: time [s] and normalised time ``t / T``."""
+    return f"t = {t:.3f} s (t/T = {t / duration:.2f})"
+
+
+def player(
+    base: list[Any],
+    frames: list[list[Any]],
+    moving: list[int],
+    times: np.ndarray,
+    duration: float,
+    layout: dict[str, Any],
+    redraw: bool = False,
+):
+    """A `plotly.graph_objects.Figure` that plays ``frames``.
+
+    Args:
+        base: every trace of the figure (the first frame's state of the moving ones).
+        frames: per instant, the new versions of the traces ``moving`` (indices into ``base``).
+        times: the instants of the frames [s].
+        duration: the movement's duration ``T`` [s]; the player runs in real time.
+        layout: the figure's layout (axes, title, legend).
+        redraw: whether each frame redraws the whole plot (needed by 3-D scenes).
+    """
+    import plotly.graph_objects as go
+
+    names = [f"{k}" for k in range(len(frames))]
+    step_ms = 1000.0 * duration / max(len(frames) - 1, 1)
+    go_frames = [
+        go.Frame(
+            data=data,
+            traces=moving,
+            name=name,
+            layout={"title": {"text": _title(layout, t, duration)}},
+        )
+        for data, name, t in zip(frames, names, times)
+    ]
+    figure = go.Figure(data=base, frames=go_frames, layout=layout)
+    figure.update_layout(
+        title={"text": _title(layout, times[0], duration)},
+        updatemenus=[_buttons(step_ms, redraw)],
+        sliders=[_slider(names, times, duration, redraw)],
+    )
+    return figure
+
+
+def _title(layout: dict[str, Any], t: float, duration: float) -> str:
+    heading = layout.get("meta", {}).get("heading", "")
+    return f"{heading}<br><sub>{frame_label(t, duration)}</sub>"
+
+
+def _animation(duration_ms: float, redraw: bool, **extra: Any) -> dict[str, Any]:
+    return {
+        "frame": {"duration": duration_ms, "redraw": redraw},
+        "transition": {"duration": 0},
+        **extra,
+    }
+
+
+def _buttons(step_ms: float, redraw: bool) -> dict[str, Any]:
+    return {
+        "type": "buttons",
+        "direction": "left",
+        "showactive": False,
+        "x": 0.0,
+        "y": 0.0,
+        "xanchor": "left",
+        "yanchor": "top",
+        "pad": {"t": 40, "r": 10},
+        "buttons": [
+            {
+                "label": "Play",
+                "method": "animate",
+                "args": [None, _animation(step_ms, redraw, fromcurrent=True)],
+            },
+            {
+                "label": "Pause",
+                "method": "animate",
+                "args": [[None], _animation(0, False, mode="immediate")],
+            },
+        ],
+    }
+
+
+def _slider(names: list[str], times: np.ndarray, duration: float, redraw: bool) -> dict[str, Any]:
+    steps = [
+        {
+            "label": f"{t:.2f}",
+            "method": "animate",
+            "args": [[name], _animation(0, redraw, mode="immediate")],
+        }
+        for name, t in zip(names, times)
+    ]
+    return {
+        "active": 0,
+        "x": 0.12,
+        "len": 0.88,
+        "y": 0.0,
+        "yanchor": "top",
+        "pad": {"t": 30},
+        "currentvalue": {"prefix": "t = ", "suffix": " s", "visible": True, "xanchor": "right"},
+        "steps": steps,
+    }
+
+
+def figure_html(figure, full_html: bool = True, include_plotlyjs: bool = True) -> str:
+    """The figure as HTML: a whole page, or (``full_html=False``) a ``<div>`` and its script to
+    embed in a page; plotly's JavaScript inlined unless ``include_plotlyjs`` is false (a page
+    embedding several replays can inline it once)."""
+    return figure.to_html(
+        full_html=full_html,
+        include_plotlyjs=bool(include_plotlyjs),
+        include_mathjax=False,
+        config=PLOT_CONFIG,
+        auto_play=False,
+    )
+
+
+def write_html(path: str | Path, text: str) -> Path:
+    """Write a replay page atomically (`bimanual.output.write_text`)."""
+    from ..output import write_text
+
+    write_text(path, text)
+    return Path(path)
