@@ -43,6 +43,8 @@ _EXPORTS = {
     "MODELS": "models",
     "plot": "figures",
     "save": "figures",
+    "replay_html": "replays",
+    "write_replay": "replays",
     "TrialFit": "fit",
     "predict_trial": "fit",
     "Identification": "identification",
@@ -73,6 +75,8 @@ def __dir__() -> list[str]:
 __version__ = "0.1.0"
 
 __all__ = [
+    "replay_html",
+    "write_replay",
     "Arm",
     "Comparison",
     "Distribution",

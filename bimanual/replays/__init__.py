@@ -4,6 +4,30 @@
 writes it; ``solution.animate(path, trial=None)`` does the same from a solution. A planar
 solution is drawn from above (`bimanual.replays.planar`), a 3-D one with its links' meshes
 (`bimanual.replays.spatial`); the player itself is `bimanual.replays.page`.
+
+Example (``bimanual animate RESULT_DIR --out FILE.html`` does the same from a result folder):
+
+```python
+import bimanual as bm
+
+solution = bm.solve(bm.BimanualSystem.default(), bm.Task.between_targets(1, 3))
+solution.animate("motion.html")  # a page that plays in any browser, offline
+solution.animate("with-trial.html", trial="trials/trial_001.csv")  # a recorded path beside
+```
+
+In a docs page, a ``markdown-exec`` block prints the replay into the page:
+
+````markdown
+```python exec="on" html="1"
+import bimanual as bm
+
+solution = bm.solve(bm.BimanualSystem.default(), bm.Task.between_targets(1, 3), nodes=30)
+print(bm.replay_html(solution, full_html=False))
+```
+````
+
+Each page inlines plotly's JavaScript (about 4.6 MB); a page with several replays can pass
+``include_plotlyjs=False`` to all but the first.
 """
 
 from __future__ import annotations
