@@ -199,9 +199,9 @@ def spatial_replay(solution, trial: Any = None):
     ]
     extent = np.vstack(moving_points + [centre_path])
     fixed = [link.vertices for link in hulls["world"]]
-    if fixed:  # the fixed links within half a metre below the moving ones (not a whole body)
+    if fixed:  # the fixed links down to 0.3 m below the moving ones (not a whole body)
         fixed = np.vstack(fixed)
-        fixed = fixed[fixed[:, 2] > extent[:, 2].min() - 0.5]
+        fixed = fixed[fixed[:, 2] > extent[:, 2].min() - 0.3]
         extent = np.vstack([extent, fixed])
     frames = [traces(i) for i in range(len(nodes))]
     layout = _layout(solution, extent)
@@ -352,7 +352,7 @@ def _layout(solution, extent: np.ndarray) -> dict[str, Any]:
             "zaxis": axis(2, "z (up) [m]"),
             "aspectmode": "manual",
             "aspectratio": {"x": ratio[0], "y": ratio[1], "z": ratio[2]},
-            "camera": {"eye": {"x": 1.0, "y": 1.5, "z": 0.8}},  # in front, to the right
+            "camera": {"eye": {"x": 0.3, "y": -0.9, "z": 1.8}},  # above, behind: left on the left
         },
         "legend": {"x": 0.0, "y": 1.0},
         "margin": {"l": 0, "r": 0, "t": 70, "b": 110},
