@@ -51,15 +51,15 @@ def test_frame_nodes_spread_over_the_movement():
 
 
 def _trace(frame_data, name):
-    return next(t for t in frame_data if t.name == name)
+    return next(t for t in frame_data if t.get("name") == name)
 
 
 def test_planar_frames_are_pinocchio_forward_kinematics(planar):
     figure = replay_figure(planar)
     nodes = frame_nodes(planar.nodes)
-    assert len(figure.frames) == len(nodes) == planar.nodes + 1
+    assert len(figure["frames"]) == len(nodes) == planar.nodes + 1
     width = planar.system.handle.width
-    for frame, k in zip(figure.frames, nodes):
+    for frame, k in zip(figure["frames"], nodes):
         palms = {}
         for side in SIDES:
             arm = planar.system.arms[side]
@@ -67,29 +67,33 @@ def test_planar_frames_are_pinocchio_forward_kinematics(planar):
             pin.framesForwardKinematics(arm.model, data, planar.q[side][k])
             expected = [data.oMi[j].translation[:2] for j in range(1, arm.model.njoints)]
             expected.append(data.oMf[arm.model.getFrameId(arm.palm_frame)].translation[:2])
-            trace = _trace(frame.data, f"{side} arm")
-            np.testing.assert_allclose(np.column_stack([trace.x, trace.y]), expected, atol=1e-12)
+            trace = _trace(frame["data"], f"{side} arm")
+            np.testing.assert_allclose(
+                np.column_stack([trace["x"], trace["y"]]), expected, atol=1e-12
+            )
             palms[side] = np.array(expected[-1])
         # the closure: each palm at P -+ (w/2) e_x(phi), to the IK's precision
         x, y, phi = planar.p[k]
         e_x = np.array([math.cos(phi), math.sin(phi)])
         np.testing.assert_allclose(palms["left"], [x, y] - width / 2 * e_x, atol=1e-7)
         np.testing.assert_allclose(palms["right"], [x, y] + width / 2 * e_x, atol=1e-7)
-        handle = _trace(frame.data, "handle")
-        np.testing.assert_allclose(np.column_stack([handle.x, handle.y]), [palms[s] for s in SIDES])
-        path = _trace(frame.data, "handle path so far")
-        assert len(path.x) == k + 1 and path.x[-1] == pytest.approx(x)
+        handle = _trace(frame["data"], "handle")
+        np.testing.assert_allclose(
+            np.column_stack([handle["x"], handle["y"]]), [palms[s] for s in SIDES]
+        )
+        path = _trace(frame["data"], "handle path so far")
+        assert len(path["x"]) == k + 1 and path["x"][-1] == pytest.approx(x)
 
 
 def test_planar_force_arrows_push_along_the_palm_normal(planar):
     """At the start (at rest, ``ft = 0``, ``fn = fint / 2 = 5 N``) each arrow ends on its palm
     and points along the palm's inward normal: +x for the left palm, -x for the right."""
     figure = replay_figure(planar)
-    frame = figure.frames[0]
+    frame = figure["frames"][0]
     assert planar.forces.fn_left[0] == pytest.approx(5.0, abs=1e-6)
     for side, sign in (("left", 1.0), ("right", -1.0)):
-        shaft = next(t for t in frame.data if t.name and t.name.startswith(f"{side} palm force"))
-        direction = np.array([shaft.x[1] - shaft.x[0], shaft.y[1] - shaft.y[0]])
+        shaft = next(t for t in frame["data"] if t.get("name", "").startswith(f"{side} palm force"))
+        direction = np.array([shaft["x"][1] - shaft["x"][0], shaft["y"][1] - shaft["y"][0]])
         assert direction[0] * sign > 0 and abs(direction[1]) < 1e-6 * abs(direction[0])
 
 
@@ -135,10 +139,10 @@ def test_animate_writes_a_page_with_a_trial(result_dir, trials_source, tmp_path)
     assert out.stat().st_size > 1_000_000
     solution = bm.load_solution(result_dir)
     figure = replay_figure(solution, trial)
-    recorded = next(t for t in figure.data if t.name == "trial trial_001.csv")
+    recorded = next(t for t in figure["data"] if t.get("name") == "trial trial_001.csv")
     # the synthetic trial goes from target 1 (0, 0.35) to target 3 (0.10, 0.45)
-    assert np.hypot(recorded.x[0] - 0.0, recorded.y[0] - 0.35) < 0.01
-    assert np.hypot(recorded.x[-1] - 0.10, recorded.y[-1] - 0.45) < 0.01
+    assert np.hypot(recorded["x"][0] - 0.0, recorded["y"][0] - 0.35) < 0.01
+    assert np.hypot(recorded["x"][-1] - 0.10, recorded["y"][-1] - 0.45) < 0.01
 
 
 def _failed_copy(result_dir: Path, tmp_path: Path) -> Path:
@@ -193,14 +197,14 @@ def test_spatial_frames_place_the_hulls_by_forward_kinematics(human_solution):
     hulls = system_hulls(solution.system)
     assert hulls["left"] and hulls["right"] and hulls["world"]
     nodes = frame_nodes(solution.nodes)
-    for frame, k in zip(figure.frames, nodes):
+    for frame, k in zip(figure["frames"], nodes):
         for side in SIDES:
             arm = solution.system.arms[side]
             data = arm.model.createData()
             pin.framesForwardKinematics(arm.model, data, solution.q[side][k])
             palm = data.oMf[arm.palm_id].translation
-            mesh = _trace(frame.data, f"{side} arm")
-            vertices = np.column_stack([mesh.x, mesh.y, mesh.z])
+            mesh = _trace(frame["data"], f"{side} arm")
+            vertices = np.column_stack([mesh["x"], mesh["y"], mesh["z"]])
             first = hulls[side][0]
             m = data.oMi[arm.model.getJointId(first.joint)]
             expected = first.vertices @ m.rotation.T + m.translation
@@ -212,8 +216,8 @@ def test_spatial_frames_place_the_hulls_by_forward_kinematics(human_solution):
             distance = np.max(faces[:, :3] @ palm + faces[:, 3])  # > 0 outside [m]
             assert abs(distance) < 0.01, distance
         # the handle box is centred on the handle: P = (x, y) in the plane z = 0
-        box = _trace(frame.data, "handle")
-        centre = np.mean(np.column_stack([box.x, box.y, box.z]), axis=0)
+        box = _trace(frame["data"], "handle")
+        centre = np.mean(np.column_stack([box["x"], box["y"], box["z"]]), axis=0)
         np.testing.assert_allclose(centre, [*solution.p[k, :2], 0.0], atol=1e-5)
 
 

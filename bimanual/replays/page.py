@@ -42,7 +42,8 @@ def player(
     layout: dict[str, Any],
     redraw: bool = False,
 ):
-    """A `plotly.graph_objects.Figure` that plays ``frames``.
+    """A plotly figure (a plain dictionary: no validation of each of its thousands of traces,
+    which would take seconds) that plays ``frames``.
 
     Args:
         base: every trace of the figure (the first frame's state of the moving ones).
@@ -52,26 +53,28 @@ def player(
         layout: the figure's layout (axes, title, legend).
         redraw: whether each frame redraws the whole plot (needed by 3-D scenes).
     """
-    import plotly.graph_objects as go
-
     names = [f"{k}" for k in range(len(frames))]
     step_ms = 1000.0 * duration / max(len(frames) - 1, 1)
-    go_frames = [
-        go.Frame(
-            data=data,
-            traces=moving,
-            name=name,
-            layout={"title": {"text": _title(layout, t, duration)}},
-        )
+    plot_frames = [
+        {
+            "data": data,
+            "traces": moving,
+            "name": name,
+            "layout": {"title": {"text": _title(layout, t, duration)}},
+        }
         for data, name, t in zip(frames, names, times)
     ]
-    figure = go.Figure(data=base, frames=go_frames, layout=layout)
-    figure.update_layout(
-        title={"text": _title(layout, times[0], duration)},
-        updatemenus=[_buttons(step_ms, redraw)],
-        sliders=[_slider(names, times, duration, redraw)],
-    )
-    return figure
+    import plotly.io
+
+    template = plotly.io.templates[layout.get("template", "plotly")].to_plotly_json()
+    layout = {
+        **layout,
+        "template": template,
+        "title": {"text": _title(layout, times[0], duration)},
+        "updatemenus": [_buttons(step_ms, redraw)],
+        "sliders": [_slider(names, times, duration, redraw)],
+    }
+    return {"data": base, "layout": layout, "frames": plot_frames}
 
 
 def _title(layout: dict[str, Any], t: float, duration: float) -> str:
@@ -137,13 +140,32 @@ def figure_html(figure, full_html: bool = True, include_plotlyjs: bool = True) -
     """The figure as HTML: a whole page, or (``full_html=False``) a ``<div>`` and its script to
     embed in a page; plotly's JavaScript inlined unless ``include_plotlyjs`` is false (a page
     embedding several replays can inline it once)."""
-    return figure.to_html(
+    import plotly.io
+
+    return plotly.io.to_html(
+        packed(figure),
+        validate=False,
         full_html=full_html,
         include_plotlyjs=bool(include_plotlyjs),
         include_mathjax=False,
         config=PLOT_CONFIG,
         auto_play=False,
     )
+
+
+def packed(figure: dict[str, Any]) -> dict[str, Any]:
+    """A copy of ``figure`` whose NumPy arrays are plotly.js typed arrays (base64, as
+    ``go.Figure`` sends them: a quarter of the size of decimal text); unchanged with a plotly
+    older than 6, which has no such conversion."""
+    import copy
+
+    figure = copy.deepcopy(figure)
+    try:
+        from _plotly_utils.utils import convert_to_base64
+    except ImportError:  # plotly < 6: arrays go as lists of numbers
+        return figure
+    convert_to_base64(figure)
+    return figure
 
 
 def write_html(path: str | Path, text: str) -> Path:

@@ -115,10 +115,9 @@ def planar_replay(solution, trial: Any = None):
 
 
 def _line(xy, colour, name, width=2, markers=False, dash=None, group=None):
-    import plotly.graph_objects as go
-
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-    return go.Scatter(
+    return dict(
+        type="scatter",
         x=xy[:, 0],
         y=xy[:, 1],
         mode="lines+markers" if markers else "lines",
@@ -131,9 +130,8 @@ def _line(xy, colour, name, width=2, markers=False, dash=None, group=None):
 
 
 def _head(polygon, colour, group):
-    import plotly.graph_objects as go
-
-    return go.Scatter(
+    return dict(
+        type="scatter",
         x=polygon[:, 0],
         y=polygon[:, 1],
         mode="lines",
@@ -147,10 +145,9 @@ def _head(polygon, colour, group):
 
 
 def _marker(xy, colour, name, symbol="circle"):
-    import plotly.graph_objects as go
-
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-    return go.Scatter(
+    return dict(
+        type="scatter",
         x=xy[:, 0],
         y=xy[:, 1],
         mode="markers",
@@ -183,9 +180,10 @@ def _colour(value: float, low: float, high: float) -> str:
 
 def _scale_bar(low: float, high: float):
     """An invisible trace that carries the colour bar of the friction margin."""
-    import plotly.graph_objects as go
+    from plotly.colors import get_colorscale
 
-    return go.Scatter(
+    return dict(
+        type="scatter",
         x=[None],
         y=[None],
         mode="markers",
@@ -193,7 +191,7 @@ def _scale_bar(low: float, high: float):
             "color": [low, high],
             "cmin": low,
             "cmax": high,
-            "colorscale": MARGIN_COLOURS,
+            "colorscale": get_colorscale(MARGIN_COLOURS),
             "showscale": True,
             "colorbar": {
                 "title": {"text": "friction margin<br>mu fn - |(ft, fz)| [N]", "side": "right"},

@@ -222,11 +222,10 @@ def _hover(solution, side: str, k: int) -> str:
 
 
 def _mesh(vertices, triangles, colour, name, opacity=1.0, legend=True):
-    import plotly.graph_objects as go
-
     v = np.asarray(vertices, dtype=np.float32)
     t = np.asarray(triangles, dtype=np.int32)
-    return go.Mesh3d(
+    return dict(
+        type="mesh3d",
         x=v[:, 0],
         y=v[:, 1],
         z=v[:, 2],
@@ -244,10 +243,9 @@ def _mesh(vertices, triangles, colour, name, opacity=1.0, legend=True):
 
 
 def _path(xyz, colour, name, width=4, dash=None, hover=None):
-    import plotly.graph_objects as go
-
     xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)
-    return go.Scatter3d(
+    return dict(
+        type="scatter3d",
         x=xyz[:, 0],
         y=xyz[:, 1],
         z=xyz[:, 2],
@@ -261,10 +259,9 @@ def _path(xyz, colour, name, width=4, dash=None, hover=None):
 
 
 def _points(xyz, colour, name):
-    import plotly.graph_objects as go
-
     xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)
-    return go.Scatter3d(
+    return dict(
+        type="scatter3d",
         x=xyz[:, 0],
         y=xyz[:, 1],
         z=xyz[:, 2],
@@ -278,15 +275,14 @@ def _sticks(placements, arm, colour, name):
     names = [arm.model.names[j] for j in range(1, arm.model.njoints)] + ["palm"]
     xyz = np.array([placements[n].translation for n in names])
     trace = _path(xyz, colour, name, width=10)
-    trace.mode = "lines+markers"
+    trace["mode"] = "lines+markers"
     return trace
 
 
 def _cone(tip, vector, colour):
-    import plotly.graph_objects as go
-
     size = float(np.linalg.norm(vector))
-    return go.Cone(
+    return dict(
+        type="cone",
         x=[tip[0]],
         y=[tip[1]],
         z=[tip[2]],
@@ -304,9 +300,10 @@ def _cone(tip, vector, colour):
 
 
 def _colour_bar(low, high):
-    import plotly.graph_objects as go
+    from plotly.colors import get_colorscale
 
-    return go.Scatter3d(
+    return dict(
+        type="scatter3d",
         x=[None],
         y=[None],
         z=[None],
@@ -317,7 +314,7 @@ def _colour_bar(low, high):
             "color": [low, high],
             "cmin": low,
             "cmax": high,
-            "colorscale": MARGIN_COLOURS,
+            "colorscale": get_colorscale(MARGIN_COLOURS),
             "showscale": True,
             "colorbar": {
                 "title": {
