@@ -126,8 +126,8 @@ def _slider(names: list[str], times: np.ndarray, duration: float, redraw: bool) 
     ]
     return {
         "active": 0,
-        "x": 0.12,
-        "len": 0.88,
+        "x": 0.17,
+        "len": 0.83,
         "y": 0.0,
         "yanchor": "top",
         "pad": {"t": 30},
