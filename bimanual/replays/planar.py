@@ -95,7 +95,8 @@ def planar_replay(solution, trial: Any = None):
             out.append(_head(head, colour, group=f"force-{s}"))
         if recorded is not None:
             here = recorded.at(fractions[i : i + 1])
-            out.append(_marker(here, "#9467bd", f"trial {recorded.label} at the same t/T"))
+            label = f"trial {recorded.label} at the same t/T"
+            out.append(_marker(here, "#9467bd", label, symbol="circle-open", size=16))
         return out
 
     first = traces(0)
@@ -144,14 +145,14 @@ def _head(polygon, colour, group):
     )
 
 
-def _marker(xy, colour, name, symbol="circle"):
+def _marker(xy, colour, name, symbol="circle", size=11):
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     return dict(
         type="scatter",
         x=xy[:, 0],
         y=xy[:, 1],
         mode="markers",
-        marker={"size": 11, "color": colour, "symbol": symbol},
+        marker={"size": size, "color": colour, "symbol": symbol, "line": {"width": 3}},
         name=name,
     )
 
