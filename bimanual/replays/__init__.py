@@ -26,7 +26,7 @@ print(bm.replay_html(solution, full_html=False))
 ```
 ````
 
-Each page inlines plotly's JavaScript (about 4.6 MB); a page with several replays can pass
+Each page inlines plotly's JavaScript (about 4.8 MB); a page with several replays can pass
 ``include_plotlyjs=False`` to all but the first.
 """
 
