@@ -24,6 +24,7 @@ from .. import __version__
 from ..errors import InputError, OptionError, ProblemError
 from . import (
     analyze,
+    animate,
     compare,
     distribute,
     export,
@@ -43,6 +44,7 @@ COMMANDS = (
     inspect,
     urdf,
     solve,
+    animate,
     distribute,
     compare,
     export,
