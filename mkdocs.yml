@@ -55,4 +55,9 @@ nav:
           - Trial CSV: reference/formats/trial-csv.md
           - C3D and marker map: reference/formats/c3d.md
           - Target sets: reference/formats/targets.md
+          - Subject TOML: reference/formats/subject-toml.md
+          - system.json: reference/formats/system-json.md
+          - Sweep TOML: reference/formats/sweep-toml.md
+          - Output files: reference/formats/outputs.md
+          - OpenSim exports: reference/formats/opensim.md
   - Changelog: changelog.md

@@ -18,6 +18,7 @@ _EXPORTS = {
     "Comparison": "comparison",
     "compare": "api",
     "load_solution": "api",
+    "export_motion": "exports",
     "from_robot": "api",
     "from_robots": "api",
     "OcpOptions": "options",
@@ -45,6 +46,8 @@ _EXPORTS = {
     "MODELS": "models",
     "plot": "figures",
     "save": "figures",
+    "replay_html": "replays",
+    "write_replay": "replays",
     "TrialFit": "fit",
     "predict_trial": "fit",
     "Identification": "identification",
@@ -75,6 +78,8 @@ def __dir__() -> list[str]:
 __version__ = "0.1.0"
 
 __all__ = [
+    "replay_html",
+    "write_replay",
     "Arm",
     "Comparison",
     "Distribution",
@@ -94,6 +99,7 @@ __all__ = [
     "from_robot",
     "from_robots",
     "load_solution",
+    "export_motion",
     "plot",
     "save",
     "experiment",

@@ -24,8 +24,10 @@ from .. import __version__
 from ..errors import InputError, OptionError, ProblemError
 from . import (
     analyze,
+    animate,
     compare,
     distribute,
+    export,
     identify,
     inspect,
     predict,
@@ -43,8 +45,10 @@ COMMANDS = (
     inspect,
     urdf,
     solve,
+    animate,
     distribute,
     compare,
+    export,
     analyze,
     simulate_trials,
     sample_data,
