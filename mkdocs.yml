@@ -16,9 +16,20 @@ markdown_extensions:
       permalink: true
   - pymdownx.superfences
   - pymdownx.highlight
+  - attr_list
+  - pymdownx.arithmatex:
+      generic: true
   - pymdownx.snippets:
       base_path: ["."]
       check_paths: true
+extra_javascript:
+  # KaTeX is bundled in docs/assets/katex (no resource from another host)
+  - assets/katex/katex.min.js
+  - assets/katex/contrib/auto-render.min.js
+  - javascripts/katex.js
+extra_css:
+  - assets/katex/katex.min.css
+  - stylesheets/extra.css
 plugins:
   - search
   - markdown-exec
@@ -50,5 +61,10 @@ nav:
       - One NLP per arm structure: concepts/nlp.md
   - Reference:
       - Python API: reference/api.md
+      - Internals: reference/internals.md
       - Command line: reference/cli.md
+      # File formats: the pages of docs/reference/formats/ go here
+  - Troubleshooting: troubleshooting.md
   - Changelog: changelog.md
+  - Citation: citation.md
+  - Licence: licence.md
