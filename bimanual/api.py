@@ -65,6 +65,15 @@ def solve(
         InputError: bad task or options, an option the model does not support, an unreachable
             start or goal (before any solve).
         InfeasibleProblemError: the end grips violate the friction or palm limits.
+
+    Examples:
+        >>> import bimanual as bm
+        >>> system = bm.BimanualSystem.default()
+        >>> solution = bm.solve(system, bm.Task.parse_motion("1-3"), nodes=20, compile=False)
+        >>> solution.status
+        'solved'
+        >>> print(float(solution.forces.fint[0]))  # the task's end grip [N]
+        10.0
     """
     model = model_of(system)
     options = gather_options(options, nodes=nodes, solver=solver, **option_values)
@@ -97,6 +106,14 @@ def distribute(system: Any, trajectory: Any, **options: Any) -> Any:
     Any other option is an `InputError` naming it and the model. Safe to call from several
     threads at once (each call makes its own ProxSuite QPs; each thread has its own Pinocchio
     workspaces); the result pickles.
+
+    Examples:
+        >>> import bimanual as bm
+        >>> system = bm.BimanualSystem.default()
+        >>> solution = bm.solve(system, bm.Task.parse_motion("1-3"), nodes=20, compile=False)
+        >>> distribution = bm.distribute(system, solution)  # one QP per node of the solution
+        >>> sorted(set(distribution.status_per_instant)), len(distribution.t)
+        (['solved'], 21)
     """
     return model_of(system).call("distribute", system, trajectory, **options)
 
@@ -107,12 +124,30 @@ def compare(system: Any, task: Any, **options: Any) -> Any:
     ``objective`` and ``distribution_options`` go to the per-instant QPs (`distribute`), the
     rest to `solve`; returns a `bimanual.comparison.Comparison` (planar) or a
     `bimanual.spatial.compare.SpatialComparison` (3-D).
+
+    Examples:
+        >>> import bimanual as bm
+        >>> system = bm.BimanualSystem.default()
+        >>> comparison = bm.compare(system, bm.Task.parse_motion("1-3"), nodes=20, compile=False)
+        >>> comparison.global_solution.status, comparison.local.summary()["failed"]
+        ('solved', 0)
+        >>> comparison.fint_difference.shape  # local minus global fint at every node [N]
+        (21,)
     """
     return model_of(system).call("compare", system, task, **options)
 
 
 def load_solution(result_dir: str | Path) -> Result:
-    """The solution in a result folder of `solve` (either model, by its ``system.json``)."""
+    """The solution in a result folder of `solve` (either model, by its ``system.json``).
+
+    Examples:
+        >>> import bimanual as bm
+        >>> system = bm.BimanualSystem.default()
+        >>> solution = bm.solve(system, bm.Task.parse_motion("1-3"), nodes=20, compile=False)
+        >>> folder = bm.save(solution, "results/1-3", figures=False)
+        >>> bm.load_solution(folder).status
+        'solved'
+    """
     path = Path(result_dir) / "system.json"
     if not Path(result_dir).is_dir():
         raise InputError(f"{result_dir}: not a folder (a result folder of bimanual solve)")
@@ -127,7 +162,14 @@ def load_solution(result_dir: str | Path) -> Result:
 
 def from_robot(name: str, subject: Any = None, **kwargs: Any) -> Any:
     """Both arms of one example-robot-data robot (``"baxter"``, ``"human"``, or two copies of
-    ``"panda"``) as a 3-D `SpatialSystem` (`bimanual.robots`)."""
+    ``"panda"``) as a 3-D `SpatialSystem` (`bimanual.robots`).
+
+    Examples:
+        >>> import bimanual as bm
+        >>> system = bm.from_robot("panda")  # two Panda arms at their default bases
+        >>> type(system).__name__, sorted(system.arms)
+        ('SpatialSystem', ['left', 'right'])
+    """
     from .spatial.system import SpatialSystem
 
     return SpatialSystem.from_robot(name, subject=subject, **kwargs)
@@ -135,7 +177,13 @@ def from_robot(name: str, subject: Any = None, **kwargs: Any) -> Any:
 
 def from_robots(left: str, right: str | None = None, bases: Any = None, **kwargs: Any) -> Any:
     """One arm of each of two robots (or two of one) at the ``bases`` placements, as a 3-D
-    `SpatialSystem`."""
+    `SpatialSystem`.
+
+    Examples:
+        >>> import bimanual as bm
+        >>> type(bm.from_robots("panda")).__name__  # the right arm defaults to the left's robot
+        'SpatialSystem'
+    """
     from .spatial.system import SpatialSystem
 
     return SpatialSystem.from_robots(left, right, bases=bases, **kwargs)

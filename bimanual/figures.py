@@ -49,13 +49,29 @@ def plot(result: Any, out_dir: str | Path | None = None, **options: Any) -> dict
     """The figures of ``result`` as ``{file name: Figure}``, saved into ``out_dir`` if given.
 
     ``options`` go to the figure function (a session's ``force_subjects``, say).
+
+    Examples:
+        >>> import bimanual as bm
+        >>> system = bm.BimanualSystem.default()
+        >>> solution = bm.solve(system, bm.Task.parse_motion("1-3"), nodes=20, compile=False)
+        >>> sorted(bm.plot(solution))
+        ['interaction_force.png', 'palm_forces.png', 'path.png', 'torques.png', 'velocity.png']
     """
     return figure_function(result)(result, out_dir, **options)
 
 
 def save(result: Any, out_dir: str | Path, figures: bool = True, **options: Any) -> Path:
     """Write ``result``'s files into ``out_dir`` (its ``save``), then its figures (`plot`) unless
-    ``figures`` is false. The figures are closed once written."""
+    ``figures`` is false. The figures are closed once written.
+
+    Examples:
+        >>> import bimanual as bm
+        >>> system = bm.BimanualSystem.default()
+        >>> solution = bm.solve(system, bm.Task.parse_motion("1-3"), nodes=20, compile=False)
+        >>> folder = bm.save(solution, "results/1-3")  # solution.csv, summary.json, system.json, figures
+        >>> (folder / "path.png").is_file()
+        True
+    """
     folder = Path(result.save(out_dir) or out_dir)
     if figures:
         close(plot(result, folder, **options))

@@ -160,6 +160,15 @@ def predict_trial(
         TrialError: the trial starts or ends moving (no rest to measure its boundary state), or
             ``fint="measured"`` without force columns.
         InfeasibleProblemError: the measured boundary grip is outside a friction cone.
+
+    Examples:
+        >>> import bimanual as bm
+        >>> system = bm.BimanualSystem.default()
+        >>> result = bm.experiment.analyze(bm.experiment.load_trials("session/S1/*.csv"), "1-3")
+        >>> fit = bm.predict_trial(system, result.trials[0], group=result.trials, nodes=20,
+        ...                        compile=False)
+        >>> fit.solution.status
+        'solved'
     """
     from .models import model_of
     from .ocp import solve

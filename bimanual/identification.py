@@ -192,6 +192,13 @@ def identify(
     Raises:
         InputError: unknown or repeated terms, fewer than two terms, fewer trials than terms, or
             a trial whose boundary state cannot be measured.
+
+    Examples:
+        >>> import bimanual as bm
+        >>> trials = bm.experiment.analyze(bm.experiment.load_trials("session/S1/*.csv"), "1-3")
+        >>> found = bm.identify(bm.BimanualSystem.default(), trials, nodes=20)  # doctest: +SKIP
+        >>> sorted(found.weights)  # doctest: +SKIP
+        ['min_jerk', 'torque_change']
     """
     started = time.perf_counter()
     trials = list(getattr(trials, "trials", trials))

@@ -223,7 +223,16 @@ def load_session(
 ) -> Session:
     """Read every trial of ``sources`` (folders, files, glob patterns) with its subject and
     motion (see the module docstring). Raises `InputError` only for bad arguments or when no
-    source holds a single trial file; everything else is listed in ``rejected``."""
+    source holds a single trial file; everything else is listed in ``rejected``.
+
+    Examples:
+        A session folder with a folder per subject (here the trials of `simulate_trials`' example):
+
+        >>> import bimanual as bm
+        >>> session = bm.experiment.load_session("session")
+        >>> sorted(session.subjects), sorted(session.motions)
+        (['S1'], ['1-3'])
+    """
     if subject_from not in SUBJECT_SOURCES:
         raise InputError(f"subject_from must be one of {SUBJECT_SOURCES}, got {subject_from!r}")
     if not sources:

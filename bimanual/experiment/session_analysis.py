@@ -285,6 +285,15 @@ def analyze(
     grouped by subject and motion. Other trials give an `AnalysisResult`. Trials that cannot be
     analysed are listed in ``rejected`` with the reason; the others are still analysed. Keyword
     arguments set fields of `AnalysisOptions`, in place of ``options``.
+
+    Examples:
+        >>> import bimanual as bm
+        >>> result = bm.experiment.analyze(bm.experiment.load_trials("session/S1/*.csv"), "1-3")
+        >>> len(result.trials), result.rejected
+        (3, [])
+        >>> session = bm.experiment.analyze(bm.experiment.load_session("session"))
+        >>> type(session).__name__
+        'SessionResult'
     """
     if motion is not None:
         motion = check_motion(motion)

@@ -171,6 +171,14 @@ def simulate_trials(
 
     Files are ``out_dir/trial_001.csv`` ...; ``out_dir/truth.json`` records every draw and the
     bend, and ``out_dir/system.json`` (with the URDF copies) the system that made the prediction.
+
+    Examples:
+        >>> import bimanual as bm
+        >>> system = bm.BimanualSystem.default()
+        >>> solution = bm.solve(system, bm.Task.parse_motion("1-3"), nodes=20, compile=False)
+        >>> files = bm.experiment.simulate_trials(solution, "session/S1", trials=3, seed=1)
+        >>> [path.name for path in files]
+        ['trial_001.csv', 'trial_002.csv', 'trial_003.csv']
     """
     if kinematics not in KINEMATICS:
         raise InputError(f"kinematics must be one of {KINEMATICS}, got {kinematics!r}")

@@ -268,6 +268,14 @@ def load_trials(
 
     With ``strict=True`` the first bad file raises instead. Encoder angles become poses with
     ``manipulandum`` (the shipped one by default), which the analysis uses again.
+
+    Examples:
+        Trials written by `bimanual.experiment.simulate_trials` (its example):
+
+        >>> import bimanual as bm
+        >>> trials = bm.experiment.load_trials("session/S1/*.csv")
+        >>> len(trials), trials.rejected
+        (3, [])
     """
     paths: list[Path] = []
     for pattern in patterns:

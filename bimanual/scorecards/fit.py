@@ -167,6 +167,10 @@ def fit_scorecard(
 
     ``models``: a subset of the spec's models; ``compile``: the solves' (default ``"auto"``:
     the libraries compiled during the grid serve the search). Returns ``{model: ModelFit}``.
+
+    Examples:
+        >>> import bimanual as bm
+        >>> fits = bm.fit_scorecard(models=["margin"], nodes=20, evaluations=2)  # doctest: +SKIP
     """
     from ..sweeps.cluster import close, local_client
     from .run import scorecard

@@ -156,6 +156,11 @@ def scorecard(
 
     A variant that is refused or whose solves fail stays in the table (``holds`` false,
     ``model_value`` NaN, its ``status`` and ``message``); nothing a variant does ends the run.
+
+    Examples:
+        >>> import bimanual as bm
+        >>> card = bm.scorecard({"paper": {}}, motions=["1-3", "2-3"], nodes=20,
+        ...                     workers=0)  # doctest: +SKIP
     """
     from ..handle import Handle
     from ..options import check_nodes

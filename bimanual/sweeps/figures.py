@@ -26,6 +26,15 @@ def plot_sweep(
 
     Raises:
         InputError: ``x``, ``y`` or ``group`` is not a column of ``table``.
+
+    Examples:
+        >>> import pandas as pd
+        >>> import bimanual as bm
+        >>> table = pd.DataFrame({"motion": ["1-3", "1-3", "2-3", "2-3"], "mu": [0.8, 1.0, 0.8, 1.0],
+        ...                       "status": ["solved"] * 4, "radius_of_curvature_m": [2.1, 2.3, -1.0, -1.2]})
+        >>> figure = bm.plot_sweep(table)  # a table of bm.sweep
+        >>> [line.get_label() for line in figure.axes[0].get_lines()]
+        ['motion 1-3', 'motion 2-3']
     """
     import matplotlib.pyplot as plt
     import numpy as np

@@ -197,6 +197,13 @@ def sweep(
             another sweep, or holds a sweep with other shared settings.
         KeyboardInterrupt: Ctrl-C; the finished cases are in ``out`` (a re-run resumes),
             the cluster made for the sweep is closed without Dask's log records.
+
+    Examples:
+        >>> import bimanual as bm
+        >>> spec = bm.SweepSpec(motions=("1-3", "2-3"), mu=(0.8, 1.0), nodes=20, compile=False)
+        >>> table = bm.sweep(None, spec, workers=1)  # doctest: +SKIP
+        >>> table[["motion", "mu", "status"]].shape  # doctest: +SKIP
+        (4, 3)
     """
     store = ResultsStore(out)  # ``out`` checked before any work, and a scheduler's address
     if isinstance(client, str):
