@@ -39,8 +39,11 @@ plugins:
           options:
             show_source: false
             docstring_style: google
+            docstring_options:
+              warn_missing_types: false  # Args without annotations (bimanual.contact.palm_components)
             show_root_heading: true
             members_order: source
+            filters: ["!^_"]  # no private or special members (__reduce__, ...)
 nav:
   - Home: index.md
   - Getting started: getting-started.md

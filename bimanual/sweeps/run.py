@@ -202,8 +202,8 @@ def sweep(
         >>> import bimanual as bm
         >>> spec = bm.SweepSpec(motions=("1-3", "2-3"), mu=(0.8, 1.0), nodes=20, compile=False)
         >>> table = bm.sweep(None, spec, workers=1)  # doctest: +SKIP
-        >>> table[["motion", "mu", "status"]].shape  # doctest: +SKIP
-        (4, 3)
+        >>> list(table["status"])  # mu = 0.8 cannot hold the weight at the 10 N end grip  # doctest: +SKIP
+        ['infeasible', 'solved', 'infeasible', 'solved']
     """
     store = ResultsStore(out)  # ``out`` checked before any work, and a scheduler's address
     if isinstance(client, str):
