@@ -103,6 +103,16 @@ class BimanualSystem:
         subject: the anthropometric subject the arms were made for, if any (for the record).
 
     3-D arms (example-robot-data's robots): `bimanual.from_robot`, `bimanual.from_robots`.
+
+    Examples:
+        >>> import bimanual as bm
+        >>> system = bm.BimanualSystem.default()  # the shipped subject, the light handle, mu = 1
+        >>> print(round(system.weight, 4))  # [N]
+        8.3385
+        >>> tall = bm.BimanualSystem.from_subject(bm.Subject(name="tall", height_m=1.95, mass_kg=90.0),
+        ...                                       handle=bm.Handle.named("heavy"), mu=0.6)
+        >>> tall.structure_key == system.structure_key  # one NLP serves both (concepts: one NLP)
+        True
     """
 
     model = "planar"

@@ -130,6 +130,14 @@ class Task:
         goal_velocity: ``pd`` at the end.
         start_acceleration: ``pdd`` at the start [m/s^2, m/s^2, rad/s^2] (default zero).
         goal_acceleration: ``pdd`` at the end.
+
+    Examples:
+        >>> import bimanual as bm
+        >>> task = bm.Task.parse_motion("1-3", duration=1.2)  # between the shipped targets 1 and 3
+        >>> task.start, task.goal, task.duration
+        ((0.0, 0.35, 0.0), (0.1, 0.45, 0.0), 1.2)
+        >>> bm.Task.between_targets(1, 3, fint=(None, 10.0)).free_conditions
+        ['fint at the start']
     """
 
     start: tuple[float, float, float]

@@ -10,7 +10,9 @@ import importlib
 
 import pytest
 
-EXAMPLES = (  # (module, function), in the order they build on each other
+EXAMPLES = (  # (module, function or class), in the order they build on each other
+    ("bimanual.task", "Task"),
+    ("bimanual.system", "BimanualSystem"),
     ("bimanual.api", "solve"),
     ("bimanual.api", "distribute"),
     ("bimanual.api", "compare"),
