@@ -6,6 +6,7 @@ site_dir: site
 strict: true
 theme:
   name: material
+  font: false  # the system's fonts: no request to Google Fonts (no resource from another host)
   features:
     - navigation.sections
     - content.code.copy

@@ -24,6 +24,10 @@ def test_extra_scripts_and_styles_are_files_of_the_site():
         assert (DOCS / path).is_file(), path
 
 
+def test_no_web_fonts_from_another_host():
+    assert _config()["theme"].get("font") is False  # material would load Google Fonts
+
+
 def test_katex_fonts_are_bundled():
     css = (DOCS / "assets" / "katex" / "katex.min.css").read_text()
     assert "https://" not in css and "http://" not in css
