@@ -6,6 +6,7 @@ site_dir: site
 strict: true
 theme:
   name: material
+  font: false  # the system's fonts: no request to Google Fonts (no resource from another host)
   features:
     - navigation.sections
     - content.code.copy
@@ -16,9 +17,20 @@ markdown_extensions:
       permalink: true
   - pymdownx.superfences
   - pymdownx.highlight
+  - attr_list
+  - pymdownx.arithmatex:
+      generic: true
   - pymdownx.snippets:
       base_path: ["."]
       check_paths: true
+extra_javascript:
+  # KaTeX is bundled in docs/assets/katex (no resource from another host)
+  - assets/katex/katex.min.js
+  - assets/katex/contrib/auto-render.min.js
+  - javascripts/katex.js
+extra_css:
+  - assets/katex/katex.min.css
+  - stylesheets/extra.css
 plugins:
   - search
   - markdown-exec
@@ -28,8 +40,11 @@ plugins:
           options:
             show_source: false
             docstring_style: google
+            docstring_options:
+              warn_missing_types: false  # Args without annotations (bimanual.contact.palm_components)
             show_root_heading: true
             members_order: source
+            filters: ["!^_"]  # no private or special members (__reduce__, ...)
 nav:
   - Home: index.md
   - Getting started: getting-started.md
@@ -50,6 +65,7 @@ nav:
       - One NLP per arm structure: concepts/nlp.md
   - Reference:
       - Python API: reference/api.md
+      - Internals: reference/internals.md
       - Command line: reference/cli.md
       - File formats:
           - Trial CSV: reference/formats/trial-csv.md
@@ -60,4 +76,7 @@ nav:
           - Sweep TOML: reference/formats/sweep-toml.md
           - Output files: reference/formats/outputs.md
           - OpenSim exports: reference/formats/opensim.md
+  - Troubleshooting: troubleshooting.md
   - Changelog: changelog.md
+  - Citation: citation.md
+  - Licence: licence.md

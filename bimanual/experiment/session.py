@@ -231,6 +231,15 @@ def load_session(
     default the shipped set), C3D files with ``markers`` (a marker map or its file, default a
     ``markers.toml`` beside each). Raises `InputError` only for bad arguments or when no
     source holds a single trial file; everything else is listed in ``rejected``."""
+
+    Examples:
+        A session folder with a folder per subject (here the trials of `simulate_trials`' example):
+
+        >>> import bimanual as bm
+        >>> session = bm.experiment.load_session("session")
+        >>> sorted(session.subjects), sorted(session.motions)
+        (['S1'], ['1-3'])
+    """
     if subject_from not in SUBJECT_SOURCES:
         raise InputError(f"subject_from must be one of {SUBJECT_SOURCES}, got {subject_from!r}")
     if not sources:
