@@ -230,7 +230,7 @@ def load_session(
     motion (see the module docstring), motions between ``targets`` (a target set or file,
     default the shipped set), C3D files with ``markers`` (a marker map or its file, default a
     ``markers.toml`` beside each). Raises `InputError` only for bad arguments or when no
-    source holds a single trial file; everything else is listed in ``rejected``."""
+    source holds a single trial file; everything else is listed in ``rejected``.
 
     Examples:
         A session folder with a folder per subject (here the trials of `simulate_trials`' example):
