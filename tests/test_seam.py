@@ -87,6 +87,12 @@ RECORDED_IN_SOLVE = {
     "--mu": (("--mu", "1.2"), "system.json", ("mu",), 1.2),
     "--robot": (ROBOT, "system.json", ("kind",), "spatial"),
     "--grip": (("--grip", "margin"), "summary.json", ("options", "grip"), "margin"),
+    "--targets": (  # the shipped set with target 3 moved 2 cm to the right
+        ("--targets", "tests/data/targets-shifted.toml"),
+        "summary.json",
+        ("task", "goal"),
+        [0.12, 0.45, 0.0],
+    ),
     "--safety-margin": (
         ("--safety-margin", "0.2"),
         "summary.json",
