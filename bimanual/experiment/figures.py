@@ -132,6 +132,7 @@ def analysis_figures(result, out_dir: str | Path | None = None) -> dict[str, obj
 SUBJECT_STYLES = ("-", "--", ":", "-.")
 SESSION_DPI = 90
 COMPONENT_COLOURS = {"x": "tab:blue", "y": "tab:red", "phi": "tab:green"}
+COMPONENT_STYLES = {"x": "-", "y": "--", "phi": ":"}
 
 
 def _subject_colours(subjects):
@@ -179,16 +180,19 @@ def session_paths_figure(session_result, motion: str):
 
 
 def session_velocity_figure(session_result, motion: str):
-    """Normalised velocity of each significant component (eq. 5), mean ± SD per subject (line
-    style), against minimum jerk (paper Fig. 11b)."""
-    fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    for subject, style in zip(session_result.subjects, SUBJECT_STYLES * 8):
+    """Normalised velocity of each significant component (eq. 5), mean ± SD per subject (a
+    colour per subject, as in the paths figure; a line style per component), against minimum
+    jerk (paper Fig. 11b). The legend sits below the axes, clear of the peak."""
+    fig, ax = plt.subplots(figsize=(6, 4.6))
+    colours = _subject_colours(session_result.subjects)
+    for subject in session_result.subjects:
         group = session_result.groups.get((subject, motion))
         if group is None:
             continue
         tau = group.normalized_time
         for name, (mean, sd) in group.normalized_velocity.items():
-            _band(ax, tau, mean, sd, f"{subject} d{name}/dτ", COMPONENT_COLOURS[name], style)
+            style = COMPONENT_STYLES.get(name, "-")
+            _band(ax, tau, mean, sd, f"{subject} d{name}/dτ", colours[subject], style)
     tau = np.linspace(0, 1, 101)
     _minimum_jerk_reference(ax, tau, session_result.options.threshold, "k", lw=0.8)
     ax.set(
@@ -196,8 +200,10 @@ def session_velocity_figure(session_result, motion: str):
         ylabel="normalised velocity",
         title=f"Velocity profiles {_arrow(motion)} (mean ± SD)",
     )
+    ax.set_ylim(bottom=0.0)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=2)
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.36)
     return fig
 
 
