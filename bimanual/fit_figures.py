@@ -38,15 +38,27 @@ def _time_band(ax, group: list[Profiles], values, duration: float) -> None:
     stack = np.array([values(g) for g in group])
     time = group[0].normalized_time * duration
     mean, sd = stack.mean(axis=0), stack.std(axis=0, ddof=1)
-    ax.fill_between(time, mean - sd, mean + sd, color=BAND, label=f"± SD of {len(group)} trials")
+    ax.fill_between(
+        time,
+        mean - sd,
+        mean + sd,
+        color=BAND,
+        label=f"± SD of {len(group)} trials (normalised time)",
+    )
 
 
 def fit_figure(fit: TrialFit, out_dir: str | Path | None = None):
-    """Path, x and y velocity, interaction force and palm normal forces of model and trial."""
+    """Path, x and y velocity, interaction force and palm normal forces of model and trial.
+
+    Three rows of two panels, sized for a page's width. The across-trial SD bands are drawn over
+    normalised time, stretched to this trial's duration: a trial faster than the group's mean
+    has its speed peak above the band.
+    """
     model, trial = fit.model, fit.observed
     duration = trial.duration
     time = trial.normalized_time * duration
-    fig, axes = plt.subplots(2, 3, figsize=(14, 8))
+    fig, grid = plt.subplots(3, 2, figsize=(9, 11))
+    axes = np.array([[grid[0, 0], grid[0, 1], grid[1, 0]], [grid[1, 1], grid[2, 0], grid[2, 1]]])
     ax = axes[0, 0]
     if len(fit.group) > 1:
         _, band = _band_across_path(np.array([g.path for g in fit.group]))
@@ -118,9 +130,25 @@ def plot_identification(result: Identification, out_dir: str | Path | None = Non
     return {"identify.png": identification_figure(result, out_dir)}
 
 
-def identification_figure(result: Identification, out_dir: str | Path | None = None):
-    """Fit error over the weights (two or three terms) and predicted speed against the trials."""
-    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5))
+ERROR_LABEL = "fit error (dimensionless)"
+ERROR_NOTE = (
+    "fit error = velocity RMSE / peak speed + path RMSE / path length"
+    " (+ fint RMSE / mean fint with forces); mean over the trials"
+)
+
+
+def identification_figure(
+    result: Identification,
+    out_dir: str | Path | None = None,
+    true_weights: dict[str, float] | None = None,
+):
+    """Fit error over the weights (two or three terms) and predicted speed against the trials.
+
+    The fit error is `bimanual.fit_metrics`' dimensionless ``fit_error`` (noted under the
+    figure), its axis from zero; ``true_weights`` (the weights that generated synthetic trials,
+    when known) are drawn beside the identified ones.
+    """
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4.4))
     terms = result.terms
     grid, errors = np.array(result.grid_weights), np.array(result.grid_error)
     if len(terms) == 2:
@@ -129,12 +157,17 @@ def identification_figure(result: Identification, out_dir: str | Path | None = N
         left.axvline(result.weights[terms[1]], color=MODEL, label="identified")
         low, high = result.ci95[terms[1]]
         left.axvspan(low, high, color=MODEL, alpha=0.15, label="95 % CI (bootstrap)")
-        left.set(xlabel=f"weight of {terms[1]} (1 - weight of {terms[0]})", ylabel="fit error")
+        if true_weights and terms[1] in true_weights:
+            left.axvline(true_weights[terms[1]], color="tab:blue", ls="--", label="true weight")
+        left.set(xlabel=f"weight of {terms[1]} (1 − weight of {terms[0]})", ylabel=ERROR_LABEL)
+        left.set_ylim(bottom=0.0)
         left.legend(fontsize=8)
     elif len(terms) == 3:
         points = left.tricontourf(grid[:, 1], grid[:, 2], errors, levels=12, cmap="viridis")
-        fig.colorbar(points, ax=left, label="fit error")
+        fig.colorbar(points, ax=left, label=ERROR_LABEL)
         left.plot(result.weights[terms[1]], result.weights[terms[2]], "r*", ms=12)
+        if true_weights and terms[1] in true_weights and terms[2] in true_weights:
+            left.plot(true_weights[terms[1]], true_weights[terms[2]], "bx", ms=10, mew=2)
         left.set(xlabel=f"weight of {terms[1]}", ylabel=f"weight of {terms[2]}")
     else:
         left.bar(range(len(terms)), [result.weights[t] for t in terms], tick_label=terms)
@@ -149,8 +182,10 @@ def identification_figure(result: Identification, out_dir: str | Path | None = N
     right.set(
         xlabel="normalised time", ylabel="speed [m/s]", title="Identified mix against the trials"
     )
+    right.set_ylim(bottom=0.0)
     right.legend(fontsize=8)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    fig.text(0.5, 0.01, ERROR_NOTE, ha="center", fontsize=8)
     if out_dir is not None:
         fig.savefig(Path(out_dir) / "identify.png", dpi=120)
         plt.close(fig)
