@@ -6,6 +6,37 @@ from typing import Any
 
 from ..errors import InputError
 
+LABELS = {  # the swept parameters and the summary columns a reader plots most
+    "mu": "friction coefficient mu",
+    "mass": "handle mass [kg]",
+    "duration": "movement time [s]",
+    "fint": "interaction force at the ends [N]",
+    "objective": "objective (in the cost's units)",
+    "radius_of_curvature_m": "signed radius of curvature [m]",
+    "path_deviation_max_m": "largest deviation from the straight line [m]",
+    "normalized_peak_velocity": "normalised peak velocity",
+    "fint_N.max": "largest interaction force [N]",
+    "fint_N.min": "least interaction force [N]",
+    "min_friction_margin_N": "least friction margin [N]",
+    "peak_torque_Nm": "largest joint torque [N m]",
+    "solve_time_s": "solve time [s]",
+}
+UNITS = {"_m": "m", "_N": "N", "_Nm": "N m", "_s": "s", "_mps": "m/s", "_kg": "kg"}
+
+
+def column_label(name: str) -> str:
+    """An axis label for a sweep column: `LABELS`, else the name with the unit its suffix
+    states (``_m``, ``_N``, ``_Nm``, ``_s``, ``_mps``, ``_kg``; ``parent.child`` columns by the
+    parent's suffix)."""
+    if name in LABELS:
+        return LABELS[name]
+    parent, _, child = name.partition(".")
+    for suffix, unit in sorted(UNITS.items(), key=lambda item: -len(item[0])):
+        if parent.endswith(suffix):
+            words = parent[: -len(suffix)].replace("_", " ")
+            return f"{words}{' ' + child if child else ''} [{unit}]"
+    return name.replace("_", " ")
+
 
 def plot_sweep(
     table,
@@ -19,7 +50,9 @@ def plot_sweep(
 
     Cases that share ``x`` and ``group`` but differ in another parameter are averaged (the
     line shows their mean). With ``solved_only`` the rows whose status is not ``solved`` are
-    left out; where a group has no solved case at some ``x`` its line has a gap there.
+    left out; where a group has no solved case at some ``x`` its line has a gap there, and an
+    ``x`` at which no case solved is marked in the axes. Axis labels carry the units
+    (`column_label`).
 
     Returns:
         figure: the matplotlib ``Figure``.
@@ -47,8 +80,23 @@ def plot_sweep(
         means = subset.groupby(x)[y].mean() if len(subset) else None
         ys = [float(means[v]) if means is not None and v in means.index else np.nan for v in xs]
         ax.plot(xs, ys, marker="o", label=None if value is None else f"{group} {value}")
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
+    unsolved = [v for v in xs if not (rows[x] == v).any()]
+    for v in unsolved:  # an x at which no case solved: say so where its points would be
+        ax.text(
+            v,
+            0.5,
+            "no case solved",
+            rotation=90,
+            ha="center",
+            va="center",
+            color="0.4",
+            transform=ax.get_xaxis_transform(),
+        )
+    if len(xs) > 1:
+        pad = 0.05 * float(xs.max() - xs.min())
+        ax.set_xlim(float(xs.min()) - pad, float(xs.max()) + pad)
+    ax.set_xlabel(column_label(x))
+    ax.set_ylabel(column_label(y))
     if group:
         ax.legend(fontsize="small")
     ax.grid(alpha=0.3)
