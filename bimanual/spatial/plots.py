@@ -39,18 +39,34 @@ def path_figure(solution: SpatialSolution):
     return fig
 
 
-def joints_figure(solution: SpatialSolution):
-    """Each joint as the fraction of its range between the URDF's limits (0 and 1 drawn)."""
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), sharey=True)
+def joints_figure(solution: SpatialSolution, near: float = 0.01):
+    """Each joint as the fraction of its range between the URDF's limits (0 and 1, drawn in red);
+    a joint that comes within ``near`` of its range of a limit is named where it comes closest."""
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.8), sharey=True)
     for ax, side in zip(axes, SIDES):
         arm = solution.system.arms[side]
         fraction = (solution.q[side] - arm.lower) / (arm.upper - arm.lower)
         for j, name in enumerate(arm.joint_names):
-            ax.plot(solution.t, fraction[:, j], label=name.removeprefix(f"{side}_"))
-        ax.axhline(0, color="0.3", lw=0.8), ax.axhline(1, color="0.3", lw=0.8)
+            (line,) = ax.plot(solution.t, fraction[:, j], label=name.removeprefix(f"{side}_"))
+            gap = np.minimum(fraction[:, j], 1 - fraction[:, j])
+            k = int(np.argmin(gap))
+            if gap[k] < near:
+                ax.annotate(
+                    f"{name.removeprefix(f'{side}_')} at its limit",
+                    (solution.t[k], fraction[k, j]),
+                    xytext=(0, 10 if fraction[k, j] < 0.5 else -14),
+                    textcoords="offset points",
+                    ha="center",
+                    fontsize=8,
+                    color=line.get_color(),
+                )
+        for bound in (0, 1):
+            ax.axhline(bound, color="tab:red", lw=1.2)
         ax.set_title(f"{side} arm"), ax.set_xlabel("t [s]")
-    axes[0].set_ylabel("fraction of the joint's range")
-    axes[1].legend(fontsize=7, loc="center left", bbox_to_anchor=(1, 0.5))
+        ax.set_ylim(-0.08, 1.08)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("fraction of the joint's range\n(0, 1: the URDF's limits)")
+    axes[1].legend(fontsize=8, loc="center left", bbox_to_anchor=(1, 0.5))
     fig.tight_layout()
     return fig
 
