@@ -293,7 +293,7 @@ def comparison_figure(comparison):
         )
         ax.set_ylim(0.0, 1.3 * top)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="lower center", ncol=2)
+        ax.legend(fontsize=8.5, loc="lower center", ncol=2)
     fig.suptitle(f"Motion {sol.task.name}: global versus local force distribution")
     fig.tight_layout()
     return fig

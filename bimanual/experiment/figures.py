@@ -234,7 +234,7 @@ def session_forces_figure(session_result, motion: str, subjects: list[str] | Non
         ax.grid(alpha=0.3)
         ax.set_ylim(bottom=0.0)  # forces from zero: tenths of a newton look as small as they are
         if drawn:
-            ax.legend(fontsize=7, loc="lower right")
+            ax.legend(fontsize=8, loc="lower right")
     fig.subplots_adjust(
         left=0.08, right=0.98, bottom=0.14, top=0.9, wspace=0.25
     )  # fixed: no tight_layout pass
