@@ -90,9 +90,12 @@ def draw_deviation(ax, path: np.ndarray, label: str = "model", **style) -> None:
         return
     along, left = deviation_from_chord(path)
     radius = signed_radius_of_curvature(path)
-    ax.plot(along, 1000 * left, lw=2, label=label, **{"color": "tab:green", **style})
+    drawn_before = bool(ax.get_lines())  # another path on these axes: keep its range too
+    ax.plot(along, 1000 * left, label=label, **{"color": "tab:green", "lw": 2, **style})
     ax.axhline(0.0, color="gray", ls=":", lw=1)
     extent = max(1.0, 1.3 * 1000 * float(np.max(np.abs(left))))
+    if drawn_before:
+        extent = max(extent, abs(ax.get_ylim()[1]))
     ax.set_ylim(-extent, extent)
     radius_text = "straight" if radius is None else f"signed radius {radius:+.2f} m"
     ax.set(

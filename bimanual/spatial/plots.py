@@ -77,7 +77,7 @@ def wrench_figure(solutions: dict[str, SpatialSolution]):
     every direction keeps in the default k-gon pyramids), the centres of pressure
     ``m_z / (a fn)`` and ``m_y / (b fn)`` (±1: the palm's edges), and the exact cone's margin of
     the corner-force certificate [N] (`contact.cone_certificate`; below 0 is outside)."""
-    fig, axes = plt.subplots(1, 3, figsize=(10, 3.3))
+    fig, axes = plt.subplots(1, 3, figsize=(10, 3.3 + 0.25 * len(solutions)))
     facets = None
     for index, (name, s) in enumerate(solutions.items()):
         system = s.system
@@ -108,8 +108,11 @@ def wrench_figure(solutions: dict[str, SpatialSolution]):
     axes[2].axhline(0, color="k", lw=0.8), axes[2].set_title("exact cone margin [N]")
     for ax in axes:
         ax.set_xlabel("t [s]")
-    axes[0].legend(fontsize=6)
-    fig.tight_layout()
+        ax.grid(alpha=0.3)
+    handles, labels = axes[0].get_legend_handles_labels()
+    rows = math.ceil(len(labels) / 3)
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8.5, frameon=False)
+    fig.tight_layout(rect=(0, 0.07 * rows, 1, 1))  # the legend below the panels, clear of them
     return fig
 
 
