@@ -161,6 +161,17 @@ def test_plot_sweep_draws_one_line_per_group(friction_table):
         bm.plot_sweep(table, y="curvature")
 
 
+def test_sweep_figure_axes_name_their_units():
+    from bimanual.sweeps.figures import column_label
+
+    assert column_label("mu") == "friction coefficient mu"
+    assert column_label("fint_N.max") == "largest interaction force [N]"
+    assert column_label("peak_speed_mps") == "peak speed [m/s]"  # unit from the suffix
+    assert column_label("min_cop_margin_Nm") == "min cop margin [N m]"  # _Nm before _m
+    assert column_label("fint_N.start") == "fint start [N]"  # parent.child by the parent
+    assert column_label("iterations") == "iterations"
+
+
 def test_library_plugin_puts_the_file_into_every_worker_cache(client, cache):
     from bimanual.sweeps.plugin import LibraryPlugin
 
