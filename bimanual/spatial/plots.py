@@ -56,7 +56,7 @@ def joints_figure(solution: SpatialSolution, near: float = 0.01):
                     (solution.t[k], fraction[k, j]),
                     xytext=(0, 10 if fraction[k, j] < 0.5 else -14),
                     textcoords="offset points",
-                    ha="center",
+                    ha=("left", "center", "right")[min(2, int(3 * k / len(solution.t)))],
                     fontsize=8,
                     color=line.get_color(),
                 )
