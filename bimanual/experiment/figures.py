@@ -202,8 +202,8 @@ def session_velocity_figure(session_result, motion: str):
     )
     ax.set_ylim(bottom=0.0)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=2)
-    fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.36)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.38)
     return fig
 
 
