@@ -288,14 +288,16 @@ def export_motion(
         InputError: an unknown format, a folder that holds no result, a solve that did not
             succeed, a rate that is not positive, a path that cannot be written.
 
-    Example:
-        ```python
-        import bimanual as bm
+    Examples:
+        A result folder of `bimanual solve` (here the one `load_solution`'s example saved), as
+        an OpenSim motion and as TRC markers resampled at 100 Hz over its 1 s:
 
-        solution = bm.solve(bm.BimanualSystem.default(), bm.Task.between_targets(1, 3))
-        motion = bm.export_motion(solution, "1-3.trc", rate=100)  # 101 frames, mm
-        bm.export_motion("results/1-3", "1-3.mot")  # a result folder of bimanual solve
-        ```
+        >>> import bimanual as bm
+        >>> motion = bm.export_motion("results/1-3", "1-3.mot")
+        >>> sorted(motion.joints)[:2], len(motion.t)  # the 21 nodes of N = 20
+        (['left_1', 'left_2'], 21)
+        >>> len(bm.export_motion("results/1-3", "1-3.trc", rate=100).t)
+        101
     """
     format = _format_of(path, format)
     path = check_output_file(path, "--out")

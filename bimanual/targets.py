@@ -132,7 +132,18 @@ class TargetSet:
 
 
 def read_targets(path: str | Path) -> TargetSet:
-    """Read a target file (see the module docstring); a bad one is an `InputError` naming it."""
+    r"""Read a target file (see the module docstring); a bad one is an `InputError` naming it.
+
+    Examples:
+        A lab's own pair of targets, 20 cm apart along x:
+
+        >>> import bimanual as bm
+        >>> _ = open("lab.toml", "w").write(
+        ...     "[targets.A]\npose = [-0.1, 0.4, 0.0]\n[targets.B]\npose = [0.1, 0.4, 0.0]\n")
+        >>> targets = bm.read_targets("lab.toml")
+        >>> targets.motions(), targets.pose("B").tolist()
+        (['A-B', 'B-A'], [0.1, 0.4, 0.0])
+    """
     path = Path(path)
     table = read_toml(path, "TOML text file (a target set)")
     unknown = sorted(set(table) - set(TOP_KEYS))

@@ -57,10 +57,23 @@ def replay_html(
 ) -> str:
     """The replay of ``solution`` as HTML text: a whole page, or with ``full_html=False`` a
     ``<div>`` and its script for a docs page (``markdown-exec``: ``print(replay_html(...,
-    full_html=False))`` in a ``python exec="on" html="1"`` block)."""
+    full_html=False))`` in a ``python exec="on" html="1"`` block).
+
+    Examples:
+        >>> import bimanual as bm
+        >>> html = bm.replay_html(bm.load_solution("results/1-3"), full_html=False)
+        >>> html.startswith("<div"), len(html) > 4_000_000  # plotly.js inlined: no network needed
+        (True, True)
+    """
     return figure_html(replay_figure(solution, trial), full_html, include_plotlyjs)
 
 
 def write_replay(solution: Any, path: str | Path, trial: Any = None) -> Path:
-    """Write the replay page of ``solution`` to ``path`` (atomically) and return the path."""
+    """Write the replay page of ``solution`` to ``path`` (atomically) and return the path.
+
+    Examples:
+        >>> import bimanual as bm
+        >>> bm.write_replay(bm.load_solution("results/1-3"), "motion.html").name
+        'motion.html'
+    """
     return write_html(path, replay_html(solution, trial))
