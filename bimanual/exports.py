@@ -299,6 +299,8 @@ def export_motion(
         >>> len(bm.export_motion("results/1-3", "1-3.trc", rate=100).t)
         101
     """
+    if str(path) == "-":  # a binary-safe file format, not a stream: say so, write no "./-"
+        raise InputError("--out -: export writes a file; give its path (e.g. --out 1-3.mot)")
     format = _format_of(path, format)
     path = check_output_file(path, "--out")
     if rate is not None and not (math.isfinite(rate) and rate > 0):

@@ -182,3 +182,34 @@ def test_a_lab_frame_is_brought_into_the_world_frame(twin, tmp_path):
     (tmp_path / "bad.toml").write_text(MAP_TEXT + '[frame]\nright = "+Y"\nforward = "-Y"\n')
     with pytest.raises(InputError, match=r"bad.toml: \[frame\] right and forward name one axis"):
         read_marker_map(tmp_path / "bad.toml")
+
+
+def test_a_mirrored_lab_frame_is_refused_and_a_y_up_lab_is_read(twin, tmp_path):
+    """right = +Y, forward = +X in a Z-up lab is left-handed (right x forward = -Z): it would flip
+    phi and the curvature's sign, so it is refused naming the file. The same axes with up = -Z
+    (the lab's vertical pointing down its Z axis) are a proper frame and read."""
+    (tmp_path / "mirror.toml").write_text(MAP_TEXT + '[frame]\nright = "+Y"\nforward = "+X"\n')
+    with pytest.raises(InputError, match=r"mirror.toml: \[frame\] .* left-handed frame"):
+        read_marker_map(tmp_path / "mirror.toml")
+    text = MAP_TEXT + '[frame]\nright = "+Y"\nforward = "+X"\nup = "-Z"\n'
+    (tmp_path / "down.toml").write_text(text)
+    frame = read_marker_map(tmp_path / "down.toml")
+    assert (frame.right_axis, frame.forward_axis) == ("+Y", "+X")
+
+
+def test_an_unreadable_c3d_in_a_session_is_rejected_and_the_others_load(twin, tmp_path):
+    """A broken link named .c3d beside good trials: listed among the rejected files with its
+    reason, as an unreadable CSV is (the session goes on)."""
+    from bimanual.experiment import load_session
+
+    csv_path, c3d_path = twin
+    folder = tmp_path / "session" / "S1"
+    folder.mkdir(parents=True)
+    (folder / "good.csv").write_bytes(Path(csv_path).read_bytes())
+    (folder / "markers.toml").write_text(MAP_TEXT)
+    (folder / "bad.c3d").symlink_to(tmp_path / "nowhere.c3d")
+    session = load_session(tmp_path / "session")
+    assert len(session) == 1
+    rejected = [(Path(r["file"]).name, r["reason"], r["error"]) for r in session.rejected]
+    assert [r[:2] for r in rejected] == [("bad.c3d", "unreadable")], rejected
+    assert "broken link" in rejected[0][2]

@@ -277,6 +277,14 @@ def test_an_unknown_suffix_without_format_is_refused(planar, tmp_path, cli):
     _nothing_written(tmp_path, out)
 
 
+def test_out_dash_is_refused_not_written_as_a_file_named_dash(planar, tmp_path, cli):
+    """``--out -`` means standard output to ``animate``; an export is a file: refused naming
+    ``--out`` (before: a file ``./-`` was written)."""
+    result = cli("export", planar, "--format", "mot", "--out", "-", cwd=tmp_path)
+    assert result.returncode == 2 and "--out -: export writes a file" in result.stderr
+    assert not (tmp_path / "-").exists()
+
+
 # -- 3-D ------------------------------------------------------------------------------------------
 
 

@@ -27,9 +27,10 @@ into the toolkit's world frame (x to the subject's right, y forward, z up, origi
 the shoulders), in which the targets that motions are detected against are given: a point ``c``
 of the C3D has ``x = (c - origin) . e_right`` and ``y = (c - origin) . e_forward``, with
 ``e_right`` and ``e_forward`` the C3D axes named in ``[frame]`` (``"+X"``, ``"-Y"``, ``"+Z"``,
-...; two different axes); without ``[frame]`` the C3D's X is the subject's right, its Y
-forward, its origin the world's. The points' unit is the
-C3D's ``POINT:UNITS`` (``mm``, ``cm`` or ``m``); the time of frame ``k`` is
+...; two different axes with ``e_right x e_forward = e_up``, ``up`` the lab's vertical, default
+``"+Z"``: a mirrored frame is refused, since it would flip ``phi`` and the curvature's sign);
+without ``[frame]`` the C3D's X is the subject's right, its Y forward, its origin the world's.
+The points' unit is the C3D's ``POINT:UNITS`` (``mm``, ``cm`` or ``m``); the time of frame ``k`` is
 ``(first_frame + k) / POINT:RATE``. A frame where a marker is missing (a NaN coordinate or a
 negative residual) is refused with the marker and frame named.
 
@@ -102,7 +103,9 @@ def read_marker_map(path: str | Path) -> MarkerMap:
     table = read_toml(path, "TOML text file (a marker map)")
     unknown = sorted(set(table) - set(MAP_KEYS))
     if unknown:
-        raise InputError(f"{path}: unknown key(s) {', '.join(unknown)}; known: pose, forces")
+        raise InputError(
+            f"{path}: unknown key(s) {', '.join(unknown)}; known: {', '.join(MAP_KEYS)}"
+        )
     pose = table.get("pose")
     if not isinstance(pose, dict):
         raise InputError(f'{path}: needs a table [pose] with left = "MARKER", right = "MARKER"')
@@ -123,17 +126,24 @@ def _read_frame(path: Path, frame) -> dict:
     """The ``[frame]`` table as `MarkerMap` fields (checked)."""
     if not isinstance(frame, dict):
         raise InputError(f"{path}: [frame] must be a table (right, forward, origin)")
-    unknown = sorted(set(frame) - {"right", "forward", "origin"})
+    unknown = sorted(set(frame) - {"right", "forward", "up", "origin"})
     if unknown:
         raise InputError(f"{path}: unknown key(s) in [frame]: {', '.join(unknown)}")
     right, forward = frame.get("right", "+X"), frame.get("forward", "+Y")
-    for key, axis in (("right", right), ("forward", forward)):
+    up = frame.get("up", "+Z")
+    for key, axis in (("right", right), ("forward", forward), ("up", up)):
         if axis not in AXES:
             raise InputError(
                 f"{path}: [frame] {key} must be a C3D axis ({', '.join(AXES)}), got {axis!r}"
             )
     if AXES[right][0] == AXES[forward][0]:
         raise InputError(f"{path}: [frame] right and forward name one axis ({right}, {forward})")
+    if not np.allclose(np.cross(_unit(right), _unit(forward)), _unit(up)):
+        raise InputError(
+            f"{path}: [frame] right = {right!r} and forward = {forward!r} make a left-handed frame "
+            f"with up = {up!r} (right x forward must be up; a mirrored frame would flip phi and "
+            "the sign of the curvature): give up = the lab's vertical axis, or other axes"
+        )
     origin = frame.get("origin", [0.0, 0.0, 0.0])
     numbers = isinstance(origin, list) and len(origin) == 3
     numbers = numbers and all(
@@ -142,6 +152,14 @@ def _read_frame(path: Path, frame) -> dict:
     if not numbers or not all(math.isfinite(v) for v in origin):
         raise InputError(f"{path}: [frame] origin must be three finite numbers, got {origin!r}")
     return {"right_axis": right, "forward_axis": forward, "origin": tuple(map(float, origin))}
+
+
+def _unit(axis: str) -> np.ndarray:
+    """The unit vector of a C3D axis name of `AXES` (``"-Y"``: ``(0, -1, 0)``)."""
+    index, sign = AXES[axis]
+    vector = np.zeros(3)
+    vector[index] = sign
+    return vector
 
 
 def _read_forces(path: Path, forces) -> dict[str, str]:
@@ -269,7 +287,12 @@ def read_c3d(path: str | Path, markers: MarkerMap) -> tuple[np.ndarray, np.ndarr
     or ``None``) of a C3D file; problems of the file raise `TrialError` naming it."""
     import ezc3d
 
-    path = checked_file(path, "C3D file")
+    try:  # a missing or unreadable file is this trial's problem (a session lists it rejected)
+        path = checked_file(path, "C3D file")
+    except TrialError:
+        raise
+    except InputError as error:
+        raise TrialError(str(error)) from None
     try:
         c3d = ezc3d.c3d(str(path))
     except Exception as error:  # ezc3d raises plain RuntimeError/IOError on a bad file
