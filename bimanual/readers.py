@@ -95,6 +95,13 @@ def read_toml(path: str | Path, what: str = "TOML text file") -> dict[str, Any]:
         raise InputError(f"{path}: malformed TOML ({error})") from None
 
 
+def refuse_unknown_keys(path: str | Path, table: dict[str, Any], known: Sequence[str]) -> None:
+    """An `InputError` naming ``path`` and the top-level keys of ``table`` not in ``known``."""
+    unknown = sorted(set(table) - set(known))
+    if unknown:
+        raise InputError(f"{path}: unknown key(s) {', '.join(unknown)}; known: {', '.join(known)}")
+
+
 def read_json(path: str | Path, what: str = "JSON file") -> Any:
     """A JSON file's value (NaN and infinity, which the toolkit never writes, are refused)."""
     text = read_text(path, what)

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
-from .readers import read_toml
+from .readers import read_toml, refuse_unknown_keys
 from .resources import model_path
 
 TOP_KEYS = ("duration_s", "interaction_force_N", "targets")
@@ -146,11 +146,7 @@ def read_targets(path: str | Path) -> TargetSet:
     """
     path = Path(path)
     table = read_toml(path, "TOML text file (a target set)")
-    unknown = sorted(set(table) - set(TOP_KEYS))
-    if unknown:
-        raise InputError(
-            f"{path}: unknown key(s) {', '.join(unknown)}; known: {', '.join(TOP_KEYS)}"
-        )
+    refuse_unknown_keys(path, table, TOP_KEYS)
     entries = table.get("targets")
     if not isinstance(entries, dict):
         raise InputError(f"{path}: needs a table [targets.ID] with pose = [x, y, phi] per target")

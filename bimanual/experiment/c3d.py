@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..readers import checked_file, read_toml
+from ..readers import checked_file, read_toml, refuse_unknown_keys
 from .trial_format import SENSOR_COLUMNS, TrialError
 
 POINT_UNITS_M = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
@@ -101,11 +101,7 @@ def read_marker_map(path: str | Path) -> MarkerMap:
     """Read a marker map; a bad one is an `InputError` naming the file and what is wrong."""
     path = Path(path)
     table = read_toml(path, "TOML text file (a marker map)")
-    unknown = sorted(set(table) - set(MAP_KEYS))
-    if unknown:
-        raise InputError(
-            f"{path}: unknown key(s) {', '.join(unknown)}; known: {', '.join(MAP_KEYS)}"
-        )
+    refuse_unknown_keys(path, table, MAP_KEYS)
     pose = table.get("pose")
     if not isinstance(pose, dict):
         raise InputError(f'{path}: needs a table [pose] with left = "MARKER", right = "MARKER"')

@@ -101,7 +101,7 @@ def planar_replay(solution, trial: Any = None):
 
     first = traces(0)
     moving = list(range(len(first)))
-    static = [_scale_bar(low, high)]
+    static = [margin_bar(low, high, "friction margin<br>mu fn - |(ft, fz)| [N]")]
     static.append(_marker(path[[0, -1]], "#000", "start and goal", symbol="x"))
     if recorded is not None:
         static.append(_line(recorded.path, "#9467bd", f"trial {recorded.label}", dash="dash"))
@@ -179,14 +179,15 @@ def _colour(value: float, low: float, high: float) -> str:
     ]
 
 
-def _scale_bar(low: float, high: float):
-    """An invisible trace that carries the colour bar of the friction margin."""
+def margin_bar(low: float, high: float, title: str, x: float = 1.02, three_d: bool = False):
+    """An invisible trace that carries the colour bar of the friction margin [N] from ``low``
+    to ``high`` (a ``scatter``, or a ``scatter3d`` for a 3-D scene), titled ``title``."""
     from plotly.colors import get_colorscale
 
+    axes = {"x": [None], "y": [None], **({"z": [None]} if three_d else {})}
     return dict(
-        type="scatter",
-        x=[None],
-        y=[None],
+        type="scatter3d" if three_d else "scatter",
+        **axes,
         mode="markers",
         marker={
             "color": [low, high],
@@ -194,10 +195,7 @@ def _scale_bar(low: float, high: float):
             "cmax": high,
             "colorscale": get_colorscale(MARGIN_COLOURS),
             "showscale": True,
-            "colorbar": {
-                "title": {"text": "friction margin<br>mu fn - |(ft, fz)| [N]", "side": "right"},
-                "x": 1.02,
-            },
+            "colorbar": {"title": {"text": title, "side": "right"}, "x": x},
         },
         showlegend=False,
         hoverinfo="skip",

@@ -21,7 +21,7 @@ import pinocchio as pin
 
 from .meshes import LinkHull, system_hulls
 from .page import frame_nodes, player
-from .planar import ARM_COLOURS, MARGIN_COLOURS, _colour
+from .planar import ARM_COLOURS, _colour, margin_bar
 
 ARROW_LENGTH_M = 0.15
 """Length of the largest palm force's arrow [m]; one scale for all."""
@@ -168,7 +168,7 @@ def spatial_replay(solution, trial: Any = None):
 
     first = traces(0)
     moving = list(range(len(first)))
-    static = [_colour_bar(low, high)]
+    static = [margin_bar(low, high, MARGIN_TITLE, x=1.0, three_d=True)]
     for link in hulls["world"]:
         static.append(
             _mesh(
@@ -299,32 +299,7 @@ def _cone(tip, vector, colour):
     )
 
 
-def _colour_bar(low, high):
-    from plotly.colors import get_colorscale
-
-    return dict(
-        type="scatter3d",
-        x=[None],
-        y=[None],
-        z=[None],
-        mode="markers",
-        showlegend=False,
-        hoverinfo="skip",
-        marker={
-            "color": [low, high],
-            "cmin": low,
-            "cmax": high,
-            "colorscale": get_colorscale(MARGIN_COLOURS),
-            "showscale": True,
-            "colorbar": {
-                "title": {
-                    "text": "force's friction margin<br>mu fn - |(f_y, f_z)| [N]",
-                    "side": "right",
-                },
-                "x": 1.0,
-            },
-        },
-    )
+MARGIN_TITLE = "force's friction margin<br>mu fn - |(f_y, f_z)| [N]"
 
 
 def _layout(solution, extent: np.ndarray) -> dict[str, Any]:
