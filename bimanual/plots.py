@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 import matplotlib.pyplot as plt  # the backend is the user's; the command line picks Agg
 import numpy as np
 
+from .figure_data import SolutionFigureData, figure_data
 from .path_metrics import minimum_jerk
 from .task import target_set
 
@@ -24,32 +25,36 @@ def _minimum_jerk_velocity(s: np.ndarray) -> np.ndarray:
     return minimum_jerk(s)[1]
 
 
-def draw_arms(ax, solution: Solution, index: int, style: str = "-", alpha: float = 1.0) -> None:
-    """Both arms and the handle at node ``index``."""
-    for side, q, colour in (("left", solution.q_left, LEFT), ("right", solution.q_right, RIGHT)):
-        points = solution.system.arms[side].joint_positions(q[index])
+def draw_arms(
+    ax, solution: Solution | SolutionFigureData, index: int, style: str = "-", alpha: float = 1.0
+) -> None:
+    """Both arms and the handle at node ``index``: 0 (the first node) or -1 (the last)."""
+    data = figure_data(solution)
+    for side, colour in (("left", LEFT), ("right", RIGHT)):
+        points = data.joint_points[side][{0: 0, -1: 1}[index]]
         ax.plot(
             points[:, 0], points[:, 1], style, color=colour, alpha=alpha, lw=2, marker="o", ms=3
         )
-    p, w = solution.p[index], solution.system.handle.width
+    p, w = data.p[index], data.handle_width
     ends = p[:2] + np.outer([-w / 2, w / 2], [np.cos(p[2]), np.sin(p[2])])
     ax.plot(ends[:, 0], ends[:, 1], "k-", lw=4, alpha=alpha, solid_capstyle="butt")
 
 
-def path_figure(solution: Solution, label: str = "model"):
+def path_figure(solution: Solution | SolutionFigureData, label: str = "model"):
     """The handle path in the plane with the arms, and its deviation from the straight line.
 
     Left: targets, both arms at start (faint) and goal, the handle, the path and its chord.
     Right: the signed deviation from the chord [mm] (left of the direction of travel positive)
     against the normalised distance along it, so that a curvature of millimetres is visible.
     """
+    solution = figure_data(solution)
     fig, (ax, ax_dev) = plt.subplots(
         1, 2, figsize=(10, 4.6), gridspec_kw={"width_ratios": [1.15, 1]}
     )
     draw_arms(ax, solution, 0, alpha=0.3)
     draw_arms(ax, solution, -1, alpha=0.6)
     ax.plot(
-        *np.array([solution.task.start[:2], solution.task.goal[:2]]).T,
+        *np.array([solution.start[:2], solution.goal[:2]]).T,
         ":",
         color="gray",
         lw=1,
@@ -71,7 +76,7 @@ def path_figure(solution: Solution, label: str = "model"):
     ax.set(
         xlabel="x [m] (to the right)",
         ylabel="y [m] (forward)",
-        title=f"Motion {solution.task.name}",
+        title=f"Motion {solution.name}",
     )
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
@@ -106,14 +111,15 @@ def draw_deviation(ax, path: np.ndarray, label: str = "model", **style) -> None:
     ax.grid(alpha=0.3)
 
 
-def velocity_figure(solution: Solution):
+def velocity_figure(solution: Solution | SolutionFigureData):
     """Normalised velocity profiles (paper eq. 5) against normalised time, with minimum jerk.
 
     The model's movement lasts exactly the task's duration, so both are normalised over
     ``[0, T]``: ``tau = t / T``, ``dx_hat/dtau = xdot T / (x(T) - x(0))``.
     """
+    solution = figure_data(solution)
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    s = solution.t / solution.task.duration
+    s = solution.t / solution.duration
     for name, profile in solution.normalized_velocities().items():
         ax.plot(s, profile, lw=1.8, label=f"d{name}/dtau")
     ax.plot(s, _minimum_jerk_velocity(s), "k--", lw=1, label="minimum jerk (peak 1.875)")
@@ -123,13 +129,14 @@ def velocity_figure(solution: Solution):
     return fig
 
 
-def interaction_force_figure(solution: Solution):
+def interaction_force_figure(solution: Solution | SolutionFigureData):
     """Interaction force ``fint = fn_left + fn_right`` over time (paper Fig. 8a, 13b).
 
     The axis starts at zero so that tenths of a newton look as small as they are; the dotted
     line is the least interaction force that friction allows with the model's own shear and
     weight share, ``sqrt(ft_l^2 + fz_l^2)/mu + sqrt(ft_r^2 + fz_r^2)/mu``.
     """
+    solution = figure_data(solution)
     f = solution.forces
     fig, ax = plt.subplots(figsize=(5.5, 3.5))
     ax.plot(solution.t, f.fint, "k-", lw=1.8, label="fint")
@@ -152,14 +159,15 @@ def interaction_force_figure(solution: Solution):
     return fig
 
 
-def palm_forces_figure(solution: Solution):
+def palm_forces_figure(solution: Solution | SolutionFigureData):
     """Left and right palm normal forces over time (paper Fig. 8b, 12b), with each palm's
     slip limit ``sqrt(ft^2 + fz^2) / mu``: the normal force below which that palm slips."""
+    solution = figure_data(solution)
     f = solution.forces
     fig, ax = plt.subplots(figsize=(5.5, 3.5))
     ax.plot(solution.t, f.fn_left, color=LEFT, lw=1.8, label="fn left")
     ax.plot(solution.t, f.fn_right, color=RIGHT, lw=1.8, label="fn right")
-    if solution.system.mu > 0:
+    if solution.mu > 0:
         ax.plot(solution.t, f.slip_limit_left, ":", color=LEFT, lw=1.2, label="slip limit left")
         ax.plot(solution.t, f.slip_limit_right, ":", color=RIGHT, lw=1.2, label="slip limit right")
     ax.set_ylim(0.0, 1.15 * float(max(np.max(f.fn_left), np.max(f.fn_right))))
@@ -173,8 +181,9 @@ def palm_forces_figure(solution: Solution):
     return fig
 
 
-def torque_figure(solution: Solution):
+def torque_figure(solution: Solution | SolutionFigureData):
     """Joint torques of both arms."""
+    solution = figure_data(solution)
     fig, axes = plt.subplots(1, 2, figsize=(8, 3.5), sharey=True)
     joints = ("shoulder", "elbow", "wrist")
     for ax, side in zip(axes, ("left", "right")):
@@ -236,9 +245,11 @@ def draw_figures(makers: dict, subject, out_dir: str | Path | None = None) -> di
     return figures
 
 
-def plot_solution(solution: Solution, out_dir: str | Path | None = None) -> dict[str, object]:
+def plot_solution(
+    solution: Solution | SolutionFigureData, out_dir: str | Path | None = None
+) -> dict[str, object]:
     """All figures of a solution; saved into ``out_dir`` when given."""
-    return draw_figures(SOLUTION_FIGURES, solution, out_dir)
+    return draw_figures(SOLUTION_FIGURES, figure_data(solution), out_dir)
 
 
 def comparison_figure(comparison):
