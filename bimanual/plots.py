@@ -5,6 +5,8 @@ Every function returns the matplotlib figure; `plot_solution` draws (and saves) 
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -218,6 +220,10 @@ def save_tight_png(fig, path: str | Path, dpi: int = FIGURE_DPI) -> Path:
     without the dry run is given to ``savefig`` instead: the file is the same, byte for byte
     (the tests compare both ways on every figure of a solution). Other canvases than plain Agg
     (interactive backends) and other formats take matplotlib's own way.
+
+    A figure laid out by ``fig.tight_layout()`` keeps a placeholder layout engine, which does
+    nothing but makes ``savefig`` draw the figure once more, dry, before the file: that engine
+    is set aside while the file is written (`_without_idle_layout_engine`).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
@@ -231,8 +237,27 @@ def save_tight_png(fig, path: str | Path, dpi: int = FIGURE_DPI) -> Path:
         box = fig.get_tightbbox(fig.canvas.get_renderer())
     finally:
         fig.dpi = screen_dpi
-    fig.savefig(path, dpi=dpi, bbox_inches=box.padded(plt.rcParams["savefig.pad_inches"]))
+    with _without_idle_layout_engine(fig):
+        fig.savefig(path, dpi=dpi, bbox_inches=box.padded(plt.rcParams["savefig.pad_inches"]))
     return path
+
+
+@contextlib.contextmanager
+def _without_idle_layout_engine(fig) -> Iterator[None]:
+    """``fig`` without its layout engine while inside, if that engine lays nothing out (the
+    placeholder that ``fig.tight_layout()`` leaves); the engine is put back on exit."""
+    from matplotlib.layout_engine import PlaceHolderLayoutEngine
+
+    engine = fig.get_layout_engine()
+    automatic = plt.rcParams["figure.autolayout"] or plt.rcParams["figure.constrained_layout.use"]
+    if not isinstance(engine, PlaceHolderLayoutEngine) or automatic:  # None would pick one
+        yield
+        return
+    fig.set_layout_engine(None)
+    try:
+        yield
+    finally:
+        fig.set_layout_engine(engine)
 
 
 def draw_figures(makers: dict, subject, out_dir: str | Path | None = None) -> dict[str, object]:
