@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from ..figure_data import figure_data
+from ..figure_worker import FigureProcess
 from ..json_text import jsonable
 from ..output import check_output_dir, check_output_file
 from .arguments import (
@@ -29,22 +31,46 @@ def cmd_solve(args: argparse.Namespace) -> int:
     )
     json_path = check_output_file(args.json)
     robots = robot_system_from_args(args)
-    system = robots if robots is not None else system_from_args(args)
-    solution = progress_solve(system, task, args)
-
-    def write(folder: Path) -> None:
-        solution.write_into(folder)
-        if not args.no_figures:
-            from ..figures import close, plot
-            from ..replays import write_replay
-
-            close(plot(solution, folder))
-            write_replay(solution, folder / "motion.html")
-
-    out = write_result(out, solution.status == "solved", write, command=args.command)
+    # a planar solve's figures: a process started now, ready to draw them once solved
+    figures = FigureProcess.start() if robots is None and not args.no_figures else None
+    try:
+        system = robots if robots is not None else system_from_args(args)
+        solution = progress_solve(system, task, args)
+        out = write_result(
+            out,
+            solution.status == "solved",
+            lambda folder: _write(solution, folder, args.no_figures, figures),
+            command=args.command,
+        )
+    finally:
+        if figures is not None:
+            figures.stop()
     summary = jsonable(solution.summary())
     table = _summary_table(summary) if robots is None else _checks_table(summary)
     return _finish_solve(args, solution, summary, table, out, json_path)
+
+
+def _write(solution, folder: Path, no_figures: bool, figures: FigureProcess | None) -> None:
+    """The solution's files, then (unless ``no_figures``) its figures and ``motion.html``: a
+    planar solution's figures drawn by ``figures`` meanwhile, a 3-D one's here."""
+    solution.write_into(folder)
+    if no_figures:
+        return
+    from ..replays import write_replay
+
+    if figures is None:
+        from ..figures import close, plot
+
+        close(plot(solution, folder))
+        write_replay(solution, folder / "motion.html")
+        return
+    try:
+        figures.draw(figure_data(solution), folder)
+        write_replay(solution, folder / "motion.html")
+        figures.wait()
+    except BaseException:  # stopped before the unfinished folder is removed
+        figures.stop()
+        raise
 
 
 def _checks_table(summary: dict[str, Any]) -> str:

@@ -1,0 +1,136 @@
+"""The figures of a planar solution drawn by a process of its own, while the command goes on.
+
+``bimanual solve`` starts `FigureProcess` at once: the process imports matplotlib and the figure
+code and draws a small figure (which loads the fonts) while the command solves. Once solved, the
+command sends it the figures' data (`bimanual.figure_data.SolutionFigureData`, pickled) and the
+result folder, writes the replay meanwhile, and waits for the PNG files (`FigureProcess.wait`):
+the folder is complete when the command ends. The figures are those of `bimanual.plots`, drawn
+by the same code as in the command's own process.
+
+A failure in the figure process is raised in the command's (an `OSError` as itself, so that the
+command line names the file; anything else as a `FigureProcessError` carrying the process's
+traceback); what the process wrote on standard error (a warning) is passed on. The process
+ignores Ctrl-C: the command, interrupted, stops it (`FigureProcess.stop`) before it removes its
+unfinished folder; a process whose command ended without sending anything reads the end of its
+input and ends too.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import subprocess
+import sys
+import traceback
+from pathlib import Path
+from typing import Any
+
+from .errors import BimanualError
+
+
+class FigureProcessError(BimanualError, RuntimeError):
+    """The figure process failed: its own traceback, or how it ended."""
+
+
+class FigureProcess:
+    """A process that draws a solution's figures into a folder (see the module's text)."""
+
+    def __init__(self, process: subprocess.Popen) -> None:
+        self.process = process
+
+    @classmethod
+    def start(cls) -> FigureProcess:
+        """Start the process: it imports and warms up matplotlib, then waits for its data."""
+        package_root = str(Path(__file__).resolve().parents[1])  # this bimanual, not another
+        bootstrap = (
+            f"import sys; sys.path[0] = {package_root!r}; "
+            "from bimanual.figure_worker import serve; serve()"
+        )
+        process = subprocess.Popen(
+            [sys.executable, "-c", bootstrap],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            env={**os.environ, "MPLBACKEND": os.environ.get("MPLBACKEND", "Agg")},
+        )
+        return cls(process)
+
+    def draw(self, data: Any, folder: str | Path) -> None:
+        """Send ``data`` (a `SolutionFigureData`) and the folder to draw its figures into."""
+        message = pickle.dumps({"data": data, "folder": str(folder)}, pickle.HIGHEST_PROTOCOL)
+        stdin, self.process.stdin = self.process.stdin, None  # `wait` reads, writes no more
+        try:
+            with stdin:  # some 20 kB: in the pipe's buffer, while the process may still start
+                stdin.write(message)
+        except BrokenPipeError:  # it ended already: `wait` says how
+            pass
+
+    def wait(self) -> None:
+        """Wait until the figures are written; raise the process's failure if it failed."""
+        out, err = self.process.communicate()
+        if err:
+            sys.stderr.write(err.decode(errors="replace"))
+            sys.stderr.flush()
+        try:
+            answer = pickle.loads(out)
+        except Exception:  # noqa: BLE001 - no answer: the process ended another way
+            raise FigureProcessError(
+                f"the figure process ended with status {self.process.returncode} "
+                "before writing the figures"
+            ) from None
+        if "oserror" in answer:
+            raise OSError(*answer["oserror"])
+        if "error" in answer:
+            raise FigureProcessError(f"drawing the figures failed:\n{answer['error']}")
+
+    def stop(self) -> None:
+        """End the process now (the command was interrupted or failed) and reap it."""
+        if self.process.returncode is not None:  # reaped already (`wait`)
+            return
+        if self.process.poll() is None:
+            self.process.kill()
+        self.process.communicate()
+
+
+def _warm_up() -> None:
+    """Draw a small figure into memory: fonts, the Agg canvas and the PNG writer loaded."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    from .plots import FIGURE_DPI
+
+    fig, ax = plt.subplots(figsize=(2, 2))
+    ax.plot([0.0, 1.0], [0.0, 1.0], label="warm-up")
+    ax.set(xlabel="x [m]", ylabel="y [m]", title="warm-up")
+    ax.legend(fontsize=8)
+    fig.savefig(io.BytesIO(), format="png", dpi=FIGURE_DPI)
+    plt.close(fig)
+
+
+def _draw(message: bytes) -> dict[str, Any]:
+    """The figures of the message's data drawn into its folder; the answer to send back."""
+    from .figures import close
+    from .plots import plot_solution
+
+    try:
+        request = pickle.loads(message)
+        close(plot_solution(request["data"], request["folder"]))
+    except OSError as error:
+        return {"oserror": (error.errno, error.strerror or str(error), error.filename)}
+    except Exception:  # noqa: BLE001 - any failure goes back to the command, whole
+        return {"error": traceback.format_exc()}
+    return {"done": True}
+
+
+def serve() -> None:
+    """The figure process: warm up, read one message from standard input, draw, answer."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the command stops this process itself
+    _warm_up()
+    message = sys.stdin.buffer.read()
+    if not message:  # the command ended before it had figures to draw
+        return
+    sys.stdout.buffer.write(pickle.dumps(_draw(message)))
+    sys.stdout.flush()
