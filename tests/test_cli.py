@@ -242,3 +242,45 @@ def test_a_failed_analysis_leaves_the_earlier_one_as_it_was(tmp_path, cli):
     failed = cli("analyze", str(empty), "--out", str(out))
     assert failed.returncode == 2 and "Traceback" not in failed.stderr
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+
+
+def test_the_command_line_imports_no_solver_and_no_plotting_library():
+    """``import bimanual.cli`` (every command's parser) loads neither the solvers nor
+    matplotlib, plotly or SciPy: a command imports what it needs when it runs."""
+    heavy = ["casadi", "pinocchio", "scipy", "matplotlib", "plotly", "pandas", "proxsuite"]
+    heavy += ["ezc3d", "dask", "example_robot_data", "yourdfpy"]
+    code = f"import sys, bimanual.cli; print([m for m in {heavy!r} if m in sys.modules])"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
+
+
+def test_solve_leaves_the_figures_to_a_process_of_their_own(tmp_path):
+    """The solving process never imports matplotlib; the figures are there when it ends."""
+    out = tmp_path / "run"
+    args = ["solve", "1-3", "--nodes", "10", "--no-compile", "--out", str(out)]
+    code = (
+        "import sys; from bimanual.cli import main; status = main(sys.argv[1:]); "
+        "print('matplotlib' in sys.modules, status)"
+    )
+    done = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True)
+    assert done.stdout.split()[-2:] == ["False", "0"], done.stderr
+    for name in ("path.png", "velocity.png", "torques.png", "motion.html"):
+        assert (out / name).stat().st_size > 0
+
+
+def test_a_figure_failure_is_an_error_and_leaves_no_result(tmp_path):
+    import os
+
+    out = tmp_path / "run"
+    env = {**os.environ, "MPLBACKEND": "no-such-backend"}
+    done = subprocess.run(
+        [sys.executable, "-m", "bimanual.cli", "solve", "1-3", "--nodes", "10", "--no-compile"]
+        + ["--out", str(out)],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert done.returncode == 1
+    assert "figure process" in done.stderr and "no-such-backend" in done.stderr
+    assert not out.exists() and list(tmp_path.iterdir()) == []

@@ -264,3 +264,58 @@ def test_a_headless_browser_draws_the_3d_replay(human_solution, tmp_path):
     png = tmp_path / "human.png"
     _screenshot(page, png, tmp_path)
     _assert_drawn(png)
+
+
+def _plotlys_own(figure):
+    """The oracle of `bimanual.replays.page.packed`: plotly's conversion of a deep copy."""
+    import copy
+
+    from _plotly_utils.utils import convert_to_base64
+
+    figure = copy.deepcopy(figure)
+    convert_to_base64(figure)
+    return figure
+
+
+def _as_page_writes_it(figure) -> str:
+    from plotly.utils import PlotlyJSONEncoder
+
+    return json.dumps(figure, cls=PlotlyJSONEncoder, sort_keys=True)
+
+
+def test_packed_figures_are_plotlys_own_conversion(planar, trials_source, human_solution):
+    import pandas as pd
+
+    from bimanual.replays.page import packed
+
+    odd = {
+        "data": [
+            {
+                "x": np.arange(5),  # int64: narrowed to int8 by plotly
+                "y": np.linspace(0.0, 1.0, 7),
+                "z": np.ones((2, 3), dtype=np.float32),
+                "flags": np.array([True, False]),
+                "empty": np.array([]),
+                "names": np.array(["a", "b"]),
+                "big": np.array([2**40]),
+                "unsigned": np.arange(3, dtype=np.uint64),
+                "strided": np.arange(10.0)[::2],
+                "range": np.array([0.0, 1.0]),  # never typed
+                "nested": [np.arange(3.0), {"w": np.arange(2.0)}],  # the list's array stays
+                "pair": (np.arange(2.0), {"v": np.arange(2.0)}),
+                "scalars": {"f": np.float64(2.0), "i": np.int64(3), "s": "text", "n": None},
+                "series": pd.Series([1.0, 2.0]),
+            }
+        ],
+        "layout": {"title": {"text": "odd"}},
+    }
+    figures = [
+        odd,
+        replay_figure(planar),
+        replay_figure(planar, trials_source / "trial_001.csv"),
+        replay_figure(human_solution),
+    ]
+    for figure in figures:
+        before = _as_page_writes_it(figure)
+        assert _as_page_writes_it(packed(figure)) == _as_page_writes_it(_plotlys_own(figure))
+        assert _as_page_writes_it(figure) == before  # the figure itself is left as it was

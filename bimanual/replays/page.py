@@ -156,16 +156,60 @@ def figure_html(figure, full_html: bool = True, include_plotlyjs: bool = True) -
 def packed(figure: dict[str, Any]) -> dict[str, Any]:
     """A copy of ``figure`` whose NumPy arrays are plotly.js typed arrays (base64, as
     ``go.Figure`` sends them: a quarter of the size of decimal text); unchanged with a plotly
-    older than 6, which has no such conversion."""
-    import copy
+    older than 6, which has no such conversion.
 
-    figure = copy.deepcopy(figure)
+    The copy is plotly's ``convert_to_base64(copy.deepcopy(figure))`` (the tests compare both
+    on every kind of replay), made in one pass: the containers are copied, the other values
+    shared, and each NumPy array of numbers encoded here (`_typed_array`); plotly passes each
+    array through narwhals first, about a millisecond, and a replay holds a thousand of them.
+    """
     try:
-        from _plotly_utils.utils import convert_to_base64
+        from _plotly_utils.basevalidators import is_homogeneous_array
+        from _plotly_utils.utils import to_typed_array_spec
     except ImportError:  # plotly < 6: arrays go as lists of numbers
-        return figure
-    convert_to_base64(figure)
-    return figure
+        import copy
+
+        return copy.deepcopy(figure)
+
+    def container(value: Any) -> Any:
+        if isinstance(value, dict):
+            return {key: entry(key, item) for key, item in value.items()}
+        if isinstance(value, (list, tuple)):  # their arrays stay arrays, as in plotly's
+            items = [container(item) for item in value]
+            return items if isinstance(value, list) else tuple(items)
+        return value
+
+    def entry(key: Any, item: Any) -> Any:
+        if key in _NOT_TYPED_KEYS:
+            return item
+        if isinstance(item, np.ndarray):
+            return _typed_array(item)
+        if isinstance(item, (dict, list, tuple, str, int, float, type(None))):
+            return container(item)
+        return to_typed_array_spec(item) if is_homogeneous_array(item) else item
+
+    return container(figure)
+
+
+_NOT_TYPED_KEYS = frozenset({"geojson", "layer", "layers", "range"})
+"""Keys whose values plotly never turns into typed arrays (``_plotly_utils.utils.is_skipped_key``)."""
+
+
+def _typed_array(array: np.ndarray) -> Any:
+    """plotly's ``to_typed_array_spec(array)``: ``{"dtype": "f8", "bdata": base64}`` (and
+    ``"shape"`` beyond one dimension) for a non-empty array of a plotly.js number type, encoded
+    here; any other array (empty, 64-bit integers, not numbers) by plotly itself."""
+    import base64
+
+    from _plotly_utils.utils import plotlyjsShortTypes, to_typed_array_spec
+
+    short = plotlyjsShortTypes.get(str(array.dtype))
+    if short is None or array.size == 0 or array.dtype.kind not in "fiu":
+        return to_typed_array_spec(array)
+    spec = {"dtype": short, "bdata": base64.b64encode(np.ascontiguousarray(array)).decode("ascii")}
+    if array.ndim > 1:
+        spec["shape"] = str(array.shape)[1:-1]
+    return spec
 
 
 def write_html(path: str | Path, text: str) -> Path:

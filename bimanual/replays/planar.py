@@ -15,6 +15,7 @@ axes fixed over the whole movement):
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -76,6 +77,7 @@ def planar_replay(solution, trial: Any = None):
 
     recorded = trial_path(trial) if trial is not None else None
     fractions = times / duration
+    colours = {s: margin_colours(margins[s], low, high) for s in SIDES}
 
     def traces(i: int) -> list[Any]:
         k = nodes[i]
@@ -88,7 +90,7 @@ def planar_replay(solution, trial: Any = None):
         )
         out.append(_line(path[: k + 1], "#2ca02c", "handle path so far", width=2))
         for s in SIDES:
-            colour = _colour(margins[s][i], low, high)
+            colour = colours[s][i]
             shaft, head = _arrow(palms[s][i] - scale * forces[s][i], scale * forces[s][i])
             label = f"{s} palm force (1 cm = {0.01 / scale:.2f} N)" if scale else f"{s} palm force"
             out.append(_line(shaft, colour, label, width=4, group=f"force-{s}"))
@@ -171,12 +173,21 @@ def _arrow(start: np.ndarray, vector: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return np.vstack([start, base]), head
 
 
-def _colour(value: float, low: float, high: float) -> str:
+def margin_colours(values: np.ndarray, low: float, high: float) -> list[str]:
+    """The `MARGIN_COLOURS` colour of each value on the scale from ``low`` to ``high``."""
     from plotly.colors import sample_colorscale
 
-    return sample_colorscale(MARGIN_COLOURS, [float(np.clip((value - low) / (high - low), 0, 1))])[
-        0
-    ]
+    fractions = [float(np.clip((value - low) / (high - low), 0, 1)) for value in values]
+    return sample_colorscale(_margin_scale(), fractions)
+
+
+@functools.lru_cache(maxsize=1)
+def _margin_scale() -> list[list[Any]]:
+    """`MARGIN_COLOURS` as plotly's ``[[fraction, colour], ...]``, looked up once: plotly finds
+    a named scale by listing every module of scales, some ten milliseconds a call."""
+    from plotly.colors import get_colorscale
+
+    return get_colorscale(MARGIN_COLOURS)
 
 
 def margin_bar(low: float, high: float, title: str, x: float = 1.02, three_d: bool = False):

@@ -21,7 +21,7 @@ import pinocchio as pin
 
 from .meshes import LinkHull, system_hulls
 from .page import frame_nodes, player
-from .planar import ARM_COLOURS, _colour, margin_bar
+from .planar import ARM_COLOURS, margin_bar, margin_colours
 
 ARROW_LENGTH_M = 0.15
 """Length of the largest palm force's arrow [m]; one scale for all."""
@@ -133,6 +133,8 @@ def spatial_replay(solution, trial: Any = None):
     half_width = system.handle.palm_half_width
     half_height = system.palm_half_height
 
+    colours = {s: margin_colours(margins[s], low, high) for s in SIDES}
+
     def traces(i: int) -> list[Any]:
         out = []
         for s in SIDES:
@@ -149,7 +151,7 @@ def spatial_replay(solution, trial: Any = None):
         for s in SIDES:
             tip = placements[s][i]["palm"].translation
             vector = scale * forces[s][i]
-            colour = _colour(margins[s][i], low, high)
+            colour = colours[s][i]
             hover = _hover(solution, s, nodes[i])
             label = f"{s} palm force (1 cm = {0.01 / scale:.2f} N)" if scale else f"{s} palm force"
             out.append(_path(np.vstack([tip - vector, tip]), colour, label, width=8, hover=hover))
