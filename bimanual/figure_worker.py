@@ -5,20 +5,22 @@ code and draws a small figure (which loads the fonts) while the command solves. 
 command sends it the figures' data (`bimanual.figure_data.SolutionFigureData`, pickled) and the
 result folder, writes the replay meanwhile, and waits for the PNG files (`FigureProcess.wait`):
 the folder is complete when the command ends. The figures are those of `bimanual.plots`, drawn
-by the same code as in the command's own process.
+by the same code as in the command's own process (the same bytes); where the system can fork,
+a copy of the process, made once the data are in, draws half of them on the other core.
 
 A failure in the figure process is raised in the command's (an `OSError` as itself, so that the
 command line names the file; anything else as a `FigureProcessError` carrying the process's
-traceback); what the process wrote on standard error (a warning) is passed on. The process
-ignores Ctrl-C: the command, interrupted, stops it (`FigureProcess.stop`) before it removes its
-unfinished folder; a process whose command ended without sending anything reads the end of its
-input and ends too.
+traceback); what the process wrote on standard error (a warning) is passed on. The process runs
+in a session of its own and ignores Ctrl-C: the command, interrupted, stops it and its copy
+(`FigureProcess.stop`) before it removes its unfinished folder; a process whose command ended
+without sending anything reads the end of its input and ends too.
 """
 
 from __future__ import annotations
 
 import os
 import pickle
+import signal
 import subprocess
 import sys
 import traceback
@@ -42,9 +44,11 @@ class FigureProcess:
     def start(cls) -> FigureProcess:
         """Start the process: it imports and warms up matplotlib, then waits for its data."""
         package_root = str(Path(__file__).resolve().parents[1])  # this bimanual, not another
-        bootstrap = (
-            f"import sys; sys.path[0] = {package_root!r}; "
-            "from bimanual.figure_worker import serve; serve()"
+        bootstrap = (  # the working folder, "" first on the path of ``-c``, is not searched
+            "import sys\n"
+            "if sys.path[:1] == ['']:\n    del sys.path[0]\n"
+            f"sys.path.insert(0, {package_root!r})\n"
+            "from bimanual.figure_worker import serve\nserve()\n"
         )
         process = subprocess.Popen(
             [sys.executable, "-c", bootstrap],
@@ -52,6 +56,7 @@ class FigureProcess:
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             env={**os.environ, "MPLBACKEND": os.environ.get("MPLBACKEND", "Agg")},
+            start_new_session=True,  # a group of its own: `stop` ends its forked copy too
         )
         return cls(process)
 
@@ -88,7 +93,10 @@ class FigureProcess:
         if self.process.returncode is not None:  # reaped already (`wait`)
             return
         if self.process.poll() is None:
-            self.process.kill()
+            try:
+                os.killpg(self.process.pid, signal.SIGKILL)
+            except (OSError, AttributeError):  # gone meanwhile, or no process groups
+                self.process.kill()
         self.process.communicate()
 
 
@@ -108,14 +116,51 @@ def _warm_up() -> None:
     plt.close(fig)
 
 
+FORKED = ("path.png", "torques.png")
+"""The figures a forked copy of the process draws, beside the others (about half the work)."""
+
+
 def _draw(message: bytes) -> dict[str, Any]:
-    """The figures of the message's data drawn into its folder; the answer to send back."""
-    from .figures import close
-    from .plots import plot_solution
+    """The figures of the message's data drawn into its folder; the answer to send back.
+
+    Where the system can fork, a copy of this process (matplotlib loaded, fonts read) draws
+    `FORKED` while this one draws the others, on two cores at once.
+    """
+    from .plots import SOLUTION_FIGURES
 
     try:
         request = pickle.loads(message)
-        close(plot_solution(request["data"], request["folder"]))
+        data, folder = request["data"], request["folder"]
+    except Exception:  # noqa: BLE001 - any failure goes back to the command, whole
+        return {"error": traceback.format_exc()}
+    if not hasattr(os, "fork"):
+        return _draw_files(list(SOLUTION_FIGURES), data, folder)
+    read_end, write_end = os.pipe()
+    copy = os.fork()
+    if copy == 0:  # the copy: its answer through the pipe, then out without cleaning up
+        try:
+            os.close(read_end)
+            with os.fdopen(write_end, "wb") as pipe:
+                pipe.write(pickle.dumps(_draw_files(FORKED, data, folder)))
+        finally:
+            os._exit(0)
+    os.close(write_end)
+    answer = _draw_files([name for name in SOLUTION_FIGURES if name not in FORKED], data, folder)
+    with os.fdopen(read_end, "rb") as pipe:
+        theirs = pipe.read()
+    os.waitpid(copy, 0)
+    if "done" not in answer:
+        return answer
+    return pickle.loads(theirs) if theirs else {"error": "the forked copy drew nothing"}
+
+
+def _draw_files(names: list[str], data: Any, folder: str) -> dict[str, Any]:
+    """The figures ``names`` of ``data`` drawn into ``folder``; the answer to send back."""
+    from .figures import close
+    from .plots import SOLUTION_FIGURES, draw_figures
+
+    try:
+        close(draw_figures({name: SOLUTION_FIGURES[name] for name in names}, data, folder))
     except OSError as error:
         return {"oserror": (error.errno, error.strerror or str(error), error.filename)}
     except Exception:  # noqa: BLE001 - any failure goes back to the command, whole
@@ -125,8 +170,6 @@ def _draw(message: bytes) -> dict[str, Any]:
 
 def serve() -> None:
     """The figure process: warm up, read one message from standard input, draw, answer."""
-    import signal
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the command stops this process itself
     _warm_up()
     message = sys.stdin.buffer.read()
