@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from .path_metrics import signed_radius_of_curvature
+
 SIDES = ("left", "right")
 
 
@@ -42,6 +44,7 @@ class SolutionFigureData:
             last node (``{side: (points at node 0, points at the last node)}``).
         handle_width: the distance between the palms [m]; mu: the friction coefficient.
         forces: the palm force curves; velocities: paper eq. 5 per significant component.
+        radius: the signed radius of curvature of the handle's path [m] (None: straight).
     """
 
     name: str
@@ -56,6 +59,7 @@ class SolutionFigureData:
     mu: float
     forces: ForceCurves
     velocities: dict[str, np.ndarray]
+    radius: float | None
 
     def normalized_velocities(self) -> dict[str, np.ndarray]:
         """Paper eq. 5 for each significant component (as `bimanual.Solution`'s)."""
@@ -95,4 +99,5 @@ def figure_data(solution: Any) -> SolutionFigureData:
             min_friction_margin=float(f.min_friction_margin),
         ),
         velocities=dict(solution.normalized_velocities()),
+        radius=signed_radius_of_curvature(np.asarray(solution.p)[:, :2]),
     )

@@ -8,7 +8,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import matplotlib.pyplot as plt  # the backend is the user's; the command line picks Agg
 import numpy as np
@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     from .solution import Solution
 
 LEFT, RIGHT = "tab:blue", "tab:red"
+_FIT = object()  # draw_deviation's radius: fitted to the path there
 
 
 def _minimum_jerk_velocity(s: np.ndarray) -> np.ndarray:
@@ -83,20 +84,24 @@ def path_figure(solution: Solution | SolutionFigureData, label: str = "model"):
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)
-    draw_deviation(ax_dev, solution.p[:, :2], label=label)
+    draw_deviation(ax_dev, solution.p[:, :2], label=label, radius=solution.radius)
     fig.tight_layout()
     return fig
 
 
-def draw_deviation(ax, path: np.ndarray, label: str = "model", **style) -> None:
-    """Signed deviation of ``path`` from its chord [mm] against normalised distance along it."""
+def draw_deviation(
+    ax, path: np.ndarray, label: str = "model", radius: Any = _FIT, **style: Any
+) -> None:
+    """Signed deviation of ``path`` from its chord [mm] against normalised distance along it;
+    the title gives the path's signed radius of curvature [m] (``radius``, when known already:
+    its least-squares fit loads SciPy's optimiser)."""
     from .path_metrics import deviation_from_chord, signed_radius_of_curvature
 
     if np.linalg.norm(path[-1] - path[0]) == 0:
         ax.text(0.5, 0.5, "start = goal: no straight line", ha="center", transform=ax.transAxes)
         return
     along, left = deviation_from_chord(path)
-    radius = signed_radius_of_curvature(path)
+    radius = signed_radius_of_curvature(path) if radius is _FIT else radius
     drawn_before = bool(ax.get_lines())  # another path on these axes: keep its range too
     ax.plot(along, 1000 * left, label=label, **{"color": "tab:green", "lw": 2, **style})
     ax.axhline(0.0, color="gray", ls=":", lw=1)

@@ -63,3 +63,22 @@ def test_stop_ends_a_waiting_process_and_an_unused_one_ends_by_itself():
     assert unused.process.stdout.read() == b""
     unused.process.stdout.close()
     unused.process.stderr.close()
+
+
+def test_the_figures_of_the_data_need_no_scipy(coarse, tmp_path):
+    """The radius of curvature in the path figure's title comes with the data (SciPy's least
+    squares fit runs in the solving process, which has SciPy loaded already)."""
+    import pickle
+    import subprocess
+    import sys
+
+    message = tmp_path / "data.pickle"
+    message.write_bytes(pickle.dumps(figure_data(coarse)))
+    code = (
+        "import pickle, sys; from bimanual.plots import plot_solution; "
+        f"plot_solution(pickle.loads(open({str(message)!r}, 'rb').read()), {str(tmp_path)!r}); "
+        "print('scipy' in sys.modules)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.stdout.strip() == "False", done.stderr
+    assert figure_data(coarse).radius is None or abs(figure_data(coarse).radius) > 0.1
