@@ -116,8 +116,9 @@ def _warm_up() -> None:
     plt.close(fig)
 
 
-FORKED = ("path.png", "torques.png")
-"""The figures a forked copy of the process draws, beside the others (about half the work)."""
+FORKED = ("path.png", "velocity.png")
+"""The figures a forked copy of the process draws, beside the others: about half the work
+(of 1-3's five, path.png takes a third, torques.png a quarter, each other one a seventh)."""
 
 
 def _draw(message: bytes) -> dict[str, Any]:
