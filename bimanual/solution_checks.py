@@ -23,7 +23,6 @@ import time
 from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from . import grip_models
 from .checks import Check
@@ -82,6 +81,8 @@ def reintegrate(solution: PlanarSolution) -> tuple[float, str]:
         if not np.all(np.isfinite(pdd)):
             raise _ReintegrationStopped
         return np.hstack([x[:, 3:6], pdd, controls]).ravel()
+
+    from scipy.integrate import solve_ivp  # here: importing it takes about half a second
 
     try:
         result = solve_ivp(
