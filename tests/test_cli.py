@@ -255,6 +255,15 @@ def test_the_command_line_imports_no_solver_and_no_plotting_library():
     assert done.stdout.strip() == "[]"
 
 
+def test_the_planar_solver_imports_scipy_only_when_a_check_needs_it():
+    """``import bimanual.ocp`` does not load SciPy (about half a second): the dynamics check
+    imports its integrator when it runs, and `bimanual solve` imports it meanwhile."""
+    code = "import sys, bimanual.ocp; print('scipy' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "False"
+
+
 def test_solve_leaves_the_figures_to_a_process_of_their_own(tmp_path):
     """The solving process never imports matplotlib; the figures are there when it ends."""
     out = tmp_path / "run"
