@@ -23,6 +23,7 @@ import argparse
 import time
 
 import bimanual as bm
+from bimanual.choices import CONTACTS
 from bimanual.spatial import SpatialOptions, SpatialSystem, ocp
 
 
@@ -32,7 +33,7 @@ def main() -> None:
     parser.add_argument("--nodes", type=int, default=50)
     parser.add_argument("--fint", type=float, default=10.0)
     parser.add_argument("--derivatives", default="implicit", choices=("implicit", "ad"))
-    parser.add_argument("--contact", default="rays", choices=ocp.CONTACTS)
+    parser.add_argument("--contact", default="rays", choices=CONTACTS)
     parser.add_argument("--object-motion", default="plane", choices=("plane", "se3"))
     args = parser.parse_args()
     options = SpatialOptions(nodes=args.nodes, derivatives=args.derivatives, contact=args.contact)

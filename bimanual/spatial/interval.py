@@ -34,7 +34,7 @@ from ..transcription import Kernels, cost_derivatives
 from .contact import corner_cone_margins, pyramid_rays
 from .contact import wrench_cone_matrix as face_form
 from .kernels import compiled
-from .step import closed_chain_solution, rk4_step, rk4_step_ad
+from .step import closed_chain_solution, rk4_step, rk4_step_ad, step_with_jacobian
 from .system import SIDES, SpatialSystem
 
 HESSIAN_REGULARIZATION = 1e-6  # [cost / N^2] on the corner forces in the Gauss-Newton Hessian
@@ -55,31 +55,31 @@ class SpatialIntervalModel:
         self.implicit = not system.planar and options.derivatives == "implicit"
         self.given_derivatives = self.implicit
         self.solver_options = {"expand": options.expand}
-        closed_chain = None  # the closed-chain kernels of the Jacobians, compiled if possible
-        if self.implicit:
-            closed_chain = compiled(system.closed_chain()) if options.compile else None
-            step = rk4_step(system, options.substeps, closed_chain)
+        if self.implicit:  # the closed-chain kernels' SX functions (compiled below)
+            step = rk4_step(system, options.substeps)
         else:
             step = rk4_step_ad(system, options.substeps)
         x, u, h = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("h")
         theta, c = ca.MX.sym("theta", 0), ca.MX.sym("c", self.corners)
         names = ["x", "u", "h", "theta"]
         x_next = step(x, u, h)
-        if self.implicit:
-            jac_x, jac_u, _ = step.jacobian()(x, u, h, x_next)
-            step_jacobian = ca.horzcat(jac_x, jac_u)
-        else:
-            step_jacobian = ca.jacobian(x_next, ca.vertcat(x, u))
         self.step = ca.Function("step", [x, u, h, theta], [x_next], names, ["x_next"])
-        self.step_jacobian = ca.Function(
-            "step_jacobian",
-            [x, u, h, theta],
-            [x_next, step_jacobian],
-            names,
-            ["x_next", "jacobian"],
-        )
-        self.path, self.path_jacobian = self._path_kernels(x, c, theta, closed_chain)
+        if self.implicit:  # the value and the Jacobian in one pass through the stages
+            kernels = system.closed_chain()
+            self.step_jacobian = step_with_jacobian(system, options.substeps, kernels)
+        else:
+            self.step_jacobian = ca.Function(
+                "step_jacobian",
+                [x, u, h, theta],
+                [x_next, ca.jacobian(x_next, ca.vertcat(x, u))],
+                names,
+                ["x_next", "jacobian"],
+            )
+        self.path, self.path_jacobian = self._path_kernels(x, c, theta)
         self.end, self.end_jacobian, self.goal, self.goal_jacobian = self._end_kernels(x, theta)
+        self.compiled = False
+        if self.implicit and options.compile:
+            self._compile()
         xs, us, hs = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("h")
         ws, thetas = ca.SX.sym("w", 2), ca.SX.sym("theta", 0)  # w: the arm weights
         self.cost_residual = ca.Function(
@@ -102,7 +102,16 @@ class SpatialIntervalModel:
             np.full(self.corners, HESSIAN_REGULARIZATION),
         )
 
-    def _path_kernels(self, x, c, theta, closed_chain):
+    def _compile(self) -> None:
+        """The step, the path and their Jacobians from their compiled library
+        (`kernels.compiled`), when one can be had (else the MX functions stay)."""
+        functions = (self.step, self.step_jacobian, self.path, self.path_jacobian)
+        loaded = compiled(functions, "the 3-D interval kernels")
+        if loaded is not None:
+            self.step, self.step_jacobian, self.path, self.path_jacobian = loaded
+            self.compiled = True
+
+    def _path_kernels(self, x, c, theta):
         """``path`` and ``path_jacobian`` of a node: ``(x, c, theta)``, or ``(x, theta)``
         without contact variables; for spatial arms the palm wrenches from ``z(x)``,
         differentiated as ``dP/dx + dP/dz dz/dx``."""
@@ -118,7 +127,7 @@ class SpatialIntervalModel:
                 [xs, zs, cs],
                 [path, ca.jacobian(path, xs), ca.jacobian(path, zs), ca.jacobian(path, cs)],
             )
-            solution = closed_chain_solution(system, closed_chain)
+            solution = closed_chain_solution(system)
             z = solution(x)
             dz_dx = solution.jacobian()(x, z)
             value, p_x, p_z, p_c = partials(x, z, c)
@@ -189,6 +198,7 @@ class SpatialIntervalModel:
             self.cost_residual,
             self.cost_gradient,
             self.cost_gauss_newton,
+            compiled=self.compiled,
             goal=self.goal,
             goal_jacobian=self.goal_jacobian,
         )

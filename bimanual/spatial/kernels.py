@@ -38,7 +38,9 @@ def library_key(functions: tuple[ca.Function, ...]) -> str:
     return digest.hexdigest()[:16]
 
 
-def compiled(functions: tuple[ca.Function, ...]) -> tuple[ca.Function, ...] | None:
+def compiled(
+    functions: tuple[ca.Function, ...], what: str = "the closed-chain kernels"
+) -> tuple[ca.Function, ...] | None:
     """``functions`` loaded from their compiled library (compiled first if needed), or None
     when no library can be had (the reason is logged)."""
     key = library_key(functions)
@@ -54,7 +56,7 @@ def compiled(functions: tuple[ca.Function, ...]) -> tuple[ca.Function, ...] | No
         started = time.perf_counter()
         try:
             library.parent.mkdir(parents=True, exist_ok=True)
-            reason = build_library(functions, library, "the closed-chain kernels", key)
+            reason = build_library(functions, library, what, key)
         except OSError as error:
             reason = str(error)
         if not reason:

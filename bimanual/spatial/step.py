@@ -101,13 +101,45 @@ def _rk4(rate, x, h, substeps: int):
 
 def rk4_jacobian(system: SpatialSystem, substeps: int, kernels: Kernels) -> ca.Function:
     """``jac_step(x, u, h, x_next) -> (dF/dx, dF/du, dF/dh)`` by the chain rule through the
-    RK4 stages: the sensitivities ``S = d(.)/dw`` of ``w = [x, u, h]`` start at ``[I, 0, 0]``;
-    a stage at ``y = x_i + c s k`` has ``dy = S_i + c s dk + c k ds`` and
-    ``dk = [dy_velocities; dacc/dy dy; du]`` with ``dacc/dy`` from ``dz/dy = -G_z^-1 G_x``."""
+    RK4 stages (`rk4_sensitivities`)."""
     nx, nu = system.nx, system.nu
-    positions = system.positions
     x, u, h = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("h")
     out = ca.MX.sym("out_x_next", nx)  # the step's value (not needed)
+    _, si = rk4_sensitivities(system, substeps, kernels, x, u, h)
+    return ca.Function(
+        "jac_step",
+        [x, u, h, out],
+        [si[:, :nx], si[:, nx : nx + nu], si[:, nx + nu :]],
+        ["x", "u", "h", "out_x_next"],
+        ["jac_x_next_x", "jac_x_next_u", "jac_x_next_h"],
+    )
+
+
+def step_with_jacobian(system: SpatialSystem, substeps: int, kernels: Kernels) -> ca.Function:
+    """``step_jacobian(x, u, h, theta) -> (x_next, dF/d(x, u))`` in one pass: the step's value
+    is the last stage point of `rk4_sensitivities` (the same operations as `rk4_step`), so the
+    stages are evaluated once for both; ``theta`` is empty (the interval model's inputs)."""
+    nx, nu = system.nx, system.nu
+    x, u, h = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("h")
+    theta = ca.MX.sym("theta", 0)
+    x_next, si = rk4_sensitivities(system, substeps, kernels, x, u, h)
+    return ca.Function(
+        "step_jacobian",
+        [x, u, h, theta],
+        [x_next, si[:, : nx + nu]],
+        ["x", "u", "h", "theta"],
+        ["x_next", "jacobian"],
+    )
+
+
+def rk4_sensitivities(system: SpatialSystem, substeps: int, kernels: Kernels, x, u, h):
+    """``(x_next, S)``: the RK4 step from ``x`` and its sensitivities ``S = dx_next/dw`` of
+    ``w = [x, u, h]`` (``nx x (nx + nu + 1)``), by the chain rule through the stages: ``S``
+    starts at ``[I, 0, 0]``; a stage at ``y = x_i + c s k`` has ``dy = S_i + c s dk + c k ds``
+    and ``dk = [dy_velocities; dacc/dy dy; du]`` with ``dacc/dy`` from
+    ``dz/dy = -G_z^-1 G_x``."""
+    nx, nu = system.nx, system.nu
+    positions = system.positions
     du = ca.horzcat(ca.DM(nu, nx), ca.DM.eye(nu), ca.DM(nu, 1))
     ds = ca.horzcat(ca.DM(1, nx + nu), ca.DM([[1.0 / substeps]]))  # d(h / substeps)/dw
 
@@ -127,13 +159,7 @@ def rk4_jacobian(system: SpatialSystem, substeps: int, kernels: Kernels) -> ca.F
         k_sum = k1 + 2 * k2 + 2 * k3 + k4
         xi = xi + s / 6 * k_sum
         si = si + s / 6 * (d1 + 2 * d2 + 2 * d3 + d4) + ca.mtimes(k_sum / 6, ds)
-    return ca.Function(
-        "jac_step",
-        [x, u, h, out],
-        [si[:, :nx], si[:, nx : nx + nu], si[:, nx + nu :]],
-        ["x", "u", "h", "out_x_next"],
-        ["jac_x_next_x", "jac_x_next_u", "jac_x_next_h"],
-    )
+    return xi, si
 
 
 def _rates(system: SpatialSystem, terms: ca.Function, y, u):
