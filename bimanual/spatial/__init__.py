@@ -5,7 +5,7 @@ optimal control and its checks by Pinocchio (issue 15).
 - `SpatialSystem` (``system``): two arms and the handle, closed-chain dynamics;
 - ``contact``: the exact contact wrench cone of a rectangular palm;
 - ``step``: the closed-chain solve and the RK4 step with their Jacobians by the implicit
-  function theorem; ``kernels``: its two kernels compiled to C, cached;
+  function theorem; ``kernels``: the step's and the path's kernels compiled to C, cached;
 - `solve` (``ocp``): minimum torque change in full coordinates;
 - `SpatialSolution` (``solution``): the result and its checks;
 - `distribute_spatial` (``distribution``): the per-instant least-torque palm wrenches.

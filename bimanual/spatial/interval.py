@@ -14,9 +14,10 @@ palms' contact variables of a node (the transcription's algebraic variables ``z`
 empty (the system's numbers are not parameters of the 3-D NLP), so the NLP's parameters are
 ``[h, w (2), w_start (12), w_goal (12), d (nq_l + nq_r)]``. For spatial arms
 (``derivatives="implicit"``) the step's and the path's Jacobians are those of the implicit
-function theorem (`step.rk4_step`, `step.closed_chain_solution`), MX functions of the
-closed-chain kernels (compiled, `bimanual.spatial.kernels`); the transcription assembles the
-NLP's Jacobian from them. Else (planar chains, ``derivatives="ad"``) CasADi differentiates the
+function theorem (`step.step_with_jacobian`, `step.closed_chain_solution`), MX functions of the
+closed-chain kernels, compiled with the step and the path to C as one library
+(`bimanual.spatial.kernels`, unless ``compile=False``); the transcription assembles the NLP's
+Jacobian from them. Else (planar chains, ``derivatives="ad"``) CasADi differentiates the
 NLP's graph. The Gauss-Newton Hessian is regularised by a small diagonal on the contact
 variables and, for spatial arms, the states (`hessian_regularization`).
 """
@@ -46,7 +47,9 @@ class SpatialIntervalModel:
     """Dynamics, cost, path and end constraints of one interval of the 3-D model (see the
     module), for ``system`` and ``options``."""
 
-    compilable = False  # its closed-chain kernels are compiled (`kernels`), not its units
+    compilable = (
+        False  # its kernels are compiled here (`kernels`), not as the transcription's units
+    )
 
     def __init__(self, system: SpatialSystem, options: OcpOptions):
         self.system, self.options = system, options

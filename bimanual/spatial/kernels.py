@@ -1,10 +1,13 @@
-"""The closed-chain kernels of a 3-D system compiled to C, cached on disk.
+"""The kernels of a 3-D system compiled to C, cached on disk.
 
-The derivatives of the full-coordinate problem (`bimanual.spatial.step`) spend their time in two
-SX functions of the system: ``closed_chain_terms`` (``G_z``, ``G(0, x)``) and
-``closed_chain_jacobian`` (``G_x``). Compiled by gcc they evaluate several times faster than in
-CasADi's virtual machine; they are small (a few seconds of ``gcc -O1`` for two 7-joint arms), so
-they are compiled when first needed, in the foreground, into
+The full-coordinate problem (`bimanual.spatial.step`) spends its time in the RK4 step of the
+closed chain and its Jacobian, made of two SX functions of the system, ``closed_chain_terms``
+(``G_z``, ``G(0, x)``) and ``closed_chain_jacobian`` (``G_x``), and of CasADi's sparse QR
+solves. The 3-D interval model (`bimanual.spatial.interval`) compiles its step, its path
+constraints and their Jacobians (MX functions calling those two, QR solves included) as one
+library; the tests compile the two SX functions alone. Compiled by gcc they evaluate several
+times faster than in CasADi's virtual machine; they are small (seconds of ``gcc -O1`` for two
+7-joint arms), so they are compiled when first needed, in the foreground, into
 ``<cache>/spatial_<key>.so`` (the cache folder of `bimanual.nlp_cache`), where the key hashes the
 serialised functions, the CasADi version and the compiler flags. A library is loaded only when
 it matches the checksum beside it and its record is that of the key and the functions

@@ -28,10 +28,11 @@ kinematics (`SpatialSolution.check`, drift below 1e-8 m at the default step).
 **Derivatives.** For spatial arms the constraint Jacobian is assembled by the transcription
 (`bimanual.transcription.shooting`) from the 3-D interval model's kernels
 (`bimanual.spatial.interval`): each interval's RK4 step and each node's palm wrenches
-come with their Jacobians by the implicit function theorem (`bimanual.spatial.step`), whose two
-kernels run compiled (`bimanual.spatial.kernels`); the Hessian is Gauss-Newton's (the cost's,
-constant). ``derivatives="ad"`` differentiates the explicit ODE by CasADi instead (needed by the
-exact Hessian; the same Jacobian to rounding, tests/test_spatial_step.py).
+come with their Jacobians by the implicit function theorem (`bimanual.spatial.step`), the step,
+the path and their Jacobians compiled to C (`bimanual.spatial.kernels`); the Hessian is
+Gauss-Newton's (the cost's, constant). ``derivatives="ad"`` differentiates the explicit ODE by
+CasADi instead (needed by the exact Hessian; the same Jacobian to rounding,
+tests/test_spatial_step.py).
 
 The planar model is the special case: for planar arms this problem has the same unknowns after
 elimination of ``q`` (the closure fixes it), the same dynamics, cost, discretisation and
