@@ -131,13 +131,15 @@ def test_step_jacobian_matches_ad_and_finite_differences(human):
 
 def test_constraint_jacobian_equals_ad_of_the_nlp():
     """IPOPT's constraint Jacobian assembled from the steps and nodes equals CasADi's AD of the
-    same NLP written with the explicit ODE (Panda pair, N = 10, at the initial guess)."""
+    same NLP written with the explicit ODE (Panda pair, N = 10, at the initial guess); the
+    implicit one evaluates the compiled step and path kernels."""
     system = bm.from_robots("panda", "panda")
     task = bm.Task.between_targets(1, 3, fint=15.0)
     problems = {
         kind: SpatialProblem(system, SpatialOptions(nodes=10, derivatives=kind).with_substeps(1.0))
         for kind in ("implicit", "ad")
     }
+    assert problems["implicit"].compiled, "no C compiler: the kernels were not compiled"
     states, controls, corners = initial_guess(system, problems["ad"], task)
     w_start, w_goal = end_wrenches(system, task)
     arm_weights = [1.0, 1.0]  # the NLP's w: the arms' weights of the torque change
