@@ -1,10 +1,13 @@
-"""The closed-chain kernels of a 3-D system compiled to C, cached on disk.
+"""The kernels of a 3-D system compiled to C, cached on disk.
 
-The derivatives of the full-coordinate problem (`bimanual.spatial.step`) spend their time in two
-SX functions of the system: ``closed_chain_terms`` (``G_z``, ``G(0, x)``) and
-``closed_chain_jacobian`` (``G_x``). Compiled by gcc they evaluate several times faster than in
-CasADi's virtual machine; they are small (a few seconds of ``gcc -O1`` for two 7-joint arms), so
-they are compiled when first needed, in the foreground, into
+The full-coordinate problem (`bimanual.spatial.step`) spends its time in the RK4 step of the
+closed chain and its Jacobian, made of two SX functions of the system, ``closed_chain_terms``
+(``G_z``, ``G(0, x)``) and ``closed_chain_jacobian`` (``G_x``), and of CasADi's sparse QR
+solves. The 3-D interval model (`bimanual.spatial.interval`) compiles its step, its path
+constraints and their Jacobians (MX functions calling those two, QR solves included) as one
+library; the tests compile the two SX functions alone. Compiled by gcc they evaluate several
+times faster than in CasADi's virtual machine; they are small (seconds of ``gcc -O1`` for two
+7-joint arms), so they are compiled when first needed, in the foreground, into
 ``<cache>/spatial_<key>.so`` (the cache folder of `bimanual.nlp_cache`), where the key hashes the
 serialised functions, the CasADi version and the compiler flags. A library is loaded only when
 it matches the checksum beside it and its record is that of the key and the functions
@@ -38,7 +41,9 @@ def library_key(functions: tuple[ca.Function, ...]) -> str:
     return digest.hexdigest()[:16]
 
 
-def compiled(functions: tuple[ca.Function, ...]) -> tuple[ca.Function, ...] | None:
+def compiled(
+    functions: tuple[ca.Function, ...], what: str = "the closed-chain kernels"
+) -> tuple[ca.Function, ...] | None:
     """``functions`` loaded from their compiled library (compiled first if needed), or None
     when no library can be had (the reason is logged)."""
     key = library_key(functions)
@@ -54,7 +59,7 @@ def compiled(functions: tuple[ca.Function, ...]) -> tuple[ca.Function, ...] | No
         started = time.perf_counter()
         try:
             library.parent.mkdir(parents=True, exist_ok=True)
-            reason = build_library(functions, library, "the closed-chain kernels", key)
+            reason = build_library(functions, library, what, key)
         except OSError as error:
             reason = str(error)
         if not reason:
