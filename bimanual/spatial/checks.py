@@ -32,7 +32,6 @@ import math
 
 import numpy as np
 import pinocchio as pin
-from scipy.integrate import solve_ivp
 
 from .. import grip_models
 from ..checks import Check
@@ -294,6 +293,8 @@ def dynamics_residual(solution) -> float:
     """Largest defect after re-integrating each interval from its node (DOP853, tight
     tolerances) with the Pinocchio dynamics of `closed_chain_rhs`."""
     states = solution.state_matrix()
+    from scipy.integrate import solve_ivp  # here: importing it takes about half a second
+
     controls = np.hstack([solution.taudot["left"], solution.taudot["right"]])
     worst = 0.0
     for k in range(solution.nodes):
