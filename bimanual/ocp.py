@@ -57,7 +57,14 @@ from .costs import check_cost_options, parse_cost, with_regularization
 from .errors import InputError
 from .interrupts import watch_sigint
 from .options import PLANAR, OcpOptions, default_substeps, gather_options  # noqa: F401
-from .planar_nlp import NU, NX, IntervalModel, ShootingProblem, planar_options  # noqa: F401
+from .planar_nlp import (  # noqa: F401
+    KERNEL_OPTIONS,
+    NU,
+    NX,
+    IntervalModel,
+    ShootingProblem,
+    planar_options,
+)
 from .solution import Solution
 from .system import BimanualSystem
 from .task import Task
@@ -193,7 +200,10 @@ def solve(
         problem, warm = shooting_problem(
             system, weights, options, (start.pattern(), goal.pattern())
         )
-        raw = problem.solve(start, goal, task.duration, guess, weights, system, options)
+        multipliers = _warm_multipliers(warm_start, problem, weights)
+        raw = problem.solve(
+            start, goal, task.duration, guess, weights, system, options, multipliers
+        )
     if interrupted():
         raise KeyboardInterrupt
     states, controls = raw.w[:NX].T, raw.w[NX:, :-1].T
@@ -214,8 +224,10 @@ def solve(
             "warm_build": warm,
             "cold_build_time_s": problem.build_time,
             "compiled": raw.compiled,
+            "warm_start": _warm_kind(warm_start, raw),
         },
     )
+    solution.multipliers = _multipliers_of(problem, weights, raw)
     if not np.all(np.isfinite(raw.w)):  # nothing to check on a diverged iterate
         solution.status = "failed"
         solution.message = (
@@ -243,3 +255,47 @@ def _binding_constraints(problem: ShootingProblem, raw: RawResult) -> str:
         families[family] = max(families.get(family, 0.0), float(multipliers[:, j].max()))
     active = [k for k, v in sorted(families.items(), key=lambda kv: -kv[1]) if v > 1e-6]
     return ", ".join(active[:3]) or "none"
+
+
+# -- warm starts -----------------------------------------------------------------------------
+
+
+def _nlp_identity(problem: ShootingProblem, weights: dict[str, float]) -> tuple:
+    """What two solves must share for one's multipliers to start the other: the arm
+    structure, the cost terms, ``N`` and the solver."""
+    o = problem.options
+    shape = tuple(getattr(o, name) for name in KERNEL_OPTIONS)
+    return (problem.system.structure_key, tuple(weights), shape, o.nodes, o.solver, o.hessian)
+
+
+def _multipliers_of(problem: ShootingProblem, weights: dict[str, float], raw: RawResult):
+    """``Solution.multipliers`` of a solve: its NLP's identity and IPOPT's ``lam_x``,
+    ``lam_g`` (``None`` when the solver gives no bound multipliers or they are not finite)."""
+    lam_x, lam_g = raw.variable_multipliers, raw.constraint_multipliers
+    if lam_x is None or not (np.all(np.isfinite(lam_x)) and np.all(np.isfinite(lam_g))):
+        return None
+    return {"nlp": _nlp_identity(problem, weights), "lam_x": lam_x, "lam_g": lam_g}
+
+
+def _warm_multipliers(
+    warm_start: Solution | None, problem: ShootingProblem, weights: dict[str, float]
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The multipliers of ``warm_start`` to start this solve from, when it solved this NLP
+    (`_nlp_identity`) with IPOPT; else ``None`` (a primal warm start only)."""
+    given = getattr(warm_start, "multipliers", None)
+    if not given or not problem.takes_multipliers:
+        return None
+    if given["nlp"] != _nlp_identity(problem, weights):
+        return None
+    sizes = (problem.solver.size1_in("lbx"), problem.solver.size1_in("lbg"))
+    if (given["lam_x"].size, given["lam_g"].size) != sizes:  # torque limits, say: another NLP
+        return None
+    return given["lam_x"], given["lam_g"]
+
+
+def _warm_kind(warm_start: Solution | None, raw: RawResult) -> str:
+    """How a solve started: ``"cold"`` (the quintic guess), ``"primal"`` (a previous
+    solution's states and controls) or ``"primal-dual"`` (and its multipliers)."""
+    if warm_start is None:
+        return "cold"
+    return "primal-dual" if raw.warm_started else "primal"

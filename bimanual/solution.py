@@ -100,6 +100,9 @@ class Solution(PerArmQuantities):
     solver_status: str = ""
     options: dict[str, Any] = field(default_factory=dict)
     checks: dict[str, Check] = field(default_factory=dict)
+    # the NLP's identity and IPOPT's multipliers, for a warm start of a later solve
+    # (`bimanual.ocp.solve`); not written to files
+    multipliers: dict[str, Any] | None = field(default=None, repr=False, compare=False)
 
     # -- construction --------------------------------------------------------------------------
 

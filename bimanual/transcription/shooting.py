@@ -54,6 +54,19 @@ WITHOUT_NLP_GRAD = {
     "calc_g": False,
 }
 
+# IPOPT's settings of a solve started from a previous solve's primal and dual values (a warm
+# start, `MultipleShooting.run` with ``multipliers``): the iterate is taken as given, neither
+# pushed from its bounds nor started at a large barrier parameter
+IPOPT_WARM_START = {
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.mu_init": 1e-5,
+    "ipopt.warm_start_bound_push": 1e-9,
+    "ipopt.warm_start_bound_frac": 1e-9,
+    "ipopt.warm_start_slack_bound_push": 1e-9,
+    "ipopt.warm_start_slack_bound_frac": 1e-9,
+    "ipopt.warm_start_mult_bound_push": 1e-9,
+}
+
 
 @dataclass
 class RawResult:
@@ -67,6 +80,8 @@ class RawResult:
     solve_time: float
     constraint_multipliers: np.ndarray
     compiled: bool = False  # whether compiled C code evaluated the NLP's kernels
+    variable_multipliers: np.ndarray | None = None  # IPOPT's bound multipliers ``lam_x``
+    warm_started: bool = False  # whether the solve started from given multipliers
 
 
 def stage_order(defects: ca.MX, path: ca.MX, ends: list[ca.MX]) -> ca.MX:
@@ -200,6 +215,21 @@ class MultipleShooting:
             if self.options.hessian == "gauss-newton":
                 options["hess_lag"] = self._gauss_newton(kernels, nlp, states, controls, algebraic)
         self.solver = ca.nlpsol("ocp", self.options.solver, nlp, options)
+        self._warm_solver: tuple[dict, dict, ca.Function | None] = (nlp, options, None)
+
+    @property
+    def takes_multipliers(self) -> bool:
+        """Whether `run` can start from a previous solve's multipliers (IPOPT only)."""
+        return self.options.solver == "ipopt"
+
+    def warm_solver(self) -> ca.Function:
+        """The NLP's solver with `IPOPT_WARM_START`, made at its first use (and again after
+        the kernels change): a second ``nlpsol`` of the same functions."""
+        nlp, options, solver = self._warm_solver
+        if solver is None:
+            solver = ca.nlpsol("ocp_warm", "ipopt", nlp, {**options, **IPOPT_WARM_START})
+            self._warm_solver = (nlp, options, solver)
+        return solver
 
     def _gradient(self, kernels, states, controls, algebraic) -> ca.Function:
         """``(f, grad_f)`` from the kernels: ``J_r^T r`` per stage, zero for ``z_k`` and
@@ -342,22 +372,31 @@ class MultipleShooting:
         of every inner node's path constraints and of the goal's end constraints."""
         return self.stage_layout.constraint_bounds(start, path, goal)
 
-    def run(self, guess, params, lower, upper, lbg, ubg) -> RawResult:
+    def run(self, guess, params, lower, upper, lbg, ubg, multipliers=None) -> RawResult:
         """Solve from ``guess`` with variable bounds ``lower``, ``upper`` (all by node,
         ``(nx + nu, N + 1)``), the parameters ``[h, weights, theta]`` and the constraint bounds;
         Ctrl-C is passed on as `KeyboardInterrupt`. Holds `solver.SOLVER_LOCK` throughout:
         the solver is shared by every thread that solves this problem, and a finished
-        background library replaces it."""
+        background library replaces it.
+
+        ``multipliers``: ``(lam_x, lam_g)`` of a previous solve of this NLP (flat vectors), to
+        start IPOPT from them as well (`warm_solver`); refused unless `takes_multipliers`."""
+        warm = {}
+        if multipliers is not None:
+            if not self.takes_multipliers:
+                raise ValueError(f"{self.options.solver} takes no initial multipliers")
+            warm = {"lam_x0": multipliers[0], "lam_g0": multipliers[1]}
         with SOLVER_LOCK:
             self._use_background_library()
             result, stats, solve_time = run_solver(
-                self.solver,
+                self.warm_solver() if warm else self.solver,
                 x0=self.flatten(guess),
                 p=params,
                 lbx=self.flatten(lower),
                 ubx=self.flatten(upper),
                 lbg=lbg,
                 ubg=ubg,
+                **warm,
             )
             if self.background is not None and not self.background.start():
                 self.background = None  # no compile runs (none can be started): none to wait for
@@ -370,4 +409,6 @@ class MultipleShooting:
             solve_time=solve_time,
             constraint_multipliers=np.array(result["lam_g"]).ravel(),
             compiled=self.compiled,
+            variable_multipliers=np.array(result["lam_x"]).ravel(),
+            warm_started=bool(warm),
         )
