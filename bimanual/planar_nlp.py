@@ -334,13 +334,11 @@ class ShootingProblem(MultipleShooting):
         weights: dict[str, float],
         system: BimanualSystem | None = None,
         options: OcpOptions | None = None,
-        multipliers: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> RawResult:
         """Solve for one boundary state (`EndCondition` or whole end states) and duration [s],
         for ``system`` (of this problem's structure; default the one it was built from), with
         the arm weights, viscosities and grip model's numbers of ``options`` (default this
-        problem's); ``multipliers`` ``(lam_x, lam_g)`` of a previous solve of this NLP start
-        IPOPT from them as well (`MultipleShooting.run`)."""
+        problem's)."""
         system = system or self.system
         if system.structure_key != self.system.structure_key:
             raise InputError(
@@ -348,7 +346,7 @@ class ShootingProblem(MultipleShooting):
             )
         lower, upper, lbg, ubg = self.bounds(start, goal, system)
         params = self.parameters(duration, weights, system, options)
-        return self.run(guess, params, lower, upper, lbg, ubg, multipliers)
+        return self.run(guess, params, lower, upper, lbg, ubg)
 
     def parameters(
         self,
