@@ -12,7 +12,9 @@ and stays well conditioned; the reported weights are those of the grid.
 
 The identified weights minimise the mean over trials of the per-trial ``fit_error``
 (`bimanual.fit_metrics`): the error is evaluated on a grid over the simplex (``resolution`` steps
-per weight, each trial's inner solve warm-started from its neighbour on the grid), and the minimum
+per weight, each trial's inner solve warm-started from its nearest solved neighbour on the grid,
+`bimanual.identification_grid`; ``warm_start=False`` solves each from the quintic guess), and the
+minimum
 is refined by a quadratic fitted to the squared mean error around the best grid point (the error
 is a root mean square, a cone near its minimum whose square is a quadratic; see
 `bimanual.weight_simplex.estimate`). Because every trial's error curve is kept, leave-one-out
@@ -43,10 +45,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
-from .costs import cost_parameter_values, parse_cost
+from .costs import parse_cost
 from .errors import InputError
 from .experiment.analysis import TrialResult
 from .fit import (
@@ -56,17 +57,19 @@ from .fit import (
     compare_trial,
     substeps_for,
 )
-from .fit_metrics import fit_metrics
-from .fit_profiles import model_profiles, trial_profiles
 from .identifiability import (  # noqa: F401 (FLAT, INDISTINGUISHABLE re-exported)
     FLAT,
     INDISTINGUISHABLE,
     identifiability,
 )
+from .identification_grid import (  # noqa: F401 (MINIMUM_WEIGHT re-exported)
+    MINIMUM_WEIGHT,
+    mix_weights,
+    solve_grid,
+    warm_or_cold,
+)
 from .json_text import jsonable
-from .ocp import NX, solve
-from .protocols import stacked
-from .solution import Solution
+from .ocp import solve
 from .system import BimanualSystem
 from .task import Task
 from .weight_simplex import (
@@ -77,7 +80,6 @@ from .weight_simplex import (
 )
 
 DEFAULT_RESOLUTION = {2: 8, 3: 4}
-MINIMUM_WEIGHT = 1e-3  # every term keeps this weight: each inner problem stays well posed
 
 
 @dataclass
@@ -99,6 +101,7 @@ class Identification:
     fits: list[TrialFit] = field(default_factory=list)
     system: BimanualSystem | None = None
     options: dict[str, Any] = field(default_factory=dict)
+    grid_warm_start_from: list[list[list[int] | None]] = field(default_factory=list)
 
     def summary(self) -> dict[str, Any]:
         """The ``identify.json`` dictionary."""
@@ -117,6 +120,7 @@ class Identification:
                     "weights": self.grid_weights,
                     "mean_fit_error": self.grid_error,
                     "fit_error_by_trial": self.grid_errors,
+                    "warm_start_from": self.grid_warm_start_from,
                 },
                 "time_s": self.time_s,
                 "options": self.options,
@@ -134,35 +138,6 @@ class Identification:
         return out_dir
 
 
-class _TermValues:
-    """Each cost term's integral over a solution, with the NLP's own quadrature."""
-
-    def __init__(self, system: BimanualSystem, terms: list[str], options):
-        from .planar_nlp import IntervalModel, grip_numbers
-
-        self.terms = terms
-        self.interval = IntervalModel(system, {t: 1.0 for t in terms}, options)
-        # the system's numbers, then the grip model's: the parameters of the interval functions
-        self.theta = np.r_[system.theta, grip_numbers(options)]
-        # after the term weights: the arm weights and viscosities (`bimanual.costs`)
-        self.cost_parameters = cost_parameter_values(
-            getattr(options, "viscosity", None), getattr(options, "arm_weights", None)
-        )
-
-    def __call__(self, solution: Solution) -> dict[str, float]:
-        n = solution.nodes
-        states = np.hstack([solution.p, solution.pd, stacked(solution.tau)]).T
-        controls = stacked(solution.taudot)[:n].T
-        h = solution.t[1] - solution.t[0]
-        mapped = self.interval.cost_residual.map(n)
-        out = {}
-        for k, term in enumerate(self.terms):
-            unit = np.r_[np.eye(len(self.terms))[k], self.cost_parameters]
-            residual = np.array(mapped(states[:NX, :n], controls, h, ca.DM(unit), self.theta))
-            out[term] = float(0.5 * np.sum(residual**2))
-        return out
-
-
 def identify(
     system: BimanualSystem,
     trials: list[TrialResult] | Any,
@@ -173,6 +148,7 @@ def identify(
     bootstrap: int = 200,
     seed: int = 0,
     progress: Callable[[int, int, str], None] | None = None,
+    warm_start: bool = True,
     **options: Any,
 ) -> Identification:
     """Weights of the cost mix of ``terms`` that best predict ``trials``.
@@ -187,11 +163,14 @@ def identify(
         bootstrap: resamples of the trials for the confidence intervals.
         seed: of the bootstrap.
         progress: called as ``progress(done, total, what)`` after each inner solve.
+        warm_start: start each inner solve from its nearest solved grid point of the same trial
+            (`bimanual.identification_grid`); ``False``: every one from the quintic guess.
         options: `bimanual.OcpOptions` fields of the inner solves.
 
     Raises:
-        InputError: unknown or repeated terms, fewer than two terms, fewer trials than terms, or
-            a trial whose boundary state cannot be measured.
+        InputError: unknown or repeated terms, fewer than two terms, fewer trials than terms,
+            a trial whose boundary state cannot be measured, or a ``warm_start`` that is not a
+            bool.
 
     Examples:
         >>> import bimanual as bm
@@ -203,6 +182,8 @@ def identify(
     started = time.perf_counter()
     trials = list(getattr(trials, "trials", trials))
     names = _checked_terms(terms, len(trials))
+    if not isinstance(warm_start, bool):
+        raise InputError(f"warm_start must be True or False, got {warm_start!r}")
     resolution = _checked_resolution(resolution, len(names))
     tasks = _trial_tasks(system, trials, fint)
     options.setdefault("substeps", substeps_for([t.duration for t in tasks], nodes))
@@ -220,39 +201,10 @@ def identify(
         if progress is not None:
             progress(done, total, what)
 
-    def solve_mix(i: int, weights: dict[str, float], warm: Solution | None) -> Solution:
-        solution = solve(system, tasks[i], cost=weights, nodes=nodes, warm_start=warm, **options)
-        if solution.status != "solved" and warm is not None:  # retry from the quintic guess
-            solution = solve(system, tasks[i], cost=weights, nodes=nodes, **options)
-        return solution
-
-    # single-term optima: the corners of the simplex, and the scale of each term
-    scales: list[dict[str, float]] = [{} for _ in trials]
-    solutions: dict[tuple[int, int], Solution] = {}
-    term_values = None
-    for k, name in enumerate(names):
-        for i in range(len(trials)):
-            unit = {t: (1.0 if t == name else MINIMUM_WEIGHT) for t in names}
-            solutions[corners[k], i] = solve_mix(i, unit, solutions.get((corners[0], i)))
-            if term_values is None:
-                term_values = _TermValues(system, names, _solved_options(solutions[corners[k], i]))
-            scales[i][name] = term_values(solutions[corners[k], i])[name]
-            report(f"trial {i + 1}: {name} alone")
-    errors = np.full((len(points), len(trials)), np.nan)
-    observed = [trial_profiles(t) for t in trials]
-    for (g, i), solution in solutions.items():
-        errors[g, i] = _fit_error(solution, trials[i], observed[i])
-    for g, point in enumerate(points):
-        if g in corners:
-            continue
-        for i in range(len(trials)):
-            previous = _nearest_solved(points, g, i, solutions)
-            weights = {
-                t: float(max(point[k], MINIMUM_WEIGHT) / scales[i][t]) for k, t in enumerate(names)
-            }
-            solutions[g, i] = solve_mix(i, weights, previous)
-            errors[g, i] = _fit_error(solutions[g, i], trials[i], observed[i])
-            report(f"trial {i + 1}: weights {np.round(point, 3).tolist()}")
+    solved = solve_grid(
+        system, tasks, trials, names, points, corners, nodes, options, warm_start, report
+    )
+    solutions, errors, scales = solved.solutions, solved.errors, solved.scales
     failed = np.isnan(errors) | np.array(
         [
             [solutions[g, i].status != "solved" for i in range(len(trials))]
@@ -278,14 +230,16 @@ def identify(
     for i, trial in enumerate(trials):
         nearest = int(np.argmin(np.linalg.norm(grid - best_weights, axis=1)))
         g = int(np.flatnonzero(usable)[nearest])
-        weights = {
-            t: float(max(best_weights[k], MINIMUM_WEIGHT) / scales[i][t])
-            for k, t in enumerate(names)
-        }
         if np.allclose(points[g], best_weights):
             solution = solutions[g, i]
         else:
-            solution = solve_mix(i, weights, solutions[g, i])
+            weights = mix_weights(best_weights, names, scales[i])
+            solution, _ = warm_or_cold(
+                lambda guess, i=i, weights=weights: solve(
+                    system, tasks[i], cost=weights, nodes=nodes, warm_start=guess, **options
+                ),
+                solutions[g, i] if warm_start else None,
+            )
         fits.append(compare_trial(solution, trial, trials))
     per_trial_error = np.array([f.metrics["fit_error"] for f in fits])
 
@@ -314,6 +268,7 @@ def identify(
         grid_errors=grid_errors.tolist(),
         scales=scales,
         identifiability={**identified, "failed_solves": failures},
+        grid_warm_start_from=[row for g, row in enumerate(solved.warm_start_from) if usable[g]],
         time_s=time.perf_counter() - started,
         fits=fits,
         system=system,
@@ -322,6 +277,7 @@ def identify(
             "resolution": resolution,
             "bootstrap": bootstrap,
             "seed": seed,
+            "warm_start": warm_start,
             "fint": fint if not isinstance(fint, tuple) else list(fint),
             **{k: v for k, v in options.items()},
         },
@@ -375,22 +331,3 @@ def _per_trial_rows(trials, fits: list[TrialFit], errors: np.ndarray, loo) -> li
         }
         for i, trial in enumerate(trials)
     ]
-
-
-def _solved_options(solution: Solution):
-    from .ocp import OcpOptions
-
-    values = {k: v for k, v in solution.options.items() if k in OcpOptions.__dataclass_fields__}
-    return OcpOptions(**values)
-
-
-def _fit_error(solution: Solution, trial: TrialResult, observed) -> float:
-    """The ``fit_error`` of a solution to a trial whose profiles are ``observed``."""
-    return float(fit_metrics(model_profiles(solution, trial), observed)["fit_error"])
-
-
-def _nearest_solved(points, g, i, solutions) -> Solution | None:
-    solved = [(np.linalg.norm(points[h] - points[g]), h) for (h, j) in solutions if j == i]
-    if not solved:
-        return None
-    return solutions[min(solved)[1], i]

@@ -261,13 +261,13 @@ def test_the_identification_term_values_take_a_grip_model():
     """The identification integrates each cost term with the NLP's own quadrature; with a grip
     model its interval functions take the grip's numbers too, and the torque-change integral of
     a solution is its objective."""
-    from bimanual.identification import _TermValues
+    from bimanual.identification_grid import TermValues
     from bimanual.options import PLANAR, OcpOptions
 
     system, task = bm.BimanualSystem.default(), bm.Task.parse_motion("1-3")
     solution = bm.solve(system, task, grip="margin", nodes=20, compile=False)
     options = PLANAR.resolve(OcpOptions(nodes=20, substeps=1, compile=False, grip="margin"))
-    values = _TermValues(system, ["torque_change"], options)(solution)
+    values = TermValues(system, ["torque_change"], options)(solution)
     assert values["torque_change"] == pytest.approx(solution.objective, rel=1e-9)
 
 

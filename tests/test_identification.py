@@ -155,3 +155,41 @@ def test_terms_the_data_cannot_tell_apart_are_reported(tmp_path):
     assert (tmp_path / "cli" / "system.json").is_file()
     with pytest.raises(InputError, match="at least 3 trials"):
         bm.identify(system, trials, terms=["torque_change", "min_jerk", "torque"], **FAST)
+
+
+def test_warm_started_grid_reaches_the_cold_optima_in_fewer_iterations(
+    system, tmp_path, monkeypatch
+):
+    """Oracle: the same identification with every inner solve from the quintic guess
+    (``warm_start=False``). The warm starts (`bimanual.identification_grid`) must find the same
+    optima (objectives within 1e-8, the same weights) in fewer iterations, and say where each
+    solve started."""
+    import bimanual.identification_grid as grid
+
+    task = bm.Task.between_targets(1, 3)
+    mix = bm.solve(system, task, cost="torque_change+0.001*min_jerk", **FAST)
+    simulate_trials(mix, tmp_path, trials=2, seed=3, noise=SILENT, kinematics="pose")
+    trials = analyze(load_trials(tmp_path / "*.csv"), motion="1-3").trials
+    solves: list[bm.Solution] = []
+    solve = grid.solve
+    monkeypatch.setattr(grid, "solve", lambda *a, **k: solves.append(solve(*a, **k)) or solves[-1])
+    found = {}
+    for warm in (True, False):
+        solves.clear()
+        found[warm] = bm.identify(
+            system, trials, resolution=3, bootstrap=10, warm_start=warm, **FAST
+        )
+        found[warm].solves = list(solves)
+    warm, cold = found[True], found[False]
+    assert [s.status for s in warm.solves] == ["solved"] * 8 == [s.status for s in cold.solves]
+    for a, b in zip(warm.solves, cold.solves):
+        assert a.objective == pytest.approx(b.objective, rel=1e-8)
+    assert warm.weights["min_jerk"] == pytest.approx(cold.weights["min_jerk"], abs=1e-6)
+    assert sum(s.iterations for s in warm.solves) < 0.7 * sum(s.iterations for s in cold.solves)
+    assert [s.options["warm_start"] for s in cold.solves] == ["cold"] * 8
+    assert [s.options["warm_start"] for s in warm.solves] == ["cold"] + ["primal-dual"] * 7
+    started = warm.summary()["grid"]["warm_start_from"]  # [grid point, trial] or None
+    assert started[0] == [None, [0, 0]] and started[1] == [[0, 0], [0, 1]]
+    assert cold.summary()["grid"]["warm_start_from"] == [[None, None]] * 4
+    with pytest.raises(InputError, match="warm_start"):
+        bm.identify(system, trials, warm_start="no", **FAST)

@@ -38,6 +38,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
         bootstrap=args.bootstrap,
         seed=args.seed,
         progress=progress,
+        warm_start=not args.no_warm_start,
         compile=False if args.no_compile else "auto",
     )
     identification.options["analysis"] = {"cutoff_hz": args.cutoff}
@@ -70,6 +71,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "--terms",
         default="torque_change,min_jerk",
         help="cost terms to mix (default torque_change,min_jerk)",
+    )
+    ident.add_argument(
+        "--no-warm-start",
+        action="store_true",
+        help="solve every weight of the grid from the quintic guess, not from its nearest "
+        "solved neighbour (the same optima, more iterations)",
     )
     ident.add_argument(
         "--resolution",
