@@ -12,9 +12,10 @@ distances the first point in grid order), its states, controls and IPOPT's multi
 trial. The first corner of a trial starts from the first corner of the nearest trial before it
 (`task_distance`: start and goal poses and duration), the first trial's from the quintic guess. The
 order is fixed (trials in order within each grid point), so the starts, and the results, depend
-on nothing but the inputs. A warm solve that does not end ``solved`` is solved again from the quintic guess,
-and the cold result is kept (`warm_or_cold`). ``warm_start_from[g][i]`` records the grid point
-each solve started from as ``[grid point, trial]`` (``None``: the quintic guess).
+on nothing but the inputs. A warm solve that does not end ``solved`` is solved again from the
+quintic guess, and the cold result is kept (`bimanual.warm_starts.warm_or_cold`).
+``warm_start_from[g][i]`` records where each solve started, ``[grid point, trial]`` (``None``:
+the quintic guess).
 
 On the benchmark's ten trials (``benchmarks/predict.py``) warm and cold solves reach the same
 optima: the same objectives to rounding (see the benchmark's ``--check-cold``).
@@ -38,6 +39,7 @@ from .protocols import stacked
 from .solution import Solution
 from .system import BimanualSystem
 from .task import Task
+from .warm_starts import warm_or_cold  # noqa: F401 (re-exported)
 
 MINIMUM_WEIGHT = 1e-3  # every term keeps this weight: each inner problem stays well posed
 
@@ -51,15 +53,6 @@ class GridSolves:
     errors: np.ndarray
     scales: list[dict[str, float]]
     warm_start_from: list[list[list[int] | None]]
-
-
-def warm_or_cold(solve_from: Callable[[Solution | None], Solution], warm: Solution | None):
-    """``solve_from(warm)``, and ``solve_from(None)`` (the quintic guess) when that does not end
-    ``solved``; returns the solution and whether the warm start was kept."""
-    solution = solve_from(warm)
-    if warm is None or solution.status == "solved":
-        return solution, warm is not None
-    return solve_from(None), False
 
 
 def mix_weights(point: np.ndarray, names: list[str], scale: dict[str, float]) -> dict[str, float]:

@@ -116,12 +116,15 @@ def test_every_row_of_a_friction_sweep(friction_table, system):
             assert row["status"] == "solved", row["message"]
             assert row["min_friction_margin_N"] >= -1e-6
             assert row["fint_N.start"] == pytest.approx(FINT, abs=1e-6)
-    # the same case solved directly, outside Dask, gives the same optimum
+    # the same case solved directly, outside Dask and cold (the sweep's started from mu = 0.9),
+    # gives the same optimum: the paths agree to about 1e-12 m, the radii only to the circle
+    # fit's own tolerance (1.2e-6 apart, measured)
     direct = bm.solve(system.replace(mu=1.0), bm.Task.parse_motion("1-3"), nodes=20, compile=False)
     swept = table[table["mu"] == 1.0].iloc[0]
+    assert swept["warm_start_from"] == table[table["mu"] == 0.9].iloc[0]["case_key"]
     assert swept["objective"] == pytest.approx(direct.objective, rel=1e-8)
     assert swept["radius_of_curvature_m"] == pytest.approx(
-        direct.summary()["radius_of_curvature_m"], rel=1e-6
+        direct.summary()["radius_of_curvature_m"], rel=1e-5
     )
     on_disk = pd.read_parquet(out / "results.parquet")
     assert sorted(on_disk["case_key"]) == sorted(table["case_key"])
@@ -705,3 +708,28 @@ def test_ctrl_c_on_a_sweep_is_one_line_and_exit_130(tmp_path):
     assert process.returncode == 130, err
     assert err == "bimanual: interrupted; finished cases are in out/, re-run to resume\n", err
     assert 1 <= len(pd.read_parquet(results)) < 36
+
+
+TIMES = ("wall_time_s", "solve_time_s", "build_time_s", "options.cold_build_time_s")
+
+
+def test_warm_starts_give_the_cold_optima_and_the_same_rows_on_one_or_two_workers(client, tmp_path):
+    """Oracles: the same sweep with every case solved cold (``warm_start=False``), and the same
+    sweep on a cluster of one worker. The warm-started cases reach the cold objectives (1e-8)
+    in fewer iterations; the rows on one and two workers are the same but for the times (and
+    whether a worker had built the NLP before)."""
+    spec = bm.SweepSpec(motions=["1-3", "2-4"], mu=[1.0, 1.2], fint=25.0, nodes=20, compile=False)
+    warm = bm.sweep(None, spec, out=tmp_path / "warm", client=client)
+    cold = bm.sweep(None, spec, out=tmp_path / "cold", client=client, warm_start=False)
+    alone = bm.sweep(None, spec, out=tmp_path / "alone", workers=1)
+    assert list(warm["status"]) == ["solved"] * 4 == list(cold["status"])
+    np.testing.assert_allclose(warm["objective"], cold["objective"], rtol=1e-8)
+    assert warm["iterations"].sum() < 0.7 * cold["iterations"].sum()
+    keys = list(warm["case_key"])  # grid order: each motion's first case cold, the next warm
+    assert list(warm["warm_start_from"]) == ["", keys[0], "", keys[2]]
+    assert set(warm["options.warm_start"]) == {"cold", "primal-dual"}
+    assert set(cold["warm_start_from"]) == {""} and set(cold["options.warm_start"]) == {"cold"}
+    same = [c for c in warm.columns if c not in TIMES and c != "options.warm_build"]
+    pd.testing.assert_frame_equal(warm[same], alone[same])
+    recorded = json.loads((tmp_path / "cold" / "sweep.json").read_text())
+    assert recorded["warm_start"] is False

@@ -41,6 +41,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             workers=args.workers,
             save_cases=args.save_cases,
             progress=sys.stderr.isatty() or args.verbose,
+            warm_start=not args.no_warm_start,
         )
     except KeyboardInterrupt:
         _quiet_dask(logging.CRITICAL + 1)  # the rest of Dask's shutdown, at exit, without a word
@@ -88,5 +89,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
     sweep.add_argument(
         "--save-cases", action="store_true", help="also write DIR/cases/<case>/ per solved case"
+    )
+    sweep.add_argument(
+        "--no-warm-start",
+        action="store_true",
+        help="solve every case from the model's own guess, not from the nearest solved case of "
+        "its motion (the same optima, more iterations)",
     )
     return sweep

@@ -24,6 +24,16 @@ whose grid changed adds only its new cases; the table keeps the old rows as well
 returned frame holds the current spec's cases. A spec whose shared settings changed (``nodes``,
 ``solver``, ``fint`` or the template system) is refused: its rows would not be comparable.
 
+Warm starts (``warm_start=True``, the default; ``bimanual sweep --no-warm-start`` turns them
+off). The workers share no memory, so the warm starts stay within a task: a task holds the
+cases of one motion and cost (at most `MAX_GROUP`, in grid order: subjects, then masses, ``mu``
+and durations), and each case starts from the task's earlier solved case whose subject, mass,
+``mu`` and duration differ from its own in the fewest places (of equal counts the latest;
+`worker.nearest_solved`), with IPOPT's multipliers when the NLP is the same; a warm solve that
+does not end ``solved`` is solved again cold. The tasks depend on the spec alone, not on the
+workers, so a sweep on one worker and on two writes the same rows (but for the times); a row's
+``warm_start_from`` is the key of the case it started from (empty: a cold start).
+
 Compile policy (``compile = "auto"``): a compiled NLP solves in about 0.3 s instead of about
 1.5 s but costs about a minute of gcc for every distinct compiled NLP: one per arm structure,
 cost and number of RK4 substeps (subjects, handle masses, ``mu`` and durations of one
@@ -39,7 +49,6 @@ The row's ``compiled`` says how its case was solved.
 from __future__ import annotations
 
 import logging
-import math
 import os
 import queue
 import shutil
@@ -49,6 +58,7 @@ from collections import defaultdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ..errors import InputError
 from ..system import BimanualSystem
 from .cluster import CONNECT_TIMEOUT_S, check_scheduler, close, connect, local_client  # noqa: F401
 from .spec import Case, SweepSpec
@@ -61,7 +71,7 @@ if TYPE_CHECKING:
 logger = logging.getLogger(__name__)
 
 COMPILE_BREAK_EVEN = 25  # cases per NLP: 30 s of gcc / (1.5 s - 0.3 s) saved per solve
-MAX_GROUP = 12  # solves per Dask task at most
+MAX_GROUP = 24  # solves per Dask task at most (a chunk of one motion: `_groups`)
 POLL_S = 0.05  # how often the client looks for finished groups [s]
 
 
@@ -94,9 +104,10 @@ def _subject_systems(template: BimanualSystem, spec: SweepSpec) -> dict[str, Bim
     return systems
 
 
-def _nlp_of(case: Case) -> tuple:
-    """Cases with equal keys share one system (a task builds it once on its worker)."""
-    return (case.subject, case.mass, case.mu, case.duration, case.cost)
+def _task_of(case: Case) -> tuple:
+    """Cases with equal keys go to the same tasks: one motion and cost (one NLP), whatever the
+    subject, handle mass, ``mu`` and duration: neighbours that warm-start each other."""
+    return (case.motion, case.cost)
 
 
 def _library_of(case: Case, structures: dict[str, str], nodes: int) -> tuple:
@@ -106,19 +117,21 @@ def _library_of(case: Case, structures: dict[str, str], nodes: int) -> tuple:
     return (structures[case.subject], case.cost, default_substeps(case.duration, nodes))
 
 
-def _groups(cases: list[Case], workers: int) -> dict[tuple, list[list[Case]]]:
-    """Cases by NLP, each NLP's cases cut into chunks of at most `MAX_GROUP`.
+def _groups(cases: list[Case]) -> dict[tuple, list[list[Case]]]:
+    """Cases by `_task_of`, in grid order, each one's cases cut into chunks of at most
+    `MAX_GROUP`.
 
-    Chunks are small enough that every worker gets several tasks (load balance) and large
-    enough that a worker reuses each NLP it builds.
+    The chunks depend on the cases only, never on the number of workers: the warm starts
+    within a chunk (`worker.run_group`), and so the results, are those of any cluster. They
+    are small enough that every worker gets several tasks (load balance) and large enough that
+    a worker reuses each NLP it builds and most cases start from a neighbour.
     """
-    by_nlp: dict[tuple, list[Case]] = defaultdict(list)
+    by_task: dict[tuple, list[Case]] = defaultdict(list)
     for case in cases:
-        by_nlp[_nlp_of(case)].append(case)
-    size = max(1, min(MAX_GROUP, math.ceil(len(cases) / (3 * max(workers, 1)))))
+        by_task[_task_of(case)].append(case)
     return {
-        nlp: [members[i : i + size] for i in range(0, len(members), size)]
-        for nlp, members in by_nlp.items()
+        key: [members[i : i + MAX_GROUP] for i in range(0, len(members), MAX_GROUP)]
+        for key, members in by_task.items()
     }
 
 
@@ -144,14 +157,15 @@ def _compile_and_ship(client, group: dict[str, Any]) -> list[dict[str, Any]]:
     from .plugin import LibraryPlugin
 
     rows = run_group(group)
-    system = build_system(group["recipe"], group["mass"], group["mu"])  # cached: the same object
+    case = group["cases"][0]
+    system = build_system(group["recipes"][case.subject], case.mass, case.mu)  # cached
     problem = next(reversed(ocp._PROBLEMS.values()), None)  # the most recently used NLP
     if problem is not None and problem.system.structure_key == system.structure_key:
         library = cache_dir() / f"nlp_{problem.cache_key()}.so"
         if problem.compiled and verified(library):
             files = {path.name: path.read_bytes() for path in (library, checksum_path(library))}
             client.register_plugin(
-                LibraryPlugin(files, {group["library"]: library.name}),
+                LibraryPlugin(files, {group["libraries"][case.key]: library.name}),
                 name=f"bimanual-{library.name}",
             )
     return rows
@@ -168,6 +182,7 @@ def sweep(
     workers: int = 2,
     save_cases: bool = False,
     progress: bool = False,
+    warm_start: bool = True,
     _runner=None,
 ) -> pd.DataFrame:
     """Solve every case of ``spec`` on Dask and return a row per case (a pandas DataFrame).
@@ -184,6 +199,8 @@ def sweep(
         save_cases: write each solved case's result folder to ``out/cases/<case>/`` (the
             workers must see ``out``).
         progress: show a progress bar (cases done, failed, rate, time left) on stderr.
+        warm_start: start each case from the nearest solved case of its task (see the module);
+            ``False``: every case from the model's own guess.
 
     Returns:
         A DataFrame with columns ``subject, motion, mass, mu, duration, cost, status, message``
@@ -205,6 +222,8 @@ def sweep(
         >>> list(table["status"])  # mu = 0.8 cannot hold the weight at the 10 N end grip  # doctest: +SKIP
         ['infeasible', 'solved', 'infeasible', 'solved']
     """
+    if not isinstance(warm_start, bool):
+        raise InputError(f"warm_start must be True or False, got {warm_start!r}")
     store = ResultsStore(out)  # ``out`` checked before any work, and a scheduler's address
     if isinstance(client, str):
         check_scheduler(client)
@@ -218,6 +237,7 @@ def sweep(
             {
                 "settings": {**spec.settings(), "template": recipe_hash(system_recipe(template))},
                 "grids": [spec.to_dict()],
+                "warm_start": warm_start,  # of the latest run: each row says how it started
             }
         )
         finished = store.finished()
@@ -231,7 +251,18 @@ def sweep(
                     client = own_client
                 elif isinstance(client, str):
                     client = own_client = connect(client)
-                _run(client, todo, recipes, structures, spec, store, save_cases, progress, _runner)
+                _run(
+                    client,
+                    todo,
+                    recipes,
+                    structures,
+                    spec,
+                    store,
+                    save_cases,
+                    progress,
+                    _runner,
+                    warm_start,
+                )
             except KeyboardInterrupt:
                 interrupted = True
                 raise
@@ -240,7 +271,9 @@ def sweep(
         return store.frame([case.key for case in cases])
 
 
-def _run(client, todo, recipes, structures, spec, store, save_cases, progress, runner) -> None:
+def _run(
+    client, todo, recipes, structures, spec, store, save_cases, progress, runner, warm_start
+) -> None:
     """Submit every group to the workers and record their rows as they come.
 
     Each compiled NLP is compiled on the client, in a thread, by solving one of its cases
@@ -250,7 +283,6 @@ def _run(client, todo, recipes, structures, spec, store, save_cases, progress, r
     """
     from distributed import KilledWorker
 
-    workers = max(1, len(client.scheduler_info().get("workers", {})))
     has_compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
     library_of = {case.key: _library_of(case, structures, spec.nodes) for case in todo}
     counts: dict[tuple, int] = defaultdict(int)
@@ -264,31 +296,31 @@ def _run(client, todo, recipes, structures, spec, store, save_cases, progress, r
     }
     settings = {**spec.settings(), "compile": False}  # the workers never compile
     tasks: list[dict[str, Any]] = []
-    for nlp, chunks in _groups(todo, workers).items():
-        subject, mass, mu, _, _ = nlp
-        library = library_of[chunks[0][0].key]
+    for chunks in _groups(todo).values():
         for chunk in chunks:
             tasks.append(
                 {
-                    "recipe": recipes[subject],
-                    "mass": mass,
-                    "mu": mu,
+                    "recipes": {case.subject: recipes[case.subject] for case in chunk},
                     "cases": chunk,
                     "settings": settings,
                     "case_dir": str(Path(store.out) / "cases")
                     if save_cases and store.out
                     else None,
-                    "nlp": library,
-                    "library": _nlp_id(library) if library in to_compile else None,
+                    "libraries": {
+                        case.key: _nlp_id(library_of[case.key])
+                        if library_of[case.key] in to_compile
+                        else None
+                        for case in chunk
+                    },
+                    "warm_start": warm_start,
                 }
             )
     on_client = []  # one case per compiled NLP, solved (and compiled) on the client
-    for task in tasks:
-        if task["nlp"] in to_compile and task["nlp"] not in [t["nlp"] for t in on_client]:
-            on_client.append(
-                {**task, "cases": task["cases"][:1], "settings": {**settings, "compile": True}}
-            )
-            task["cases"] = task["cases"][1:]
+    for library in sorted(to_compile, key=str):
+        task = next(t for t in tasks if any(library_of[c.key] == library for c in t["cases"]))
+        case = next(c for c in task["cases"] if library_of[c.key] == library)
+        on_client.append({**task, "cases": [case], "settings": {**settings, "compile": True}})
+        task["cases"] = [c for c in task["cases"] if c != case]
     bar = _progress_bar(len(todo), progress)
     failed = 0
 
