@@ -12,6 +12,7 @@ import sys
 import numpy as np
 import pytest
 
+import bimanual as bm
 from bimanual.scorecards import findings as fd
 from bimanual.scorecards.findings import Trace
 from bimanual.scorecards.variants import PAPER, Variant, read_spec, variants_from
@@ -284,3 +285,30 @@ def test_command_line_writes_the_files_and_a_failing_variant_stays_in_the_table(
         ("paper", "1-4@light"),
         ("paper", "1-4@heavy"),
     }
+
+
+def test_warm_started_jobs_reach_the_cold_optima_in_fewer_iterations():
+    """Oracle: the same scorecard with every job solved cold (``warm_start=False``). A heavy
+    motion's free-grip jobs start from its given-grip solve (`run.job_groups`): the same
+    objectives (1e-8) in fewer iterations, and the metrics say where each job started."""
+    runs = {
+        warm: bm.scorecard({"paper": {}}, motions=["1-4"], nodes=20, workers=0, warm_start=warm)
+        for warm in (True, False)
+    }
+    warm, cold = ({row["job"]: row for row in runs[w].metrics} for w in (True, False))
+    assert list(warm) == list(cold) == ["1-4", "4-1@light", "4-1@heavy", "1-4@light", "1-4@heavy"]
+    for job, row in warm.items():
+        assert row["status"] == cold[job]["status"] == "solved", row["message"]
+        assert row["objective"] == pytest.approx(cold[job]["objective"], rel=1e-8)
+        assert cold[job]["warm_start_from"] == ""
+    started = {job: row["warm_start_from"] for job, row in warm.items()}
+    assert started == {
+        "1-4": "",
+        "4-1@light": "",
+        "4-1@heavy": "4-1@light",
+        "1-4@light": "1-4",
+        "1-4@heavy": "1-4@light",
+    }
+    iterations = lambda rows: sum(rows[j]["iterations"] for j in started if started[j])  # noqa: E731
+    assert iterations(warm) < iterations(cold)
+    assert runs[True].description()["warm_start"] and not runs[False].description()["warm_start"]

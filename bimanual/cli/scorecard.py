@@ -22,6 +22,8 @@ def cmd_scorecard(args: argparse.Namespace) -> int:
     if args.motions is not None:
         motions = [m.strip() for m in args.motions.split(",") if m.strip()]
     if args.fit is not None:
+        if args.no_warm_start:
+            raise InputError("--no-warm-start: the fitted scorecard (--fit) does not warm-start")
         return _fit(args, out)
     for flag, value in (("--fit-models", args.fit_models), ("--evaluations", args.evaluations)):
         if value is not None:
@@ -40,7 +42,12 @@ def cmd_scorecard(args: argparse.Namespace) -> int:
     _quiet_dask()
     say(f"scorecard: {len(variants)} models, N = {args.nodes}, {args.workers} workers ...")
     card = scorecard(
-        variants, system=system, nodes=args.nodes, workers=args.workers, motions=motions
+        variants,
+        system=system,
+        nodes=args.nodes,
+        workers=args.workers,
+        motions=motions,
+        warm_start=not args.no_warm_start,
     )
     from ..scorecards.files import write_scorecard
 
@@ -175,6 +182,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "--system",
         metavar="FILE",
         help="system.json every model starts from (default: the shipped one)",
+    )
+    parser.add_argument(
+        "--no-warm-start",
+        action="store_true",
+        help="solve every job from the model's own guess, not the free-grip jobs from the "
+        "given-grip solve of their motion (the same optima, more iterations)",
     )
     parser.add_argument(
         "--fit",

@@ -35,6 +35,21 @@ def all_motions() -> list[str]:
     return motions()
 
 
+def job_groups(jobs: list[tuple[str, str, str, bool]]) -> list[list[tuple[str, str, str, bool]]]:
+    """A variant's jobs cut into tasks of about `JOBS_PER_TASK`, the jobs of one motion in one
+    task (the given grip, then the free one with each handle) so that they warm-start each
+    other (`variants.run_jobs`); the motions in their order, independent of the workers."""
+    blocks: dict[str, list] = {}
+    for job in jobs:
+        blocks.setdefault(job[1], []).append(job)
+    groups: list[list] = [[]]
+    for block in blocks.values():
+        if len(groups[-1]) >= JOBS_PER_TASK:
+            groups.append([])
+        groups[-1] += block
+    return [group for group in groups if group]
+
+
 def jobs_of(motions: list[str]) -> list[tuple[str, str, str, bool]]:
     """``(key, motion, handle, free_fint)`` of a variant: the motions, then the heavy ones."""
     jobs = [(m, m, "light", False) for m in motions]
@@ -61,6 +76,7 @@ class Scorecard:
     statuses: dict[str, dict[str, str]] = field(default_factory=dict)
     system: Any = None
     compile: bool | str = False
+    warm_start: bool = True
 
     @property
     def parameter_columns(self) -> list[str]:
@@ -100,6 +116,7 @@ class Scorecard:
             "jobs": [key for key, *_ in jobs_of(self.motions)],
             "workers": self.workers,
             "compile": self.compile,
+            "warm_start": self.warm_start,
             "elapsed_s": self.elapsed_s,
             "versions": versions(),
         }
@@ -135,6 +152,7 @@ def scorecard(
     out: str | Path | None = None,
     paper: bool = True,
     compile: bool | str = False,
+    warm_start: bool = True,
 ) -> Scorecard:
     """Solve every model variant over the motions and hold it against the paper's findings.
 
@@ -153,6 +171,10 @@ def scorecard(
             ``False``: a variant's 16 solves take less time uncompiled than its library takes
             to compile (about a minute of gcc per grip model and cost); ``"auto"`` pays off
             when the same variants are scored again (`bimanual.scorecards.fit`).
+        warm_start: start a job from the variant's solve of the same motion before it (the
+            heavy motions' free-grip jobs from their given-grip one; `job_groups`); ``False``:
+            every job from the model's own guess. The row of ``metrics`` says where each
+            started (``warm_start_from``).
 
     A variant that is refused or whose solves fail stays in the table (``holds`` false,
     ``model_value`` NaN, its ``status`` and ``message``); nothing a variant does ends the run.
@@ -169,6 +191,8 @@ def scorecard(
 
     started = time.perf_counter()
     nodes = check_nodes(nodes)
+    if not isinstance(warm_start, bool):
+        raise InputError(f"warm_start must be True or False, got {warm_start!r}")
     if out is not None:
         from ..output import check_output_dir
 
@@ -199,21 +223,23 @@ def scorecard(
             statuses[variant.name] = {"status": "refused", "message": text}
             continue
         statuses[variant.name] = {"status": "pending", "message": ""}
-        jobs = jobs_of(motions)
-        for i in range(0, len(jobs), JOBS_PER_TASK):
+        for jobs in job_groups(jobs_of(motions)):
             groups.append(
                 {
                     "variant": variant,
                     "systems": {"light": light, "heavy": heavy},
-                    "jobs": jobs[i : i + JOBS_PER_TASK],
+                    "jobs": jobs,
                     "nodes": nodes,
                     "compile": compile,
+                    "warm_start": warm_start,
                 }
             )
-    results = _run(groups, workers, client)
+    order = {key: k for k, (key, *_) in enumerate(jobs_of(motions))}
+    results = sorted(_run(groups, workers, client), key=lambda row: order[row["job"]])
     result = _assemble(variants, results, statuses, nodes, motions)
     result.system = base
     result.compile = compile
+    result.warm_start = warm_start
     result.elapsed_s = time.perf_counter() - started
     result.workers = workers if client is None else -1
     if out is not None:

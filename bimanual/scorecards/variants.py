@@ -185,54 +185,78 @@ def run_jobs(group: dict[str, Any]) -> list[dict[str, Any]]:
     """Solve one variant's jobs (a row each: status, message, trace, solve numbers).
 
     ``group``: ``variant`` (a `Variant`), ``systems`` (``{"light": ..., "heavy": ...}``),
-    ``jobs`` (``[(key, motion, handle, free_fint)]``), ``nodes``. Nothing a job does ends
-    the group: every error becomes its row's status (``infeasible``, ``failed``, ``error``).
+    ``jobs`` (``[(key, motion, handle, free_fint)]``), ``nodes``, ``warm_start`` (default
+    true: a job starts from the latest solved job of the same motion before it in the group,
+    and from the cold guess again when that does not end solved; the row's
+    ``warm_start_from`` names that job, empty for a cold start). Nothing a job does ends the
+    group: every error becomes its row's status (``infeasible``, ``failed``, ``error``).
     """
+    rows, solved = [], {}
+    for job in group["jobs"]:
+        source = solved.get(job[1]) if group.get("warm_start", True) else None
+        row, solution, kept = _run_job(group, job, source)
+        if solution is not None and solution.status == "solved":
+            solved[job[1]] = (job[0], solution)
+        row["warm_start_from"] = source[0] if kept else ""
+        rows.append(row)
+    return rows
+
+
+def _run_job(group: dict[str, Any], job: tuple, source: tuple | None):
+    """``(row, solution or None, whether the warm start from source was kept)`` of one job."""
     import time
 
     from .. import api
     from ..errors import InfeasibleProblemError, ProblemError
     from ..task import Task
+    from ..warm_starts import warm_or_cold
     from .findings import Trace
 
     variant: Variant = group["variant"]
-    rows = []
     options = {"compile": group.get("compile", False), **variant.options}
     cost = options.pop("cost", "torque_change")
-    for key, motion, handle, free in group["jobs"]:
-        started = time.perf_counter()
-        row = {
-            "model": variant.name,
-            "job": key,
-            "motion": motion,
-            "handle": handle,
-            "fint_ends": "free" if free else "given",
-        }
-        try:
-            task = Task.parse_motion(motion, **({"fint": (None, None)} if free else {}))
-            solution = api.solve(
-                group["systems"][handle], task, cost=cost, nodes=group["nodes"], **options
-            )
-        except InfeasibleProblemError as error:
-            row.update(status="infeasible", message=str(error))
-        except ProblemError as error:
-            row.update(status="failed", message=str(error))
-        except InputError as error:
-            row.update(status="refused", message=str(error))
-        except Exception as error:  # noqa: BLE001 - a job's crash is its row
-            row.update(status="error", message=f"{type(error).__name__}: {error}")
-        else:
-            row.update(
-                status=solution.status,
-                message=solution.message,
-                objective=solution.objective,
-                iterations=solution.iterations,
-                solve_time_s=solution.solve_time,
-                trace=trace_arrays(Trace.from_solution(solution)),
-            )
-        row["wall_time_s"] = time.perf_counter() - started
-        rows.append(row)
-    return rows
+    key, motion, handle, free = job
+    started = time.perf_counter()
+    row = {
+        "model": variant.name,
+        "job": key,
+        "motion": motion,
+        "handle": handle,
+        "fint_ends": "free" if free else "given",
+    }
+    solution, kept = None, False
+    try:
+        task = Task.parse_motion(motion, **({"fint": (None, None)} if free else {}))
+        solution, kept = warm_or_cold(
+            lambda warm: api.solve(
+                group["systems"][handle],
+                task,
+                cost=cost,
+                nodes=group["nodes"],
+                warm_start=warm,
+                **options,
+            ),
+            None if source is None else source[1],
+        )
+    except InfeasibleProblemError as error:
+        row.update(status="infeasible", message=str(error))
+    except ProblemError as error:
+        row.update(status="failed", message=str(error))
+    except InputError as error:
+        row.update(status="refused", message=str(error))
+    except Exception as error:  # noqa: BLE001 - a job's crash is its row
+        row.update(status="error", message=f"{type(error).__name__}: {error}")
+    else:
+        row.update(
+            status=solution.status,
+            message=solution.message,
+            objective=solution.objective,
+            iterations=solution.iterations,
+            solve_time_s=solution.solve_time,
+            trace=trace_arrays(Trace.from_solution(solution)),
+        )
+    row["wall_time_s"] = time.perf_counter() - started
+    return row, solution, kept
 
 
 def parameter_text(value: Any) -> Any:
