@@ -7,16 +7,22 @@ single-term rest-to-rest optima, weight 0.3 on min_jerk) with the default noise 
 1. ``predict_trial`` of trial 1 (builds, and with a C compiler compiles, the NLP once), then of
    trials 2..6 with the NLP built, from the quintic guess and warm-started from trial 1's
    prediction: the boundary state enters as bounds, nothing is rebuilt; target: under 1 s each;
-2. ``identify(terms=["torque_change", "min_jerk"])`` over the ten trials (default grid of 11
-   weights, warm-started inner solves); target: under 2 minutes. The compilation of its NLP (once
-   per system, terms and N, cached on disk) is timed apart.
+2. ``identify(terms=["torque_change", "min_jerk"])`` over the ten trials (default grid of 9
+   weights, each inner solve warm-started from its nearest solved grid point with IPOPT's
+   multipliers, `bimanual.identification_grid`; ``--no-warm-start``: all from the quintic
+   guess); target: under 20 s (issue 25). It prints the solves by how they started, with their
+   iterations. The compilation of its NLP (once per system, terms and N, cached on disk) is
+   timed apart. ``--check-cold`` runs the identification again with every solve cold and prints
+   the largest relative difference of the objectives, solve by solve, and of the weights.
 
-    python benchmarks/predict.py [--trials 10] [--nodes 100] [--no-compile]
+    python benchmarks/predict.py [--trials 10] [--nodes 100] [--no-compile] [--no-warm-start]
+                                 [--check-cold]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import tempfile
 import time
@@ -32,6 +38,8 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=10)
     parser.add_argument("--nodes", type=int, default=100)
     parser.add_argument("--no-compile", action="store_true")
+    parser.add_argument("--no-warm-start", action="store_true")
+    parser.add_argument("--check-cold", action="store_true")
     args = parser.parse_args()
     compile_ = not args.no_compile
     system = bm.BimanualSystem.default()
@@ -87,17 +95,70 @@ def main() -> None:
         **opts,
     )
     print(f"NLP of the mix built (compiled once, cached): {time.perf_counter() - started:.1f} s")
+    warm = not args.no_warm_start
     started = time.perf_counter()
-    result = bm.identify(system, trials, terms=terms, substeps=substeps, **opts)
+    with counted_solves() as solves:
+        result = bm.identify(
+            system, trials, terms=terms, substeps=substeps, warm_start=warm, **opts
+        )
     elapsed = time.perf_counter() - started
     weights = ", ".join(f"{k} {v:.3f}" for k, v in result.weights.items())
     ci = result.ci95["min_jerk"]
     print(
-        f"identify 2 weights over {len(trials)} trials: {elapsed:.1f} s -- target < 120 s\n"
+        f"identify 2 weights over {len(trials)} trials: {elapsed:.1f} s -- target < 20 s\n"
         f"  weights {weights} (generated with min_jerk 0.3; 95 % CI of min_jerk "
         f"[{ci[0]:.3f}, {ci[1]:.3f}]); fit error {result.fit_error:.4g}, "
         f"leave-one-out {result.loo_error:.4g}\n  {result.identifiability['message']}"
     )
+    print_starts(solves)
+    if args.check_cold:
+        with counted_solves() as cold:
+            again = bm.identify(
+                system, trials, terms=terms, substeps=substeps, warm_start=not warm, **opts
+            )
+        difference = max(
+            abs(a.objective - b.objective) / abs(b.objective) for a, b in zip(solves, cold)
+        )
+        moved = max(abs(result.weights[t] - again.weights[t]) for t in terms)
+        print(
+            f"warm_start={warm} against warm_start={not warm}: {len(solves)} solves each, "
+            f"largest relative difference of the objectives {difference:.2e}, of the "
+            f"weights {moved:.2e} (absolute)"
+        )
+        print_starts(cold)
+
+
+@contextlib.contextmanager
+def counted_solves():
+    """Every solve of the identification (its grid's and its fits'), in order."""
+    import bimanual.identification as identification
+    import bimanual.identification_grid as grid
+
+    solves: list = []
+    solve = grid.solve
+
+    def counting(*args, **kwargs):
+        solves.append(solve(*args, **kwargs))
+        return solves[-1]
+
+    grid.solve = identification.solve = counting
+    try:
+        yield solves
+    finally:
+        grid.solve = identification.solve = solve
+
+
+def print_starts(solves: list) -> None:
+    """The solves by how they started (``options["warm_start"]``), with their iterations."""
+    for kind in ("cold", "primal", "primal-dual"):
+        some = [s for s in solves if s.options.get("warm_start") == kind]
+        if some:
+            iterations = [s.iterations for s in some]
+            print(
+                f"  {kind}: {len(some)} solves, iterations median "
+                f"{statistics.median(iterations):g} (sum {sum(iterations)}), solver "
+                f"{sum(s.solve_time for s in some):.1f} s"
+            )
 
 
 if __name__ == "__main__":

@@ -10,7 +10,10 @@ wired yet: 8 models solved, 2 refused, 128 solves, uncompiled, cold NLP cache of
 331.8 s, with the two cores shared with other work (load average about 6) — over the target
 under that load; not measured on an idle machine.
 
-    python benchmarks/scorecard.py [--workers 2] [--nodes 50] [--out DIR]
+A heavy motion's free-grip jobs start from its given-grip solve (`bimanual.scorecards.run`)
+unless ``--no-warm-start``; the script prints the solves by how they started.
+
+    python benchmarks/scorecard.py [--workers 2] [--nodes 50] [--out DIR] [--no-warm-start]
 """
 
 from __future__ import annotations
@@ -25,18 +28,33 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--nodes", type=int, default=50)
     parser.add_argument("--out", default=None, help="also write the scorecard's folder")
+    parser.add_argument("--no-warm-start", action="store_true")
     args = parser.parse_args()
 
     import bimanual as bm
 
     started = time.perf_counter()
-    card = bm.scorecard(None, nodes=args.nodes, workers=args.workers, out=args.out)
+    card = bm.scorecard(
+        None,
+        nodes=args.nodes,
+        workers=args.workers,
+        out=args.out,
+        warm_start=not args.no_warm_start,
+    )
     elapsed = time.perf_counter() - started
     statuses = Counter(state["status"] for state in card.statuses.values())
     solves = Counter(row.get("status") for row in card.metrics)
     print(f"models: {len(card.variants)} ({dict(statuses)}); solves: {dict(solves)}")
     for name, count in card.holds_count().items():
         print(f"  {name:<14} {count:>2} findings hold")
+    for started in (False, True):
+        rows = [
+            r for r in card.metrics if "iterations" in r and bool(r["warm_start_from"]) == started
+        ]
+        print(
+            f"  {'warm-started' if started else 'cold'}: {len(rows)} solves, "
+            f"{sum(r['iterations'] for r in rows)} iterations"
+        )
     print(f"scorecard: {elapsed:.1f} s wall with {args.workers} workers, N = {args.nodes}")
 
 

@@ -7,10 +7,13 @@ subjects, both masses and every motion share the arm structure, the cost and the
 numbers are NLP parameters), compiled once on the client while the workers solve without it,
 then shipped to the workers, whose remaining cases solve compiled. The end
 grip is 25 N: with 10 N (the default) friction at mu = 1 cannot hold the 1.95 kg handle
-(19.1 N), and those cases would end ``infeasible`` at once, before any iteration. Target:
-under 2 minutes on the 2-core machine.
+(19.1 N), and those cases would end ``infeasible`` at once, before any iteration. Each case
+starts from the nearest solved case of its task (one motion: `bimanual.sweeps.run`) unless
+``--no-warm-start``; the script prints the cases by how they started, with their iterations.
+Target: under 60 s on the 2-core machine (issue 25).
 
     python benchmarks/sweep.py [--workers 2] [--nodes 100] [--compile auto|true|false]
+                               [--no-warm-start]
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ def main() -> None:
         "--fint", type=float, default=25.0, help="end grip [N]; 1.95 kg needs >= 19.1 N at mu = 1"
     )
     parser.add_argument("--compile", default="auto", choices=("auto", "true", "false"))
+    parser.add_argument("--no-warm-start", action="store_true")
     args = parser.parse_args()
     root = Path(tempfile.mkdtemp(prefix="bimanual-sweep-bench-"))
     os.environ["BIMANUAL_CACHE"] = str(root / "cache")  # cold cache, inherited by the workers
@@ -53,7 +57,14 @@ def main() -> None:
         fint=args.fint,
     )
     started = time.perf_counter()
-    table = bm.sweep(None, spec, out=root / "out", workers=args.workers, progress=True)
+    table = bm.sweep(
+        None,
+        spec,
+        out=root / "out",
+        workers=args.workers,
+        progress=True,
+        warm_start=not args.no_warm_start,
+    )
     wall = time.perf_counter() - started
     counts = table["status"].value_counts().to_dict()
     solved = table[table["status"] == "solved"]
@@ -73,9 +84,14 @@ def main() -> None:
             f"  {'compiled' if compiled else 'not compiled'}: {len(rows)} cases, solve "
             f"{rows['solve_time_s'].median():.2f} s median"
         )
+    for kind, rows in solved.groupby("options.warm_start"):
+        print(
+            f"  started {kind}: {len(rows)} cases, iterations median "
+            f"{rows['iterations'].median():g} (sum {int(rows['iterations'].sum())})"
+        )
     if table["build_time_s"].notna().any():  # the client's case: its build holds the compile
         print(f"compile on the client (its case's build): {table['build_time_s'].max():.1f} s")
-    print(f"target: under 120 s -> {'met' if wall < 120 else f'missed by {wall - 120:.0f} s'}")
+    print(f"target: under 60 s -> {'met' if wall < 60 else f'missed by {wall - 60:.0f} s'}")
     print(f"table: {root / 'out' / 'results.parquet'}")
 
 
