@@ -40,7 +40,7 @@ import numpy as np
 from ..nlp_cache import BackgroundLibrary
 from .kernels import IntervalModel, Kernels, compiled_kernels, loaded_kernels
 from .layout import Layout
-from .solver import SOLVER_LOCK, ipopt_options, run_solver
+from .solver import IPOPT_WARM_START, SOLVER_LOCK, ipopt_options, run_solver
 
 logger = logging.getLogger(__name__)
 
@@ -52,19 +52,6 @@ WITHOUT_NLP_GRAD = {
     "calc_lam_x": False,
     "calc_f": False,
     "calc_g": False,
-}
-
-# IPOPT's settings of a solve started from a previous solve's primal and dual values (a warm
-# start, `MultipleShooting.run` with ``multipliers``): the iterate is taken as given, neither
-# pushed from its bounds nor started at a large barrier parameter
-IPOPT_WARM_START = {
-    "ipopt.warm_start_init_point": "yes",
-    "ipopt.mu_init": 1e-5,
-    "ipopt.warm_start_bound_push": 1e-9,
-    "ipopt.warm_start_bound_frac": 1e-9,
-    "ipopt.warm_start_slack_bound_push": 1e-9,
-    "ipopt.warm_start_slack_bound_frac": 1e-9,
-    "ipopt.warm_start_mult_bound_push": 1e-9,
 }
 
 
@@ -218,8 +205,7 @@ class MultipleShooting:
         self._warm_solver: tuple[dict, dict, ca.Function | None] = (nlp, options, None)
 
     @property
-    def takes_multipliers(self) -> bool:
-        """Whether `run` can start from a previous solve's multipliers (IPOPT only)."""
+    def takes_multipliers(self) -> bool:  # whether `run` takes a previous solve's multipliers
         return self.options.solver == "ipopt"
 
     def warm_solver(self) -> ca.Function:
@@ -379,8 +365,8 @@ class MultipleShooting:
         the solver is shared by every thread that solves this problem, and a finished
         background library replaces it.
 
-        ``multipliers``: ``(lam_x, lam_g)`` of a previous solve of this NLP (flat vectors), to
-        start IPOPT from them as well (`warm_solver`); refused unless `takes_multipliers`."""
+        ``multipliers``: ``(lam_x, lam_g)`` of a previous solve of this NLP to start IPOPT from
+        as well (`warm_solver`; IPOPT only: `takes_multipliers`)."""
         warm = {}
         if multipliers is not None:
             if not self.takes_multipliers:

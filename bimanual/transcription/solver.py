@@ -51,6 +51,20 @@ def ipopt_options(options: Any) -> dict[str, Any]:
     }
 
 
+# IPOPT's settings of a solve started from a previous solve's primal and dual values (a warm
+# start, `MultipleShooting.run` with ``multipliers``): the iterate is taken as given, neither
+# pushed from its bounds nor started at a large barrier parameter
+IPOPT_WARM_START = {
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.mu_init": 1e-5,
+    "ipopt.warm_start_bound_push": 1e-9,
+    "ipopt.warm_start_bound_frac": 1e-9,
+    "ipopt.warm_start_slack_bound_push": 1e-9,
+    "ipopt.warm_start_slack_bound_frac": 1e-9,
+    "ipopt.warm_start_mult_bound_push": 1e-9,
+}
+
+
 SOLVER_LOCK = threading.RLock()
 """Held around every call of an NLP solver (a CasADi ``nlpsol``: IPOPT, fatrop) of the toolkit
 and the reading of its stats: one solve at a time in a process (see the module). Re-entrant, so
