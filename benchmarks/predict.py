@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import statistics
 import tempfile
 import time
@@ -96,16 +97,17 @@ def main() -> None:
     )
     print(f"NLP of the mix built (compiled once, cached): {time.perf_counter() - started:.1f} s")
     warm = not args.no_warm_start
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     with counted_solves() as solves:
         result = bm.identify(
             system, trials, terms=terms, substeps=substeps, warm_start=warm, **opts
         )
-    elapsed = time.perf_counter() - started
+    elapsed, cpu = time.perf_counter() - started, time.process_time() - cpu
     weights = ", ".join(f"{k} {v:.3f}" for k, v in result.weights.items())
     ci = result.ci95["min_jerk"]
     print(
-        f"identify 2 weights over {len(trials)} trials: {elapsed:.1f} s -- target < 20 s\n"
+        f"identify 2 weights over {len(trials)} trials: {elapsed:.1f} s -- target < 20 s "
+        f"(CPU {cpu:.1f} s, load average {os.getloadavg()[0]:.1f})\n"
         f"  weights {weights} (generated with min_jerk 0.3; 95 % CI of min_jerk "
         f"[{ci[0]:.3f}, {ci[1]:.3f}]); fit error {result.fit_error:.4g}, "
         f"leave-one-out {result.loo_error:.4g}\n  {result.identifiability['message']}"
