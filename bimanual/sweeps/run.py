@@ -26,7 +26,7 @@ returned frame holds the current spec's cases. A spec whose shared settings chan
 
 Warm starts (``warm_start=True``, the default; ``bimanual sweep --no-warm-start`` turns them
 off). The workers share no memory, so the warm starts stay within a task: a task holds the
-cases of one motion and cost (at most `MAX_GROUP`, in grid order: subjects, then masses, ``mu``
+cases of one motion and cost (`_groups`: in grid order: subjects, then masses, ``mu``
 and durations), and each case starts from the task's earlier solved case whose subject, mass,
 ``mu`` and duration differ from its own in the fewest places (of equal counts the latest;
 `worker.nearest_solved`), with IPOPT's multipliers when the NLP is the same; a warm solve that
@@ -72,6 +72,8 @@ logger = logging.getLogger(__name__)
 
 COMPILE_BREAK_EVEN = 25  # cases per NLP: 30 s of gcc / (1.5 s - 0.3 s) saved per solve
 MAX_GROUP = 24  # solves per Dask task at most (a chunk of one motion: `_groups`)
+MIN_GROUP = 4  # and at least, where a motion has as many
+TASKS = 8  # tasks a sweep is cut into where the bounds allow (not by its workers: `_groups`)
 POLL_S = 0.05  # how often the client looks for finished groups [s]
 
 
@@ -118,19 +120,21 @@ def _library_of(case: Case, structures: dict[str, str], nodes: int) -> tuple:
 
 
 def _groups(cases: list[Case]) -> dict[tuple, list[list[Case]]]:
-    """Cases by `_task_of`, in grid order, each one's cases cut into chunks of at most
-    `MAX_GROUP`.
+    """Cases by `_task_of`, in grid order, each one's cases cut into chunks of
+    ``len(cases) / TASKS`` cases, at least `MIN_GROUP` and at most `MAX_GROUP`.
 
     The chunks depend on the cases only, never on the number of workers: the warm starts
     within a chunk (`worker.run_group`), and so the results, are those of any cluster. They
-    are small enough that every worker gets several tasks (load balance) and large enough that
-    a worker reuses each NLP it builds and most cases start from a neighbour.
+    are small enough that the workers of a small cluster get several tasks each (load
+    balance) and large enough that a worker reuses each NLP it builds and most cases start
+    from a neighbour.
     """
     by_task: dict[tuple, list[Case]] = defaultdict(list)
     for case in cases:
         by_task[_task_of(case)].append(case)
+    size = min(MAX_GROUP, max(MIN_GROUP, -(-len(cases) // TASKS)))
     return {
-        key: [members[i : i + MAX_GROUP] for i in range(0, len(members), MAX_GROUP)]
+        key: [members[i : i + size] for i in range(0, len(members), size)]
         for key, members in by_task.items()
     }
 
