@@ -2,7 +2,8 @@
 
 The subjects are made up (statures 1.55-1.95 m, BMI 23), written as TOML files into a
 temporary folder; the results and the NLP cache go to fresh temporary folders, so the time
-includes whatever the compile policy compiles: with ``auto``, one library for all cases (the ten
+includes whatever the compile policy compiles (``--cache DIR``: a cache an earlier run filled,
+whose library is reused; the time is then that of the solves): with ``auto``, one library for all cases (the ten
 subjects, both masses and every motion share the arm structure, the cost and the substeps; their
 numbers are NLP parameters), compiled once on the client while the workers solve without it,
 then shipped to the workers, whose remaining cases solve compiled. The end
@@ -13,7 +14,7 @@ starts from the nearest solved case of its task (one motion: `bimanual.sweeps.ru
 Target: under 60 s on the 2-core machine (issue 25).
 
     python benchmarks/sweep.py [--workers 2] [--nodes 100] [--compile auto|true|false]
-                               [--no-warm-start]
+                               [--no-warm-start] [--cache DIR]
 """
 
 from __future__ import annotations
@@ -37,9 +38,13 @@ def main() -> None:
     )
     parser.add_argument("--compile", default="auto", choices=("auto", "true", "false"))
     parser.add_argument("--no-warm-start", action="store_true")
+    parser.add_argument(
+        "--cache", metavar="DIR", help="NLP cache to use (default: a fresh one, compiled into)"
+    )
     args = parser.parse_args()
     root = Path(tempfile.mkdtemp(prefix="bimanual-sweep-bench-"))
-    os.environ["BIMANUAL_CACHE"] = str(root / "cache")  # cold cache, inherited by the workers
+    # a cold cache unless --cache, inherited by the workers
+    os.environ["BIMANUAL_CACHE"] = args.cache or str(root / "cache")
 
     import bimanual as bm
 
