@@ -3,10 +3,10 @@
 The subjects are made up (statures 1.55-1.95 m, BMI 23), written as TOML files into a
 temporary folder; the results and the NLP cache go to fresh temporary folders, so the time
 includes whatever the compile policy compiles (``--cache DIR``: a cache an earlier run filled,
-whose library is reused; the time is then that of the solves): with ``auto``, one library for all cases (the ten
-subjects, both masses and every motion share the arm structure, the cost and the substeps; their
-numbers are NLP parameters), compiled once on the client while the workers solve without it,
-then shipped to the workers, whose remaining cases solve compiled. The end
+whose library is reused; the time is then that of the solves): with ``auto``, one library for
+all cases (the ten subjects, both masses and every motion share the arm structure, the cost and
+the substeps; their numbers are NLP parameters), compiled once on the client while the workers
+solve without it, then shipped to the workers, whose remaining cases solve compiled. The end
 grip is 25 N: with 10 N (the default) friction at mu = 1 cannot hold the 1.95 kg handle
 (19.1 N), and those cases would end ``infeasible`` at once, before any iteration. Each case
 starts from the nearest solved case of its task (one motion: `bimanual.sweeps.run`) unless
