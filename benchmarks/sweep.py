@@ -68,7 +68,7 @@ def main() -> None:
         out=root / "out",
         workers=args.workers,
         progress=True,
-        warm_start=not args.no_warm_start,
+        **({"warm_start": False} if args.no_warm_start else {}),
     )
     wall = time.perf_counter() - started
     counts = table["status"].value_counts().to_dict()
@@ -89,7 +89,9 @@ def main() -> None:
             f"  {'compiled' if compiled else 'not compiled'}: {len(rows)} cases, solve "
             f"{rows['solve_time_s'].median():.2f} s median"
         )
-    for kind, rows in solved.groupby("options.warm_start"):
+    for kind, rows in (
+        solved.groupby("options.warm_start") if "options.warm_start" in solved else []
+    ):
         print(
             f"  started {kind}: {len(rows)} cases, iterations median "
             f"{rows['iterations'].median():g} (sum {int(rows['iterations'].sum())})"
