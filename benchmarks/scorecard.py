@@ -10,7 +10,7 @@ wired yet: 8 models solved, 2 refused, 128 solves, uncompiled, cold NLP cache of
 331.8 s, with the two cores shared with other work (load average about 6) — over the target
 under that load; not measured on an idle machine.
 
-A heavy motion's free-grip jobs start from its given-grip solve (`bimanual.scorecards.run`)
+The heavy handle's free-grip jobs start from the light handle's (`bimanual.scorecards.run`)
 unless ``--no-warm-start``; the script prints the solves by how they started.
 
     python benchmarks/scorecard.py [--workers 2] [--nodes 50] [--out DIR] [--no-warm-start]

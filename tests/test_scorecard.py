@@ -288,8 +288,8 @@ def test_command_line_writes_the_files_and_a_failing_variant_stays_in_the_table(
 
 
 def test_warm_started_jobs_reach_the_cold_optima_in_fewer_iterations():
-    """Oracle: the same scorecard with every job solved cold (``warm_start=False``). A heavy
-    motion's free-grip jobs start from its given-grip solve (`run.job_groups`): the same
+    """Oracle: the same scorecard with every job solved cold (``warm_start=False``). The heavy
+    handle's free-grip jobs start from the light handle's (`run.job_groups`): the same
     objectives (1e-8) in fewer iterations, and the metrics say where each job started."""
     runs = {
         warm: bm.scorecard({"paper": {}}, motions=["1-4"], nodes=20, workers=0, warm_start=warm)
@@ -306,7 +306,7 @@ def test_warm_started_jobs_reach_the_cold_optima_in_fewer_iterations():
         "1-4": "",
         "4-1@light": "",
         "4-1@heavy": "4-1@light",
-        "1-4@light": "1-4",
+        "1-4@light": "",  # from the given grip it took more iterations than cold
         "1-4@heavy": "1-4@light",
     }
     iterations = lambda rows: sum(rows[j]["iterations"] for j in started if started[j])  # noqa: E731

@@ -186,8 +186,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument(
         "--no-warm-start",
         action="store_true",
-        help="solve every job from the model's own guess, not the free-grip jobs from the "
-        "given-grip solve of their motion (the same optima, more iterations)",
+        help="solve every job from the model's own guess, not the heavy handle's free-grip "
+        "jobs from the light handle's (the same optima, more iterations)",
     )
     parser.add_argument(
         "--fit",

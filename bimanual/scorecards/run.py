@@ -37,8 +37,9 @@ def all_motions() -> list[str]:
 
 def job_groups(jobs: list[tuple[str, str, str, bool]]) -> list[list[tuple[str, str, str, bool]]]:
     """A variant's jobs cut into tasks of about `JOBS_PER_TASK`, the jobs of one motion in one
-    task (the given grip, then the free one with each handle) so that they warm-start each
-    other (`variants.run_jobs`); the motions in their order, independent of the workers."""
+    task (the given grip, then the free one with each handle) so that the heavy handle's
+    free-grip job starts from the light one's (`variants.run_jobs`); the motions in their
+    order, independent of the workers."""
     blocks: dict[str, list] = {}
     for job in jobs:
         blocks.setdefault(job[1], []).append(job)
@@ -171,9 +172,9 @@ def scorecard(
             ``False``: a variant's 16 solves take less time uncompiled than its library takes
             to compile (about a minute of gcc per grip model and cost); ``"auto"`` pays off
             when the same variants are scored again (`bimanual.scorecards.fit`).
-        warm_start: start a job from the variant's solve of the same motion before it (the
-            heavy motions' free-grip jobs from their given-grip one; `job_groups`); ``False``:
-            every job from the model's own guess. The row of ``metrics`` says where each
+        warm_start: start a job from the variant's solve of the same motion and grip ends
+            before it (the heavy handle's free-grip jobs from the light one's; `job_groups`);
+            ``False``: every job from the model's own guess. The row of ``metrics`` says where each
             started (``warm_start_from``).
 
     A variant that is refused or whose solves fail stays in the table (``holds`` false,

@@ -186,17 +186,20 @@ def run_jobs(group: dict[str, Any]) -> list[dict[str, Any]]:
 
     ``group``: ``variant`` (a `Variant`), ``systems`` (``{"light": ..., "heavy": ...}``),
     ``jobs`` (``[(key, motion, handle, free_fint)]``), ``nodes``, ``warm_start`` (default
-    true: a job starts from the latest solved job of the same motion before it in the group,
-    and from the cold guess again when that does not end solved; the row's
+    true: a job starts from the latest solved job of the same motion and grip ends (given or
+    free) before it in the group: the heavy handle's free-grip job from the light one's (from
+    the given-grip solve, a free-grip job took more iterations than cold: 14 against 12 at
+    N = 20), and from the cold guess again when that does not end solved; the row's
     ``warm_start_from`` names that job, empty for a cold start). Nothing a job does ends the
     group: every error becomes its row's status (``infeasible``, ``failed``, ``error``).
     """
     rows, solved = [], {}
     for job in group["jobs"]:
-        source = solved.get(job[1]) if group.get("warm_start", True) else None
+        key, motion, _, free = job
+        source = solved.get((motion, free)) if group.get("warm_start", True) else None
         row, solution, kept = _run_job(group, job, source)
         if solution is not None and solution.status == "solved":
-            solved[job[1]] = (job[0], solution)
+            solved[motion, free] = (key, solution)
         row["warm_start_from"] = source[0] if kept else ""
         rows.append(row)
     return rows
