@@ -688,10 +688,12 @@ def test_ctrl_c_on_a_sweep_is_one_line_and_exit_130(tmp_path):
     """SIGINT to the process group, as a terminal's Ctrl-C, once a row is in: exit 130 and one
     line saying where the finished cases are; the workers (SIGINT blocked) print nothing
     (before: about 35-80 lines of their tracebacks). The finished rows stay for a re-run."""
-    # 12 infeasible rows, then 24 solves at N = 40 that take seconds more even on a quick
-    # machine (at N = 20 and 12 solves the rest could end before the signal came: exit 0)
+    # 24 infeasible rows, then 48 solves at N = 60 that take many seconds more even on a quick
+    # machine and warm-started (with 24 solves at N = 40 the rest could end before the signal
+    # came); a Ctrl-C while the cluster closes after the last case is exit 130 too
     (tmp_path / "spec.toml").write_text(
-        'nodes = 40\ncompile = false\n[grid]\nmotion = ["all"]\nmu = [0.5, 1.0, 1.5]\n'
+        'nodes = 60\ncompile = false\n[grid]\nmotion = ["all"]\nmu = [0.5, 1.0, 1.5]\n'
+        "duration = [1.0, 1.2]\n"
     )
     results = tmp_path / "out" / "results.parquet"
     process = cli_process("sweep", "spec.toml", "--out", "out", cwd=tmp_path)
@@ -707,7 +709,7 @@ def test_ctrl_c_on_a_sweep_is_one_line_and_exit_130(tmp_path):
             os.killpg(process.pid, signal.SIGKILL)
     assert process.returncode == 130, err
     assert err == "bimanual: interrupted; finished cases are in out/, re-run to resume\n", err
-    assert 1 <= len(pd.read_parquet(results)) < 36
+    assert 1 <= len(pd.read_parquet(results)) < 72
 
 
 TIMES = ("wall_time_s", "solve_time_s", "build_time_s", "options.cold_build_time_s")

@@ -59,6 +59,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
+from ..interrupts import watch_sigint
 from ..system import BimanualSystem
 from .cluster import CONNECT_TIMEOUT_S, check_scheduler, close, connect, local_client  # noqa: F401
 from .spec import Case, SweepSpec
@@ -249,29 +250,24 @@ def sweep(
         if todo:
             own_client = own_cluster = None
             interrupted = False
-            try:
-                if client is None:
-                    own_client, own_cluster = local_client(workers)
-                    client = own_client
-                elif isinstance(client, str):
-                    client = own_client = connect(client)
-                _run(
-                    client,
-                    todo,
-                    recipes,
-                    structures,
-                    spec,
-                    store,
-                    save_cases,
-                    progress,
-                    _runner,
-                    warm_start,
-                )
-            except KeyboardInterrupt:
-                interrupted = True
-                raise
-            finally:
-                close(own_client, own_cluster, interrupted)
+            # a Ctrl-C while the cluster closes, after the last case, lands in Dask's finalisers
+            # ("Exception ignored"): recorded, and raised once the cluster is closed
+            with watch_sigint() as signalled:
+                try:
+                    if client is None:
+                        own_client, own_cluster = local_client(workers)
+                        client = own_client
+                    elif isinstance(client, str):
+                        client = own_client = connect(client)
+                    work = (todo, recipes, structures, spec, store, save_cases, progress)
+                    _run(client, *work, _runner, warm_start)
+                except KeyboardInterrupt:
+                    interrupted = True
+                    raise
+                finally:
+                    close(own_client, own_cluster, interrupted)
+            if signalled():
+                raise KeyboardInterrupt
         return store.frame([case.key for case in cases])
 
 
