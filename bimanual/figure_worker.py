@@ -9,11 +9,12 @@ by the same code as in the command's own process (the same bytes); where the sys
 a copy of the process, made once the data are in, draws half of them on the other core.
 
 A failure in the figure process is raised in the command's (an `OSError` as itself, so that the
-command line names the file; anything else as a `FigureProcessError` carrying the process's
-traceback); what the process wrote on standard error (a warning) is passed on. The process runs
-in a session of its own and ignores Ctrl-C: the command, interrupted, stops it and its copy
-(`FigureProcess.stop`) before it removes its unfinished folder; a process whose command ended
-without sending anything reads the end of its input and ends too.
+command line names the file; anything else as a `FigureProcessError` saying how in one line and
+carrying the process's traceback as ``detail``); what a process that drew its figures wrote on
+standard error (a warning) is passed on. The process runs in a session of its own and ignores
+Ctrl-C: the command, interrupted, stops it and its copy (`FigureProcess.stop`) before it removes
+its unfinished folder; a process whose command ended without sending anything reads the end of
+its input and ends too.
 """
 
 from __future__ import annotations
@@ -31,7 +32,17 @@ from .errors import BimanualError
 
 
 class FigureProcessError(BimanualError, RuntimeError):
-    """The figure process failed: its own traceback, or how it ended."""
+    """The figure process failed: the message says how in one line; ``detail`` holds the
+    process's traceback or what it wrote on standard error."""
+
+    def __init__(self, message: str, detail: str = "") -> None:
+        super().__init__(message)
+        self.detail = detail
+
+
+def _last_line(text: str) -> str:
+    lines = [line.strip() for line in text.strip().splitlines() if line.strip()]
+    return lines[-1] if lines else ""
 
 
 class FigureProcess:
@@ -73,31 +84,36 @@ class FigureProcess:
     def wait(self) -> None:
         """Wait until the figures are written; raise the process's failure if it failed."""
         out, err = self.process.communicate()
-        if err:
-            sys.stderr.write(err.decode(errors="replace"))
-            sys.stderr.flush()
+        text = err.decode(errors="replace")
         try:
             answer = pickle.loads(out)
         except Exception:  # noqa: BLE001 - no answer: the process ended another way
+            why = _last_line(text)
             raise FigureProcessError(
                 f"the figure process ended with status {self.process.returncode} "
-                "before writing the figures"
+                "before writing the figures" + (f" ({why})" if why else ""),
+                text,
             ) from None
         if "oserror" in answer:
             raise OSError(*answer["oserror"])
         if "error" in answer:
-            raise FigureProcessError(f"drawing the figures failed:\n{answer['error']}")
+            error = answer["error"]
+            raise FigureProcessError(f"drawing the figures failed: {_last_line(error)}", error)
+        if text:  # a warning of the drawing
+            sys.stderr.write(text)
+            sys.stderr.flush()
 
     def stop(self) -> None:
         """End the process now (the command was interrupted or failed) and reap it."""
-        if self.process.returncode is not None:  # reaped already (`wait`)
-            return
-        if self.process.poll() is None:
-            try:
-                os.killpg(self.process.pid, signal.SIGKILL)
-            except (OSError, AttributeError):  # gone meanwhile, or no process groups
+        try:  # the group: the process and its forked copy, which may outlive it
+            os.killpg(self.process.pid, signal.SIGKILL)
+        except ProcessLookupError:  # every one of them gone
+            pass
+        except (OSError, AttributeError):  # no process groups
+            if self.process.poll() is None:
                 self.process.kill()
-        self.process.communicate()
+        if self.process.returncode is None:
+            self.process.communicate()
 
 
 def _warm_up() -> None:

@@ -291,5 +291,8 @@ def test_a_figure_failure_is_an_error_and_leaves_no_result(tmp_path):
         env=env,
     )
     assert done.returncode == 1
-    assert "figure process" in done.stderr and "no-such-backend" in done.stderr
+    assert "Traceback" not in done.stderr
+    one_line = [line for line in done.stderr.splitlines() if line.startswith("bimanual: error:")]
+    assert len(one_line) == 1 and "figure process" in one_line[0], done.stderr
+    assert "no-such-backend" in one_line[0], done.stderr
     assert not out.exists() and list(tmp_path.iterdir()) == []

@@ -48,8 +48,9 @@ def test_a_file_in_the_folders_place_is_raised_as_an_os_error(coarse, tmp_path):
 def test_any_other_failure_carries_the_processs_traceback(tmp_path):
     figures = FigureProcess.start()
     figures.draw({"not": "figure data"}, tmp_path / "figures")
-    with pytest.raises(FigureProcessError, match="Traceback"):
+    with pytest.raises(FigureProcessError, match="drawing the figures failed") as raised:
         figures.wait()
+    assert "\n" not in str(raised.value) and "Traceback" in raised.value.detail
     assert not (tmp_path / "figures").exists()
 
 

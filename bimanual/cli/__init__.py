@@ -2,8 +2,9 @@
 
 Exit status: 0 on success, 2 for bad input (one line naming the input), 3 when the problem is
 infeasible or a solver fails (one line naming the solver status and the binding constraint),
-130 when interrupted (Ctrl-C). Output paths are checked before any work starts, and results are
-written atomically (`bimanual.output`): a failure or a Ctrl-C leaves earlier results as they were.
+130 when interrupted (Ctrl-C), 1 when the figures' process fails (one line saying how). Output
+paths are checked before any work starts, and results are written atomically
+(`bimanual.output`): a failure or a Ctrl-C leaves earlier results as they were.
 
 One module per command, each with ``add_parser(subparsers)`` and its handler ``cmd_<command>``;
 the options they share are in `arguments` (and `fit_options`), the output in `report`. The
@@ -22,6 +23,7 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..errors import InputError, OptionError, ProblemError
+from ..figure_worker import FigureProcessError
 from . import (
     analyze,
     animate,
@@ -39,7 +41,7 @@ from . import (
     urdf,
 )
 from .arguments import unsupported_option_message
-from .report import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_PROBLEM, say
+from .report import EXIT_FAILURE, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_PROBLEM, say
 
 COMMANDS = (
     inspect,
@@ -110,6 +112,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ProblemError as error:
         say(f"bimanual: {error}")
         return EXIT_PROBLEM
+    except FigureProcessError as error:  # the figures' process failed: the result is removed
+        say(f"bimanual: error: {error}")
+        return EXIT_FAILURE
     except KeyboardInterrupt as interrupt:  # a command may say what its interruption left
         say(f"bimanual: {interrupt.args[0] if interrupt.args else DEFAULT_INTERRUPTED}")
         return EXIT_INTERRUPTED

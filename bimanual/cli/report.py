@@ -13,6 +13,7 @@ from ..json_text import json_text
 from ..output import destination, replace_dir, write_text
 
 EXIT_OK, EXIT_INPUT, EXIT_PROBLEM, EXIT_INTERRUPTED = 0, 2, 3, 130
+EXIT_FAILURE = 1  # the toolkit failed (the figures' process): one line, nothing written
 
 
 def say(text: str) -> None:
