@@ -67,11 +67,15 @@ def test_a_spec_without_a_grid_is_refused(tmp_path):
 
 def test_grid_then_search_find_a_known_optimum(monkeypatch):
     """A stand-in scorecard: 6 findings hold within 0.05 s of a reaction time of 0.2 s, 4
-    elsewhere, and the radius error is |Delta - 0.2|: the search must end near 0.2 s."""
-    calls = []
+    elsewhere, and the radius error is |Delta - 0.2|: the search must end near 0.2 s. Every
+    scorecard run, the grid's and the search's, is given the fit's warm_start."""
+    calls, warm_starts = [], []
 
-    def scorecard(variants, nodes, workers, client=None, paper=True, compile=False):
+    def scorecard(
+        variants, nodes, workers, client=None, paper=True, compile=False, warm_start=True
+    ):
         calls.append(len(variants))
+        warm_starts.append(warm_start)
         rows, counts, statuses = [], {}, {}
         for variant in variants:
             delta = variant.options.get("reaction_time", 0.12)
@@ -87,10 +91,11 @@ def test_grid_then_search_find_a_known_optimum(monkeypatch):
 
     monkeypatch.setattr("bimanual.scorecards.run.scorecard", scorecard)
     spec = {"stop": ({"grip": "stop"}, {"reaction_time": [0.06, 0.12, 0.3]})}
-    fits = fit_module.fit_scorecard(spec, nodes=20, workers=0, evaluations=8)
+    fits = fit_module.fit_scorecard(spec, nodes=20, workers=0, evaluations=8, warm_start=False)
     fit = fits["stop"]
     assert [p.parameters["reaction_time"] for p in fit.grid] == [0.06, 0.12, 0.3]
     assert calls[0] == 3 and len(fit.searched) <= 8
+    assert len(warm_starts) == 1 + len(fit.searched) > 1 and not any(warm_starts)
     best = fit.best
     assert best.holds == 6 and abs(best.parameters["reaction_time"] - 0.2) < 0.05
     assert best.radius_error_m < 0.05  # better than every grid point's (0.08 at best)

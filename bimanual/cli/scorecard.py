@@ -22,8 +22,6 @@ def cmd_scorecard(args: argparse.Namespace) -> int:
     if args.motions is not None:
         motions = [m.strip() for m in args.motions.split(",") if m.strip()]
     if args.fit is not None:
-        if args.no_warm_start:
-            raise InputError("--no-warm-start: the fitted scorecard (--fit) does not warm-start")
         return _fit(args, out)
     for flag, value in (("--fit-models", args.fit_models), ("--evaluations", args.evaluations)):
         if value is not None:
@@ -87,7 +85,12 @@ def _fit(args: argparse.Namespace, out) -> int:
     say(f"fit: {len(models or spec)} models, N = {args.nodes}, {args.workers} workers ...")
     evaluations = 6 if args.evaluations is None else args.evaluations
     fits = fit_scorecard(
-        spec, nodes=args.nodes, workers=args.workers, evaluations=evaluations, models=models
+        spec,
+        nodes=args.nodes,
+        workers=args.workers,
+        evaluations=evaluations,
+        models=models,
+        warm_start=not args.no_warm_start,
     )
     out = write_result(out, True, lambda f: _write_fit(fits, args, f), command=args.command)
     for model, fit in fits.items():

@@ -160,13 +160,15 @@ def fit_scorecard(
     evaluations: int = 6,
     models: list[str] | None = None,
     compile: bool | str = "auto",
+    warm_start: bool = True,
 ) -> dict[str, ModelFit]:
     """Fit each model of ``spec`` (a fit spec file, or ``{model: (base, grid)}``; default the
     shipped one) to the findings: the grid in one scorecard run, then at most ``evaluations``
     scorecards of the local search over its scalar parameters (module docstring).
 
     ``models``: a subset of the spec's models; ``compile``: the solves' (default ``"auto"``:
-    the libraries compiled during the grid serve the search). Returns ``{model: ModelFit}``.
+    the libraries compiled during the grid serve the search); ``warm_start``: each scorecard's
+    (`bimanual.scorecards.run.scorecard`). Returns ``{model: ModelFit}``.
 
     Examples:
         >>> import bimanual as bm
@@ -192,14 +194,16 @@ def fit_scorecard(
                 variants.append(_variant(model, base, parameters))
                 values.append(parameters)
                 owner.append(model)
-        card = scorecard(variants, nodes=nodes, workers=workers, client=client, compile=compile)
+        solves = dict(nodes=nodes, workers=workers, client=client, compile=compile)
+        solves["warm_start"] = warm_start
+        card = scorecard(variants, **solves)
         points = _points(card, variants, values)
         fits = {
             model: ModelFit(model, spec[model][0], [p for p, o in zip(points, owner) if o == model])
             for model in chosen
         }
         for model, fit in fits.items():
-            _search(fit, spec[model][0], nodes, workers, client, evaluations, compile)
+            _search(fit, spec[model][0], evaluations, solves)
         return fits
     finally:
         close(client, cluster, False)
@@ -209,10 +213,9 @@ def _plain(value: Any) -> Any:
     return tuple(value) if isinstance(value, list) else value
 
 
-def _search(
-    fit: ModelFit, base: dict, nodes: int, workers: int, client, evaluations: int, compile
-) -> None:
-    """Nelder-Mead from the best grid point over its scalar parameters within `BOUNDS`."""
+def _search(fit: ModelFit, base: dict, evaluations: int, solves: dict[str, Any]) -> None:
+    """Nelder-Mead from the best grid point over its scalar parameters within `BOUNDS`, each
+    evaluation a scorecard run with ``solves`` (its nodes, workers, client, compile, warm start)."""
     from scipy.optimize import minimize
 
     from .run import scorecard
@@ -235,9 +238,7 @@ def _search(
             return math.inf
         parameters = {**start.parameters, **{k: float(v) for k, v in zip(names, values)}}
         variant = _variant(fit.model, base, parameters)
-        card = scorecard(
-            [variant], nodes=nodes, workers=workers, client=client, paper=False, compile=compile
-        )
+        card = scorecard([variant], paper=False, **solves)
         point = _points(card, [variant], [parameters])[0]
         fit.searched.append(point)
         seen[key] = point.score
