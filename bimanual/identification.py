@@ -101,7 +101,7 @@ class Identification:
     fits: list[TrialFit] = field(default_factory=list)
     system: BimanualSystem | None = None
     options: dict[str, Any] = field(default_factory=dict)
-    grid_warm_start_from: list[list[list[int] | None]] = field(default_factory=list)
+    grid_warm_start_from: list[list[dict | None]] = field(default_factory=list)
 
     def summary(self) -> dict[str, Any]:
         """The ``identify.json`` dictionary."""
@@ -268,7 +268,7 @@ def identify(
         grid_errors=grid_errors.tolist(),
         scales=scales,
         identifiability={**identified, "failed_solves": failures},
-        grid_warm_start_from=[row for g, row in enumerate(solved.warm_start_from) if usable[g]],
+        grid_warm_start_from=_start_records(solved.warm_start_from, points, usable),
         time_s=time.perf_counter() - started,
         fits=fits,
         system=system,
@@ -330,4 +330,17 @@ def _per_trial_rows(trials, fits: list[TrialFit], errors: np.ndarray, loo) -> li
             "peak_speed_error": fits[i].metrics["peak_speed_error"],
         }
         for i, trial in enumerate(trials)
+    ]
+
+
+def _start_records(
+    starts: list[list[list[int] | None]], points: np.ndarray, usable: np.ndarray
+) -> list[list[dict | None]]:
+    """Where each recorded grid point's solves started, by trial: ``{"weights": [...],
+    "trial": i}`` of the solve started from (by its weights, since a start may be a grid point
+    that is not recorded), or None (the quintic guess)."""
+    return [
+        [None if s is None else {"weights": points[s[0]].tolist(), "trial": s[1]} for s in row]
+        for g, row in enumerate(starts)
+        if usable[g]
     ]

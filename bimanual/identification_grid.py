@@ -15,7 +15,8 @@ order is fixed (trials in order within each grid point), so the starts, and the 
 on nothing but the inputs. A warm solve that does not end ``solved`` is solved again from the
 quintic guess, and the cold result is kept (`bimanual.warm_starts.warm_or_cold`).
 ``warm_start_from[g][i]`` records where each solve started, ``[grid point, trial]`` (``None``:
-the quintic guess).
+the quintic guess); ``identify.json`` gives the grid point by its weights, since it records
+only the usable points.
 
 On the benchmark's ten trials (``benchmarks/predict.py``) warm and cold solves reach the same
 optima: the same objectives to rounding (see the benchmark's ``--check-cold``).

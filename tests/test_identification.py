@@ -188,8 +188,9 @@ def test_warm_started_grid_reaches_the_cold_optima_in_fewer_iterations(
     assert sum(s.iterations for s in warm.solves) < 0.7 * sum(s.iterations for s in cold.solves)
     assert [s.options["warm_start"] for s in cold.solves] == ["cold"] * 8
     assert [s.options["warm_start"] for s in warm.solves] == ["cold"] + ["primal-dual"] * 7
-    started = warm.summary()["grid"]["warm_start_from"]  # [grid point, trial] or None
-    assert started[0] == [None, [0, 0]] and started[1] == [[0, 0], [0, 1]]
+    started = warm.summary()["grid"]["warm_start_from"]  # {weights, trial} or None
+    first = {"weights": warm.summary()["grid"]["weights"][0], "trial": 0}
+    assert started[0] == [None, first] and started[1] == [first, {**first, "trial": 1}]
     assert cold.summary()["grid"]["warm_start_from"] == [[None, None]] * 4
     with pytest.raises(InputError, match="warm_start"):
         bm.identify(system, trials, warm_start="no", **FAST)
