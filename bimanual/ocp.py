@@ -265,10 +265,11 @@ def _binding_constraints(problem: ShootingProblem, raw: RawResult) -> str:
 
 def _nlp_identity(problem: ShootingProblem, weights: dict[str, float]) -> tuple:
     """What two solves must share for one's multipliers to start the other: the arm
-    structure, the cost terms, ``N`` and the solver."""
+    structure, the cost terms, the kernels' options, ``N``, the RK4 substeps and the solver."""
     o = problem.options
     shape = tuple(getattr(o, name) for name in KERNEL_OPTIONS)
-    return (problem.system.structure_key, tuple(weights), shape, o.nodes, o.solver, o.hessian)
+    solver = (o.nodes, o.substeps, o.solver, o.hessian)
+    return (problem.system.structure_key, tuple(weights), shape, *solver)
 
 
 def _multipliers_of(problem: ShootingProblem, weights: dict[str, float], raw: RawResult):

@@ -19,10 +19,16 @@ Result = TypeVar("Result")
 
 
 def warm_or_cold(solve_from: Callable[[Any], Result], warm: Any | None) -> tuple[Result, bool]:
-    """``solve_from(warm)``, and ``solve_from(None)`` (the cold guess) when that does not end
-    with ``status == "solved"``; returns the result and whether the warm start was kept."""
-    result = solve_from(warm)
-    if warm is None or getattr(result, "status", None) == "solved":
+    """``solve_from(warm)``, and ``solve_from(None)`` (the cold guess) when that raises or
+    does not end with ``status == "solved"``; returns the result and whether the warm start
+    was kept. An error of the task itself is raised by the cold solve."""
+    if warm is None:
+        return solve_from(None), False
+    try:
+        result = solve_from(warm)
+    except Exception:  # noqa: BLE001 - a start that does not fit: the cold solve says why
+        return solve_from(None), False
+    if getattr(result, "status", None) == "solved":
         return result, warm is not None
     return solve_from(None), False
 

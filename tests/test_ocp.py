@@ -72,6 +72,51 @@ def test_warm_start_from_a_nearby_goal(system, default_solution):
     assert warm.iterations <= cold.iterations
 
 
+def test_multipliers_start_only_a_solve_of_the_same_nlp(system):
+    """IPOPT's multipliers of a solve start another only where the NLP is the same one: a
+    duration that changes the RK4 substeps (5 at 1.0 s, 8 at 1.5 s, N = 20) makes another NLP,
+    so only the states and controls carry over; one of the same substeps takes them all."""
+    from bimanual.options import default_substeps
+
+    assert default_substeps(1.0, 20) != default_substeps(1.5, 20)
+    first = solve(system, Task.between_targets(1, 3), nodes=20, compile=False)
+    assert first.status == "solved" and first.options["warm_start"] == "cold"
+    longer = Task.between_targets(1, 3, duration=1.5)
+    other = solve(system, longer, nodes=20, compile=False, warm_start=first)
+    assert other.status == "solved" and other.options["warm_start"] == "primal"
+    moved = Task(start=(0.0, 0.35, 0.0), goal=(0.11, 0.45, 0.0), name="moved")
+    same = solve(system, moved, nodes=20, compile=False, warm_start=first)
+    assert same.status == "solved" and same.options["warm_start"] == "primal-dual"
+
+
+def test_a_warm_start_that_raises_or_fails_is_solved_cold():
+    """`warm_or_cold`: the cold guess after a start that raises or does not end solved; an
+    error of the task itself comes from the cold solve."""
+    from types import SimpleNamespace
+
+    from bimanual.warm_starts import warm_or_cold
+
+    calls = []
+
+    def solve_from(start):
+        calls.append(start)
+        if start == "does not fit":
+            raise ValueError(start)
+        return SimpleNamespace(status="failed" if start == "poor" else "solved")
+
+    for start in ("does not fit", "poor"):
+        calls.clear()
+        result, kept = warm_or_cold(solve_from, start)
+        assert calls == [start, None] and not kept and result.status == "solved"
+    assert warm_or_cold(solve_from, "good")[1] is True
+
+    def bad_task(start):
+        raise InputError("duration must lie in [0.05, 60] s")
+
+    with pytest.raises(InputError, match="duration"):
+        warm_or_cold(bad_task, "any")
+
+
 def test_rotation_in_start_and_goal(system):
     task = Task(start=(0.0, 0.45, -0.1), goal=(0.0, 0.45, 0.15), duration=1.0)
     sol = solve(system, task, nodes=50, compile=False)
