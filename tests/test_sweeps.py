@@ -735,3 +735,21 @@ def test_warm_starts_give_the_cold_optima_and_the_same_rows_on_one_or_two_worker
     pd.testing.assert_frame_equal(warm[same], alone[same])
     recorded = json.loads((tmp_path / "cold" / "sweep.json").read_text())
     assert recorded["warm_start"] is False
+
+
+def test_a_resumed_sweep_runs_the_chunks_of_a_fresh_one_without_its_finished_cases():
+    """The chunks (each one's warm starts) are cut from all the spec's cases, then the
+    finished ones left out: 40 cases, 30 of one motion and 10 of another, make chunks of
+    40 / 8 = 5 within each motion, whatever an earlier run finished."""
+    from types import SimpleNamespace
+
+    from bimanual.sweeps.run import _chunks
+
+    def case(i):
+        return SimpleNamespace(key=f"c{i}", motion="1-3" if i < 30 else "2-3", cost="tc")
+
+    cases = [case(i) for i in range(40)]
+    keys = [[c.key for c in chunk] for chunk in _chunks(cases, set())]
+    assert keys == [[f"c{i}" for i in range(j, j + 5)] for j in range(0, 40, 5)]
+    resumed = [[c.key for c in chunk] for chunk in _chunks(cases, {"c0", "c1", "c7", *keys[2]})]
+    assert resumed == [["c2", "c3", "c4"], ["c5", "c6", "c8", "c9"], *keys[3:]]

@@ -26,7 +26,7 @@ returned frame holds the current spec's cases. A spec whose shared settings chan
 
 Warm starts (``warm_start=True``, the default; ``bimanual sweep --no-warm-start`` turns them
 off). The workers share no memory, so the warm starts stay within a task: a task holds the
-cases of one motion and cost (`_groups`: in grid order: subjects, then masses, ``mu``
+cases of one motion and cost (`_chunks`: in grid order: subjects, then masses, ``mu``
 and durations), and each case starts from the task's earlier solved case whose subject, mass,
 ``mu`` and duration differ from its own in the fewest places (of equal counts the latest;
 `worker.nearest_solved`), with IPOPT's multipliers when the NLP is the same; a warm solve that
@@ -72,9 +72,9 @@ if TYPE_CHECKING:
 logger = logging.getLogger(__name__)
 
 COMPILE_BREAK_EVEN = 25  # cases per NLP: 30 s of gcc / (1.5 s - 0.3 s) saved per solve
-MAX_GROUP = 24  # solves per Dask task at most (a chunk of one motion: `_groups`)
+MAX_GROUP = 24  # solves per Dask task at most (a chunk of one motion: `_chunks`)
 MIN_GROUP = 4  # and at least, where a motion has as many
-TASKS = 8  # tasks a sweep is cut into where the bounds allow (not by its workers: `_groups`)
+TASKS = 8  # tasks a sweep is cut into where the bounds allow (not by its workers: `_chunks`)
 POLL_S = 0.05  # how often the client looks for finished groups [s]
 
 
@@ -120,12 +120,14 @@ def _library_of(case: Case, structures: dict[str, str], nodes: int) -> tuple:
     return (structures[case.subject], case.cost, default_substeps(case.duration, nodes))
 
 
-def _groups(cases: list[Case]) -> dict[tuple, list[list[Case]]]:
-    """Cases by `_task_of`, in grid order, each one's cases cut into chunks of
-    ``len(cases) / TASKS`` cases, at least `MIN_GROUP` and at most `MAX_GROUP`.
+def _chunks(cases: list[Case], finished: set[str]) -> list[list[Case]]:
+    """The spec's ``cases`` by `_task_of`, in grid order, each one's cases cut into chunks of
+    ``len(cases) / TASKS`` cases, at least `MIN_GROUP` and at most `MAX_GROUP`; then the
+    ``finished`` cases (keys) left out, and the chunks left empty.
 
-    The chunks depend on the cases only, never on the number of workers: the warm starts
-    within a chunk (`worker.run_group`), and so the results, are those of any cluster. They
+    The chunks depend on the spec only, never on the number of workers nor on what an earlier
+    run finished: the warm starts within a chunk (`worker.run_group`), and so the results, are
+    those of any cluster (a resumed run's cases lose only the finished ones as starts). They
     are small enough that the workers of a small cluster get several tasks each (load
     balance) and large enough that a worker reuses each NLP it builds and most cases start
     from a neighbour.
@@ -134,10 +136,11 @@ def _groups(cases: list[Case]) -> dict[tuple, list[list[Case]]]:
     for case in cases:
         by_task[_task_of(case)].append(case)
     size = min(MAX_GROUP, max(MIN_GROUP, -(-len(cases) // TASKS)))
-    return {
-        key: [members[i : i + size] for i in range(0, len(members), size)]
-        for key, members in by_task.items()
-    }
+    cut = [
+        members[i : i + size] for members in by_task.values() for i in range(0, len(members), size)
+    ]
+    left = [[case for case in chunk if case.key not in finished] for chunk in cut]
+    return [chunk for chunk in left if chunk]
 
 
 # -- the cluster ---------------------------------------------------------------------------------
@@ -246,7 +249,7 @@ def sweep(
             }
         )
         finished = store.finished()
-        todo = [case for case in cases if case.key not in finished]
+        todo = _chunks(cases, finished)
         if todo:
             own_client = own_cluster = None
             interrupted = False
@@ -274,7 +277,8 @@ def sweep(
 def _run(
     client, todo, recipes, structures, spec, store, save_cases, progress, runner, warm_start
 ) -> None:
-    """Submit every group to the workers and record their rows as they come.
+    """Submit every chunk of ``todo`` (`_chunks`) to the workers and record their rows as they
+    come.
 
     Each compiled NLP is compiled on the client, in a thread, by solving one of its cases
     there with ``compile=True`` (`_compile_and_ship`, one NLP after the other). Meanwhile the
@@ -283,6 +287,7 @@ def _run(
     """
     from distributed import KilledWorker
 
+    chunks, todo = todo, [case for chunk in todo for case in chunk]
     has_compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
     library_of = {case.key: _library_of(case, structures, spec.nodes) for case in todo}
     counts: dict[tuple, int] = defaultdict(int)
@@ -296,25 +301,22 @@ def _run(
     }
     settings = {**spec.settings(), "compile": False}  # the workers never compile
     tasks: list[dict[str, Any]] = []
-    for chunks in _groups(todo).values():
-        for chunk in chunks:
-            tasks.append(
-                {
-                    "recipes": {case.subject: recipes[case.subject] for case in chunk},
-                    "cases": chunk,
-                    "settings": settings,
-                    "case_dir": str(Path(store.out) / "cases")
-                    if save_cases and store.out
-                    else None,
-                    "libraries": {
-                        case.key: _nlp_id(library_of[case.key])
-                        if library_of[case.key] in to_compile
-                        else None
-                        for case in chunk
-                    },
-                    "warm_start": warm_start,
-                }
-            )
+    for chunk in chunks:
+        tasks.append(
+            {
+                "recipes": {case.subject: recipes[case.subject] for case in chunk},
+                "cases": chunk,
+                "settings": settings,
+                "case_dir": str(Path(store.out) / "cases") if save_cases and store.out else None,
+                "libraries": {
+                    case.key: _nlp_id(library_of[case.key])
+                    if library_of[case.key] in to_compile
+                    else None
+                    for case in chunk
+                },
+                "warm_start": warm_start,
+            }
+        )
     on_client = []  # one case per compiled NLP, solved (and compiled) on the client
     for library in sorted(to_compile, key=str):
         task = next(t for t in tasks if any(library_of[c.key] == library for c in t["cases"]))
