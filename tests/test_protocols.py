@@ -103,7 +103,7 @@ def test_a_3d_warm_start_resolves_from_the_previous_movement(human, human_soluti
     assert warm.status == cold.status == "solved"
     assert warm.objective == pytest.approx(cold.objective, rel=1e-6)
     assert warm.iterations < cold.iterations
-    assert warm.options["warm_start"] is True
+    assert warm.options["warm_start"] == "primal" and cold.options["warm_start"] == "cold"
 
 
 @pytest.mark.parametrize(

@@ -340,7 +340,10 @@ def solve(
         solver_status=str(stats.get("return_status", "unknown")),
         build_time=0.0 if warm else problem.build_time,
         solve_time=solve_time,
-        options={**SPATIAL.recorded(options), "warm_start": warm_start is not None},
+        options={
+            **SPATIAL.recorded(options),
+            "warm_start": "cold" if warm_start is None else "primal",
+        },
         wrenches_at_ends=(w_start, w_goal),
     )
     solution.check(options)
