@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 import matplotlib.pyplot as plt  # the backend is the user's; the command line picks Agg
 import numpy as np
 
+from .errors import InputError
 from .figure_data import SolutionFigureData, figure_data
 from .path_metrics import minimum_jerk
 from .task import target_set
@@ -31,7 +32,10 @@ def _minimum_jerk_velocity(s: np.ndarray) -> np.ndarray:
 def draw_arms(
     ax, solution: Solution | SolutionFigureData, index: int, style: str = "-", alpha: float = 1.0
 ) -> None:
-    """Both arms and the handle at node ``index``: 0 (the first node) or -1 (the last)."""
+    """Both arms and the handle at node ``index``: 0 (the first node) or -1 (the last), the
+    nodes whose arms `SolutionFigureData` holds."""
+    if index not in (0, -1):
+        raise InputError(f"draw_arms: index must be 0 (the start) or -1 (the goal), got {index}")
     data = figure_data(solution)
     for side, colour in (("left", LEFT), ("right", RIGHT)):
         points = data.joint_points[side][{0: 0, -1: 1}[index]]

@@ -74,3 +74,22 @@ def test_figures_are_saved_as_savefig_tight_saves_them(frontal, tmp_path):
         fig.savefig(tmp_path / f"tight_{name}", dpi=plots.FIGURE_DPI, bbox_inches="tight")
         plt.close(fig)
         assert (tmp_path / f"fast_{name}").read_bytes() == (tmp_path / f"tight_{name}").read_bytes()
+
+
+def test_draw_arms_draws_the_start_and_the_goal_and_refuses_another_node(frontal):
+    """The arms are held at the two ends only: node 0 and -1 are drawn (the start pose's
+    handle centre is the task's start), any other index is refused by name."""
+    import matplotlib.pyplot as plt
+
+    from bimanual.errors import InputError
+    from bimanual.plots import draw_arms
+
+    fig, ax = plt.subplots()
+    try:
+        draw_arms(ax, frontal, 0)
+        handle = ax.lines[-1].get_xydata()
+        assert np.allclose(handle.mean(axis=0), frontal.p[0, :2])
+        with pytest.raises(InputError, match="index"):
+            draw_arms(ax, frontal, 5)
+    finally:
+        plt.close(fig)
