@@ -58,13 +58,15 @@ def _prefetch(module: str) -> threading.Thread:
     """Import ``module`` in a thread of its own while the command solves: CasADi releases the
     GIL while it evaluates and the solver iterates, so on a second core the import (SciPy's
     ``integrate``: about half a second) is done by the time the checks need it. A failure is
-    left to the import that needs the module; the process waits for the thread at exit."""
+    left to the import that needs the module. A daemon: a Ctrl-C that interrupts the command's
+    own import can leave a module lock that this thread then waits for forever, and the process
+    must not wait for it at exit."""
 
     def load() -> None:
         with contextlib.suppress(Exception):
             importlib.import_module(module)
 
-    thread = threading.Thread(target=load, name=f"import {module}")
+    thread = threading.Thread(target=load, name=f"import {module}", daemon=True)
     thread.start()
     return thread
 

@@ -253,8 +253,9 @@ def sweep(
         if todo:
             own_client = own_cluster = None
             interrupted = False
-            # a Ctrl-C while the cluster closes, after the last case, lands in Dask's finalisers
-            # ("Exception ignored"): recorded, and raised once the cluster is closed
+            # a Ctrl-C that lands in one of Dask's finalisers ("Exception ignored": a future
+            # released while the rows are collected, or the cluster closing) is recorded: `_run`
+            # stops at its next poll, and after the close it is raised
             with watch_sigint() as signalled:
                 try:
                     if client is None:
@@ -263,7 +264,7 @@ def sweep(
                     elif isinstance(client, str):
                         client = own_client = connect(client)
                     work = (todo, recipes, structures, spec, store, save_cases, progress)
-                    _run(client, *work, _runner, warm_start)
+                    _run(client, *work, _runner, warm_start, signalled)
                 except KeyboardInterrupt:
                     interrupted = True
                     raise
@@ -275,10 +276,10 @@ def sweep(
 
 
 def _run(
-    client, todo, recipes, structures, spec, store, save_cases, progress, runner, warm_start
+    client, todo, recipes, structures, spec, store, save_cases, progress, runner, warm_start, stop
 ) -> None:
     """Submit every chunk of ``todo`` (`_chunks`) to the workers and record their rows as they
-    come.
+    come; `KeyboardInterrupt` at the first poll where ``stop()`` is true (a Ctrl-C seen).
 
     Each compiled NLP is compiled on the client, in a thread, by solving one of its cases
     there with ``compile=True`` (`_compile_and_ship`, one NLP after the other). Meanwhile the
@@ -372,6 +373,8 @@ def _run(
     waiting = len(on_client)
     try:
         while futures or waiting or second_chance:
+            if stop():
+                raise KeyboardInterrupt
             if second_chance and not futures:  # one at a time, after every other group
                 task = second_chance.pop(0)
                 futures[client.submit(run_group, task, runner, pure=False)] = task
