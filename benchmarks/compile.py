@@ -39,14 +39,15 @@ def main() -> None:
         from bimanual import nlp_cache, solve
         from bimanual.costs import parse_cost, with_regularization
         from bimanual.ocp import OcpOptions, default_substeps
-        from bimanual.planar_nlp import IntervalModel, ShootingProblem
+        from bimanual.planar_nlp import IntervalModel, ShootingProblem, planar_options
         from bimanual.system import BimanualSystem
         from bimanual.task import Task
 
         system = BimanualSystem.default()
         weights = with_regularization(parse_cost(args.cost))
         substeps = args.substeps or default_substeps(args.duration, args.nodes)
-        options = OcpOptions(nodes=args.nodes, substeps=substeps, compile=False)
+        # the options as a solve resolves them (joint limits, grip model): the units it loads
+        options = planar_options(OcpOptions(nodes=args.nodes, substeps=substeps, compile=False))
         started = time.perf_counter()
         units = IntervalModel(system, weights, options).units()
         build = time.perf_counter() - started

@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from .contact import internal_palm_components, wrench_from_palm, wrench_map
-from .system_functions import SIDES
+from .system_functions import SIDES, palm_poses
 
 
 def grip_torques(system, p, pd, pdd, fint: float, shear: float, twist: float) -> np.ndarray:
@@ -53,7 +53,7 @@ def grip_torques_at_instants(system, p, pd, pdd, fint, shear, twist) -> np.ndarr
         if np.any(q < arm.lower - 1e-9) or np.any(q > arm.upper + 1e-9):
             return None
         achieved = np.array(arm.kinematics.map(n)(q.T)[0]).T
-        wanted = np.array([np.array(system.palm_pose(pose, side)).ravel() for pose in p])
+        wanted = palm_poses(p, side, system.handle.width)
         yaw_error = np.remainder(achieved[:, 2] - wanted[:, 2] + np.pi, 2 * np.pi) - np.pi
         if np.abs(achieved[:, :2] - wanted[:, :2]).max() > 1e-7 or np.abs(yaw_error).max() > 1e-7:
             return None

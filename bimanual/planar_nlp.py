@@ -44,7 +44,7 @@ from .planar_path import GripTerms, grip_numbers, grip_size, path_constraints
 from .system import BimanualSystem
 from .system_functions import joint_accelerations
 from .transcription import Kernels, MultipleShooting, RawResult, cost_derivatives, with_jacobian
-from .transcription.kernels import substep_kernels
+from .transcription.kernels import rk4_jacobian, rk4_midpoint_jacobian, substep_kernels
 
 NX, NU = 12, 6
 KERNEL_OPTIONS = ("cop_limit", "joint_limits", "grip")
@@ -96,8 +96,10 @@ class IntervalModel:
         ``cost_gradient``, ``cost_gauss_newton``: ``(r, J_r^T r)`` and ``triu(J_r^T J_r)``.
 
     They are made (`kernels_from`) of the SX `units`: one RK4 substep ``substep(x, u, dt,
-    theta)`` and ``substep_jacobian``, ``path``, ``end`` and their Jacobians, and the cost's
-    units; with more than one substep, ``step`` and the cost chain the substep's units in MX
+    theta)``, the dynamics with their Jacobian ``dynamics_jacobian(x, u, theta) -> (xdot,
+    dxdot/d(x, u))`` (the substep's Jacobian is chained from it in MX,
+    `bimanual.transcription.kernels.rk4_jacobian`), ``path``, ``end`` and their Jacobians, and
+    the cost's units; with more than one substep, ``step`` and the cost chain the substep's units in MX
     (`bimanual.transcription.kernels.substep_kernels`). The units are what a library compiles.
     """
 
@@ -125,6 +127,15 @@ class IntervalModel:
                 ),
             )
         dynamics = ca.Function("dynamics", [x, u, theta], [xdot])
+        # the unit of the substep's Jacobian: the dynamics and their Jacobian, chained through
+        # RK4's stages in MX (`rk4_jacobian`), so that gcc compiles one evaluation, not four
+        self.dynamics_jacobian = ca.Function(
+            "interval_dynamics_jacobian",
+            [x, u, theta],
+            [xdot, ca.jacobian(xdot, ca.vertcat(x, u))],
+            ["x", "u", "theta"],
+            ["xdot", "jacobian"],
+        )
         terms = []
         for k, name in enumerate(weights):  # sqrt(w_k) r_k; per-arm terms by arm weight too
             term = COST_RESIDUALS[name](node)
@@ -168,7 +179,16 @@ class IntervalModel:
                 [ca.sqrt(dt) * residual(x + dt / 2 * k2, u, w, theta)],
                 _differentiable(True, True, False, False, False),
             )
-            self._cost_units = (substep_cost, with_jacobian(substep_cost, x, u, dt, w, theta))
+            # the residual and its Jacobian at a state: the midpoint's chain is in MX
+            at_state = residual(x, u, w, theta)
+            residual_jacobian = ca.Function(
+                "interval_residual_jacobian",
+                [x, u, w, theta],
+                [at_state, ca.jacobian(at_state, ca.vertcat(x, u))],
+                ["x", "u", "w", "theta"],
+                ["r", "jacobian"],
+            )
+            self._cost_units = (substep_cost, residual_jacobian)
         grip = GripTerms(x, u, xdot, palm, theta, theta[system.theta.size :])
         self.path_control = options.grip == "chance"  # its rows read the load's rate
         self.path, self.path_bounds = path_constraints(
@@ -179,7 +199,6 @@ class IntervalModel:
             path_at_ends = path_constraints(system, options, x, palm, theta, grip)[0]
         # value and Jacobian of each of them, by SX AD of one interval's expressions (the NLP
         # assembles its constraint Jacobian from these blocks: `ShootingProblem`)
-        self.substep_jacobian = with_jacobian(self.substep, x, u, dt, theta)
         path_inputs = (x, u, theta) if self.path_control else (x, theta)
         self.path_jacobian = with_jacobian(self.path, *path_inputs)
         column = {name: palm[index] for name, index in PALM_INDEX.items()}
@@ -202,13 +221,15 @@ class IntervalModel:
         self.step, self.cost_residual = self.kernels.step, self.kernels.cost_residual
 
     def units(self) -> tuple[ca.Function, ...]:
-        """The SX functions of the kernels (`kernels_from`): one RK4 substep and its Jacobian,
-        the path and end constraints and their Jacobians, and the cost: for control-only costs
-        the interval's residual, gradient and Gauss-Newton Hessian, else a substep's residual
-        and its Jacobian. None depends on ``N`` or on the substeps."""
+        """The SX functions of the kernels (`kernels_from`): one RK4 substep, the dynamics and
+        their Jacobian (the substep's Jacobian is chained from them: `rk4_jacobian`), the path
+        and end constraints and their Jacobians, and the cost: for control-only costs the
+        interval's residual, gradient and Gauss-Newton Hessian, else a substep's residual and
+        the residual's Jacobian at a state (chained: `rk4_midpoint_jacobian`).
+        None depends on ``N`` or on the substeps."""
         return (
             self.substep,
-            self.substep_jacobian,
+            self.dynamics_jacobian,
             self.path,
             self.path_jacobian,
             self.end,
@@ -218,12 +239,15 @@ class IntervalModel:
 
     def kernels_from(self, units: tuple[ca.Function, ...]) -> Kernels:
         """The interval's `Kernels` from ``units`` (of `units`, or their compiled code)."""
-        substep, substep_jacobian, path, path_jacobian, end, end_jacobian, *cost = units
+        substep, dynamics_jacobian, path, path_jacobian, end, end_jacobian, *cost = units
+        substep_jacobian = rk4_jacobian(dynamics_jacobian)
         substeps = self.options.substeps
         if self.control_only:
             step = substep_kernels(substeps, substep, substep_jacobian)
-        else:
-            step = substep_kernels(substeps, substep, substep_jacobian, *cost)
+        else:  # a substep's residual at RK4's midpoint, and its Jacobian chained in MX
+            substep_cost, residual_jacobian = cost
+            cost_jacobian = rk4_midpoint_jacobian(dynamics_jacobian, residual_jacobian)
+            step = substep_kernels(substeps, substep, substep_jacobian, substep_cost, cost_jacobian)
             step, cost = step[:2], step[2:]
         kernels = Kernels(*step, path, path_jacobian, end, end_jacobian, *cost)
         return replace(kernels, path_control=self.path_control)

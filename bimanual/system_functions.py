@@ -26,6 +26,7 @@ The functions take the system (a `BimanualSystem`) as their first argument.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 from dataclasses import dataclass
 
@@ -78,6 +79,20 @@ def palm_pose(p, side: str, width):
     return ca.vertcat(
         x + offset * ca.cos(phi), y + offset * ca.sin(phi), phi + PALM_YAW_IN_OBJECT[side]
     )
+
+
+@functools.cache
+def _palm_pose_function(side: str) -> ca.Function:
+    """`palm_pose` of ``side`` as a function ``(p, width) -> pose`` (one SX graph)."""
+    p, width = ca.SX.sym("p", 3), ca.SX.sym("width")
+    return ca.Function(f"palm_pose_{side}", [p, width], [palm_pose(p, side, width)])
+
+
+def palm_poses(p: np.ndarray, side: str, width: float) -> np.ndarray:
+    """`palm_pose` at many object poses at once: ``p`` ``n x 3`` -> ``n x 3`` [m, m, rad]
+    (one call of the mapped function, where a loop over the poses calls CasADi ``n`` times)."""
+    p = np.atleast_2d(np.asarray(p, dtype=float))
+    return np.array(_palm_pose_function(side).map(p.shape[0])(p.T, width)).T
 
 
 def theta_slices(arms: dict) -> dict[str, slice]:

@@ -300,3 +300,19 @@ def test_newton_ik_of_an_rpr_chain_reaches_sampled_poses(tmp_path):
         assert abs(math.remainder(
             math.atan2(reached.rotation[1, 0], reached.rotation[0, 0]) - pose[2], 2 * math.pi
         )) < 1e-9  # fmt: skip
+
+
+def test_palm_poses_at_many_instants_by_hand(system):
+    """The contact centres ``P -+ (w/2) e_x(phi)`` of the palms at many poses at once, with
+    the palms' normals along ``+-e_x(phi)`` (left inward along +e_x, DESIGN's convention)."""
+    from bimanual.system_functions import palm_poses
+
+    poses = np.array([p for p, _, _ in random_states(20, seed=4)])
+    width = system.handle.width
+    along = np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        many = palm_poses(poses, side, width)
+        assert many.shape == (20, 3)
+        assert np.allclose(many[:, :2], poses[:, :2] - sign * width / 2 * along, atol=1e-14)
+        normals = np.column_stack([np.cos(many[:, 2]), np.sin(many[:, 2])])
+        assert np.allclose(normals, sign * along, atol=1e-12)

@@ -177,6 +177,89 @@ def loaded_kernels(model: IntervalModel, units: tuple[ca.Function, ...]) -> Kern
     return replace(model.kernels_from(units), compiled=True)
 
 
+def _rk4_stages(dynamics_jacobian: ca.Function, x, u, dt, theta, stages: int):
+    """The first ``stages`` RK4 slopes ``k_i = f(x_i, u)`` and their derivatives
+    ``dk_i/d(x, u)``, and the state after them (``x_{stages+1}``, with its derivative), chained
+    in MX from the dynamics' value and Jacobian (see `rk4_jacobian`)."""
+    nx, nu = x.numel(), u.numel()
+    along_x = ca.MX(ca.horzcat(ca.DM.eye(nx), ca.DM(nx, nu)))  # S = dx/d(x, u)
+    along_u = ca.MX(ca.horzcat(ca.DM(nu, nx), ca.DM.eye(nu)))  # E = du/d(x, u)
+    slopes, derivatives = [], []
+    state, state_derivative = x, along_x
+    for fraction in (0.5, 0.5, 1.0)[:stages]:
+        slope, jacobian = dynamics_jacobian(state, u, theta)
+        slopes.append(slope)
+        derivatives.append(ca.mtimes(jacobian, ca.vertcat(state_derivative, along_u)))
+        state = x + fraction * dt * slope
+        state_derivative = along_x + fraction * dt * derivatives[-1]
+    return slopes, derivatives, (state, state_derivative), (along_x, along_u)
+
+
+def rk4_jacobian(dynamics_jacobian: ca.Function) -> ca.Function:
+    """One RK4 substep and its Jacobian, ``(x, u, dt, theta) -> (x_next, dx_next/d(x, u))``,
+    chained in MX from the dynamics' value and Jacobian ``(x, u, theta) -> (f, df/d(x, u))``.
+
+    With ``S = dx/d(x, u) = [I 0]``, ``E = du/d(x, u) = [0 I]`` and the stages
+    ``x_1 = x``, ``x_2 = x + dt/2 k_1``, ``x_3 = x + dt/2 k_2``, ``x_4 = x + dt k_3``,
+    ``k_i = f(x_i, u)``:
+
+        dk_i = df/d(x, u)(x_i, u) [dx_i; E],   dx_i = S + c_i dt dk_{i-1}  (c = 0, 1/2, 1/2, 1)
+        x_next = x + dt/6 (k_1 + 2 k_2 + 2 k_3 + k_4),   J = S + dt/6 (dk_1 + 2 dk_2 + 2 dk_3 + dk_4)
+
+    The same numbers as SX's AD through the four stages (to rounding), but the unit that is
+    compiled is one evaluation of ``f`` and its Jacobian: about a seventh of the C code of the
+    whole substep's Jacobian, and gcc's time grows faster than the code (its register
+    allocation: 27 s against 1.9 s at ``-O1`` for the default planar arms).
+    """
+    x, u, dt, theta = _symbols(dynamics_jacobian)
+    slopes, derivatives, (x4, dx4), (along_x, along_u) = _rk4_stages(
+        dynamics_jacobian, x, u, dt, theta, 3
+    )
+    k4, jacobian = dynamics_jacobian(x4, u, theta)
+    d4 = ca.mtimes(jacobian, ca.vertcat(dx4, along_u))
+    (k1, k2, k3), (d1, d2, d3) = slopes, derivatives
+    return ca.Function(
+        "interval_substep_jacobian",
+        [x, u, dt, theta],
+        [x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), along_x + dt / 6 * (d1 + 2 * d2 + 2 * d3 + d4)],
+        ["x", "u", "h", "theta"],
+        ["x_next", "jacobian"],
+    )
+
+
+def rk4_midpoint_jacobian(
+    dynamics_jacobian: ca.Function, residual_jacobian: ca.Function
+) -> ca.Function:
+    """The midpoint rule's residual on one RK4 substep and its Jacobian,
+    ``(x, u, dt, w, theta) -> (sqrt(dt) r(x_m, u), d/d(x, u))``, at RK4's midpoint state
+    ``x_m = x + dt/2 k_2`` (`rk4_jacobian`'s stages), chained in MX from the dynamics' Jacobian
+    and the residual's ``(x, u, w, theta) -> (r, dr/d(x, u))``:
+
+        d(sqrt(dt) r)/d(x, u) = sqrt(dt) dr/d(x, u)(x_m, u) [dx_m; E],   dx_m = S + dt/2 dk_2
+    """
+    x, u, dt, theta = _symbols(dynamics_jacobian)
+    w = ca.MX.sym("w", residual_jacobian.size1_in(2))
+    _, _, (midpoint, derivative), (_, along_u) = _rk4_stages(dynamics_jacobian, x, u, dt, theta, 2)
+    residual, jacobian = residual_jacobian(midpoint, u, w, theta)
+    return ca.Function(
+        "interval_substep_cost_residual_jacobian",
+        [x, u, dt, w, theta],
+        [
+            ca.sqrt(dt) * residual,
+            ca.sqrt(dt) * ca.mtimes(jacobian, ca.vertcat(derivative, along_u)),
+        ],
+        ["x", "u", "h", "w", "theta"],
+        ["r", "jacobian"],
+    )
+
+
+def _symbols(dynamics_jacobian: ca.Function) -> tuple[ca.MX, ...]:
+    """MX symbols ``x``, ``u``, ``dt``, ``theta`` of the dynamics' sizes."""
+    nx, nu = dynamics_jacobian.size1_in(0), dynamics_jacobian.size1_in(1)
+    theta = ca.MX.sym("theta", dynamics_jacobian.size1_in(2))
+    return ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("h"), theta
+
+
 def substep_kernels(substeps: int, substep, substep_jacobian, cost=None, cost_jacobian=None):
     """``step``, ``step_jacobian`` (and, given a substep's cost residual and its Jacobian,
     ``cost_residual``, ``cost_gradient``, ``cost_gauss_newton``) of an interval of ``substeps``
