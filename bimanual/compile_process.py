@@ -37,7 +37,7 @@ from .cache_locks import remove_stale_builds, this_process
 from .library_files import checksum_path, file_checksum, library_record, target_problem
 
 COMPILER_FLAGS = ("-O1",)
-COMPILE_TIMEOUT_S = 600  # wall and processor time of one gcc run [s] (default kernels: ~50 s)
+COMPILE_TIMEOUT_S = 600  # wall and processor time of one gcc run [s] (default kernels: ~5 s)
 COMPILE_MEMORY_BYTES = 4 << 30  # address space of gcc and each of its processes [bytes]
 
 

@@ -169,9 +169,11 @@ def scorecard(
         out: write the files there as well (`Scorecard.save`).
         paper: add the paper's model first when ``models`` leaves it out.
         compile: the solves' ``compile`` option where a variant does not give it. Default
-            ``False``: a variant's 16 solves take less time uncompiled than its library takes
-            to compile (about a minute of gcc per grip model and cost); ``"auto"`` pays off
-            when the same variants are scored again (`bimanual.scorecards.fit`).
+            ``False``: a variant's 16 solves take about as long uncompiled as its library's
+            compile and the 16 compiled solves together (10.1 s against 10.4 s for the default
+            arms and cost at N = 50; gcc takes seconds per grip model and cost, longer for a
+            cost read at the midpoint state); ``"auto"`` pays off when the same variants are
+            scored again (`bimanual.scorecards.fit`).
         warm_start: start a job from the variant's solve of the same motion and grip ends
             before it (the heavy handle's free-grip jobs from the light one's; `job_groups`);
             ``False``: every job from the model's own guess. The row of ``metrics`` says where each

@@ -34,8 +34,9 @@ does not end ``solved`` is solved again cold. The tasks depend on the spec alone
 workers, so a sweep on one worker and on two writes the same rows (but for the times); a row's
 ``warm_start_from`` is the key of the case it started from (empty: a cold start).
 
-Compile policy (``compile = "auto"``): a compiled NLP solves in about 0.3 s instead of about
-1.5 s but costs about a minute of gcc for every distinct compiled NLP: one per arm structure,
+Compile policy (``compile = "auto"``): a compiled NLP solves in about 0.2 s instead of about
+0.9 s but costs seconds of gcc (5 s for the default arms and cost, 17 s with ``min_jerk``, on the
+2-core machine) for every distinct compiled NLP: one per arm structure,
 cost and number of RK4 substeps (subjects, handle masses, ``mu`` and durations of one
 structure are NLP parameters and share it; see `bimanual.ocp.ShootingProblem.cache_key`). A
 compiled NLP is therefore made only when at least `COMPILE_BREAK_EVEN` cases of the sweep
@@ -71,7 +72,7 @@ if TYPE_CHECKING:
 
 logger = logging.getLogger(__name__)
 
-COMPILE_BREAK_EVEN = 25  # cases per NLP: 30 s of gcc / (1.5 s - 0.3 s) saved per solve
+COMPILE_BREAK_EVEN = 25  # cases per NLP: 17 s of gcc (min_jerk) / (0.9 s - 0.2 s) saved per solve
 MAX_GROUP = 24  # solves per Dask task at most (a chunk of one motion: `_chunks`)
 MIN_GROUP = 4  # and at least, where a motion has as many
 TASKS = 8  # tasks a sweep is cut into where the bounds allow (not by its workers: `_chunks`)
