@@ -235,9 +235,10 @@ def test_a_killed_background_compile_leaves_no_library_and_its_lock_is_taken_ove
     _, pending = compiled_or_not()
     assert pending.start() and lock_pid(lock) != pid  # the stale lock is taken over
     assert wait_until(pending.ready) and is_compiled(pending.load())
-    # the killed compile's folders are removed too (the second waiter may have taken the
-    # stale lock over before this process and be compiling with the stand-in: its own folder)
-    assert [name for name in build_folders(background) if name.startswith(f".build-{pid}.")] == []
+    # the killed compile's folders are removed too; the library is ready once its checksum is
+    # in place, before its compile removes its own build folder and lock: wait for those
+    assert wait_until(lambda: not lock.exists(), 10)
+    assert build_folders(background) == []
     kill_all(compiler_pids(tmp_path))  # SIGKILL ran no handler: gcc's stand-in outlived it
 
 

@@ -109,7 +109,7 @@ def test_the_chained_midpoint_cost_jacobian_is_that_of_the_whole_substep(interva
     assert np.abs(jacobian - differences).max() <= 1e-6 * scale
 
 
-def test_the_nlp_gradient_of_a_midpoint_cost_equals_automatic_differentiation(interval):
+def test_the_nlp_gradient_of_a_midpoint_cost_equals_automatic_differentiation():
     """``grad_f`` IPOPT is given (from the chained Jacobians, two substeps per interval)
     against CasADi's own AD of the NLP's objective."""
     from bimanual.system import BimanualSystem

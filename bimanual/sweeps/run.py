@@ -35,15 +35,16 @@ workers, so a sweep on one worker and on two writes the same rows (but for the t
 ``warm_start_from`` is the key of the case it started from (empty: a cold start).
 
 Compile policy (``compile = "auto"``): a compiled NLP solves in about 0.2 s instead of about
-0.9 s but costs seconds of gcc (5 s for the default arms and cost, 17 s with ``min_jerk``, on the
-2-core machine) for every distinct compiled NLP: one per arm structure,
-cost and number of RK4 substeps (subjects, handle masses, ``mu`` and durations of one
-structure are NLP parameters and share it; see `bimanual.ocp.ShootingProblem.cache_key`). A
-compiled NLP is therefore made only when at least `COMPILE_BREAK_EVEN` cases of the sweep
-share it; it is then compiled once on the client, in a thread that solves one of its cases
-with ``compile=True``, while the workers solve the other cases without it (``compile=False``).
-The library file and its checksum are then sent to every worker with a worker plugin, and each
-worker's next cases of that NLP solve compiled (see `run_group`): no worker ever waits for gcc.
+0.9 s but costs seconds of gcc (5 s for the default arms and cost, 17 s with ``min_jerk``, on
+the 2-core machine) for every distinct library: one per arm structure, cost and constraint
+options (subjects, handle masses, ``mu``, durations and RK4 substeps share it; see
+`bimanual.ocp.ShootingProblem.cache_key`). The sweep counts its cases by arm structure, cost
+and substeps (`_library_of`: finer than the library, so it errs towards not compiling) and
+makes a compiled NLP only when at least `COMPILE_BREAK_EVEN` cases of such a group share it,
+compiled once on the client, in a thread that solves one of its cases with ``compile=True``,
+while the workers solve the other cases without it (``compile=False``). The library file and
+its checksum are then sent to every worker with a worker plugin, and each worker's next cases
+of that NLP solve compiled (see `run_group`): no worker ever waits for gcc.
 The row's ``compiled`` says how its case was solved.
 """
 
