@@ -428,6 +428,10 @@ def test_a_live_lock_holds_until_it_is_older_than_the_bound(background):
         start_new_session=True,
     )
     try:
+        # until the child has exec'd, its arguments are this process's: wait for its own
+        assert wait_until(
+            lambda: library.name in " ".join(psutil.Process(holder.pid).cmdline()), 10
+        )
         start = cache_locks.process_start(holder.pid)
         lock = background / "nlp_toy.so.lock"
         lock.write_text(lock_of(holder.pid, start))
