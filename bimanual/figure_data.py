@@ -15,8 +15,7 @@ from typing import Any
 import numpy as np
 
 from .path_metrics import signed_radius_of_curvature
-
-SIDES = ("left", "right")
+from .protocols import SIDES
 
 
 @dataclass(frozen=True)

@@ -66,10 +66,9 @@ from .identification_grid import (  # noqa: F401 (MINIMUM_WEIGHT re-exported)
     MINIMUM_WEIGHT,
     mix_weights,
     solve_grid,
-    warm_or_cold,
+    solve_mix,
 )
 from .json_text import jsonable
-from .ocp import solve
 from .system import BimanualSystem
 from .task import Task
 from .weight_simplex import (
@@ -234,12 +233,8 @@ def identify(
             solution = solutions[g, i]
         else:
             weights = mix_weights(best_weights, names, scales[i])
-            solution, _ = warm_or_cold(
-                lambda guess, i=i, weights=weights: solve(
-                    system, tasks[i], cost=weights, nodes=nodes, warm_start=guess, **options
-                ),
-                solutions[g, i] if warm_start else None,
-            )
+            warm = solutions[g, i] if warm_start else None
+            solution, _ = solve_mix(system, tasks[i], weights, nodes, options, warm)
         fits.append(compare_trial(solution, trial, trials))
     per_trial_error = np.array([f.metrics["fit_error"] for f in fits])
 

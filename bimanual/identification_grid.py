@@ -61,6 +61,23 @@ def mix_weights(point: np.ndarray, names: list[str], scale: dict[str, float]) ->
     return {t: float(max(point[k], MINIMUM_WEIGHT) / scale[t]) for k, t in enumerate(names)}
 
 
+def solve_mix(
+    system: BimanualSystem,
+    task: Task,
+    weights: dict[str, float],
+    nodes: int,
+    options: dict[str, Any],
+    warm: Solution | None,
+) -> tuple[Solution, bool]:
+    """One inner solve of ``task`` with the cost ``weights``, from ``warm`` (cold when it is
+    ``None``, or when that start does not end solved: `warm_or_cold`); returns the solution and
+    whether the warm start was kept."""
+    return warm_or_cold(
+        lambda guess: solve(system, task, cost=weights, nodes=nodes, warm_start=guess, **options),
+        warm,
+    )
+
+
 def solve_grid(
     system: BimanualSystem,
     tasks: list[Task],
@@ -79,12 +96,7 @@ def solve_grid(
 
     def solve_at(g: int, i: int, weights: dict[str, float], start: tuple | None) -> Solution:
         warm = solutions[start] if warm_start and start is not None else None
-        solution, kept = warm_or_cold(
-            lambda guess: solve(
-                system, tasks[i], cost=weights, nodes=nodes, warm_start=guess, **options
-            ),
-            warm,
-        )
+        solution, kept = solve_mix(system, tasks[i], weights, nodes, options, warm)
         origin[g][i] = list(start) if kept else None
         solutions[g, i] = solution
         return solution

@@ -201,12 +201,9 @@ def solve(
             system, weights, options, (start.pattern(), goal.pattern())
         )
         multipliers = _warm_multipliers(warm_start, problem, weights)
-        if multipliers is None:
-            raw = problem.solve(start, goal, task.duration, guess, weights, system, options)
-        else:  # `ShootingProblem.solve`'s steps, with the multipliers
-            lower, upper, lbg, ubg = problem.bounds(start, goal, system)
-            params = problem.parameters(task.duration, weights, system, options)
-            raw = problem.run(guess, params, lower, upper, lbg, ubg, multipliers)
+        raw = problem.solve(
+            start, goal, task.duration, guess, weights, system, options, multipliers
+        )
     if interrupted():
         raise KeyboardInterrupt
     states, controls = raw.w[:NX].T, raw.w[NX:, :-1].T

@@ -358,11 +358,13 @@ class ShootingProblem(MultipleShooting):
         weights: dict[str, float],
         system: BimanualSystem | None = None,
         options: OcpOptions | None = None,
+        multipliers: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> RawResult:
         """Solve for one boundary state (`EndCondition` or whole end states) and duration [s],
         for ``system`` (of this problem's structure; default the one it was built from), with
         the arm weights, viscosities and grip model's numbers of ``options`` (default this
-        problem's)."""
+        problem's); from a previous solve's ``multipliers`` ``(lam_x, lam_g)`` too, if given
+        (`MultipleShooting.run`)."""
         system = system or self.system
         if system.structure_key != self.system.structure_key:
             raise InputError(
@@ -370,7 +372,7 @@ class ShootingProblem(MultipleShooting):
             )
         lower, upper, lbg, ubg = self.bounds(start, goal, system)
         params = self.parameters(duration, weights, system, options)
-        return self.run(guess, params, lower, upper, lbg, ubg)
+        return self.run(guess, params, lower, upper, lbg, ubg, multipliers)
 
     def parameters(
         self,

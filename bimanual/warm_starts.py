@@ -29,7 +29,7 @@ def warm_or_cold(solve_from: Callable[[Any], Result], warm: Any | None) -> tuple
     except Exception:  # noqa: BLE001 - a start that does not fit: the cold solve says why
         return solve_from(None), False
     if getattr(result, "status", None) == "solved":
-        return result, warm is not None
+        return result, True
     return solve_from(None), False
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from gantry import write_gantry_system
+from nlp_points import point_off_guess
 
 from bimanual.errors import InfeasibleProblemError, InputError, UnreachablePoseError
 from bimanual.ocp import OcpOptions, solve
@@ -358,7 +359,7 @@ def test_block_sparse_constraint_jacobian_equals_automatic_differentiation(
     import casadi as ca
 
     from bimanual.costs import parse_cost, with_regularization
-    from bimanual.ocp import ShootingProblem, initial_guess
+    from bimanual.ocp import ShootingProblem
 
     weights = with_regularization(parse_cost("torque_change"))
     options = OcpOptions(
@@ -366,11 +367,9 @@ def test_block_sparse_constraint_jacobian_equals_automatic_differentiation(
     )
     problem = ShootingProblem(system, weights, options)
     task = Task.between_targets(1, 3)
-    guess = problem._flatten(initial_guess(system, task, options.nodes))
-    w = guess + 1e-3 * np.random.default_rng(1).standard_normal(guess.size)
-    params = problem.parameters(task.duration, weights, system)
+    w, params = point_off_guess(problem, system, task, seed=1)
     constraints = problem.solver.get_function("nlp_g")
-    x = ca.MX.sym("x", guess.size)
+    x = ca.MX.sym("x", w.size)
     p = ca.MX.sym("p", params.size)
     reference = ca.Function("reference", [x, p], [ca.jacobian(constraints(x, p), x)])
     g, jacobian = problem.constraint_jacobian(w, params)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
+from nlp_points import point_off_guess
 
 from bimanual.costs import parse_cost, with_regularization
 from bimanual.ocp import OcpOptions, ShootingProblem, initial_guess
@@ -119,12 +120,10 @@ def test_the_nlp_gradient_of_a_midpoint_cost_equals_automatic_differentiation():
     options = OcpOptions(nodes=10, substeps=2, compile=False)
     problem = ShootingProblem(system, weights, options)
     task = Task.between_targets(1, 3)
-    guess = problem._flatten(initial_guess(system, task, options.nodes))
-    w = guess + 1e-3 * np.random.default_rng(2).standard_normal(guess.size)
-    params = problem.parameters(task.duration, weights, system)
+    w, params = point_off_guess(problem, system, task, seed=2)
     objective = problem.solver.get_function("nlp_f")
     given = problem.solver.get_function("nlp_grad_f")
-    x, p = ca.MX.sym("x", guess.size), ca.MX.sym("p", params.size)
+    x, p = ca.MX.sym("x", w.size), ca.MX.sym("p", params.size)
     reference = ca.Function("reference", [x, p], [ca.gradient(objective(x, p), x)])
     expected = reference(w, params).full().ravel()
     gradient = given(w, params)[1].full().ravel()

@@ -194,8 +194,9 @@ def fit_scorecard(
                 variants.append(_variant(model, base, parameters))
                 values.append(parameters)
                 owner.append(model)
-        solves = dict(nodes=nodes, workers=workers, client=client, compile=compile)
-        solves["warm_start"] = warm_start
+        solves = dict(
+            nodes=nodes, workers=workers, client=client, compile=compile, warm_start=warm_start
+        )
         card = scorecard(variants, **solves)
         points = _points(card, variants, values)
         fits = {

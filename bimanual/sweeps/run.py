@@ -278,9 +278,9 @@ def sweep(
 
 
 def _run(
-    client, todo, recipes, structures, spec, store, save_cases, progress, runner, warm_start, stop
+    client, chunks, recipes, structures, spec, store, save_cases, progress, runner, warm_start, stop
 ) -> None:
-    """Submit every chunk of ``todo`` (`_chunks`) to the workers and record their rows as they
+    """Submit every chunk of ``chunks`` (`_chunks`) to the workers and record their rows as they
     come; `KeyboardInterrupt` at the first poll where ``stop()`` is true (a Ctrl-C seen).
 
     Each compiled NLP is compiled on the client, in a thread, by solving one of its cases
@@ -290,7 +290,7 @@ def _run(
     """
     from distributed import KilledWorker
 
-    chunks, todo = todo, [case for chunk in todo for case in chunk]
+    todo = [case for chunk in chunks for case in chunk]
     has_compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
     library_of = {case.key: _library_of(case, structures, spec.nodes) for case in todo}
     counts: dict[tuple, int] = defaultdict(int)
