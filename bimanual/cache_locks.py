@@ -105,6 +105,17 @@ def _read_owner(lock: Path) -> Owner | None:
         return None
 
 
+def wait_for_exec(process, path: Path, timeout: float = 2.0) -> None:
+    """Wait (at most ``timeout`` seconds) until the just-started ``process`` (a
+    ``subprocess.Popen``) names ``path`` among its arguments, or ends: until it has exec'd, its
+    arguments are its parent's, and a lock naming it would be judged stale (`lock_is_live`)."""
+    deadline = time.monotonic() + timeout
+    while not _names(process.pid, path) and process.poll() is None:
+        if time.monotonic() > deadline:
+            return
+        time.sleep(0.001)
+
+
 def _names(pid: int, path: Path) -> bool:
     """Whether process ``pid`` has a path to a file named as ``path`` among its arguments (the
     folder may be spelt another way); true where it cannot be told."""

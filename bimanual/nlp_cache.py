@@ -76,6 +76,7 @@ from .cache_locks import (
     remove_stale_builds,
     take_lock,
     this_process,
+    wait_for_exec,
 )
 from .compile_process import (
     COMPILE_MEMORY_BYTES,
@@ -230,6 +231,7 @@ def _start_background_compile(functions, library: Path, what: str) -> str:
             start_new_session=True,  # not killed by the terminal's Ctrl-C; runs past this process
         )
         started.append(process)
+        wait_for_exec(process, library)  # the lock names it: it must show the library first
         return Owner.of(process.pid) or Owner(process.pid, "", this_process().host)
 
     job = None
