@@ -7,6 +7,9 @@ the figure process and its forked copy), with the load average of the machine. T
 compiled library should be in the cache already (run the command once: the first run compiles
 it); the number of the command is the warm one.
 
+A warning is printed when the runs would compile the package from source each time
+(``PYTHONDONTWRITEBYTECODE`` set and no bytecode cache): their times are then not a user's.
+
 Then ``python -X importtime``: the largest cumulative entries of ``import bimanual.cli`` (the
 parsers of every command: no solver, no plotting library) and the top-level imports of the
 solve itself (each imported module with what it imported).
@@ -64,6 +67,23 @@ def import_times(command: list[str], top_level_only: bool) -> list[tuple[float, 
     return sorted(entries, reverse=True)
 
 
+def bytecode_warning() -> str | None:
+    """Why the times would not be a user's: the package's modules have no bytecode cache and
+    ``PYTHONDONTWRITEBYTECODE`` keeps every run from writing one, so that each run compiles
+    them all from source (about 0.1 s of every run; ``pip install .`` writes the caches)."""
+    import importlib.util
+
+    import bimanual.cli
+
+    cached = Path(importlib.util.cache_from_source(bimanual.cli.__file__)).is_file()
+    if cached or not os.environ.get("PYTHONDONTWRITEBYTECODE"):
+        return None
+    return (
+        "warning: PYTHONDONTWRITEBYTECODE is set and bimanual has no bytecode cache: every run "
+        "compiles its modules from source (unset it for one run to write the caches)"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
@@ -73,6 +93,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="bimanual-command-") as name:
         folder = Path(name)
         timed([*SOLVE, "--out", str(folder / "run")])  # compiles the library if it is missing
+        warning = bytecode_warning()
+        if warning:
+            print(warning)
         print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
         for label, extra in (("with its figures", []), ("--no-figures", ["--no-figures"])):
             wall, cpu = command_times(extra, args.repeats, folder)

@@ -186,7 +186,12 @@ def _draw_files(names: list[str], data: Any, folder: str) -> dict[str, Any]:
 
 
 def serve() -> None:
-    """The figure process: warm up, read one message from standard input, draw, answer."""
+    """The figure process: warm up, read one message from standard input, draw, answer.
+
+    Once answered, the process ends at once (`os._exit`), its output flushed: the command
+    waits for its end, and the interpreter's own shutdown (matplotlib's objects collected,
+    modules torn down) took about 0.12 s more, with nothing left to write.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the command stops this process itself
     _warm_up()
     message = sys.stdin.buffer.read()
@@ -194,3 +199,5 @@ def serve() -> None:
         return
     sys.stdout.buffer.write(pickle.dumps(_draw(message)))
     sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)

@@ -23,6 +23,32 @@ def test_help_and_version():
         assert run(command, "--help").returncode == 0
 
 
+def test_the_installed_executable_exits_with_the_commands_status(tmp_path):
+    """``bimanual`` as pip installs it (``bimanual.cli:entry_point``), not only ``python -m``:
+    0 with the version, 2 with the one-line message of a bad input, 0 for a real solve whose
+    files are all there (the figure process ends as soon as it has answered)."""
+    from importlib.metadata import entry_points
+
+    (script,) = [e for e in entry_points(group="console_scripts") if e.name == "bimanual"]
+    assert script.value == "bimanual.cli:entry_point"
+    executable = [
+        sys.executable,
+        "-c",
+        "import sys; from bimanual.cli import entry_point; sys.argv[0] = 'bimanual'; entry_point()",
+    ]  # what the script runs
+    version = subprocess.run([*executable, "--version"], capture_output=True, text=True)
+    assert version.returncode == 0 and version.stdout.startswith("bimanual ")
+    bad = subprocess.run([*executable, "solve", "1-9"], capture_output=True, text=True)
+    assert bad.returncode == 2 and bad.stderr.startswith("bimanual: error:"), bad.stderr
+    out = tmp_path / "run"
+    args = ["solve", "1-3", "--nodes", "20", "--no-compile", "--out", str(out)]
+    solved = subprocess.run([*executable, *args], capture_output=True, text=True, timeout=600)
+    assert solved.returncode == 0, solved.stderr
+    figures = ("path", "velocity", "interaction_force", "palm_forces", "torques")
+    for name in [f"{figure}.png" for figure in figures] + ["motion.html", "summary.json"]:
+        assert (out / name).stat().st_size > 0, name
+
+
 def test_inspect_prints_and_writes_the_system(tmp_path, cli):
     result = cli("inspect", "--out", str(tmp_path / "sys"))
     assert result.returncode == 0, result.stderr
