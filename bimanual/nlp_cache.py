@@ -125,6 +125,7 @@ def source_fingerprint() -> str:
     digest = hashlib.sha256()
     names = (
         "planar_nlp.py",
+        "interval_flow.py",
         "transcription/kernels.py",
         "costs.py",
         "system.py",

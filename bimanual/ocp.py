@@ -234,7 +234,7 @@ def solve(
             f"{options.solver}: {raw.return_status}; its last iterate is not finite (not checked)"
         )
         return solution
-    solution.check(options)
+    solution.check(options, rate=problem.used_kernels.rate)  # compiled, if its kernels are
     failed = solution.failed_checks()
     binding = None if raw.success and not failed else _binding_constraints(problem, raw)
     solution.status, solution.message = outcome(

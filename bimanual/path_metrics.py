@@ -40,26 +40,54 @@ def significant_components(start, goal, threshold: float = SIGNIFICANT_AMPLITUDE
     return [j for j in range(len(amplitude)) if amplitude[j] > threshold]
 
 
+CIRCLE_FIT_ITERATIONS = 100  # Gauss-Newton steps at most
+
+
 def fit_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
     """Least-squares circle (centre [m], radius [m]) through 2-D ``points`` (n x 2).
 
-    Starts from the algebraic (Kasa) fit and minimises the geometric distances
-    ``|points - centre| - radius``.
+    Minimises the geometric distances ``r_i = |points_i - c| - R`` over ``(c, R)``, from the
+    algebraic (Kasa) fit, by Gauss-Newton steps: with ``u_i = (points_i - c) / |points_i - c|``
+    the Jacobian's rows are ``(-u_i, -1)``, and each step ``delta`` solves the linear least
+    squares ``J delta = -r``, halved until the sum of squares does not grow. It stops when a
+    step moves ``(c, R)`` by less than 1e-14 of their size (or the sum of squares no longer
+    falls). Its sum of squares is as low as that of SciPy's Levenberg-Marquardt run to
+    convergence (``least_squares(method="lm")``, tolerances 1e-15), and its radius that one's
+    to 1e-7 relative on noisy arcs of 0.1 rad or more (``tests/test_contact.py``; an arc of a
+    few hundredths of a radian leaves the sum flat to rounding over a few 1e-7 of the radius).
+    It replaced that call with SciPy's default tolerances, whose import took 0.37 s of every
+    ``bimanual solve`` and which stopped up to 6e-7 (relative) short of the minimum on the
+    model's paths (its ``gtol``).
     """
     points = np.asarray(points, dtype=float)
     x, y = points[:, 0], points[:, 1]
     design = np.column_stack([x, y, np.ones_like(x)])
     a, b, c = np.linalg.lstsq(design, x**2 + y**2, rcond=None)[0]
-    centre = np.array([a / 2, b / 2])
-    radius = float(np.sqrt(max(c + centre @ centre, 0.0)))
+    params = np.array([a / 2, b / 2, np.sqrt(max(c + (a / 2) ** 2 + (b / 2) ** 2, 0.0))])
+    residual, jacobian = _circle_residual(points, params)
+    cost = residual @ residual
+    for _ in range(CIRCLE_FIT_ITERATIONS):
+        step = np.linalg.lstsq(jacobian, -residual, rcond=None)[0]
+        for _halving in range(30):  # a descent direction: a short enough step lowers the cost
+            trial_residual, trial_jacobian = _circle_residual(points, params + step)
+            if trial_residual @ trial_residual <= cost:
+                break
+            step = step / 2
+        else:  # no step lowers the sum of squares: at its minimum, to rounding
+            break
+        params, residual, jacobian = params + step, trial_residual, trial_jacobian
+        previous, cost = cost, residual @ residual
+        if cost == previous or np.linalg.norm(step) <= 1e-14 * (1.0 + np.linalg.norm(params)):
+            break
+    return params[:2], float(abs(params[2]))
 
-    def residual(params: np.ndarray) -> np.ndarray:
-        return np.hypot(x - params[0], y - params[1]) - params[2]
 
-    from scipy.optimize import least_squares  # here: importing SciPy takes a second
-
-    fit = least_squares(residual, np.r_[centre, radius], method="lm", xtol=1e-14, ftol=1e-14)
-    return fit.x[:2], float(abs(fit.x[2]))
+def _circle_residual(points: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distances ``|points_i - c| - R`` of `fit_circle` and their Jacobian in ``(c, R)``."""
+    offsets = points - params[:2]
+    distance = np.hypot(offsets[:, 0], offsets[:, 1])
+    jacobian = np.column_stack([-offsets / distance[:, None], -np.ones_like(distance)])
+    return distance - params[2], jacobian
 
 
 def deviation_from_chord(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -38,6 +38,7 @@ from .costs import (
     cost_parameter_values,
 )
 from .errors import InputError, OptionError
+from .interval_flow import rate_function
 from .nlp_cache import COMPILER_FLAGS, source_fingerprint
 from .options import PLANAR, OcpOptions
 from .planar_path import GripTerms, grip_numbers, grip_size, path_constraints
@@ -136,6 +137,7 @@ class IntervalModel:
             ["x", "u", "theta"],
             ["xdot", "jacobian"],
         )
+        self.rate = rate_function(system)  # not a kernel: what a solution's check integrates
         terms = []
         for k, name in enumerate(weights):  # sqrt(w_k) r_k; per-arm terms by arm weight too
             term = COST_RESIDUALS[name](node)
@@ -225,21 +227,15 @@ class IntervalModel:
         their Jacobian (the substep's Jacobian is chained from them: `rk4_jacobian`), the path
         and end constraints and their Jacobians, and the cost: for control-only costs the
         interval's residual, gradient and Gauss-Newton Hessian, else a substep's residual and
-        the residual's Jacobian at a state (chained: `rk4_midpoint_jacobian`).
+        the residual's Jacobian at a state (chained: `rk4_midpoint_jacobian`); and, for the
+        solution's check, the node dynamics ``interval_rate`` (`bimanual.interval_flow`).
         None depends on ``N`` or on the substeps."""
-        return (
-            self.substep,
-            self.dynamics_jacobian,
-            self.path,
-            self.path_jacobian,
-            self.end,
-            self.end_jacobian,
-            *self._cost_units,
-        )
+        constraints = (self.path, self.path_jacobian, self.end, self.end_jacobian)
+        return (self.substep, self.dynamics_jacobian, self.rate, *constraints, *self._cost_units)
 
     def kernels_from(self, units: tuple[ca.Function, ...]) -> Kernels:
         """The interval's `Kernels` from ``units`` (of `units`, or their compiled code)."""
-        substep, dynamics_jacobian, path, path_jacobian, end, end_jacobian, *cost = units
+        substep, dynamics_jacobian, rate, path, path_jacobian, end, end_jacobian, *cost = units
         substep_jacobian = rk4_jacobian(dynamics_jacobian)
         substeps = self.options.substeps
         if self.control_only:
@@ -250,7 +246,7 @@ class IntervalModel:
             step = substep_kernels(substeps, substep, substep_jacobian, substep_cost, cost_jacobian)
             step, cost = step[:2], step[2:]
         kernels = Kernels(*step, path, path_jacobian, end, end_jacobian, *cost)
-        return replace(kernels, path_control=self.path_control)
+        return replace(kernels, path_control=self.path_control, rate=rate)
 
     def path_limits(self, system: BimanualSystem) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds of `path` for ``system`` (its joint limits; the rest fixed)."""

@@ -97,8 +97,8 @@ def draw_deviation(
     ax, path: np.ndarray, label: str = "model", radius: Any = _FIT, **style: Any
 ) -> None:
     """Signed deviation of ``path`` from its chord [mm] against normalised distance along it;
-    the title gives the path's signed radius of curvature [m] (``radius``, when known already:
-    its least-squares fit loads SciPy's optimiser)."""
+    the title gives the path's signed radius of curvature [m] (``radius``, when known already;
+    else its least-squares fit, `bimanual.path_metrics.fit_circle`)."""
     from .path_metrics import deviation_from_chord, signed_radius_of_curvature
 
     if np.linalg.norm(path[-1] - path[0]) == 0:

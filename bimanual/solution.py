@@ -1,7 +1,7 @@
 """A predicted movement: trajectory, torques, palm forces, the checks it passed, and its files.
 
 A `Solution` is plain data with its own checks (in the manner of qpsolvers' ``Solution``):
-`Solution.check` re-integrates the piecewise-constant controls with SciPy's DOP853 and
+`Solution.check` re-integrates the piecewise-constant controls with CVODES (adaptive) and
 evaluates the exact friction cones, centre-of-pressure limits, joint limits and boundary
 conditions on the result (`bimanual.solution_checks`). Files (contracts,
 `bimanual.solution_files`):
@@ -36,8 +36,6 @@ from .path_metrics import (
 )
 from .protocols import PerArmQuantities, stacked
 from .solution_checks import (
-    REINTEGRATION_MAX_EVALUATIONS,
-    REINTEGRATION_MAX_SECONDS,
     TOLERANCES,
     boundary_errors,
     check_values,
@@ -57,8 +55,6 @@ from .task import Task
 __all__ = [
     "CSV_COLUMNS",
     "POSE",
-    "REINTEGRATION_MAX_EVALUATIONS",
-    "REINTEGRATION_MAX_SECONDS",
     "TOLERANCES",
     "Solution",
     "csv_text",
@@ -155,11 +151,11 @@ class Solution(PerArmQuantities):
     # -- checks (bimanual.solution_checks) ---------------------------------------------------
 
     def dynamics_residual(self) -> float:
-        """Max defect ``|x(t_k+1) - x_k+1|`` when each interval is re-integrated by DOP853.
+        """Max defect ``|x(t_k+1) - x_k+1|`` when each interval is re-integrated by CVODES.
 
-        All intervals are integrated at once from their node states, with ``rtol = 1e-11``.
-        The re-integration is bounded (`REINTEGRATION_MAX_EVALUATIONS` evaluations of the
-        dynamics, `REINTEGRATION_MAX_SECONDS`): a diverged iterate ends it early, and the
+        All intervals are integrated at once from their node states, with ``rtol = 1e-11``
+        (`bimanual.interval_flow`). The re-integration is bounded
+        (`bimanual.interval_flow.MAX_STEPS` steps): a diverged iterate ends it early, and the
         residual is then infinite (`bimanual.solution_checks.reintegrate` says why).
         """
         return reintegrate(self)[0]
@@ -178,11 +174,13 @@ class Solution(PerArmQuantities):
         """Smallest distance of any joint inside its limits over the nodes [rad or m]."""
         return joint_limit_margin(self)
 
-    def check(self, options: OcpOptions | None = None) -> dict[str, Check]:
+    def check(self, options: OcpOptions | None = None, rate: Any = None) -> dict[str, Check]:
         """Evaluate every check of `TOLERANCES` for the options the solve kept (`OcpOptions`:
         ``fn_min``, ``cop_limit``, ``torque_limit``; default the planar model's); returns them
-        by name, also kept in ``checks``."""
-        self.checks = check_values(self, options)
+        by name, also kept in ``checks``. ``rate``: the node dynamics the dynamics residual
+        integrates (the solve gives its library's compiled ``interval_rate``; default the
+        system's SX one: `bimanual.interval_flow`)."""
+        self.checks = check_values(self, options, rate)
         return self.checks
 
     def failed_checks(self) -> list[Check]:

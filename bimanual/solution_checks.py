@@ -1,9 +1,9 @@
 """The checks of a planar `bimanual.solution.Solution`, independent of the NLP that produced it.
 
 - dynamics residual: each shooting interval ``[t_k, t_k + h]`` is re-integrated from its node
-  state ``x_k = (p, pd, tau)`` under its constant control ``taudot_k`` with SciPy's DOP853
-  (``rtol = 1e-11``, ``atol = 1e-12``); the residual is ``max_k |x(t_k + h) - x_(k+1)|``
-  [m, m/s, N m, mixed in one maximum];
+  state ``x_k = (p, pd, tau)`` under its constant control ``taudot_k`` by CVODES
+  (`bimanual.interval_flow`: ``rtol = 1e-11``, ``atol = 1e-12``); the residual is
+  ``max_k |x(t_k + h) - x_(k+1)|`` [m, m/s, N m, mixed in one maximum];
 - boundary errors: ``|value - given|`` at the start and the goal for the pose, velocity and
   acceleration, and for ``fint``, ``shear``, ``twist`` where the task gives them [SI];
 - grip model (`bimanual.grip_models`): the least of its rows over the nodes [N], with the
@@ -19,7 +19,6 @@ Each is compared with its entry of `TOLERANCES` (`bimanual.checks.Check`).
 from __future__ import annotations
 
 import math
-import time
 from typing import Any
 
 import numpy as np
@@ -27,6 +26,7 @@ import numpy as np
 from . import grip_models
 from .checks import Check
 from .contact import PALM_INDEX
+from .interval_flow import MAX_STEPS, FlowError, end_states, structure_rate
 from .options import PLANAR, OcpOptions
 from .protocols import stacked
 
@@ -44,21 +44,16 @@ TOLERANCES = {
     "grip_margin": -1e-6,  # min of the grip model's rows [N] (bimanual.grip_models)
 }
 
-REINTEGRATION_MAX_EVALUATIONS = 3000  # a converged solution needs fewer than 300 (0.03 s)
-REINTEGRATION_MAX_SECONDS = 10.0
 UPPER_BOUNDS = ("dynamics_residual", "boundary_error")  # the others are margins (lower bounds)
 
 
-class _ReintegrationStopped(Exception):
-    """The bounded re-integration of `reintegrate` ran out of its budget."""
-
-
-def reintegrate(solution: PlanarSolution) -> tuple[float, str]:
+def reintegrate(solution: PlanarSolution, rate: Any = None) -> tuple[float, str]:
     """The dynamics residual (module docstring) and, when it could not be computed, why.
 
-    All intervals are integrated at once. The re-integration is bounded
-    (`REINTEGRATION_MAX_EVALUATIONS` evaluations of the dynamics, `REINTEGRATION_MAX_SECONDS`):
-    a diverged iterate ends it early, and the residual is then infinite.
+    All intervals are integrated at once by CVODES (`bimanual.interval_flow`) with ``rate``,
+    the node dynamics ``xdot(x, u, theta)`` (the NLP library's compiled ``interval_rate``;
+    default the system's SX one), at most `bimanual.interval_flow.MAX_STEPS` steps: a diverged
+    iterate ends it early, and the residual is then infinite.
     """
     n = solution.nodes
     h = solution.t[1] - solution.t[0]
@@ -66,36 +61,18 @@ def reintegrate(solution: PlanarSolution) -> tuple[float, str]:
     controls = stacked(solution.taudot)[:n]
     if not (np.all(np.isfinite(states)) and np.all(np.isfinite(controls))):
         return math.inf, "the states or controls are not finite"
-    motion = solution.system.functions.motion.map(n)
-    started, evaluations = time.perf_counter(), [0]
-
-    def rate(_t: float, flat: np.ndarray) -> np.ndarray:
-        evaluations[0] += 1
-        if (
-            evaluations[0] > REINTEGRATION_MAX_EVALUATIONS
-            or time.perf_counter() - started > REINTEGRATION_MAX_SECONDS
-        ):
-            raise _ReintegrationStopped
-        x = flat.reshape(n, 12)
-        pdd = np.array(motion(x[:, :3].T, x[:, 3:6].T, x[:, 6:].T)[0]).T
-        if not np.all(np.isfinite(pdd)):
-            raise _ReintegrationStopped
-        return np.hstack([x[:, 3:6], pdd, controls]).ravel()
-
-    from scipy.integrate import solve_ivp  # here: importing it takes about half a second
-
+    system = solution.system
+    rate = structure_rate(system) if rate is None else rate
     try:
-        result = solve_ivp(
-            rate, (0.0, h), states[:-1].ravel(), method="DOP853", rtol=1e-11, atol=1e-12
-        )
-    except _ReintegrationStopped:
-        return math.inf, (
-            f"re-integration stopped after {evaluations[0]} evaluations, "
-            f"{time.perf_counter() - started:.1f} s (the trajectory diverges)"
-        )
-    if not result.success:
-        return math.inf, f"re-integration failed: {result.message}"
-    end = result.y[:, -1].reshape(n, 12)
+        end = end_states(rate, states[:-1], controls, h, system.theta)
+    except FlowError as error:
+        if error.flag == "CV_TOO_MUCH_WORK":
+            return math.inf, (
+                f"re-integration stopped after {MAX_STEPS} steps (the trajectory diverges)"
+            )
+        return math.inf, f"re-integration failed: CVODES returned {error.flag}"
+    if not np.all(np.isfinite(end)):
+        return math.inf, "re-integration diverged: its states are not finite"
     return float(np.abs(end - states[1:]).max()), ""
 
 
@@ -176,12 +153,15 @@ def load_rates(solution: PlanarSolution) -> dict[str, np.ndarray]:
     return rates
 
 
-def check_values(solution: PlanarSolution, options: OcpOptions | None = None) -> dict[str, Check]:
+def check_values(
+    solution: PlanarSolution, options: OcpOptions | None = None, rate: Any = None
+) -> dict[str, Check]:
     """Every check of `TOLERANCES` that applies under ``options`` (default the planar model's),
-    by name, in the order of `TOLERANCES`."""
+    by name, in the order of `TOLERANCES`; ``rate``: the dynamics the residual integrates
+    (`reintegrate`)."""
     options = PLANAR.resolve(options)
     f = solution.forces
-    residual, detail = reintegrate(solution)
+    residual, detail = reintegrate(solution, rate)
     errors = boundary_errors(solution)
     values = {
         "dynamics_residual": residual,

@@ -18,6 +18,7 @@ from bimanual.contact import (
 )
 from bimanual.path_metrics import (
     deviation_from_chord,
+    fit_circle,
     max_perpendicular_deviation,
     minimum_jerk_normalized_velocity,
     signed_radius_of_curvature,
@@ -65,6 +66,47 @@ def test_exact_arcs_give_their_signed_radius(radius, sweep, start, counter_clock
     assert math.isclose(measured, math.copysign(radius, turn), rel_tol=1e-6)
     sagitta = radius * (1 - math.cos(sweep / 2))
     assert math.isclose(max_perpendicular_deviation(points), sagitta, rel_tol=1e-3)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.floats(0.1, 30.0),
+    st.floats(0.02, 3.0),
+    st.integers(10, 200),
+    st.sampled_from([1e-5, 1e-3]),
+    st.integers(0, 2**31),
+)
+def test_the_circle_fit_is_the_geometric_least_squares_minimum(radius, sweep, n, noise, seed):
+    """Noisy arcs: the fit against SciPy's Levenberg-Marquardt run to convergence from another
+    start (analytic Jacobian, tolerances 1e-15), and the minimum's first-order condition
+    ``J^T r = 0``."""
+    from scipy.optimize import least_squares
+
+    rng = np.random.default_rng(seed)
+    angles = rng.uniform(0, 2 * math.pi) + np.linspace(0.0, sweep, n)
+    points = radius * np.column_stack([np.cos(angles), np.sin(angles)])
+    points += rng.normal(0.0, noise * radius * sweep, points.shape)
+    centre, fitted = fit_circle(points)
+
+    def residual(p):
+        return np.hypot(*(points - p[:2]).T) - p[2]
+
+    def jacobian(p):
+        offsets = points - p[:2]
+        distance = np.hypot(*offsets.T)[:, None]
+        return np.hstack([-offsets / distance, -np.ones_like(distance)])
+
+    start = np.r_[centre * 1.001 + 0.001 * radius, 1.001 * fitted]
+    reference = least_squares(
+        residual, start, jac=jacobian, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15
+    )
+    # the sum of squares is as low; the radius as close as the arc determines it (an arc of a
+    # few hundredths of a radian leaves it flat to rounding over a few 1e-7 of it)
+    assert np.sum(residual(np.r_[centre, fitted]) ** 2) <= np.sum(reference.fun**2) * (1 + 1e-9)
+    if sweep >= 0.1:
+        assert fitted == pytest.approx(abs(reference.x[2]), rel=1e-7)
+    gradient = jacobian(np.r_[centre, fitted]).T @ residual(np.r_[centre, fitted])
+    assert np.abs(gradient).max() <= 1e-9 * max(1.0, radius)
 
 
 def test_deviation_from_the_chord_of_a_half_circle():

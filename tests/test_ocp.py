@@ -232,11 +232,13 @@ def test_numpy_scalars_are_numbers():
 
 
 def test_check_of_a_diverged_iterate_is_bounded(system):
-    """Huge alternating torque rates: the re-integration gives up within its budget."""
+    """Huge alternating torque rates: the re-integration gives up within its budget of steps
+    (about 0.4 s here)."""
     import time
 
+    from bimanual.interval_flow import MAX_STEPS
     from bimanual.ocp import initial_guess
-    from bimanual.solution import REINTEGRATION_MAX_SECONDS, Solution
+    from bimanual.solution import Solution
 
     task = Task.between_targets(1, 3)
     guess = initial_guess(system, task, 20)
@@ -246,8 +248,9 @@ def test_check_of_a_diverged_iterate_is_bounded(system):
     solution = Solution.from_nodes(system, task, states, controls, cost={})
     started = time.perf_counter()
     check = solution.check()["dynamics_residual"]
-    assert time.perf_counter() - started < REINTEGRATION_MAX_SECONDS + 2
-    assert not check.passed and check.value == np.inf and "stopped" in check.detail
+    assert time.perf_counter() - started < 5.0
+    assert not check.passed and check.value == np.inf
+    assert f"stopped after {MAX_STEPS} steps" in check.detail
     states[3, 0] = np.nan  # a non-finite iterate is not integrated at all
     nan_solution = Solution.from_nodes(system, task, states, controls, cost={})
     assert "not finite" in nan_solution.check()["dynamics_residual"].detail

@@ -95,7 +95,9 @@ def test_the_chained_midpoint_cost_jacobian_is_that_of_the_whole_substep(interva
     substep's residual and against central differences of its value."""
     model, x, u, weights, theta = interval
     assert not model.control_only
-    substep_cost, residual_jacobian = model.units()[6:]
+    units = {unit.name(): unit for unit in model.units()}
+    substep_cost = units["interval_substep_cost_residual"]
+    residual_jacobian = units["interval_residual_jacobian"]
     h = 0.01
     symbols = [ca.SX.sym(f"in{i}", substep_cost.size1_in(i)) for i in range(5)]
     whole = with_jacobian(substep_cost, *symbols)
