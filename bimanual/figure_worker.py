@@ -19,6 +19,7 @@ its input and ends too.
 
 from __future__ import annotations
 
+import atexit
 import os
 import pickle
 import signal
@@ -188,9 +189,10 @@ def _draw_files(names: list[str], data: Any, folder: str) -> dict[str, Any]:
 def serve() -> None:
     """The figure process: warm up, read one message from standard input, draw, answer.
 
-    Once answered, the process ends at once (`os._exit`), its output flushed: the command
-    waits for its end, and the interpreter's own shutdown (matplotlib's objects collected,
-    modules torn down) took about 0.12 s more, with nothing left to write.
+    Once answered, the process runs its exit handlers (matplotlib's removal of a temporary
+    configuration folder, when it had to make one) and ends at once (`os._exit`), its output
+    flushed: the command waits for its end, and the interpreter's own shutdown (matplotlib's
+    objects collected, modules torn down) took about 0.12 s more, with nothing left to write.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the command stops this process itself
     _warm_up()
@@ -199,5 +201,6 @@ def serve() -> None:
         return
     sys.stdout.buffer.write(pickle.dumps(_draw(message)))
     sys.stdout.flush()
+    atexit._run_exitfuncs()  # what a normal exit would run, without the interpreter's teardown
     sys.stderr.flush()
     os._exit(0)

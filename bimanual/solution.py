@@ -155,7 +155,7 @@ class Solution(PerArmQuantities):
 
         All intervals are integrated at once from their node states, with ``rtol = 1e-11``
         (`bimanual.interval_flow`). The re-integration is bounded
-        (`bimanual.interval_flow.MAX_STEPS` steps): a diverged iterate ends it early, and the
+        (`bimanual.interval_flow.max_steps`): a diverged iterate ends it early, and the
         residual is then infinite (`bimanual.solution_checks.reintegrate` says why).
         """
         return reintegrate(self)[0]

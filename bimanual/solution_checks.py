@@ -1,5 +1,9 @@
 """The checks of a planar `bimanual.solution.Solution`, independent of the NLP that produced it.
 
+Independent of its transcription and solver: the dynamics residual integrates the same
+dynamics as the NLP (from the same expressions, compiled with its kernels when they are), by
+another method; every other check reads the solution's values alone.
+
 - dynamics residual: each shooting interval ``[t_k, t_k + h]`` is re-integrated from its node
   state ``x_k = (p, pd, tau)`` under its constant control ``taudot_k`` by CVODES
   (`bimanual.interval_flow`: ``rtol = 1e-11``, ``atol = 1e-12``); the residual is
@@ -26,7 +30,7 @@ import numpy as np
 from . import grip_models
 from .checks import Check
 from .contact import PALM_INDEX
-from .interval_flow import MAX_STEPS, FlowError, end_states, structure_rate
+from .interval_flow import FlowError, end_states, max_steps, structure_rate
 from .options import PLANAR, OcpOptions
 from .protocols import stacked
 
@@ -52,8 +56,8 @@ def reintegrate(solution: PlanarSolution, rate: Any = None) -> tuple[float, str]
 
     All intervals are integrated at once by CVODES (`bimanual.interval_flow`) with ``rate``,
     the node dynamics ``xdot(x, u, theta)`` (the NLP library's compiled ``interval_rate``;
-    default the system's SX one), at most `bimanual.interval_flow.MAX_STEPS` steps: a diverged
-    iterate ends it early, and the residual is then infinite.
+    default the system's SX one), at most `bimanual.interval_flow.max_steps` steps: a diverged
+    iterate ends it early, and the residual is then infinite. A Ctrl-C is raised.
     """
     n = solution.nodes
     h = solution.t[1] - solution.t[0]
@@ -68,7 +72,12 @@ def reintegrate(solution: PlanarSolution, rate: Any = None) -> tuple[float, str]
     except FlowError as error:
         if error.flag == "CV_TOO_MUCH_WORK":
             return math.inf, (
-                f"re-integration stopped after {MAX_STEPS} steps (the trajectory diverges)"
+                f"re-integration stopped after {max_steps(n)} steps (the trajectory diverges)"
+            )
+        if "RHSFUNC" in error.flag:  # CV_RHSFUNC_FAIL, CV_FIRST_RHSFUNC_ERR, CV_REPTD_...
+            return math.inf, (
+                f"re-integration failed: the dynamics are not finite along the trajectory "
+                f"(CVODES returned {error.flag})"
             )
         return math.inf, f"re-integration failed: CVODES returned {error.flag}"
     if not np.all(np.isfinite(end)):

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from cli_helpers import run_subprocess as run
@@ -31,11 +32,8 @@ def test_the_installed_executable_exits_with_the_commands_status(tmp_path):
 
     (script,) = [e for e in entry_points(group="console_scripts") if e.name == "bimanual"]
     assert script.value == "bimanual.cli:entry_point"
-    executable = [
-        sys.executable,
-        "-c",
-        "import sys; from bimanual.cli import entry_point; sys.argv[0] = 'bimanual'; entry_point()",
-    ]  # what the script runs
+    executable = [str(Path(sys.executable).with_name("bimanual"))]  # what pip installed
+    assert Path(executable[0]).is_file(), f"no bimanual script beside {sys.executable}"
     version = subprocess.run([*executable, "--version"], capture_output=True, text=True)
     assert version.returncode == 0 and version.stdout.startswith("bimanual ")
     bad = subprocess.run([*executable, "solve", "1-9"], capture_output=True, text=True)
@@ -281,9 +279,9 @@ def test_the_command_line_imports_no_solver_and_no_plotting_library():
     assert done.stdout.strip() == "[]"
 
 
-def test_the_planar_solver_imports_scipy_only_when_a_check_needs_it():
-    """``import bimanual.ocp`` does not load SciPy (about half a second): the dynamics check
-    imports its integrator when it runs, and `bimanual solve` imports it meanwhile."""
+def test_the_planar_solver_imports_no_scipy():
+    """``import bimanual.ocp`` does not load SciPy (about 0.4 s); nor does a planar solve
+    (``tests/test_interval_flow.py``)."""
     code = "import sys, bimanual.ocp; print('scipy' in sys.modules)"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr

@@ -67,8 +67,8 @@ def test_stop_ends_a_waiting_process_and_an_unused_one_ends_by_itself():
 
 
 def test_the_figures_of_the_data_need_no_scipy(coarse, tmp_path):
-    """The radius of curvature in the path figure's title comes with the data (SciPy's least
-    squares fit runs in the solving process, which has SciPy loaded already)."""
+    """The radius of curvature in the path figure's title comes with the data (its fit runs in
+    the solving process): drawing imports no SciPy."""
     import pickle
     import subprocess
     import sys

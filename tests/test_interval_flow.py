@@ -127,3 +127,51 @@ def test_a_planar_solve_imports_no_scipy(tmp_path):
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split()[-2:] == ["0", "[]"], done.stdout
+
+
+def test_threads_checking_at_once_get_the_residual_of_one_alone(solution):
+    """Four threads re-integrating the same solution at once (CasADi runs them without
+    Python's lock): each gets the residual computed alone. One integrator shared by threads
+    crashed the process or gave residuals of 0.3 or infinity."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    alone = reintegrate(solution)
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(lambda _: reintegrate(solution), range(24)))
+    assert all(result == alone for result in results)
+
+
+def test_a_ctrl_c_while_integrating_is_raised_not_taken_for_a_failure():
+    """A rate that receives SIGINT at its third evaluation (a Python callback, so that the
+    signal lands while CVODES runs): `end_states` raises KeyboardInterrupt, not a FlowError."""
+    code = """
+import os, signal
+import casadi as ca
+import numpy as np
+from bimanual.interval_flow import end_states
+
+class Rate(ca.Callback):
+    def __init__(self):
+        ca.Callback.__init__(self)
+        self.calls = 0
+        self.construct("interrupted_rate", {})
+    def get_n_in(self): return 3
+    def get_n_out(self): return 1
+    def get_sparsity_in(self, i): return ca.Sparsity.dense((12, 6, 1)[i], 1)
+    def get_sparsity_out(self, i): return ca.Sparsity.dense(12, 1)
+    def eval(self, args):
+        self.calls += 1
+        if self.calls == 3:
+            os.kill(os.getpid(), signal.SIGINT)
+        x, u = args[0], args[1]
+        return [ca.vertcat(x[3:6], ca.DM.zeros(3), u)]
+
+rate = Rate()
+try:
+    end_states(rate, np.zeros((1, 12)), np.ones((1, 6)), 0.1, np.zeros(1))
+    print("returned")
+except KeyboardInterrupt:
+    print("interrupted")
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.stdout.strip().splitlines()[-1:] == ["interrupted"], done.stdout + done.stderr

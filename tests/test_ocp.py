@@ -236,7 +236,7 @@ def test_check_of_a_diverged_iterate_is_bounded(system):
     (about 0.4 s here)."""
     import time
 
-    from bimanual.interval_flow import MAX_STEPS
+    from bimanual.interval_flow import max_steps
     from bimanual.ocp import initial_guess
     from bimanual.solution import Solution
 
@@ -250,7 +250,7 @@ def test_check_of_a_diverged_iterate_is_bounded(system):
     check = solution.check()["dynamics_residual"]
     assert time.perf_counter() - started < 5.0
     assert not check.passed and check.value == np.inf
-    assert f"stopped after {MAX_STEPS} steps" in check.detail
+    assert f"stopped after {max_steps(20)} steps" in check.detail
     states[3, 0] = np.nan  # a non-finite iterate is not integrated at all
     nan_solution = Solution.from_nodes(system, task, states, controls, cost={})
     assert "not finite" in nan_solution.check()["dynamics_residual"].detail
@@ -264,9 +264,19 @@ def test_a_non_3r_chain_solves_on_the_compiled_path(tmp_path, monkeypatch, caplo
     system = BimanualSystem.from_json(write_gantry_system(tmp_path))
     assert str(system.arms["left"].ik_method).startswith("Newton")
     task = Task(start=(-0.1, 0.40, 0.0), goal=(0.1, 0.50, 0.2), duration=1.0)
+    from bimanual import solution_checks
+
+    integrated = []  # the rates the check integrated: the library's, compiled
+    real_end_states = solution_checks.end_states
+    monkeypatch.setattr(
+        solution_checks,
+        "end_states",
+        lambda rate, *rest: integrated.append(rate.class_name()) or real_end_states(rate, *rest),
+    )
     with caplog.at_level(logging.WARNING, logger="bimanual.nlp_cache"):
         sol = solve(system, task, nodes=20, compile=True)
     assert sol.options["compiled"] is True and "without compiled" not in caplog.text
+    assert integrated == ["External"]
     assert list((tmp_path / "cache").glob("nlp_*.so")), "no library was compiled"
     assert sol.status == "solved", sol.message
     s = sol.t / task.duration

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import importlib
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +38,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     figures = FigureProcess.start() if robots is None and not args.no_figures else None
     try:
         system = robots if robots is not None else system_from_args(args)
+        if robots is not None:
+            _prefetch("scipy.integrate")  # the 3-D checks re-integrate with it
         solution = progress_solve(system, task, args)
         out = write_result(
             out,
@@ -48,6 +53,23 @@ def cmd_solve(args: argparse.Namespace) -> int:
     summary = jsonable(solution.summary())
     table = _summary_table(summary) if robots is None else _checks_table(summary)
     return _finish_solve(args, solution, summary, table, out, json_path)
+
+
+def _prefetch(module: str) -> threading.Thread:
+    """Import ``module`` in a thread of its own while the command solves: CasADi releases the
+    GIL while it evaluates and the solver iterates, so on a second core the import (SciPy's
+    ``integrate``, which the 3-D checks use: about 0.4 s) is done by the time they need it. A
+    failure is left to the import that needs the module. A daemon: a Ctrl-C that interrupts the
+    command's own import can leave a module lock that this thread then waits for forever, and
+    the process must not wait for it at exit."""
+
+    def load() -> None:
+        with contextlib.suppress(Exception):
+            importlib.import_module(module)
+
+    thread = threading.Thread(target=load, name=f"import {module}", daemon=True)
+    thread.start()
+    return thread
 
 
 def _write(solution, folder: Path, no_figures: bool, figures: FigureProcess | None) -> None:
