@@ -9,13 +9,14 @@ module imports neither matplotlib nor the solvers.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from .path_metrics import signed_radius_of_curvature
 from .protocols import SIDES
+from .targets import resolve_targets
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,8 @@ class SolutionFigureData:
         handle_width: the distance between the palms [m]; mu: the friction coefficient.
         forces: the palm force curves; velocities: paper eq. 5 per significant component.
         radius: the signed radius of curvature of the handle's path [m] (None: straight).
+        targets: the target poses the path figure draws, by id ``[x, y, phi]`` [m, m, rad]:
+            those of the set the motion was named in (`figure_data`'s ``targets``).
     """
 
     name: str
@@ -59,16 +62,21 @@ class SolutionFigureData:
     forces: ForceCurves
     velocities: dict[str, np.ndarray]
     radius: float | None
+    targets: dict[str, tuple[float, float, float]]
 
     def normalized_velocities(self) -> dict[str, np.ndarray]:
         """Paper eq. 5 for each significant component (as `bimanual.Solution`'s)."""
         return self.velocities
 
 
-def figure_data(solution: Any) -> SolutionFigureData:
-    """The `SolutionFigureData` of a planar ``solution`` (itself if it is one already)."""
+def figure_data(solution: Any, targets: Any = None) -> SolutionFigureData:
+    """The `SolutionFigureData` of a planar ``solution`` (itself if it is one already), with
+    the targets of ``targets`` (a `bimanual.targets.TargetSet` or a target file; default the
+    shipped set, or those ``solution`` holds already if it is a `SolutionFigureData`)."""
     if isinstance(solution, SolutionFigureData):
-        return solution
+        if targets is None:
+            return solution
+        return replace(solution, targets=dict(resolve_targets(targets).targets))
     f = solution.forces
     arms = solution.system.arms
     qs = {"left": solution.q_left, "right": solution.q_right}
@@ -99,4 +107,5 @@ def figure_data(solution: Any) -> SolutionFigureData:
         ),
         velocities=dict(solution.normalized_velocities()),
         radius=signed_radius_of_curvature(np.asarray(solution.p)[:, :2]),
+        targets=dict(resolve_targets(targets).targets),
     )

@@ -16,10 +16,10 @@ import numpy as np
 from .errors import InputError
 from .figure_data import SolutionFigureData, figure_data
 from .path_metrics import minimum_jerk
-from .task import target_set
 
 if TYPE_CHECKING:
     from .solution import Solution
+    from .targets import TargetSet
 
 LEFT, RIGHT = "tab:blue", "tab:red"
 _FIT = object()  # draw_deviation's radius: fitted to the path there
@@ -77,9 +77,7 @@ def path_figure(solution: Solution | SolutionFigureData, label: str = "model"):
         zorder=5,
         label=f"path of P ({label})",
     )
-    for name, pose in target_set()["targets"].items():
-        ax.plot(pose[0], pose[1], "s", color="tab:orange", ms=6, zorder=6)
-        ax.annotate(name, pose[:2], textcoords="offset points", xytext=(6, 4))
+    draw_targets(ax, solution.targets, zorder=6)
     ax.set(
         xlabel="x [m] (to the right)",
         ylabel="y [m] (forward)",
@@ -91,6 +89,13 @@ def path_figure(solution: Solution | SolutionFigureData, label: str = "model"):
     draw_deviation(ax_dev, solution.p[:, :2], label=label, radius=solution.radius)
     fig.tight_layout()
     return fig
+
+
+def draw_targets(ax, targets: dict[str, Any], **style: Any) -> None:
+    """Each target of ``targets`` (pose ``[x, y, phi]`` by id) as a square named by its id."""
+    for name, pose in targets.items():
+        ax.plot(pose[0], pose[1], "s", color="tab:orange", ms=6, **style)
+        ax.annotate(name, pose[:2], textcoords="offset points", xytext=(6, 4))
 
 
 def draw_deviation(
@@ -280,10 +285,13 @@ def draw_figures(makers: dict, subject, out_dir: str | Path | None = None) -> di
 
 
 def plot_solution(
-    solution: Solution | SolutionFigureData, out_dir: str | Path | None = None
+    solution: Solution | SolutionFigureData,
+    out_dir: str | Path | None = None,
+    targets: TargetSet | str | Path | None = None,
 ) -> dict[str, object]:
-    """All figures of a solution; saved into ``out_dir`` when given."""
-    return draw_figures(SOLUTION_FIGURES, figure_data(solution), out_dir)
+    """All figures of a solution; saved into ``out_dir`` when given. ``targets``: the set the
+    path figure draws (default the shipped one: `figure_data`)."""
+    return draw_figures(SOLUTION_FIGURES, figure_data(solution, targets), out_dir)
 
 
 def comparison_figure(comparison):

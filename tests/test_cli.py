@@ -47,6 +47,25 @@ def test_the_installed_executable_exits_with_the_commands_status(tmp_path):
         assert (out / name).stat().st_size > 0, name
 
 
+def test_solve_hands_its_targets_to_the_figures(tmp_path, cli, monkeypatch):
+    """``--targets FILE``: the figure data sent to the figure process carry that file's
+    targets (the path figure draws them: ``tests/test_plots.py``)."""
+    import bimanual.cli.solve as solve_command
+
+    sent = []
+    real = solve_command.figure_data
+    monkeypatch.setattr(solve_command, "figure_data", lambda *a: sent.append(real(*a)) or sent[-1])
+    out = tmp_path / "run"
+    shifted = "tests/data/targets-shifted.toml"
+    result = cli(
+        "solve", "1-3", "--targets", shifted, "--nodes", "20", "--no-compile", "--out", str(out)
+    )
+    assert result.returncode == 0, result.stderr
+    (data,) = sent
+    assert data.targets["3"] == (0.12, 0.45, 0.0) and data.goal[0] == 0.12
+    assert (out / "path.png").stat().st_size > 0
+
+
 def test_inspect_prints_and_writes_the_system(tmp_path, cli):
     result = cli("inspect", "--out", str(tmp_path / "sys"))
     assert result.returncode == 0, result.stderr

@@ -42,6 +42,33 @@ def test_deviation_panel_is_the_offset_from_the_chord_in_mm(frontal):
     assert low < 1000 * (y - 0.45).min() and high > 1000 * (y - 0.45).max()
 
 
+SHIFTED = "tests/data/targets-shifted.toml"  # the shipped set, target 3 moved 2 cm right
+
+
+def drawn_targets(ax) -> dict[str, tuple[float, float]]:
+    """The targets a path axes names: ``{id: (x, y)}`` of its annotations."""
+    return {text.get_text(): tuple(text.xy) for text in ax.texts}
+
+
+def test_the_path_figure_draws_the_targets_the_motion_was_named_in(frontal):
+    """A lab's own set (``--targets``): its targets on the path figure, not the shipped ones."""
+    from bimanual.figure_data import figure_data
+    from bimanual.targets import resolve_targets
+
+    shipped = drawn_targets(plots.path_figure(frontal).axes[0])
+    assert shipped["3"] == pytest.approx((0.10, 0.45))
+    own = drawn_targets(plots.path_figure(figure_data(frontal, SHIFTED)).axes[0])
+    expected = {key: tuple(pose[:2]) for key, pose in resolve_targets(SHIFTED).targets.items()}
+    assert own.keys() == expected.keys() and own["3"] == pytest.approx((0.12, 0.45))
+    assert all(own[key] == pytest.approx(expected[key]) for key in expected)
+    (marker,) = [
+        line
+        for line in plots.path_figure(figure_data(frontal, SHIFTED)).axes[0].get_lines()
+        if line.get_marker() == "s" and line.get_xdata()[0] == pytest.approx(0.12)
+    ]
+    assert marker.get_ydata()[0] == pytest.approx(0.45)
+
+
 def test_palm_force_figure_draws_each_palms_slip_limit(frontal, system):
     ax = plots.palm_forces_figure(frontal).axes[0]
     f = frontal.forces
@@ -93,3 +120,12 @@ def test_draw_arms_draws_the_start_and_the_goal_and_refuses_another_node(frontal
             draw_arms(ax, frontal, 5)
     finally:
         plt.close(fig)
+
+
+def test_the_3d_path_figure_draws_the_targets_it_is_given(human_solution):
+    """The 3-D model's path figure (``bimanual solve --robot ... --targets FILE``) likewise."""
+    from bimanual.spatial.plots import path_figure
+
+    assert drawn_targets(path_figure(human_solution).axes[0])["3"] == pytest.approx((0.10, 0.45))
+    own = drawn_targets(path_figure(human_solution, SHIFTED).axes[0])
+    assert own["3"] == pytest.approx((0.12, 0.45)) and own["2"] == pytest.approx((-0.10, 0.45))

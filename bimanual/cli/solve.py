@@ -24,11 +24,13 @@ from .arguments import (
     task_from_args,
 )
 from .report import EXIT_OK, EXIT_PROBLEM, number, report, say, write_json, write_result
+from .target_options import targets_from_args
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
     """Predict a movement with the optimal control model and write its files."""
     task = task_from_args(args)
+    targets = targets_from_args(args)  # the set the path figure draws (default: shipped)
     out = check_output_dir(
         args.out if args.out is not None else Path("results") / task.name, command=args.command
     )
@@ -44,7 +46,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         out = write_result(
             out,
             solution.status == "solved",
-            lambda folder: _write(solution, folder, args.no_figures, figures),
+            lambda folder: _write(solution, folder, args.no_figures, figures, targets),
             command=args.command,
         )
     finally:
@@ -72,9 +74,12 @@ def _prefetch(module: str) -> threading.Thread:
     return thread
 
 
-def _write(solution, folder: Path, no_figures: bool, figures: FigureProcess | None) -> None:
+def _write(
+    solution, folder: Path, no_figures: bool, figures: FigureProcess | None, targets=None
+) -> None:
     """The solution's files, then (unless ``no_figures``) its figures and ``motion.html``: a
-    planar solution's figures drawn by ``figures`` meanwhile, a 3-D one's here."""
+    planar solution's figures drawn by ``figures`` meanwhile, a 3-D one's here; the path
+    figure draws ``targets`` (`bimanual.targets.TargetSet`, or None: the shipped set)."""
     solution.write_into(folder)
     if no_figures:
         return
@@ -83,11 +88,11 @@ def _write(solution, folder: Path, no_figures: bool, figures: FigureProcess | No
     if figures is None:
         from ..figures import close, plot
 
-        close(plot(solution, folder))
+        close(plot(solution, folder, targets=targets))
         write_replay(solution, folder / "motion.html")
         return
     try:
-        figures.draw(figure_data(solution), folder)
+        figures.draw(figure_data(solution, targets), folder)
         write_replay(solution, folder / "motion.html")
         figures.wait()
     except BaseException:  # stopped before the unfinished folder is removed

@@ -11,8 +11,8 @@ from pathlib import Path
 import matplotlib.pyplot as plt  # the backend is the user's; the command line picks Agg
 import numpy as np
 
-from ..plots import draw_deviation, save_tight_png
-from ..task import target_set
+from ..plots import draw_deviation, draw_targets, save_tight_png
+from ..targets import resolve_targets
 from .contact import cone_certificate
 from .solution import SpatialSolution
 from .system import SIDES
@@ -20,16 +20,16 @@ from .system import SIDES
 STYLES = {"left": "-", "right": "--"}
 
 
-def path_figure(solution: SpatialSolution):
-    """The handle's path in the plane with the targets and the straight line, and its signed
-    deviation from the chord [mm] against the normalised distance along it."""
+def path_figure(solution: SpatialSolution, targets=None):
+    """The handle's path in the plane with the targets (of ``targets``, a
+    `bimanual.targets.TargetSet` or a target file; default the shipped set) and the straight
+    line, and its signed deviation from the chord [mm] against the normalised distance along
+    it."""
     fig, (ax, ax_dev) = plt.subplots(1, 2, figsize=(10, 4.2))
     task = solution.task
     ax.plot(*np.array([task.start[:2], task.goal[:2]]).T, ":", color="gray", label="straight line")
     ax.plot(solution.p[:, 0], solution.p[:, 1], color="tab:green", lw=2, label="path of P")
-    for name, pose in target_set()["targets"].items():
-        ax.plot(pose[0], pose[1], "s", color="tab:orange", ms=6)
-        ax.annotate(name, pose[:2], textcoords="offset points", xytext=(6, 4))
+    draw_targets(ax, resolve_targets(targets).targets)
     ax.set(xlabel="x [m] (to the right)", ylabel="y [m] (forward)", title=f"Motion {task.name}")
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
@@ -140,10 +140,11 @@ def handle_pose_figure(solution: SpatialSolution, reference: SpatialSolution | N
     return fig
 
 
-def solution_figures(solution: SpatialSolution) -> dict[str, object]:
-    """``{file name: figure}`` of a 3-D solution (the handle pose figure when it is free)."""
+def solution_figures(solution: SpatialSolution, targets=None) -> dict[str, object]:
+    """``{file name: figure}`` of a 3-D solution (the handle pose figure when it is free);
+    ``targets``: the set the path figure draws (`path_figure`)."""
     figures = {
-        "path.png": path_figure(solution),
+        "path.png": path_figure(solution, targets),
         "joints.png": joints_figure(solution),
         "wrenches.png": wrench_figure({"": solution}),
     }
@@ -152,9 +153,11 @@ def solution_figures(solution: SpatialSolution) -> dict[str, object]:
     return figures
 
 
-def plot_spatial_solution(solution: SpatialSolution, out_dir: str | Path | None = None) -> dict:
+def plot_spatial_solution(
+    solution: SpatialSolution, out_dir: str | Path | None = None, targets=None
+) -> dict:
     """`solution_figures`, each saved into ``out_dir`` when given."""
-    figures = solution_figures(solution)
+    figures = solution_figures(solution, targets)
     if out_dir is not None:
         for name, fig in figures.items():
             save_tight_png(fig, Path(out_dir) / name)
