@@ -38,7 +38,7 @@ from .costs import (
     cost_parameter_values,
 )
 from .errors import InputError, OptionError
-from .interval_flow import rate_function
+from .interval_flow import structure_rate
 from .nlp_cache import COMPILER_FLAGS, source_fingerprint
 from .options import PLANAR, OcpOptions
 from .planar_path import GripTerms, grip_numbers, grip_size, path_constraints
@@ -137,7 +137,7 @@ class IntervalModel:
             ["x", "u", "theta"],
             ["xdot", "jacobian"],
         )
-        self.rate = rate_function(system)  # not a kernel: what a solution's check integrates
+        self.rate = structure_rate(system)  # not a kernel: what a solution's check integrates
         terms = []
         for k, name in enumerate(weights):  # sqrt(w_k) r_k; per-arm terms by arm weight too
             term = COST_RESIDUALS[name](node)

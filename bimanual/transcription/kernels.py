@@ -99,9 +99,7 @@ class Kernels:
     goal: ca.Function | None = None  # the goal's end constraints, if not those of the start
     goal_jacobian: ca.Function | None = None
     path_control: bool = False  # path(x, u, theta): the path constraints read the node's control
-    rate: ca.Function | None = (
-        None  # not the NLP's: the node dynamics a solution's check integrates
-    )
+    rate: ca.Function | None = None  # not the NLP's: the dynamics a solution's check integrates
 
     def functions(self) -> tuple[ca.Function, ...]:
         flags = ("compiled", "path_control", "rate")
