@@ -5,6 +5,12 @@ inside the solver, which then returns normally with the status ``NonIpopt_Except
 caller would take an interrupted run for a failed one (and the command line would write it over an
 earlier good result). `watch_sigint` records that the signal came, so that the caller can raise
 `KeyboardInterrupt` again once the solver has returned.
+
+Dask's blocking calls (``future.result()``, ``client.cancel``) go through ``distributed.utils.sync``,
+which, when a `KeyboardInterrupt` lands in its wait before its coroutine has started, leaves its
+event loop a callback that fails with a ``NameError`` traceback (distributed 2026.11). Code that
+waits on Dask therefore watches with ``defer=True``: the signal is only recorded, and the caller
+raises `KeyboardInterrupt` at its next poll, between Dask's calls.
 """
 
 from __future__ import annotations
@@ -17,10 +23,12 @@ from collections.abc import Callable, Iterator
 
 
 @contextlib.contextmanager
-def watch_sigint() -> Iterator[Callable[[], bool]]:
+def watch_sigint(*, defer: bool = False) -> Iterator[Callable[[], bool]]:
     """Within the block, Ctrl-C is recorded (and raised as usual); yields ``interrupted()``.
 
-    Outside the main thread (where no signal handler can be set) nothing is recorded.
+    With ``defer``, it is recorded only: the caller raises `KeyboardInterrupt` where
+    ``interrupted()`` is true. Outside the main thread (where no signal handler can be set)
+    nothing is recorded.
     """
     received = []
     if threading.current_thread() is not threading.main_thread():
@@ -30,6 +38,8 @@ def watch_sigint() -> Iterator[Callable[[], bool]]:
 
     def handler(signum, frame):
         received.append(signum)
+        if defer:
+            return
         if callable(previous):
             previous(signum, frame)
         else:

@@ -3,12 +3,20 @@
 from __future__ import annotations
 
 import os
+import signal
 
 import pytest
 
 # no background compiles from solves with compile="auto" (the CLI's default) while the suite
 # runs: they would load the machine and write to the user's cache; tests that want one set it
 os.environ["BIMANUAL_BACKGROUND_COMPILE"] = "0"
+
+# a shell starts a background job (``pytest &``, ``nohup pytest &``) with SIGINT ignored, which
+# its processes inherit: the tests of Ctrl-C (sent to this process or to the commands it starts)
+# would then wait for an interrupt that never comes. A handled signal is reset on exec, so the
+# commands these tests start take Ctrl-C as a terminal's user would give it
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 from bimanual.system import BimanualSystem
 

@@ -753,3 +753,54 @@ def test_a_resumed_sweep_runs_the_chunks_of_a_fresh_one_without_its_finished_cas
     assert keys == [[f"c{i}" for i in range(j, j + 5)] for j in range(0, 40, 5)]
     resumed = [[c.key for c in chunk] for chunk in _chunks(cases, {"c0", "c1", "c7", *keys[2]})]
     assert resumed == [["c2", "c3", "c4"], ["c5", "c6", "c8", "c9"], *keys[3:]]
+
+
+def _ctrl_c_in_a_dask_wait(client, caplog) -> tuple[list[str], bool]:
+    """SIGINT to this process while it waits in a Dask call (``future.result()``) whose
+    coroutine has not started: the client's event loop is kept busy for 0.4 s meanwhile, as a
+    loop is between its callbacks. Returns the log records of the loop and whether the call
+    raised `KeyboardInterrupt`."""
+    future = client.submit(int, 7, pure=False)
+    assert future.result() == 7
+    caplog.clear()
+    client.loop.add_callback(time.sleep, 0.4)
+    threading.Timer(0.1, os.kill, (os.getpid(), signal.SIGINT)).start()
+    raised = False
+    try:
+        with caplog.at_level("ERROR"):
+            assert future.result() == 7
+    except KeyboardInterrupt:
+        raised = True
+    time.sleep(0.6)  # the loop has run its callbacks
+    return [r.getMessage() + (r.exc_text or "") for r in caplog.records], raised
+
+
+def test_a_ctrl_c_in_a_dask_wait_is_deferred_to_the_next_poll(client, caplog):
+    """Under ``watch_sigint(defer=True)`` (a sweep's and a scorecard's waits) a Ctrl-C that
+    comes in the middle of a Dask call is recorded, the call completes, the loop logs nothing,
+    and `wait_polling` raises `KeyboardInterrupt` at its next poll."""
+    from bimanual.interrupts import watch_sigint
+    from bimanual.sweeps.cluster import wait_polling
+
+    before = signal.getsignal(signal.SIGINT)
+    with watch_sigint(defer=True) as stop:
+        records, raised = _ctrl_c_in_a_dask_wait(client, caplog)
+        assert stop() and not raised and records == []
+        slow = client.submit(time.sleep, 5, pure=False)
+        started = time.monotonic()
+        with pytest.raises(KeyboardInterrupt):
+            wait_polling(slow, stop)
+        assert time.monotonic() - started < 0.5
+        slow.cancel()
+    assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_the_dask_race_that_the_deferral_avoids(client, caplog):
+    """The control of the test above: without the deferral the same Ctrl-C raises in the call
+    and the loop logs a ``NameError`` traceback from ``distributed.utils.sync``'s ``cancel``
+    (distributed 2026.11; the traceback that CI saw once on ``bimanual sweep``)."""
+    records, raised = _ctrl_c_in_a_dask_wait(client, caplog)
+    assert raised
+    if not any("NameError" in record for record in records):
+        pytest.skip("this distributed no longer logs the race: the deferral is a safeguard only")
+    assert any("Exception in callback" in record for record in records), records

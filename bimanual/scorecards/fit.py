@@ -185,6 +185,7 @@ def fit_scorecard(
             f"fit: unknown model(s) {', '.join(unknown)}; the spec has {', '.join(spec)}"
         )
     client, cluster = local_client(workers) if workers else (None, None)
+    interrupted = False
     try:
         variants, values, owner = [], [], []
         for model in chosen:
@@ -206,8 +207,11 @@ def fit_scorecard(
         for model, fit in fits.items():
             _search(fit, spec[model][0], evaluations, solves)
         return fits
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
-        close(client, cluster, False)
+        close(client, cluster, interrupted)
 
 
 def _plain(value: Any) -> Any:

@@ -255,38 +255,48 @@ def _run(groups: list[dict], workers: int, client: Any) -> list[dict[str, Any]]:
         return []
     if client is None and workers == 0:
         return [row for group in groups for row in run_jobs(group)]
-    from ..sweeps.cluster import close, local_client
+    from ..interrupts import watch_sigint
+    from ..sweeps.cluster import close, local_client, wait_polling
 
     own_client = own_cluster = None
     interrupted = False
-    try:
-        if client is None:
-            own_client, own_cluster = local_client(workers)
-            client = own_client
-        futures = [client.submit(run_jobs, group, pure=False) for group in groups]
-        rows = []
-        for group, future in zip(groups, futures):
-            try:
-                rows += future.result()
-            except Exception as error:  # noqa: BLE001 - a lost task is its jobs' rows
-                rows += [
-                    {
-                        "model": group["variant"].name,
-                        "job": key,
-                        "motion": motion,
-                        "handle": handle,
-                        "fint_ends": "free" if free else "given",
-                        "status": "error",
-                        "message": f"{type(error).__name__}: {error}",
-                    }
-                    for key, motion, handle, free in group["jobs"]
-                ]
-        return rows
-    except KeyboardInterrupt:
-        interrupted = True
-        raise
-    finally:
-        close(own_client, own_cluster, interrupted)
+    with watch_sigint(defer=True) as stop:  # raised at a poll, between Dask's calls
+        try:
+            if client is None:
+                own_client, own_cluster = local_client(workers)
+                client = own_client
+            futures = [client.submit(run_jobs, group, pure=False) for group in groups]
+            rows = []
+            for group, future in zip(groups, futures):
+                wait_polling(future, stop)
+                try:
+                    rows += future.result()
+                except Exception as error:  # noqa: BLE001 - a lost task is its jobs' rows
+                    rows += _lost_rows(group, error)
+        except KeyboardInterrupt:
+            interrupted = True
+            raise
+        finally:
+            close(own_client, own_cluster, interrupted)
+    if stop():
+        raise KeyboardInterrupt
+    return rows
+
+
+def _lost_rows(group: dict, error: Exception) -> list[dict[str, Any]]:
+    """One error row for each job of a group whose task failed."""
+    return [
+        {
+            "model": group["variant"].name,
+            "job": key,
+            "motion": motion,
+            "handle": handle,
+            "fint_ends": "free" if free else "given",
+            "status": "error",
+            "message": f"{type(error).__name__}: {error}",
+        }
+        for key, motion, handle, free in group["jobs"]
+    ]
 
 
 def job_metrics(trace: Trace) -> dict[str, float]:

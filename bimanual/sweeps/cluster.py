@@ -24,9 +24,12 @@ import signal
 import socket
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 from ..errors import InputError
+
+POLL_S = 0.05
+"""How often a wait on Dask looks whether its work is done (and whether Ctrl-C came) [s]."""
 
 CONNECT_TIMEOUT_S = 5.0
 """The longest wait for a scheduler given by its address, from the first try to its answer [s]."""
@@ -169,6 +172,15 @@ def local_client(workers: int):
         )
         client = Client(cluster, set_as_default=False)
     return client, cluster
+
+
+def wait_polling(future, stop: Callable[[], bool]) -> None:
+    """Return once the Dask ``future`` is done; `KeyboardInterrupt` at the first poll (every
+    `POLL_S`) where ``stop()`` is true, as a Ctrl-C recorded by ``watch_sigint(defer=True)``."""
+    while not future.done():
+        if stop():
+            raise KeyboardInterrupt
+        time.sleep(POLL_S)
 
 
 @contextlib.contextmanager

@@ -15,9 +15,10 @@ case that kills its worker cannot take the cases queued beside it down with it),
 whose second chance fails too is ``lost``.
 
 One sweep at a time writes into ``out``: it is checked before any work and locked while the
-sweep runs (`bimanual.sweeps.folder`); a second sweep into it is refused at once. On Ctrl-C
-the cluster made for the sweep is closed without Dask's log records, and the workers, which
-keep SIGINT blocked, print nothing (`bimanual.sweeps.cluster`).
+sweep runs (`bimanual.sweeps.folder`); a second sweep into it is refused at once. A Ctrl-C is
+recorded and raised at the client's next poll, between Dask's calls (`bimanual.interrupts`); the
+cluster made for the sweep is closed without Dask's log records, and the workers, which keep
+SIGINT blocked, print nothing (`bimanual.sweeps.cluster`).
 
 Re-running with the same ``out``: finished cases are skipped (``lost`` ones run again). A spec
 whose grid changed adds only its new cases; the table keeps the old rows as well, and the
@@ -63,6 +64,7 @@ from typing import TYPE_CHECKING, Any
 from ..errors import InputError
 from ..interrupts import watch_sigint
 from ..system import BimanualSystem
+from . import cluster
 from .cluster import CONNECT_TIMEOUT_S, check_scheduler, close, connect, local_client  # noqa: F401
 from .spec import Case, SweepSpec
 from .table import ResultsStore
@@ -77,7 +79,6 @@ COMPILE_BREAK_EVEN = 25  # cases per NLP: 17 s of gcc (min_jerk) / (0.9 s - 0.2 
 MAX_GROUP = 24  # solves per Dask task at most (a chunk of one motion: `_chunks`)
 MIN_GROUP = 4  # and at least, where a motion has as many
 TASKS = 8  # tasks a sweep is cut into where the bounds allow (not by its workers: `_chunks`)
-POLL_S = 0.05  # how often the client looks for finished groups [s]
 
 
 # -- cases and groups ----------------------------------------------------------------------------
@@ -255,10 +256,9 @@ def sweep(
         if todo:
             own_client = own_cluster = None
             interrupted = False
-            # a Ctrl-C that lands in one of Dask's finalisers ("Exception ignored": a future
-            # released while the rows are collected, or the cluster closing) is recorded: `_run`
-            # stops at its next poll, and after the close it is raised
-            with watch_sigint() as signalled:
+            # a Ctrl-C is only recorded (in Dask's calls it would print tracebacks): `_run`
+            # raises it at its next poll, or it is raised after the close
+            with watch_sigint(defer=True) as signalled:
                 try:
                     if client is None:
                         own_client, own_cluster = local_client(workers)
@@ -387,7 +387,7 @@ def _run(
                 record(compiled_rows.get())
                 waiting -= 1
             if not done:
-                time.sleep(POLL_S)
+                time.sleep(cluster.POLL_S)
     finally:
         for future in futures:
             future.cancel()
