@@ -55,6 +55,54 @@ def test_checks_are_pinocchio_numerics(planar_pair):
     assert not spatial.failed_checks()
 
 
+def test_certificates_of_many_wrenches_are_each_wrench_s_own():
+    """`cone_certificates` solves its wrenches' programs as one block-diagonal LP: each margin
+    is the one the wrench's own program gives (`cone_certificate`, one LP), to 1e-9 N, and a
+    wrench no corner forces within the bounds can make (a torsion of 1e6 N m) is ``-inf``
+    alone, leaving the others'."""
+    from bimanual.spatial.contact import cone_certificates
+
+    mu, a, b, fn = 0.8, 0.04, 0.03, 10.0
+    rng = np.random.default_rng(3)
+    wrenches = np.c_[
+        rng.uniform(5, 15, 12), rng.uniform(-6, 6, (12, 2)), rng.uniform(-0.3, 0.3, (12, 3))
+    ]
+    alone = np.array([cone_certificate(w, mu, a, b)[0] for w in wrenches])
+    margins, forces = cone_certificates(wrenches, mu, a, b)
+    assert np.abs(margins - alone).max() < 1e-9 and (alone < 0).any() and (alone > 0).any()
+    assert np.allclose(forces @ corner_map(a, b).T, wrenches, atol=1e-9)  # G f = w
+    impossible = np.array([fn, 0, 0, 1e6, 0, 0])
+    mixed, _ = cone_certificates(np.vstack([wrenches[:2], impossible, wrenches[2:4]]), mu, a, b)
+    assert mixed[2] == -np.inf and cone_certificate(impossible, mu, a, b)[0] == -np.inf
+    assert np.abs(np.delete(mixed, 2) - alone[:4]).max() < 1e-9
+
+
+def test_the_re_integration_is_within_1e_12_of_a_tighter_one(human_solution):
+    """The check's DOP853 at `REINTEGRATION_TOLERANCE` (1e-10) against DOP853 at 1e-13 on the
+    same Pinocchio dynamics, N = 12: the residuals agree to 1e-10, a ten-thousandth of the
+    check's bound 1e-6 (measured 7e-12 of a residual of 2.5e-7)."""
+    from scipy.integrate import solve_ivp
+
+    from bimanual.spatial import checks
+
+    solution = human_solution
+    states = solution.state_matrix()
+    controls = np.hstack([solution.taudot["left"], solution.taudot["right"]])
+    tight = 0.0
+    for k in range(solution.nodes):
+        end = solve_ivp(
+            lambda _t, x, u=controls[k]: checks.closed_chain_rhs(solution.system, x, u),
+            (solution.t[k], solution.t[k + 1]),
+            states[k],
+            method="DOP853",
+            rtol=1e-13,
+            atol=1e-13,
+        ).y[:, -1]
+        tight = max(tight, float(np.abs(end - states[k + 1]).max()))
+    assert checks.REINTEGRATION_TOLERANCE == 1e-10
+    assert abs(checks.dynamics_residual(solution) - tight) < 1e-10 and tight > 0
+
+
 def test_corner_cones_give_the_rectangle_limits():
     """Closed forms of the rectangle's cone: a normal force fn admits |mz| = a fn, |my| = b fn
     (centre of pressure on an edge) and no more; shear up to mu fn; pure torsion up to

@@ -17,7 +17,7 @@ Pinocchio:
   closed-chain dynamics assembled from Pinocchio's ``crba``, ``nle`` and frame Jacobians, against
   the next node [state units];
 - ``wrench_cone``: planar arms, ``mu fn - |(ft, fz)|`` and ``a fn - |mz|``; spatial arms, the
-  margin of a corner-force certificate re-solved for the wrench (`cone_certificate`) [N];
+  margin of a corner-force certificate re-solved for the wrench (`cone_certificates`) [N];
 - ``hold_level`` (spatial arms): vertical force and tilting moments of the palms on the handle
   minus its weight [N, N m];
 - ``joint_limit_margin``, ``velocity_limit_margin``, ``torque_limit_margin``;
@@ -37,7 +37,7 @@ from .. import grip_models
 from ..checks import Check
 from ..contact import contact_point_in_object, palm_wrench_components
 from ..options import OcpOptions
-from .contact import cone_certificate
+from .contact import cone_certificates
 from .contact_frames import SIDES
 
 TOLERANCES = {
@@ -78,7 +78,7 @@ def run_checks(solution, options: OcpOptions) -> dict[str, Check]:
     checks = solution.checks
     system = solution.system
     worst = {k: 0.0 for k in ("pos", "vel", "acc", "eom", "obj", "hold", "bound")}
-    margins = {"cone": np.inf, "joint": np.inf, "velocity": np.inf, "torque": np.inf}
+    margins = {"joint": np.inf, "velocity": np.inf, "torque": np.inf}
     kinematics = system.function("handle_kinematics")
     if system.motion.name != "plane":  # the handle as a Pinocchio free flyer, and its data
         from .motion import handle_model
@@ -133,7 +133,6 @@ def run_checks(solution, options: OcpOptions) -> dict[str, Check]:
             if options.torque_limit is not None:
                 elim = np.minimum(elim, options.torque_limit)
             margins["torque"] = min(margins["torque"], np.min(elim - np.abs(solution.tau[side][k])))
-            margins["cone"] = min(margins["cone"], cone_margin(solution, side, k))
         if system.motion.name == "plane":
             drag = system.handle.object_damping * np.r_[solution.pd[k][:2], 0.0]
             residual = mass @ solution.pdd[k] + drag - generalized
@@ -149,7 +148,7 @@ def run_checks(solution, options: OcpOptions) -> dict[str, Check]:
     add_check(checks, "equation_of_motion", worst["eom"])
     add_check(checks, "handle_dynamics", worst["obj"])
     add_check(checks, "dynamics_residual", dynamics_residual(solution))
-    add_check(checks, "wrench_cone", margins["cone"])
+    add_check(checks, "wrench_cone", cone_margin(solution))
     fn = np.minimum(solution.wrench["left"][:, 0], solution.wrench["right"][:, 0])
     add_check(
         checks, "normal_force", float(fn.min()) - options.fn_min, f"fn_min = {options.fn_min:g} N"
@@ -211,20 +210,17 @@ def free_handle_residual(solution, k: int, world: dict[str, np.ndarray], handle)
     return needed - total
 
 
-def cone_margin(solution, side: str, k: int) -> float:
-    """Palm ``side``'s wrench-cone margin at node ``k`` [N]: planar arms the smaller of
-    ``mu fn - |(ft, fz)|`` and ``a fn - |mz|``, spatial arms `cone_certificate`'s."""
+def cone_margin(solution) -> float:
+    """The least wrench-cone margin of both palms over the nodes [N]: planar arms the smaller
+    of ``mu fn - |(ft, fz)|`` and ``a fn - |mz|``, spatial arms `cone_certificates`'."""
     system = solution.system
-    w = solution.wrench[side][k]
+    w = np.vstack([solution.wrench[side] for side in SIDES])
+    a = system.handle.palm_half_width
     if system.planar:
-        parts = {"fn": w[0], "ft": w[1], "fz": w[2], "mz": w[5]}
-        friction = system.mu * parts["fn"] - math.hypot(parts["ft"], parts["fz"])
-        cop = system.handle.palm_half_width * parts["fn"] - abs(parts["mz"])
-        return min(friction, cop)
-    margin, _ = cone_certificate(
-        w, system.mu, system.handle.palm_half_width, system.palm_half_height
-    )
-    return margin
+        friction = system.mu * w[:, 0] - np.hypot(w[:, 1], w[:, 2])
+        return float(min(friction.min(), (a * w[:, 0] - np.abs(w[:, 5])).min()))
+    margins, _ = cone_certificates(w, system.mu, a, system.palm_half_height)
+    return float(margins.min())
 
 
 def boundary_error(solution) -> float:
@@ -289,9 +285,16 @@ def closed_chain_rhs(system, x, u) -> np.ndarray:
     return np.r_[x[n : 2 * n], pdd, qdd["left"], qdd["right"], u]
 
 
+REINTEGRATION_TOLERANCE = 1e-10
+"""DOP853's ``rtol`` and ``atol`` in `dynamics_residual`. Against DOP853 at 1e-13, the end
+states lie within 4e-14 on the human pair's 1-3 solve at N = 50 and within 2.6e-11 at N = 12
+(the check's bound is 1e-6); at N = 50 each interval takes one step, 14 evaluations of the
+dynamics (23 at 1e-11 on the human pair, 16 on the Panda pair)."""
+
+
 def dynamics_residual(solution) -> float:
-    """Largest defect after re-integrating each interval from its node (DOP853, tight
-    tolerances) with the Pinocchio dynamics of `closed_chain_rhs`."""
+    """Largest defect after re-integrating each interval from its node (DOP853 at
+    `REINTEGRATION_TOLERANCE`) with the Pinocchio dynamics of `closed_chain_rhs`."""
     states = solution.state_matrix()
     from scipy.integrate import solve_ivp  # here: importing it takes about half a second
 
@@ -303,8 +306,8 @@ def dynamics_residual(solution) -> float:
             (solution.t[k], solution.t[k + 1]),
             states[k],
             method="DOP853",
-            rtol=1e-11,
-            atol=1e-11,
+            rtol=REINTEGRATION_TOLERANCE,
+            atol=REINTEGRATION_TOLERANCE,
         )
         worst = max(worst, float(np.abs(result.y[:, -1] - states[k + 1]).max()))
     return worst

@@ -179,43 +179,78 @@ def corner_cone_constraints(corner_forces, mu: float):
 
 
 def cone_certificate(wrench_palm: np.ndarray, mu: float, half_width: float, half_height: float):
-    """Corner forces for a palm wrench and the cone margin they prove.
+    """Corner forces for a palm wrench and the cone margin they prove: `cone_certificates` of
+    one wrench. Returns ``(margin [N], corner forces (12,))``."""
+    margins, forces = cone_certificates(
+        np.reshape(wrench_palm, (1, 6)), mu, half_width, half_height
+    )
+    return float(margins[0]), forces[0]
 
-    A linear program (SciPy's HiGHS, independent of the optimal control's graph):
+
+CERTIFICATE_SIDES = 32  # the regular polygon inscribed in each corner's friction circle
+
+
+def _certificate_rows(mu: float) -> np.ndarray:
+    """The polygon rows of one wrench's LP, ``e_j . t_k - mu cos(pi/32) n_k + s <= 0`` (128 x
+    13: the 12 corner forces, then ``s``)."""
+    sides = CERTIFICATE_SIDES
+    angles = (np.arange(sides) + 0.5) * 2 * np.pi / sides
+    rows = np.zeros((4 * sides, 13))
+    for k in range(4):
+        block = slice(k * sides, (k + 1) * sides)
+        rows[block, 3 * k] = -mu * math.cos(math.pi / sides)
+        rows[block, 3 * k + 1], rows[block, 3 * k + 2] = np.cos(angles), np.sin(angles)
+        rows[block, 12] = 1.0
+    return rows
+
+
+def cone_certificates(wrenches: np.ndarray, mu: float, half_width: float, half_height: float):
+    """Corner forces for each palm wrench (rows of ``wrenches``, m x 6) and the cone margins
+    they prove.
+
+    A linear program per wrench (SciPy's HiGHS, independent of the optimal control's graph):
     ``max s`` s.t. ``G f = w`` and, at each corner, ``t_k`` inside the regular 32-gon inscribed
     in the circle of radius ``mu n_k`` (vertices at multiples of 11.25 deg) by at least ``s``:
     ``e_j . t_k <= mu cos(pi/32) n_k - s`` for its 32 facet normals ``e_j``. The polygon lies
     inside the circle (at most 0.5 % short of it), so ``s >= 0`` proves the wrench is in the exact
     cone; it contains the inscribed square, so every wrench of the closed-form cone with pyramids of
-    ``mu / sqrt(2)`` (`pyramid_wrench_cone`) passes. Returns ``(margin [N], corner forces
-    (12,))`` with the margin ``min_k mu n_k - |t_k|`` of the forces found (``>= s``).
+    ``mu / sqrt(2)`` (`pyramid_wrench_cone`) passes. The m programs are independent, so they are
+    solved as one (block-diagonal, maximising the sum of the ``s``: each block at its own
+    optimum); if that one fails, each is solved alone. Returns ``(margins [N] (m,), corner
+    forces (m x 12))`` with each margin ``min_k mu n_k - |t_k|`` of the forces found (``>= s``),
+    ``-inf`` where the program has no solution.
     """
+    w = np.atleast_2d(np.asarray(wrenches, dtype=float))
+    g = corner_map(half_width, half_height)
+    solved = _certificate_lp(w, g, mu, failed=np.nan if len(w) == 1 else None)
+    if solved is None:  # each alone: only the wrenches without a solution fail
+        solved = np.vstack([_certificate_lp(wk[None], g, mu, failed=np.nan) for wk in w])
+    forces = solved + (w - solved @ g.T) @ np.linalg.pinv(g).T  # onto G f = w exactly
+    margins = np.array([min(corner_cone_margins(f, mu)) for f in forces])
+    failed = np.isnan(solved).any(axis=1)
+    margins[failed], forces[failed] = -np.inf, 0.0
+    return margins, forces
+
+
+def _certificate_lp(w: np.ndarray, g: np.ndarray, mu: float, failed=None) -> np.ndarray | None:
+    """The corner forces of `cone_certificates`' program for the wrenches ``w`` (m x 6) at once
+    (m x 12); if HiGHS finds no optimum, ``None``, or forces of the value ``failed`` if given."""
+    from scipy import sparse
     from scipy.optimize import linprog
 
-    g = corner_map(half_width, half_height)
-    w = np.asarray(wrench_palm, dtype=float)
-    sides = 32
-    angles = (np.arange(sides) + 0.5) * 2 * np.pi / sides
-    rows = []
-    for k in range(4):
-        for angle in angles:
-            row = np.zeros(13)
-            row[3 * k] = -mu * math.cos(math.pi / sides)
-            row[3 * k + 1], row[3 * k + 2] = math.cos(angle), math.sin(angle)
-            row[12] = 1.0
-            rows.append(row)
-    scale = max(1.0, np.abs(w[:3]).max())
+    m = len(w)
+    blocks = sparse.identity(m, format="csr")
+    rows = _certificate_rows(mu)
+    scale = np.maximum(1.0, np.abs(w[:, :3]).max(axis=1))
     result = linprog(
-        c=np.r_[np.zeros(12), -1.0],
-        A_ub=np.array(rows),
-        b_ub=np.zeros(len(rows)),
-        A_eq=np.hstack([g, np.zeros((6, 1))]),
-        b_eq=w,
-        bounds=[(-100 * scale, 100 * scale)] * 12 + [(-100 * scale, 100 * scale)],
+        c=np.tile(np.r_[np.zeros(12), -1.0], m),
+        A_ub=sparse.kron(blocks, sparse.csr_matrix(rows), format="csr"),
+        b_ub=np.zeros(m * len(rows)),
+        A_eq=sparse.kron(blocks, sparse.csr_matrix(np.hstack([g, np.zeros((6, 1))])), format="csr"),
+        b_eq=w.ravel(),
+        bounds=np.repeat(np.c_[-100 * scale, 100 * scale], 13, axis=0),
         method="highs",
     )
-    if result.status != 0:
-        return -np.inf, np.zeros(12)
-    forces = result.x[:12]
-    forces = forces + np.linalg.pinv(g) @ (w - g @ forces)  # onto G f = w exactly
-    return float(min(corner_cone_margins(forces, mu))), forces
+    if result.status == 0:
+        return result.x.reshape(m, 13)[:, :12]
+    return None if failed is None else np.full((m, 12), failed)

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..plots import draw_deviation, draw_targets, save_tight_png
 from ..targets import resolve_targets
-from .contact import cone_certificate
+from .contact import cone_certificates
 from .solution import SpatialSolution
 from .system import SIDES
 
@@ -76,7 +76,7 @@ def wrench_figure(solutions: dict[str, SpatialSolution]):
     used ``|(f_y, f_z)| / (mu fn)`` (1: the Coulomb cone; dotted: ``cos(pi / k)``, the least
     every direction keeps in the default k-gon pyramids), the centres of pressure
     ``m_z / (a fn)`` and ``m_y / (b fn)`` (±1: the palm's edges), and the exact cone's margin of
-    the corner-force certificate [N] (`contact.cone_certificate`; below 0 is outside)."""
+    the corner-force certificate [N] (`contact.cone_certificates`; below 0 is outside)."""
     fig, axes = plt.subplots(1, 3, figsize=(10, 3.3 + 0.25 * len(solutions)))
     facets = None
     for index, (name, s) in enumerate(solutions.items()):
@@ -97,7 +97,7 @@ def wrench_figure(solutions: dict[str, SpatialSolution]):
             axes[0].plot(s.t, used, label=label, **style)
             axes[1].plot(s.t, w[:, 5] / (a * fn), **style)
             axes[1].plot(s.t, w[:, 4] / (b * fn), alpha=0.5, **style)
-            margins = [cone_certificate(wk, system.mu, a, b)[0] for wk in w]
+            margins, _ = cone_certificates(w, system.mu, a, b)
             axes[2].plot(s.t, margins, **style)
     axes[0].axhline(1, color="k", lw=0.8)
     if facets:

@@ -152,9 +152,6 @@ class SpatialSolution(PerArmQuantities):
         the handle's axes, at node ``k`` [N, N m] (`checks.free_handle_residual`)."""
         return _checks.free_handle_residual(self, k, world, handle)
 
-    def _cone_margin(self, side: str, k: int) -> float:
-        return _checks.cone_margin(self, side, k)
-
     def boundary_error(self) -> float:
         """Largest error of the end poses, rest (velocities) and end torques against the static
         grips ``pin.computeGeneralizedGravity + J^T w`` [m, rad, m/s, N m]."""
@@ -165,8 +162,8 @@ class SpatialSolution(PerArmQuantities):
         return _checks.closed_chain_rhs(self.system, x, u)
 
     def dynamics_residual(self) -> float:
-        """Largest defect after re-integrating each interval from its node (DOP853, tight
-        tolerances) with the Pinocchio dynamics of `_rhs`."""
+        """Largest defect after re-integrating each interval from its node (DOP853 at
+        `checks.REINTEGRATION_TOLERANCE`) with the Pinocchio dynamics of `_rhs`."""
         return _checks.dynamics_residual(self)
 
     def state_matrix(self) -> np.ndarray:
