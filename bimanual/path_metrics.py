@@ -41,6 +41,11 @@ def significant_components(start, goal, threshold: float = SIGNIFICANT_AMPLITUDE
 
 
 CIRCLE_FIT_ITERATIONS = 100  # Gauss-Newton steps at most
+COST_ROUNDING = 1e-12
+"""A step of `fit_circle` whose sum of squares grows by at most this share of it is taken: near
+the minimum the sum is flat to its rounding (a relative 1e-14 to 1e-13 for a few hundred points)
+while the gradient is not yet zero (a step that gained 1e-9 relative on the radius of a noisy
+0.31 rad arc raised the sum by 4e-14 of it)."""
 
 
 def fit_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
@@ -49,12 +54,14 @@ def fit_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
     Minimises the geometric distances ``r_i = |points_i - c| - R`` over ``(c, R)``, from the
     algebraic (Kasa) fit, by Gauss-Newton steps: with ``u_i = (points_i - c) / |points_i - c|``
     the Jacobian's rows are ``(-u_i, -1)``, and each step ``delta`` solves the linear least
-    squares ``J delta = -r``, halved until the sum of squares does not grow. It stops when a
-    step moves ``(c, R)`` by less than 1e-14 of their size (or the sum of squares no longer
-    falls). Its sum of squares is as low as that of SciPy's Levenberg-Marquardt run to
-    convergence (``least_squares(method="lm")``, tolerances 1e-15), and its radius that one's
-    to 1e-7 relative on noisy arcs of 0.1 rad or more (``tests/test_contact.py``; an arc of a
-    few hundredths of a radian leaves the sum flat to rounding over a few 1e-7 of the radius).
+    squares ``J delta = -r``, halved until the sum of squares does not grow (beyond its rounding,
+    `COST_ROUNDING`). It stops when a step moves ``(c, R)`` by less than 1e-14 of their size, or
+    after a step that did not lower the sum (the last correction, within its rounding). Its sum
+    of squares is as low as that of SciPy's Levenberg-Marquardt run to convergence
+    (``least_squares(method="lm")``, tolerances 1e-15), its gradient ``J^T r`` below 1e-9, and
+    its radius that one's to 1e-7 relative on noisy arcs of 0.1 rad or more
+    (``tests/test_contact.py``; an arc of a few hundredths of a radian leaves the sum flat to
+    rounding over a few 1e-7 of the radius).
     It replaced that call with SciPy's default tolerances, whose import took 0.37 s of every
     ``bimanual solve`` and which stopped up to 6e-7 (relative) short of the minimum on the
     model's paths (its ``gtol``).
@@ -70,14 +77,14 @@ def fit_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
         step = np.linalg.lstsq(jacobian, -residual, rcond=None)[0]
         for _halving in range(30):  # a descent direction: a short enough step lowers the cost
             trial_residual, trial_jacobian = _circle_residual(points, params + step)
-            if trial_residual @ trial_residual <= cost:
+            if trial_residual @ trial_residual <= cost * (1.0 + COST_ROUNDING):
                 break
             step = step / 2
         else:  # no step lowers the sum of squares: at its minimum, to rounding
             break
         params, residual, jacobian = params + step, trial_residual, trial_jacobian
         previous, cost = cost, residual @ residual
-        if cost == previous or np.linalg.norm(step) <= 1e-14 * (1.0 + np.linalg.norm(params)):
+        if cost >= previous or np.linalg.norm(step) <= 1e-14 * (1.0 + np.linalg.norm(params)):
             break
     return params[:2], float(abs(params[2]))
 

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
-from .readers import read_toml, refuse_unknown_keys
+from .readers import read_json_object, read_toml, refuse_unknown_keys
 from .resources import model_path
 
 TOP_KEYS = ("duration_s", "interaction_force_N", "targets")
@@ -159,6 +159,16 @@ def read_targets(path: str | Path) -> TargetSet:
     return TargetSet(poses, **defaults, source=str(path))
 
 
+def read_target_record(path: str | Path) -> TargetSet:
+    """The target set a result folder records (``targets.json``: `TargetSet.to_json`'s data,
+    as ``bimanual solve`` writes it); a bad one is an `InputError` naming it."""
+    data = read_json_object(path, "target record (targets.json)")
+    refuse_unknown_keys(path, data, TOP_KEYS)
+    if not isinstance(data.get("targets"), dict):
+        raise InputError(f"{path}: needs an object targets of id: [x, y, phi]")
+    return TargetSet(**data, source=str(path))
+
+
 @lru_cache(maxsize=1)
 def shipped_targets() -> TargetSet:
     """The shipped target set 1-4 (``models/targets.toml``)."""
@@ -166,8 +176,9 @@ def shipped_targets() -> TargetSet:
 
 
 def resolve_targets(targets: TargetSet | str | Path | dict | None) -> TargetSet:
-    """A `TargetSet` from a set, a target file, its `TargetSet.to_json` data, or ``None``
-    (the shipped set)."""
+    """A `TargetSet` from a set, a target file (TOML; ``.json``: a result folder's
+    ``targets.json``, `read_target_record`), its `TargetSet.to_json` data, or ``None`` (the
+    shipped set)."""
     if targets is None:
         return shipped_targets()
     if isinstance(targets, TargetSet):
@@ -175,8 +186,10 @@ def resolve_targets(targets: TargetSet | str | Path | dict | None) -> TargetSet:
     if isinstance(targets, dict):
         return TargetSet(**targets)
     if isinstance(targets, (str, Path)):
+        if Path(targets).suffix.lower() == ".json":
+            return read_target_record(targets)
         return read_targets(targets)
     raise InputError(f"targets must be a TargetSet or a target file, got {type(targets).__name__}")
 
 
-__all__ = ["TargetSet", "read_targets", "resolve_targets", "shipped_targets"]
+__all__ = ["TargetSet", "read_target_record", "read_targets", "resolve_targets", "shipped_targets"]

@@ -64,6 +64,22 @@ def test_solve_hands_its_targets_to_the_figures(tmp_path, cli, monkeypatch):
     (data,) = sent
     assert data.targets["3"] == (0.12, 0.45, 0.0) and data.goal[0] == 0.12
     assert (out / "path.png").stat().st_size > 0
+    # the folder records the set: its figures drawn again from it name the file's targets
+    import bimanual as bm
+
+    record = json.loads((out / "targets.json").read_text())
+    assert record == {
+        "targets": {"1": [0.0, 0.35, 0.0], "2": [-0.1, 0.45, 0.0], "3": [0.12, 0.45, 0.0],
+                    "4": [0.0, 0.55, 0.0]},
+        "duration_s": 1.0,
+        "interaction_force_N": 10.0,
+    }  # fmt: skip
+    again = bm.plot(bm.load_solution(out), tmp_path / "again", targets=out / "targets.json")
+    assert {t.get_text(): tuple(t.xy) for t in again["path.png"].axes[0].texts}["3"] == (0.12, 0.45)
+    plain = tmp_path / "plain"
+    args = ["solve", "1-3", "--nodes", "20", "--no-compile", "--no-figures", "--out", plain]
+    assert cli(*args).returncode == 0
+    assert json.loads((plain / "targets.json").read_text())["targets"]["3"] == [0.1, 0.45, 0.0]
 
 
 def test_inspect_prints_and_writes_the_system(tmp_path, cli):

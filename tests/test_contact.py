@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import trapezoid
 
@@ -76,6 +76,8 @@ def test_exact_arcs_give_their_signed_radius(radius, sweep, start, counter_clock
     st.sampled_from([1e-5, 1e-3]),
     st.integers(0, 2**31),
 )
+# found by hypothesis: the sum of squares flat to its rounding, the gradient still 1.4e-9
+@example(radius=1.0, sweep=0.3125, n=179, noise=1e-3, seed=0)
 def test_the_circle_fit_is_the_geometric_least_squares_minimum(radius, sweep, n, noise, seed):
     """Noisy arcs: the fit against SciPy's Levenberg-Marquardt run to convergence from another
     start (analytic Jacobian, tolerances 1e-15), and the minimum's first-order condition

@@ -61,6 +61,37 @@ def test_a_bad_target_file_is_refused_naming_it(tmp_path, text, message):
         read_targets(path)
 
 
+def test_a_result_folder_s_record_gives_the_set_back(lab, tmp_path):
+    """``targets.json`` (`TargetSet.to_json`, as a solve writes it): read back by
+    `resolve_targets` it is the file's set, with a source naming it."""
+    from bimanual.targets import resolve_targets
+
+    record = tmp_path / "targets.json"
+    record.write_text(json.dumps(read_targets(lab).to_json()))
+    again = resolve_targets(record)
+    assert again == read_targets(lab) and again.source == str(record)
+    assert again.pose("B").tolist() == list(GOAL) and again.duration_s == 0.9
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ('{"targets": {"A": [0, 0.4, 0], "B": [0.1, 0.4, 0]}, "speed": 1}', "unknown key(s) speed"),
+        ('{"duration_s": 1.0}', "needs an object targets"),
+        ('{"targets": {"A": [0, 0.4, 0], "B": [0.1, 0.4]}}', "target B: pose"),
+        ("[1, 2]", "expected a JSON object, got a list"),
+        ("{", "malformed JSON"),
+    ],
+)
+def test_a_bad_target_record_is_refused_naming_it(tmp_path, text, message):
+    from bimanual.targets import resolve_targets
+
+    path = tmp_path / "targets.json"
+    path.write_text(text)
+    with pytest.raises(InputError, match=f"targets.json: .*{re.escape(message)}"):
+        resolve_targets(path)
+
+
 def test_motions_are_detected_against_the_given_set(lab, tmp_path):
     (tmp_path / "S1").mkdir()
     trial = write_pose_trial(tmp_path / "S1" / "a.csv", START, GOAL)

@@ -11,8 +11,9 @@ from typing import Any
 
 from ..figure_data import figure_data
 from ..figure_worker import FigureProcess
-from ..json_text import jsonable
+from ..json_text import json_text, jsonable
 from ..output import check_output_dir, check_output_file
+from ..targets import resolve_targets
 from .arguments import (
     add_command,
     add_json_option,
@@ -77,10 +78,12 @@ def _prefetch(module: str) -> threading.Thread:
 def _write(
     solution, folder: Path, no_figures: bool, figures: FigureProcess | None, targets=None
 ) -> None:
-    """The solution's files, then (unless ``no_figures``) its figures and ``motion.html``: a
-    planar solution's figures drawn by ``figures`` meanwhile, a 3-D one's here; the path
-    figure draws ``targets`` (`bimanual.targets.TargetSet`, or None: the shipped set)."""
+    """The solution's files and ``targets.json``, then (unless ``no_figures``) its figures and
+    ``motion.html``: a planar solution's figures drawn by ``figures`` meanwhile, a 3-D one's
+    here; the path figure draws ``targets`` (`bimanual.targets.TargetSet`, or None: the shipped
+    set), which ``targets.json`` records (`bm.plot(..., targets=DIR / "targets.json")`)."""
     solution.write_into(folder)
+    (folder / "targets.json").write_text(json_text(resolve_targets(targets).to_json()))
     if no_figures:
         return
     from ..replays import write_replay
@@ -165,7 +168,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "--no-figures",
         action="store_true",
         help="data files only: no figures, no motion.html replay (in Python, "
-        "bm.plot(bm.load_solution(DIR), DIR) draws the figures, .animate(FILE) the replay)",
+        "bm.plot(bm.load_solution(DIR), DIR, targets=DIR / 'targets.json') draws the figures, "
+        ".animate(FILE) the replay)",
     )
     add_json_option(solve)
     return solve
