@@ -13,6 +13,8 @@ own shows stays a subprocess test: a signal (Ctrl-C), the real ``python -m biman
 from __future__ import annotations
 
 import logging
+import os
+import signal
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -36,6 +38,32 @@ def run_subprocess(*args, cwd=None, timeout=600) -> subprocess.CompletedProcess:
         cwd=cwd,
         timeout=timeout,
     )
+
+
+def start_in_session(*args, cwd) -> subprocess.Popen:
+    """``python -m bimanual.cli ARGS`` started in a process and session of its own (its process
+    group: what a terminal's Ctrl-C reaches), its streams piped as text; no background compile."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "bimanual.cli", *map(str, args)],
+        cwd=cwd,
+        env={**os.environ, "BIMANUAL_BACKGROUND_COMPILE": "0"},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+
+
+def interrupt_group(process: subprocess.Popen, timeout: float = 60) -> str:
+    """SIGINT to ``process``'s group, as a terminal's Ctrl-C; its standard error once it has
+    ended (the group killed if it has not ended within ``timeout`` seconds)."""
+    try:
+        os.killpg(process.pid, signal.SIGINT)
+        _, err = process.communicate(timeout=timeout)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    return err
 
 
 def run_in_process(capsys, monkeypatch, *args, cwd=None) -> CliResult:

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from cli_helpers import interrupt_group
 
 import bimanual as bm
 from bimanual import ocp
@@ -702,11 +703,8 @@ def test_ctrl_c_on_a_sweep_is_one_line_and_exit_130(tmp_path):
         while not results.is_file() and time.monotonic() < deadline and process.poll() is None:
             time.sleep(0.1)
         assert results.is_file(), process.stderr.read() if process.poll() is not None else ""
-        os.killpg(process.pid, signal.SIGINT)
-        _, err = process.communicate(timeout=60)
     finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
+        err = interrupt_group(process)
     assert process.returncode == 130, err
     assert err == "bimanual: interrupted; finished cases are in out/, re-run to resume\n", err
     assert 1 <= len(pd.read_parquet(results)) < 72
