@@ -20,6 +20,7 @@ from gantry import write_gantry_system
 import bimanual as bm
 from bimanual.errors import InfeasibleProblemError, InputError
 from bimanual.experiment import TrialError, analyze, load_trials
+from bimanual.targets import shipped_targets
 
 RATE = 200.0
 START, GOAL = np.array([-0.10, 0.45]), np.array([0.10, 0.50])
@@ -166,7 +167,8 @@ def test_cli_predict_picks_a_trial_at_random_and_records_it(gantries, tmp_path):
     assert picked["method"] == "random" and picked["index"] == expected
     assert fit["trial"] == files[expected] and fit["trials_in_group"] == 3
     # the boundary state was measured on the recording filtered at 5 Hz, and the file says so
-    assert fit["analysis"] == {"cutoff_hz": 5.0}
+    assert fit["analysis"]["cutoff_hz"] == 5.0
+    assert fit["analysis"]["targets"] == shipped_targets().to_json()
     at_5_hz = analyze(load_trials(files[expected]), cutoff_hz=5.0).trials[0]
     start = bm.Task.from_trial(at_5_hz, fint=(12.0, 12.0)).start_acceleration
     assert np.allclose(fit["task"]["start_acceleration"], start, atol=1e-9)

@@ -124,13 +124,17 @@ BAD_TARGETS = {
         ("simulate-trials", "duplicate"),
         ("analyze", "one"),
         ("analyze", "duplicate"),
+        ("predict", "one"),
+        ("identify", "duplicate"),
     ],
 )
 def test_a_bad_targets_option_exits_2_before_any_work(tmp_path, command, kind):
     text, message = BAD_TARGETS[kind]
     path = tmp_path / "targets.toml"
     path.write_text(text)
-    first = [tmp_path] if command == "analyze" else ["A-B"]
+    first = {"analyze": [tmp_path], "predict": ["t.csv"], "identify": ["t.csv"]}.get(
+        command, ["A-B"]
+    )
     out = tmp_path / "out"
     result = run_subprocess(command, *first, "--targets", path, "--out", out)
     assert result.returncode == 2, result.stderr
@@ -154,6 +158,16 @@ def test_simulate_trials_and_analyze_with_own_targets(lab, tmp_path):
     assert json.loads((out / "summary.json").read_text())["motions"] == ["A-B"]
     shipped = load_session(sim.parent)  # against targets 1-4: A is 5.4 cm from target 1
     assert len(shipped) == 0 and shipped.rejected[0]["reason"] == "unmatched"
+    # predict names the motion between the lab's targets too, and records the set
+    trial = sim / "trial_001.csv"
+    args = ["predict", trial, "--motion", "A-B", "--nodes", "20", "--no-compile"]
+    result = run_subprocess(*args, "--targets", lab, "--out", tmp_path / "p")
+    assert result.returncode == 0, result.stderr
+    analysis = json.loads((tmp_path / "p" / "fit.json").read_text())["analysis"]
+    assert analysis["targets"]["targets"]["B"] == list(GOAL) and analysis["cutoff_hz"] == 7.5
+    refused = run_subprocess(*args, "--out", tmp_path / "q")  # A-B is not of the shipped set
+    assert refused.returncode == 2 and "between two of the targets 1, 2, 3, 4" in refused.stderr
+    assert not (tmp_path / "q").exists()
 
 
 def test_a_sweep_spec_names_its_target_set_relative_to_itself(lab, tmp_path, monkeypatch):

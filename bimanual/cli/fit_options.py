@@ -6,6 +6,7 @@ import argparse
 
 from ..errors import InputError
 from .arguments import end_values
+from .target_options import add_targets_option
 from .types import CUTOFF, NODES
 
 
@@ -13,6 +14,7 @@ def add_fit_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--motion", metavar="A-B", help="the motion, for its significant components"
     )
+    add_targets_option(parser)
     parser.add_argument(
         "--fint",
         metavar="MODE",
@@ -43,15 +45,21 @@ def fint_mode(text: str | None):
     return (values[0], values[-1])
 
 
-def analysed_trials(files: list[str], motion: str | None, cutoff_hz: float, need_all: bool = False):
-    """Read and analyse trial files (low-pass at ``cutoff_hz``); a file that cannot be analysed
-    is an input error naming it (every file when ``need_all``, else only when none can be)."""
+def analysed_trials(
+    files: list[str], motion: str | None, cutoff_hz: float, need_all: bool = False, targets=None
+):
+    """Read and analyse trial files (low-pass at ``cutoff_hz``; motions ``A-B`` between
+    ``targets``, a `bimanual.targets.TargetSet` or None: the shipped set); a file that cannot
+    be analysed is an input error naming it (every file when ``need_all``, else only when none
+    can be)."""
     from ..experiment import analyze, load_trials
     from ..experiment.analysis import AnalysisOptions
+    from ..targets import resolve_targets
 
-    result = analyze(
-        load_trials(*files), motion=motion, options=AnalysisOptions(cutoff_hz=cutoff_hz)
-    )
+    if motion is not None:
+        resolve_targets(targets).check_motion(motion)
+    options = AnalysisOptions(cutoff_hz=cutoff_hz, targets=targets)
+    result = analyze(load_trials(*files), motion=motion, options=options)
     if result.rejected and (need_all or not result.trials):
         first = result.rejected[0]
         raise InputError(
@@ -60,3 +68,11 @@ def analysed_trials(files: list[str], motion: str | None, cutoff_hz: float, need
             else f"{first['file']}: {first['error']}"
         )
     return result
+
+
+def analysis_record(cutoff_hz: float, targets) -> dict:
+    """What a fit records of its trials' analysis: the cutoff [Hz] and the target set
+    (`TargetSet.to_json`; the shipped one when ``targets`` is None)."""
+    from ..targets import resolve_targets
+
+    return {"cutoff_hz": cutoff_hz, "targets": resolve_targets(targets).to_json()}

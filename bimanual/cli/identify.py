@@ -7,8 +7,9 @@ import time
 
 from ..output import check_output_dir
 from .arguments import add_command, add_system_options, system_from_args
-from .fit_options import add_fit_options, analysed_trials, fint_mode
+from .fit_options import add_fit_options, analysed_trials, analysis_record, fint_mode
 from .report import EXIT_OK, say, write_result
+from .target_options import targets_from_args
 from .types import BOOTSTRAP, RESOLUTION, SEED
 
 
@@ -22,7 +23,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
     )  # before the work: a bad folder wastes no solve
     system = system_from_args(args)
     terms = [t.strip() for t in args.terms.split(",") if t.strip()]
-    result = analysed_trials(args.files, args.motion, args.cutoff, need_all=True)
+    targets = targets_from_args(args)
+    result = analysed_trials(args.files, args.motion, args.cutoff, True, targets)
     started = time.perf_counter()
 
     def progress(done: int, total: int, what: str) -> None:
@@ -41,7 +43,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
         warm_start=not args.no_warm_start,
         compile=False if args.no_compile else "auto",
     )
-    identification.options["analysis"] = {"cutoff_hz": args.cutoff}
+    identification.options["analysis"] = analysis_record(args.cutoff, targets)
     solved = not identification.identifiability.get("failed_solves")
     out = write_result(
         out,

@@ -14,8 +14,9 @@ from .arguments import (
     grip_values,
     system_from_args,
 )
-from .fit_options import add_fit_options, analysed_trials, fint_mode
+from .fit_options import add_fit_options, analysed_trials, analysis_record, fint_mode
 from .report import EXIT_OK, EXIT_PROBLEM, say, write_result
+from .target_options import targets_from_args
 from .types import SEED
 
 
@@ -30,7 +31,8 @@ def cmd_predict(args: argparse.Namespace) -> int:
         args.out, command=args.command
     )  # before the work: a bad folder wastes no solve
     system = system_from_args(args)
-    result = analysed_trials(args.files, args.motion, args.cutoff)
+    targets = targets_from_args(args)
+    result = analysed_trials(args.files, args.motion, args.cutoff, targets=targets)
     for item in result.rejected:
         say(f"  skipped {item['error']}")
     trials = result.trials
@@ -58,7 +60,7 @@ def cmd_predict(args: argparse.Namespace) -> int:
         "of": len(trials),
         "files": [t.file for t in trials],
     }
-    fit.info["analysis"] = {"cutoff_hz": args.cutoff}
+    fit.info["analysis"] = analysis_record(args.cutoff, targets)
     out = write_result(
         out,
         fit.solution.status == "solved",

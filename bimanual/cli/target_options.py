@@ -1,6 +1,6 @@
 """``--targets FILE``: a lab's own target set (the format of ``models/targets.toml``), shared by
 the commands whose motions ``A-B`` name targets (``solve``, ``simulate-trials``, ``analyze``,
-``compare``)."""
+``compare``, ``predict``, ``identify``)."""
 
 from __future__ import annotations
 
