@@ -169,3 +169,51 @@ def test_human_model_resized_to_a_subject():
     assert np.linalg.norm(shoulders[1] - shoulders[0]) == pytest.approx(0.2 * 1.62)
     with pytest.raises(InputError, match="human model only"):
         SpatialSystem.from_robot("baxter", subject=subject)
+
+
+@pytest.mark.parametrize("name,side", ARMS)
+def test_the_projections_find_ipopt_s_nearest_closure(systems, name, side, monkeypatch):
+    """Along the minimum-jerk path 1-3, each node from the previous node's joints: the nearest
+    exact closure by projections (`Arm._nearest_closure`) is IPOPT's solution of the same NLP
+    (``close``: ``min |q - q_ref|^2`` s.t. ``e(q) = 0``) to 1e-10 rad, and Pinocchio's forward
+    kinematics put the palm on the plate; ``ik`` with a start then calls no IPOPT."""
+    from bimanual.spatial import arm as arm_module
+    from bimanual.task import Task
+
+    system = systems[name]
+    arm = system.arms[side]
+    _, close, _, _ = arm._ik_solvers()
+    task = Task.between_targets(1, 3)
+    path, _, _ = task.minimum_jerk(np.linspace(0.0, task.duration, 13))
+    lower, upper = np.maximum(arm.lower, -1e6), np.minimum(arm.upper, 1e6)
+    previous = arm.ik(system.palm_target_se3(system.motion.embed(path[0]), side))
+    calls = []
+    real = arm_module.locked_call
+    monkeypatch.setattr(arm_module, "locked_call", lambda *a, **k: calls.append(1) or real(*a, **k))
+    for pose in path[1:]:
+        goal = system.palm_target_se3(system.motion.embed(pose), side)
+        q = arm.ik(goal, previous)
+        target = np.r_[goal.rotation.ravel(order="F"), goal.translation, previous]
+        zero = np.zeros(len(arm.active_rows))
+        bounds = dict(lbx=lower, ubx=upper, lbg=np.r_[zero, 1.0], ubg=np.r_[zero, 3.5])
+        reference = np.array(close(x0=previous, p=target, **bounds)["x"]).ravel()
+        assert np.abs(q - reference).max() < 1e-10
+        reached = arm.palm_placement(q)
+        assert np.abs(reached.translation - goal.translation).max() < 1e-12
+        assert np.abs(reached.rotation - goal.rotation).max() < 1e-12
+        previous = q
+    assert calls == []
+
+
+def test_projections_that_cannot_close_leave_it_to_ipopt(systems):
+    """A target beyond reach: the projections give up (``None``) and ``ik`` with a start still
+    raises `UnreachablePoseError` naming the arm, as IPOPT's way finds."""
+    system = systems["panda"]
+    arm = system.arms["left"]
+    goal = system.palm_target_se3(target_pose(1), "left")
+    start = arm.ik(goal)
+    far = pin.SE3(goal.rotation, goal.translation + np.array([0.0, 2.0, 0.0]))
+    target = np.r_[far.rotation.ravel(order="F"), far.translation, start]
+    assert arm._nearest_closure(target, start, arm.lower, arm.upper) is None
+    with pytest.raises(UnreachablePoseError, match="left arm"):
+        arm.ik(far, start)

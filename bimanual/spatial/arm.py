@@ -25,6 +25,7 @@ from ..symbolic import SymbolicModel
 from ..transcription.solver import locked_call
 
 ROW_NAMES = ("vx", "vy", "vz", "wx", "wy", "wz")
+CLOSURE_ITERATIONS = 50  # projection steps of `Arm._nearest_closure` at most
 
 
 def rotation_error(rotation, rotation_desired):
@@ -183,60 +184,108 @@ class SpatialArm:
 
     # -- inverse kinematics --------------------------------------------------------------------
 
+    def _ik_terms(self) -> dict[str, ca.SX]:
+        """The IK's symbols and terms: ``q``, ``target`` (``R_d`` column-major, ``c_d``,
+        ``q_ref``), the pose error ``e(q)`` on the active rows (position, `rotation_error`), the
+        Frobenius distance ``|c - c_d|^2 + |R - R_d|^2 / 2`` and the alignment
+        ``trace(R_d^T R)``."""
+        q = ca.SX.sym("q", self.nq)
+        target = ca.SX.sym("target", 12 + self.nq)  # R (column-major), c, q_ref
+        rotation_d = ca.reshape(target[:9], 3, 3)
+        centre_d, q_ref = target[9:12], target[12:]
+        rotation, position, _ = self.kinematics(q)
+        error = ca.vertcat(position - centre_d, rotation_error(rotation, rotation_d))
+        return {
+            "q": q,
+            "target": target,
+            "q_ref": q_ref,
+            "error": error[self.active_rows],
+            "frobenius": ca.sumsqr(position - centre_d) + 0.5 * ca.sumsqr(rotation - rotation_d),
+            "alignment": ca.trace(ca.mtimes(rotation_d.T, rotation)),
+        }
+
     def _ik_solvers(self):
-        """Two small NLPs over ``q`` within the joint limits (CasADi's IPOPT):
+        """Two small NLPs over ``q`` within the joint limits (CasADi's IPOPT), and two functions:
 
         - ``reach``: ``min |e(q)|^2 + 1e-6 |q - q_ref|^2`` (how close the palm can come);
         - ``close``: ``min |q - q_ref|^2`` s.t. ``e(q) = 0`` (the nearest exact closure);
+        - ``error``: ``[e(q); sqrt(frobenius)]``;
+        - ``closure``: ``e(q)``, its Jacobian and the alignment (`_nearest_closure`);
 
         with ``e`` the pose error (position, `rotation_error`) on the active rows.
         """
         if getattr(self, "_ik", None) is None:
-            q = ca.SX.sym("q", self.nq)
-            target = ca.SX.sym("target", 12 + self.nq)  # R (column-major), c, q_ref
-            rotation_d = ca.reshape(target[:9], 3, 3)
-            centre_d, q_ref = target[9:12], target[12:]
-            rotation, position, _ = self.kinematics(q)
-            error = ca.vertcat(position - centre_d, rotation_error(rotation, rotation_d))
-            error = error[self.active_rows]
+            t = self._ik_terms()
+            q, target, error = t["q"], t["target"], t["error"]
             # rotation_error vanishes at R = R_d and also at half turns from it: the reach
             # objective uses |R - R_d|^2 (zero only at R_d), the closure asks trace(R_d^T R) >= 1
             # (less than a quarter turn away)
-            frobenius = ca.sumsqr(position - centre_d) + 0.5 * ca.sumsqr(rotation - rotation_d)
-            alignment = ca.trace(ca.mtimes(rotation_d.T, rotation))
             options = {
                 "print_time": False,
                 "ipopt.print_level": 0,
                 "ipopt.sb": "yes",
                 "ipopt.tol": 1e-12,
             }
-            reach = {"x": q, "p": target, "f": frobenius + 1e-6 * ca.sumsqr(q - q_ref)}
+            reach = {"x": q, "p": target, "f": t["frobenius"] + 1e-6 * ca.sumsqr(q - t["q_ref"])}
             close = {
                 "x": q,
                 "p": target,
-                "f": ca.sumsqr(q - q_ref),
-                "g": ca.vertcat(error, alignment),
+                "f": ca.sumsqr(q - t["q_ref"]),
+                "g": ca.vertcat(error, t["alignment"]),
             }
             self._ik = (
                 ca.nlpsol(f"{self.side}_reach", "ipopt", reach, options),
                 ca.nlpsol(f"{self.side}_close", "ipopt", close, options),
-                ca.Function("error", [q, target], [ca.vertcat(error, ca.sqrt(frobenius))]),
+                ca.Function("error", [q, target], [ca.vertcat(error, ca.sqrt(t["frobenius"]))]),
+                ca.Function("closure", [q, target], [error, ca.jacobian(error, q), t["alignment"]]),
             )
         return self._ik
 
+    def _nearest_closure(self, target: np.ndarray, reference: np.ndarray, lower, upper):
+        """``close`` of `_ik_solvers` by projections, from a nearby ``reference`` (the previous
+        node's joints): ``q <- q_ref + J^+ (J (q - q_ref) - e(q))``, ``J^+`` the least-norm
+        inverse of ``J = de/dq``. Its fixed point has ``e(q) = 0`` and ``q - q_ref`` in the
+        row space of ``J``: the KKT point of ``min |q - q_ref|^2`` s.t. ``e(q) = 0``, which it
+        reaches at a linear rate of order ``|q - q_ref|``. Returns ``q``, or ``None`` (IPOPT's
+        way then) when it has not converged in `CLOSURE_ITERATIONS` steps, ``J`` is near
+        singular, or ``q`` leaves the joint limits or the quarter turn."""
+        closure = self._ik_solvers()[3]
+        q = reference.copy()
+        for _ in range(CLOSURE_ITERATIONS):
+            error, jacobian, alignment = (np.array(v) for v in closure(q, target))
+            gram = jacobian @ jacobian.T
+            if np.linalg.cond(gram) > 1e10:
+                return None
+            rhs = jacobian @ (q - reference) - error.ravel()
+            step = reference + jacobian.T @ np.linalg.solve(gram, rhs) - q
+            q = q + step
+            if np.abs(step).max() <= 1e-14 * (1.0 + np.abs(q).max()):
+                error, _, alignment = (np.array(v) for v in closure(q, target))
+                inside = np.all(q >= lower) and np.all(q <= upper)
+                if inside and 1.0 <= alignment.item() <= 3.5 and np.abs(error).max() < 1e-12:
+                    return q
+                return None
+        return None
+
     def ik(self, placement: pin.SE3, start=None, what: str = "pose") -> np.ndarray:
         """Joint values inside the limits that put the palm frame at ``placement``, nearest to
-        ``start`` (default the nominal configuration); see `_ik_solvers`.
+        ``start`` (default the nominal configuration); see `_ik_solvers`. From a ``start``
+        (a path's previous node) the projections of `_nearest_closure` find it, IPOPT's two
+        NLPs where they do not converge.
 
         Raises `UnreachablePoseError` naming the arm and how far the palm stays from the pose.
         """
-        reach, close, error = self._ik_solvers()
+        reach, close, error, _ = self._ik_solvers()
         reference = np.array(self.nominal if start is None else start, dtype=float)
         target = np.r_[
             np.asarray(placement.rotation).ravel(order="F"), placement.translation, reference
         ]
         lower = np.where(np.isfinite(self.lower), self.lower, -1e6)
         upper = np.where(np.isfinite(self.upper), self.upper, 1e6)
+        if start is not None:  # a nearby start (the previous node's): projections suffice
+            q = self._nearest_closure(target, reference, lower, upper)
+            if q is not None:
+                return q
         best, best_error = None, np.inf
         rng = np.random.default_rng(0)  # then seeded restarts inside the limits
         box_lower, box_upper = np.maximum(lower, -math.pi), np.minimum(upper, math.pi)
