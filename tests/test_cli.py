@@ -76,6 +76,10 @@ def test_solve_hands_its_targets_to_the_figures(tmp_path, cli, monkeypatch):
     }  # fmt: skip
     again = bm.plot(bm.load_solution(out), tmp_path / "again", targets=out / "targets.json")
     assert {t.get_text(): tuple(t.xy) for t in again["path.png"].axes[0].texts}["3"] == (0.12, 0.45)
+    args = ["solve", "1-3", "--nodes", "20", "--no-compile", "--no-figures"]  # and --targets
+    back = cli(*args, "--targets", out / "targets.json", "--out", tmp_path / "back")
+    assert back.returncode == 0, back.stderr
+    assert json.loads((tmp_path / "back" / "summary.json").read_text())["task"]["goal"][0] == 0.12
     plain = tmp_path / "plain"
     args = ["solve", "1-3", "--nodes", "20", "--no-compile", "--no-figures", "--out", plain]
     assert cli(*args).returncode == 0

@@ -153,6 +153,8 @@ def test_terms_the_data_cannot_tell_apart_are_reported(tmp_path):
     assert not saved["identifiability"]["pairs"]["torque_change~min_jerk"]["distinguishable"]
     assert "cannot tell torque_change and min_jerk apart" in saved["identifiability"]["message"]
     assert (tmp_path / "cli" / "system.json").is_file()
+    analysis = saved["options"]["analysis"]  # the analysis of the trials: cutoff, target set
+    assert analysis["cutoff_hz"] == 7.5 and analysis["targets"]["targets"]["3"] == [0.1, 0.45, 0.0]
     with pytest.raises(InputError, match="at least 3 trials"):
         bm.identify(system, trials, terms=["torque_change", "min_jerk", "torque"], **FAST)
 

@@ -174,35 +174,50 @@ def test_human_model_resized_to_a_subject():
 @pytest.mark.parametrize("name,side", ARMS)
 def test_the_projections_find_ipopt_s_nearest_closure(systems, name, side, monkeypatch):
     """Along the minimum-jerk path 1-3, each node from the previous node's joints: the nearest
-    exact closure by projections (`Arm._nearest_closure`) is IPOPT's solution of the same NLP
-    (``close``: ``min |q - q_ref|^2`` s.t. ``e(q) = 0``) to 1e-10 rad, and Pinocchio's forward
-    kinematics put the palm on the plate; ``ik`` with a start then calls no IPOPT."""
+    exact closure by projections (`SpatialArm._nearest_closure`) is what ``ik`` found before by
+    IPOPT's two NLPs (``reach``, then ``close``; the projections switched off) to 1e-10 rad,
+    Pinocchio's forward kinematics put the palm on the plate, and ``ik`` calls no IPOPT."""
     from bimanual.spatial import arm as arm_module
     from bimanual.task import Task
 
     system = systems[name]
     arm = system.arms[side]
-    _, close, _, _ = arm._ik_solvers()
     task = Task.between_targets(1, 3)
     path, _, _ = task.minimum_jerk(np.linspace(0.0, task.duration, 13))
-    lower, upper = np.maximum(arm.lower, -1e6), np.minimum(arm.upper, 1e6)
-    previous = arm.ik(system.palm_target_se3(system.motion.embed(path[0]), side))
+    goals = [system.palm_target_se3(system.motion.embed(pose), side) for pose in path]
+    first = arm.ik(goals[0])
     calls = []
     real = arm_module.locked_call
     monkeypatch.setattr(arm_module, "locked_call", lambda *a, **k: calls.append(1) or real(*a, **k))
-    for pose in path[1:]:
-        goal = system.palm_target_se3(system.motion.embed(pose), side)
-        q = arm.ik(goal, previous)
-        target = np.r_[goal.rotation.ravel(order="F"), goal.translation, previous]
-        zero = np.zeros(len(arm.active_rows))
-        bounds = dict(lbx=lower, ubx=upper, lbg=np.r_[zero, 1.0], ubg=np.r_[zero, 3.5])
-        reference = np.array(close(x0=previous, p=target, **bounds)["x"]).ravel()
-        assert np.abs(q - reference).max() < 1e-10
-        reached = arm.palm_placement(q)
+    fast, previous = [], first
+    for goal in goals[1:]:
+        previous = arm.ik(goal, previous)
+        fast.append(previous)
+        reached = arm.palm_placement(previous)
         assert np.abs(reached.translation - goal.translation).max() < 1e-12
         assert np.abs(reached.rotation - goal.rotation).max() < 1e-12
-        previous = q
     assert calls == []
+    monkeypatch.setattr(arm, "_nearest_closure", lambda *a: None)  # IPOPT's way, as before
+    previous = first
+    for goal, q in zip(goals[1:], fast):
+        previous = arm.ik(goal, previous)
+        assert np.abs(q - previous).max() < 1e-10
+    assert len(calls) >= 2 * len(fast)
+
+
+def test_a_farther_closure_of_the_projections_is_left_to_ipopt(systems, monkeypatch):
+    """A start 0.6 rad from the target's joints, where the projections converge to another of
+    the Panda arm's closures, 1.01 rad away (found by review): it is not local, so ``ik``
+    returns IPOPT's, 0.715 rad away, the one it found before."""
+    arm = systems["panda"].arms["left"]
+    start = np.array([-1.47, 1.476, 0.805, -1.194, 0.763, 0.805, 1.733])
+    goal = arm.palm_placement(np.array([-1.378, 1.231, 0.612, -0.652, 0.755, 1.128, 1.511]))
+    target = np.r_[goal.rotation.ravel(order="F"), goal.translation, start]
+    assert arm._nearest_closure(target, start, arm.lower, arm.upper) is None
+    q = arm.ik(goal, start)
+    monkeypatch.setattr(arm, "_nearest_closure", lambda *a: None)
+    assert np.abs(q - arm.ik(goal, start)).max() < 1e-9
+    assert np.linalg.norm(q - start) == pytest.approx(0.7151, abs=1e-4)
 
 
 def test_projections_that_cannot_close_leave_it_to_ipopt(systems):

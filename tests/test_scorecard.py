@@ -317,13 +317,17 @@ def test_warm_started_jobs_reach_the_cold_optima_in_fewer_iterations():
 def test_ctrl_c_on_a_scorecard_is_one_line_exit_130_and_writes_nothing(tmp_path):
     """SIGINT to the process group (a terminal's Ctrl-C) while two Dask workers solve: exit 130,
     the header and one line, no traceback of Dask or of its workers, no results folder."""
+    import threading
     import time
 
     from cli_helpers import interrupt_group, start_in_session
 
     process = start_in_session("scorecard", "--out", "out", "--nodes", "30", cwd=tmp_path)
+    watchdog = threading.Timer(120, process.kill)  # a header that never comes ends the wait
+    watchdog.start()
     try:
         assert process.stderr.readline().startswith("scorecard: 10 models")
+        watchdog.cancel()
         time.sleep(4.0)  # the cluster is up and its workers solve (a solve takes 0.2-1 s)
         assert process.poll() is None, "the scorecard ended before the Ctrl-C"
     finally:

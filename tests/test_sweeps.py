@@ -784,11 +784,13 @@ def test_a_ctrl_c_in_a_dask_wait_is_deferred_to_the_next_poll(client, caplog):
     with watch_sigint(defer=True) as stop:
         records, raised = _ctrl_c_in_a_dask_wait(client, caplog)
         assert stop() and not raised and records == []
+    with watch_sigint(defer=True) as stop:  # a Ctrl-C 0.3 s into the wait for a 5 s task
         slow = client.submit(time.sleep, 5, pure=False)
+        threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT)).start()
         started = time.monotonic()
         with pytest.raises(KeyboardInterrupt):
             wait_polling(slow, stop)
-        assert time.monotonic() - started < 0.5
+        assert 0.3 <= time.monotonic() - started < 1.0 and not slow.done()
         slow.cancel()
     assert signal.getsignal(signal.SIGINT) is before
 

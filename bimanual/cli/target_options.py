@@ -12,8 +12,9 @@ def add_targets_option(parser) -> None:
     parser.add_argument(
         "--targets",
         metavar="FILE",
-        help="target set TOML (the format of models/targets.toml) that motions A-B refer to "
-        "and are detected against (default: the shipped targets 1-4)",
+        help="target set TOML (the format of models/targets.toml), or a solve folder's "
+        "targets.json, that motions A-B refer to and are detected against (default: the "
+        "shipped targets 1-4)",
     )
 
 
@@ -23,6 +24,6 @@ def targets_from_args(args: argparse.Namespace):
     path = getattr(args, "targets", None)
     if path is None:
         return None
-    from ..targets import read_targets
+    from ..targets import resolve_targets
 
-    return read_targets(path)
+    return resolve_targets(path)

@@ -184,9 +184,11 @@ def fit_scorecard(
         raise InputError(
             f"fit: unknown model(s) {', '.join(unknown)}; the spec has {', '.join(spec)}"
         )
-    client, cluster = local_client(workers) if workers else (None, None)
+    client = cluster = None
     interrupted = False
     try:
+        if workers:
+            client, cluster = local_client(workers)
         variants, values, owner = [], [], []
         for model in chosen:
             base, grid = spec[model]

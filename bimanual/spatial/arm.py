@@ -25,7 +25,11 @@ from ..symbolic import SymbolicModel
 from ..transcription.solver import locked_call
 
 ROW_NAMES = ("vx", "vy", "vz", "wx", "wy", "wz")
-CLOSURE_ITERATIONS = 50  # projection steps of `Arm._nearest_closure` at most
+CLOSURE_ITERATIONS = 50  # projection steps of `SpatialArm._nearest_closure` at most
+CLOSURE_REACH = 0.25
+"""The farthest [rad, norm over the joints] `SpatialArm._nearest_closure` goes from its start:
+the minimum-jerk path's nodes are at most 0.05 rad apart at N = 50 and 0.19 at N = 12 (human,
+Panda, Baxter pairs, motions 1-3, 2-4, 1-4, 3-2, where IPOPT's way does not jump)."""
 
 
 def rotation_error(rotation, rotation_desired):
@@ -245,12 +249,18 @@ class SpatialArm:
         """``close`` of `_ik_solvers` by projections, from a nearby ``reference`` (the previous
         node's joints): ``q <- q_ref + J^+ (J (q - q_ref) - e(q))``, ``J^+`` the least-norm
         inverse of ``J = de/dq``. Its fixed point has ``e(q) = 0`` and ``q - q_ref`` in the
-        row space of ``J``: the KKT point of ``min |q - q_ref|^2`` s.t. ``e(q) = 0``, which it
-        reaches at a linear rate of order ``|q - q_ref|``. Returns ``q``, or ``None`` (IPOPT's
-        way then) when it has not converged in `CLOSURE_ITERATIONS` steps, ``J`` is near
-        singular, or ``q`` leaves the joint limits or the quarter turn."""
+        row space of ``J``: a KKT point of ``min |q - q_ref|^2`` s.t. ``e(q) = 0``, reached at a
+        linear rate of order ``|q - q_ref|``.
+
+        Only a local one is kept, so that it is the one IPOPT's way finds: its distance from
+        ``q_ref`` at most `CLOSURE_REACH` [rad] and 1.5 times the first (linearised) step's (a
+        7-joint arm's closures have several such points; one farther than the linearisation
+        says is another). Returns ``q``, or ``None`` (IPOPT's way then) when it has not converged
+        in `CLOSURE_ITERATIONS` steps, ``J`` is near singular, the point is not local, or ``q``
+        leaves the joint limits or the quarter turn."""
         closure = self._ik_solvers()[3]
         q = reference.copy()
+        first = None
         for _ in range(CLOSURE_ITERATIONS):
             error, jacobian, alignment = (np.array(v) for v in closure(q, target))
             gram = jacobian @ jacobian.T
@@ -259,12 +269,14 @@ class SpatialArm:
             rhs = jacobian @ (q - reference) - error.ravel()
             step = reference + jacobian.T @ np.linalg.solve(gram, rhs) - q
             q = q + step
+            first = np.linalg.norm(step) if first is None else first
             if np.abs(step).max() <= 1e-14 * (1.0 + np.abs(q).max()):
                 error, _, alignment = (np.array(v) for v in closure(q, target))
+                distance = np.linalg.norm(q - reference)
+                local = distance <= min(CLOSURE_REACH, 1.5 * first + 1e-12)
                 inside = np.all(q >= lower) and np.all(q <= upper)
-                if inside and 1.0 <= alignment.item() <= 3.5 and np.abs(error).max() < 1e-12:
-                    return q
-                return None
+                closed = 1.0 <= alignment.item() <= 3.5 and np.abs(error).max() < 1e-12
+                return q if local and inside and closed else None
         return None
 
     def ik(self, placement: pin.SE3, start=None, what: str = "pose") -> np.ndarray:

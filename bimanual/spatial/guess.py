@@ -23,7 +23,7 @@ def end_wrenches(system: SpatialSystem, task: Task) -> tuple[np.ndarray, np.ndar
 
 
 def initial_guess(system: SpatialSystem, problem: SpatialProblem, task: Task):
-    """IK along the minimum-jerk path (each node from the previous one, by `Arm.ik`'s
+    """IK along the minimum-jerk path (each node from the previous one, by `SpatialArm.ik`'s
     projections: the human pair's guess at N = 50 in 0.19 s, 1.33 s with IPOPT's two NLPs at
     every node), joint rates from the palm twist (least-norm), static grip torques of the end
     wrenches blended along the path, torque rates by finite differences, corner forces by
