@@ -2,7 +2,8 @@
 
 For each robot pair (Panda pair at its default bases, the human model's arms, Baxter) and
 N = 50: the time to load and reduce the models, to build the NLP (CasADi graph, IPOPT
-instance), to solve it (IK initial guess excluded), to run the Pinocchio checks, the iterations,
+instance), to solve it (IK initial guess excluded), to run the Pinocchio checks, the whole
+call's wall time (the ends' reach checks and the IK initial guess too), the iterations,
 and where IPOPT's time goes (its ``t_wall_*`` statistics; the rest of the solve is IPOPT's own
 work, mostly MUMPS). ``--derivatives implicit`` (the default) assembles the constraint Jacobian
 by the implicit function theorem (`bimanual.spatial.step`, its kernels compiled to C: the build
@@ -42,7 +43,9 @@ def main() -> None:
         system = SpatialSystem.from_robot(name, object_motion=args.object_motion)
         load = time.perf_counter() - started
         task = bm.Task.between_targets(1, 3, fint=args.fint)
+        started = time.perf_counter()
         solution = ocp.solve(system, task, options=options)
+        wall = time.perf_counter() - started
         problem, _ = ocp.spatial_problem(system, options.with_substeps(task.duration))
         stats = problem.solver.stats()
         share = {k[7:]: v for k, v in stats.items() if k.startswith("t_wall_nlp") and v > 0.01}
@@ -50,7 +53,7 @@ def main() -> None:
             f"{name}: {solution.status} ({solution.message}); load {load:.1f} s, build "
             f"{solution.build_time:.1f} s, solve {solution.solve_time:.1f} s, "
             f"{solution.iterations} iterations, objective {solution.objective:.6g}, checks "
-            f"{solution.check_time:.1f} s; "
+            f"{solution.check_time:.1f} s, the whole call {wall:.1f} s; "
             + ", ".join(f"{k} {v:.1f} s" for k, v in sorted(share.items(), key=lambda kv: -kv[1]))
         )
 
