@@ -261,7 +261,8 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
     add_grip_options(parser)
 
 
-def task_from_args(args: argparse.Namespace):
+def task_from_args(args: argparse.Namespace, targets: Any = None):
+    """The `bimanual.task.Task` of the flags; a motion's targets: ``targets``, or ``--targets``."""
     from ..task import Task
 
     extra: dict[str, Any] = {}
@@ -287,7 +288,8 @@ def task_from_args(args: argparse.Namespace):
         return Task(start=start, goal=goal, name="custom", **extra)
     if not args.motion:
         raise InputError("a motion (e.g. 1-3) or --start and --goal is required")
-    return Task.parse_motion(args.motion, targets=targets_from_args(args), **extra)
+    targets = targets_from_args(args) if targets is None else targets
+    return Task.parse_motion(args.motion, targets=targets, **extra)
 
 
 OPTION_FLAGS = {

@@ -30,8 +30,9 @@ from .target_options import targets_from_args
 
 def cmd_solve(args: argparse.Namespace) -> int:
     """Predict a movement with the optimal control model and write its files."""
-    task = task_from_args(args)
-    targets = targets_from_args(args)  # the set the path figure draws (default: shipped)
+    # the set the motion names targets of and the path figure draws (None: the shipped one)
+    targets = targets_from_args(args) if args.motion else None
+    task = task_from_args(args, targets)
     out = check_output_dir(
         args.out if args.out is not None else Path("results") / task.name, command=args.command
     )
