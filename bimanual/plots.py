@@ -355,14 +355,19 @@ def comparison_figure(comparison):
     return fig
 
 
-def plot_comparison(comparison, out_dir: str | Path | None = None) -> dict[str, object]:
+def plot_comparison(
+    comparison, out_dir: str | Path | None = None, targets: TargetSet | str | Path | None = None
+) -> dict[str, object]:
     """``compare.png`` (`comparison_figure`) and the global solution's figures
-    (``global/*.png``, `plot_solution`); saved into ``out_dir`` when given."""
+    (``global/*.png``, `plot_solution`, whose path figure draws ``targets``: default the shipped
+    set); saved into ``out_dir`` when given."""
     figures = {"compare.png": comparison_figure(comparison)}
     if out_dir is not None:
         save_tight_png(figures["compare.png"], Path(out_dir) / "compare.png")
     solution_figures = plot_solution(
-        comparison.global_solution, None if out_dir is None else Path(out_dir) / "global"
+        comparison.global_solution,
+        None if out_dir is None else Path(out_dir) / "global",
+        targets=targets,
     )
     figures.update({f"global/{name}": fig for name, fig in solution_figures.items()})
     return figures

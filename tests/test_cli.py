@@ -86,6 +86,31 @@ def test_solve_hands_its_targets_to_the_figures(tmp_path, cli, monkeypatch):
     assert json.loads((plain / "targets.json").read_text())["targets"]["3"] == [0.1, 0.45, 0.0]
 
 
+def test_compare_records_its_targets_and_draws_them(tmp_path, cli, monkeypatch):
+    """``compare 1-3 --targets FILE``: the global solution's path figure draws that file's
+    target 3 (at x = 0.12 m, the shipped one is at 0.10 m), and ``targets.json`` records the
+    set, as ``solve`` does."""
+    import bimanual.plots as plots
+
+    labels = []
+    real = plots.plot_solution
+
+    def spy(*args, **kwargs):
+        figures = real(*args, **kwargs)
+        labels.append({t.get_text(): tuple(t.xy) for t in figures["path.png"].axes[0].texts})
+        return figures
+
+    monkeypatch.setattr(plots, "plot_solution", spy)
+    out = tmp_path / "cmp"
+    shifted = "tests/data/targets-shifted.toml"
+    args = ["compare", "1-3", "--targets", shifted, "--nodes", "20", "--no-compile", "--out", out]
+    result = cli(*args)
+    assert result.returncode == 0, result.stderr
+    assert labels[0]["3"] == (0.12, 0.45)
+    assert json.loads((out / "targets.json").read_text())["targets"]["3"] == [0.12, 0.45, 0.0]
+    assert json.loads((out / "global" / "summary.json").read_text())["task"]["goal"][0] == 0.12
+
+
 def test_inspect_prints_and_writes_the_system(tmp_path, cli):
     result = cli("inspect", "--out", str(tmp_path / "sys"))
     assert result.returncode == 0, result.stderr

@@ -95,5 +95,7 @@ def test_distribute_and_compare_a_3d_result(tmp_path, cli):
     assert summary["global_status"] == "solved" and summary["local_infeasible"] == 0
     for name in ("compare.png", "global/nodes.npz", "local/distribution.csv"):
         assert (compared / name).is_file()
+    shipped = json.loads((compared / "targets.json").read_text())["targets"]  # motion 1-3's set
+    assert shipped["3"] == [0.1, 0.45, 0.0]
     bad = cli("distribute", str(tmp_path / "human"), "--objective", "min_fint")
     assert bad.returncode == 2 and "min_torque only" in bad.stderr

@@ -29,6 +29,7 @@ from .report import (
     write_json,
     write_result,
 )
+from .target_options import targets_from_args, write_target_record
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -36,7 +37,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from ..api import compare
     from ..figures import save
 
-    task = task_from_args(args)
+    # the set the motion names targets of, which targets.json records (None: the shipped one)
+    targets = targets_from_args(args) if args.motion else None
+    task = task_from_args(args, targets)
     default = Path("results") / f"compare-{task.name}"
     out = check_output_dir(args.out if args.out is not None else default, command=args.command)
     json_path = check_output_file(args.json)
@@ -56,11 +59,16 @@ def cmd_compare(args: argparse.Namespace) -> int:
         distribution_options=distribution,
         **ocp_values(args),
     )
+    # the planar comparison draws the global solution's path between the targets; the 3-D one
+    # draws no path
+    figure_options = {"targets": targets} if robots is None else {}
+
+    def write(folder: Path) -> None:
+        save(comparison, folder, **figure_options)
+        write_target_record(folder, targets)
+
     out = write_result(
-        out,
-        comparison.global_solution.status == "solved",
-        lambda folder: save(comparison, folder),
-        command=args.command,
+        out, comparison.global_solution.status == "solved", write, command=args.command
     )
     summary = jsonable(comparison.summary())
     for key in (

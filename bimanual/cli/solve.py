@@ -11,9 +11,8 @@ from typing import Any
 
 from ..figure_data import figure_data
 from ..figure_worker import FigureProcess
-from ..json_text import json_text, jsonable
+from ..json_text import jsonable
 from ..output import check_output_dir, check_output_file
-from ..targets import resolve_targets
 from .arguments import (
     add_command,
     add_json_option,
@@ -25,7 +24,7 @@ from .arguments import (
     task_from_args,
 )
 from .report import EXIT_OK, EXIT_PROBLEM, number, report, say, write_json, write_result
-from .target_options import targets_from_args
+from .target_options import targets_from_args, write_target_record
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
@@ -84,7 +83,7 @@ def _write(
     here; the path figure draws ``targets`` (`bimanual.targets.TargetSet`, or None: the shipped
     set), which ``targets.json`` records (`bm.plot(..., targets=DIR / "targets.json")`)."""
     solution.write_into(folder)
-    (folder / "targets.json").write_text(json_text(resolve_targets(targets).to_json()))
+    write_target_record(folder, targets)
     if no_figures:
         return
     from ..replays import write_replay

@@ -27,3 +27,12 @@ def targets_from_args(args: argparse.Namespace):
     from ..targets import resolve_targets
 
     return resolve_targets(path)
+
+
+def write_target_record(folder, targets) -> None:
+    """``folder / "targets.json"``: the set a run's motion was named in (`TargetSet.to_json`:
+    ``targets``, or the shipped set when ``None``), which ``--targets`` and `bm.plot` read back."""
+    from ..json_text import json_text
+    from ..targets import resolve_targets
+
+    (folder / "targets.json").write_text(json_text(resolve_targets(targets).to_json()))
