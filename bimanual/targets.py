@@ -154,6 +154,9 @@ def read_targets(path: str | Path) -> TargetSet:
     for key, entry in entries.items():
         if not isinstance(entry, dict) or "pose" not in entry:
             raise InputError(f"{path}: [targets.{key}] needs pose = [x, y, phi]")
+        if set(entry) != {"pose"}:
+            unknown = ", ".join(sorted(set(entry) - {"pose"}))
+            raise InputError(f"{path}: [targets.{key}]: unknown key(s) {unknown}; known: pose")
         poses[str(key)] = entry["pose"]
     defaults = {k: table[k] for k in ("duration_s", "interaction_force_N") if k in table}
     return TargetSet(poses, **defaults, source=str(path))

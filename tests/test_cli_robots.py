@@ -6,6 +6,8 @@ cases call `bimanual.cli.main` in the test's process (the ``cli`` fixture, `cli_
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from cli_helpers import run_subprocess
 
@@ -88,14 +90,16 @@ def test_distribute_and_compare_a_3d_result(tmp_path, cli):
     assert np.all(torque(table) <= torque(solution) * (1 + 1e-6) + 1e-9)
     assert json.loads((result / "dist_summary.json").read_text())["kind"] == "spatial"
     compared = tmp_path / "compare"
-    args = ("compare", "1-3", "--robot", "human", "--nodes", "12", "--out", str(compared))
+    shifted = Path(__file__).parent / "data" / "targets-shifted.toml"  # target 3: x = 0.12 m
+    args = ("compare", "1-3", "--robot", "human", "--nodes", "12", "--targets", shifted)
+    args = (*args, "--out", str(compared))
     result = run(*args)
     assert result.returncode == 0, result.stderr
     summary = json.loads((compared / "compare.json").read_text())
     assert summary["global_status"] == "solved" and summary["local_infeasible"] == 0
     for name in ("compare.png", "global/nodes.npz", "local/distribution.csv"):
         assert (compared / name).is_file()
-    shipped = json.loads((compared / "targets.json").read_text())["targets"]  # motion 1-3's set
-    assert shipped["3"] == [0.1, 0.45, 0.0]
+    assert json.loads((compared / "targets.json").read_text())["targets"]["3"] == [0.12, 0.45, 0.0]
+    assert json.loads((compared / "global" / "summary.json").read_text())["task"]["goal"][0] == 0.12
     bad = cli("distribute", str(tmp_path / "human"), "--objective", "min_fint")
     assert bad.returncode == 2 and "min_torque only" in bad.stderr

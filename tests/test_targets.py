@@ -51,6 +51,10 @@ def test_a_target_file_gives_the_poses_motions_and_defaults(lab):
         ("[targets.A]\npose = [0.0, 0.4]\n[targets.B]\npose = [0.1, 0.4, 0]\n", "target A: pose"),
         ("[targets.A]\nposition = 1\n", "[targets.A] needs pose"),
         ("speed = 1\n", "unknown key"),
+        (
+            "[targets.A]\npose = [0.0, 0.4, 0.0]\nextra = 1\n[targets.B]\npose = [0.1, 0.4, 0]\n",
+            "[targets.A]: unknown key(s) extra; known: pose",
+        ),
         ("[targets\n", "malformed TOML"),
     ],
 )

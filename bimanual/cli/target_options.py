@@ -12,8 +12,8 @@ def add_targets_option(parser) -> None:
     parser.add_argument(
         "--targets",
         metavar="FILE",
-        help="target set TOML (the format of models/targets.toml), or a solve folder's "
-        "targets.json, that motions A-B refer to and are detected against (default: the "
+        help="target set TOML (the format of models/targets.toml), or the targets.json of a "
+        "solve or compare folder, that motions A-B refer to and are detected against (default: the "
         "shipped targets 1-4)",
     )
 
