@@ -183,24 +183,10 @@ def spatial(robot: str) -> None:
     print(f"IPOPT: {solution.solve_time:.3f} s, {solution.iterations} iterations "
           f"({1e3 * iteration:.1f} ms each, its Jacobian included)")  # fmt: skip
     for mode, tolerance in MODES[2:]:
-        qp, hessian = qp_solver(record, mode, tolerance)
-        solver, p, w = record["solver"], record["p"], record["x0"]
-        g, jacobian = solver.get_function("nlp_jac_g")(w, p)
-        g = np.asarray(g).ravel()
-        tic = time.perf_counter()
-        qp(
-            h=hessian,
-            g=solver.get_function("nlp_grad_f")(w, p)[1],
-            a=jacobian,
-            lba=record["lbg"] - g,
-            uba=record["ubg"] - g,
-            lbx=record["lbx"] - w,
-            ubx=record["ubx"] - w,
-        )
-        elapsed, stats = time.perf_counter() - tic, qp.stats()
+        status, iterations, elapsed = sqp(record, mode, tolerance, max_iterations=1)["qps"][0]
         print(
             f"HPIPM {mode} {tolerance:g}, the first QP: {elapsed:.3f} s, "
-            f"{stats.get('iter_count')} iterations (return status {stats.get('return_status')})"
+            f"{iterations} iterations (return status {status})"
         )
 
 
